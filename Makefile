@@ -1,0 +1,122 @@
+# Tessera: one non-recursive build.
+#
+#   make                 bin/tessera (optimised, portable x86-64 with runtime AVX2 dispatch)
+#   make test            unit tests, end-to-end tests, reference images, then the same
+#                        suite under AddressSanitizer + UndefinedBehaviorSanitizer
+#   make test-fast       the suite once, optimised build only
+#   make V=asan          the sanitizer build in build/asan/
+#   make bench           benchmark programs (bench/), never run by the tests
+#   make clean
+#
+# Dependencies by pkg-config: libxml-2.0, libpng, libzmq, libsodium.
+
+V ?= release
+CC ?= gcc
+PKG_CONFIG ?= pkg-config
+PKGS := libxml-2.0 libpng libzmq libsodium
+
+ifeq ($(V),asan)
+OUT := build/asan
+BINDIR := $(OUT)/bin
+OPTFLAGS := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined \
+            -fno-sanitize-recover=all
+else ifeq ($(V),release)
+OUT := build/release
+BINDIR := bin
+OPTFLAGS := -O2 -g
+else
+$(error V must be release or asan)
+endif
+
+# Baseline x86-64 for everything; the ray kernels also get AVX2 and AVX-512
+# builds (files *_avx2.c, *_avx512.c) chosen at run time by CPUID, so the same
+# binary runs on any x86-64 worker of a farm.
+WARN := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes \
+        -Wvla -Wformat=2 -Wno-format-nonliteral
+PKG_CFLAGS := $(shell $(PKG_CONFIG) --cflags $(PKGS))
+PKG_LIBS := $(shell $(PKG_CONFIG) --libs $(PKGS))
+CFLAGS_ALL := -std=c11 -D_GNU_SOURCE -I. $(WARN) $(OPTFLAGS) -pthread -MMD -MP \
+              $(PKG_CFLAGS) $(CFLAGS)
+LDLIBS_ALL := $(PKG_LIBS) -lm -pthread $(LDLIBS)
+ISA_AVX2 := -mavx2 -mfma -mbmi -mbmi2 -mlzcnt -mpopcnt
+ISA_AVX512 := $(ISA_AVX2) -mavx512f -mavx512vl -mavx512dq -mavx512bw
+
+CORE_SRC := $(wildcard core/*.c)
+PROTO_SRC := $(wildcard proto/*.c)
+COORD_SRC := $(wildcard coordinator/*.c)
+WORKER_SRC := $(wildcard worker/*.c)
+CMD_SRC := $(wildcard cmd/*.c)
+LIB_SRC := $(CORE_SRC) $(PROTO_SRC) $(COORD_SRC) $(WORKER_SRC)
+LIB_OBJ := $(LIB_SRC:%.c=$(OUT)/%.o)
+CMD_OBJ := $(CMD_SRC:%.c=$(OUT)/%.o)
+LIB := $(OUT)/libtessera.a
+
+TEST_SRC := $(wildcard tests/test_*.c)
+TEST_BIN := $(TEST_SRC:tests/%.c=$(OUT)/tests/%)
+TOOL_SRC := $(wildcard tools/*.c)
+TOOL_BIN := $(TOOL_SRC:tools/%.c=$(BINDIR)/tessera-%)
+BENCH_SRC := $(wildcard bench/*.c)
+BENCH_BIN := $(BENCH_SRC:bench/%.c=$(OUT)/bench/%)
+
+all: $(BINDIR)/tessera $(TOOL_BIN) scenes
+
+$(OUT)/%_avx2.o: %_avx2.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(ISA_AVX2) -c -o $@ $<
+
+$(OUT)/%_avx512.o: %_avx512.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(ISA_AVX512) -c -o $@ $<
+
+$(OUT)/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -c -o $@ $<
+
+$(LIB): $(LIB_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@
+	ar rcs $@ $^
+
+$(BINDIR)/tessera: $(CMD_OBJ) $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -o $@ $(CMD_OBJ) $(LIB) $(LDLIBS_ALL)
+
+$(BINDIR)/tessera-%: $(OUT)/tools/%.o $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -o $@ $< $(LIB) $(LDLIBS_ALL)
+
+$(OUT)/tests/%: $(OUT)/tests/%.o $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -o $@ $< $(LIB) $(LDLIBS_ALL)
+
+$(OUT)/bench/%: $(OUT)/bench/%.o $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -o $@ $< $(LIB) $(LDLIBS_ALL)
+
+# The project's own scenes: meshes made by the project's generator.
+SCENE_PLY := scenes/meshes/knot.ply scenes/meshes/terrain.ply scenes/meshes/blob.ply
+scenes: $(SCENE_PLY)
+scenes/meshes/%.ply: bin/tessera-meshgen
+	@mkdir -p $(dir $@)
+	bin/tessera-meshgen $* $@
+
+tests: $(TEST_BIN) $(BINDIR)/tessera $(TOOL_BIN)
+
+bench: $(BENCH_BIN) $(BINDIR)/tessera
+
+# The suite, once per build variant. tests/run.sh runs every unit-test binary
+# with a timeout, then the end-to-end scripts, then the reference images.
+test-fast: all tests
+	tests/run.sh $(OUT) $(BINDIR)
+
+test: test-fast
+	$(MAKE) V=asan tests
+	TESSERA_SANITIZE=1 tests/run.sh build/asan build/asan/bin
+
+clean:
+	rm -rf build bin scenes/meshes
+
+.PHONY: all clean test test-fast tests bench scenes
+
+-include $(LIB_OBJ:.o=.d) $(CMD_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d) \
+         $(TOOL_SRC:%.c=$(OUT)/%.d)

@@ -1,0 +1,66 @@
+/* cmd/tessera.c: main() of the tessera command: dispatches to a subcommand. */
+#include <errno.h>
+#include <sched.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "cmd/cmd.h"
+
+static void s_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: tessera COMMAND [OPTIONS]\n"
+            "\n"
+            "Tessera renders CENG795 XML scenes with its own ray tracer.\n"
+            "\n"
+            "commands:\n"
+            "  render SCENE.xml...   render every camera of every scene to PNG\n"
+            "  help                  this text\n"
+            "\n"
+            "Run 'tessera COMMAND --help' for the options of a command.\n");
+}
+
+int cmd_cpu_count(void)
+{
+    cpu_set_t set;
+    if (sched_getaffinity(0, sizeof set, &set) == 0) {
+        int n = CPU_COUNT(&set);
+        if (n > 0)
+            return n;
+    }
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    return n > 0 ? (int)n : 1;
+}
+
+int cmd_parse_int(const char *s, long lo, long hi, long *out)
+{
+    if (!s || !*s)
+        return -1;
+    char *e;
+    errno = 0;
+    long v = strtol(s, &e, 10);
+    if (*e || errno || v < lo || v > hi)
+        return -1;
+    *out = v;
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        s_usage(stderr);
+        return 2;
+    }
+    const char *cmd = argv[1];
+    if (!strcmp(cmd, "render"))
+        return cmd_render(argc - 1, argv + 1);
+    if (!strcmp(cmd, "help") || !strcmp(cmd, "--help") || !strcmp(cmd, "-h")) {
+        s_usage(stdout);
+        return 0;
+    }
+    fprintf(stderr, "tessera: unknown command '%s'\n", cmd);
+    s_usage(stderr);
+    return 2;
+}

@@ -1,0 +1,592 @@
+/* core/accel_kernels.inc: the ray-query kernels, compiled once per instruction
+ * set. Included by accel_sse2.c (baseline x86-64) and accel_avx2.c (built with
+ * -mavx2 -mfma), each of which defines ACCEL_KERNELS_NAME and the exported
+ * table name before including this file.
+ *
+ * Node test: the slab test on 8 boxes at once, near/far planes picked per ray
+ * by direction sign (Williams et al., "An efficient and robust ray-box
+ * intersection algorithm", JGT 2005), with t = box * (1/d) - o * (1/d) as one
+ * fused multiply-subtract. Children are visited nearest first (ordered
+ * traversal); entries farther than the closest hit so far are skipped on pop.
+ *
+ * Triangle test: Moeller-Trumbore ("Fast, minimum storage ray/triangle
+ * intersection", JGT 1997) in the division-free form with the geometric
+ * normal Ng = e1 x e2: with C = v0 - o, R = d x C and den = Ng . d,
+ *   u = -(e2 . R) / den,  v = (e1 . R) / den,  t = (C . Ng) / den,
+ * compared in the scaled space of |den| so only a hit pays for a division.
+ * Edges are inclusive (u >= 0, v >= 0, u + v <= 1), so a ray through a shared
+ * edge finds at least one of its triangles. */
+
+#include <immintrin.h>
+#include <math.h>
+#include <string.h>
+
+#include "core/accel_impl.h"
+
+/* ---- 8-wide floats: one AVX register, or two SSE registers ------------- */
+#if defined(__AVX2__)
+typedef __m256 s_v8;
+static inline s_v8 s_v8_load(const float *p) { return _mm256_load_ps(p); }
+static inline s_v8 s_v8_set1(float x) { return _mm256_set1_ps(x); }
+static inline s_v8 s_v8_min(s_v8 a, s_v8 b) { return _mm256_min_ps(a, b); }
+static inline s_v8 s_v8_max(s_v8 a, s_v8 b) { return _mm256_max_ps(a, b); }
+static inline s_v8 s_v8_msub(s_v8 a, s_v8 b, s_v8 c) { return _mm256_fmsub_ps(a, b, c); }
+static inline unsigned s_v8_le(s_v8 a, s_v8 b)
+{
+    return (unsigned)_mm256_movemask_ps(_mm256_cmp_ps(a, b, _CMP_LE_OQ));
+}
+static inline void s_v8_store(float *p, s_v8 a) { _mm256_store_ps(p, a); }
+#else
+typedef struct {
+    __m128 a, b;
+} s_v8;
+static inline s_v8 s_v8_load(const float *p)
+{
+    s_v8 r = {_mm_load_ps(p), _mm_load_ps(p + 4)};
+    return r;
+}
+static inline s_v8 s_v8_set1(float x)
+{
+    s_v8 r = {_mm_set1_ps(x), _mm_set1_ps(x)};
+    return r;
+}
+static inline s_v8 s_v8_min(s_v8 x, s_v8 y)
+{
+    s_v8 r = {_mm_min_ps(x.a, y.a), _mm_min_ps(x.b, y.b)};
+    return r;
+}
+static inline s_v8 s_v8_max(s_v8 x, s_v8 y)
+{
+    s_v8 r = {_mm_max_ps(x.a, y.a), _mm_max_ps(x.b, y.b)};
+    return r;
+}
+static inline s_v8 s_v8_msub(s_v8 x, s_v8 y, s_v8 z)
+{
+    s_v8 r = {_mm_sub_ps(_mm_mul_ps(x.a, y.a), z.a), _mm_sub_ps(_mm_mul_ps(x.b, y.b), z.b)};
+    return r;
+}
+static inline unsigned s_v8_le(s_v8 x, s_v8 y)
+{
+    return (unsigned)_mm_movemask_ps(_mm_cmple_ps(x.a, y.a)) |
+           ((unsigned)_mm_movemask_ps(_mm_cmple_ps(x.b, y.b)) << 4);
+}
+static inline void s_v8_store(float *p, s_v8 x)
+{
+    _mm_store_ps(p, x.a);
+    _mm_store_ps(p + 4, x.b);
+}
+#endif
+
+/* ---- 4-wide helpers ---------------------------------------------------- */
+static inline __m128 s_mul_sub(__m128 a, __m128 b, __m128 c) /* a*b - c */
+{
+#if defined(__FMA__)
+    return _mm_fmsub_ps(a, b, c);
+#else
+    return _mm_sub_ps(_mm_mul_ps(a, b), c);
+#endif
+}
+static inline __m128 s_mul_add(__m128 a, __m128 b, __m128 c) /* a*b + c */
+{
+#if defined(__FMA__)
+    return _mm_fmadd_ps(a, b, c);
+#else
+    return _mm_add_ps(_mm_mul_ps(a, b), c);
+#endif
+}
+static inline __m128 s_dot4(__m128 ax, __m128 ay, __m128 az, __m128 bx, __m128 by, __m128 bz)
+{
+    return s_mul_add(ax, bx, s_mul_add(ay, by, _mm_mul_ps(az, bz)));
+}
+
+static inline unsigned s_ctz(unsigned m) { return (unsigned)__builtin_ctz(m); }
+
+/* ---- per-ray precomputation --------------------------------------------- */
+struct s_pre {
+    s_v8 rdx, rdy, rdz, ordx, ordy, ordz, tmin8;
+    __m128 ox, oy, oz, dx, dy, dz;
+    int nx, ny, nz, fx, fy, fz; /* box rows of the near and far slab per axis */
+    float tmin;
+};
+
+static inline float s_rcp_safe(float d)
+{
+    /* 1/d, with zero components replaced by a huge finite value of the same
+     * sign: keeps 0 * inf (a NaN) out of the slab test */
+    return fabsf(d) > 1e-30f ? 1.0f / d : copysignf(1e30f, d);
+}
+
+static inline void s_pre_init(struct s_pre *p, vec3 o, vec3 d, float tmin)
+{
+    float rx = s_rcp_safe(d.x), ry = s_rcp_safe(d.y), rz = s_rcp_safe(d.z);
+    p->rdx = s_v8_set1(rx);
+    p->rdy = s_v8_set1(ry);
+    p->rdz = s_v8_set1(rz);
+    p->ordx = s_v8_set1(o.x * rx);
+    p->ordy = s_v8_set1(o.y * ry);
+    p->ordz = s_v8_set1(o.z * rz);
+    p->tmin8 = s_v8_set1(tmin);
+    p->ox = _mm_set1_ps(o.x);
+    p->oy = _mm_set1_ps(o.y);
+    p->oz = _mm_set1_ps(o.z);
+    p->dx = _mm_set1_ps(d.x);
+    p->dy = _mm_set1_ps(d.y);
+    p->dz = _mm_set1_ps(d.z);
+    p->nx = rx >= 0.0f ? 0 : 3;
+    p->ny = ry >= 0.0f ? 1 : 4;
+    p->nz = rz >= 0.0f ? 2 : 5;
+    p->fx = 3 - p->nx;
+    p->fy = 5 - p->ny;
+    p->fz = 7 - p->nz;
+    p->tmin = tmin;
+}
+
+/* Slab test of the 8 children of n; returns the hit mask, near distances in dist. */
+static inline unsigned s_node_test(const struct bvh_node *n, const struct s_pre *p, float tmax,
+                                   float *dist)
+{
+    s_v8 tnx = s_v8_msub(s_v8_load(n->box[p->nx]), p->rdx, p->ordx);
+    s_v8 tny = s_v8_msub(s_v8_load(n->box[p->ny]), p->rdy, p->ordy);
+    s_v8 tnz = s_v8_msub(s_v8_load(n->box[p->nz]), p->rdz, p->ordz);
+    s_v8 tfx = s_v8_msub(s_v8_load(n->box[p->fx]), p->rdx, p->ordx);
+    s_v8 tfy = s_v8_msub(s_v8_load(n->box[p->fy]), p->rdy, p->ordy);
+    s_v8 tfz = s_v8_msub(s_v8_load(n->box[p->fz]), p->rdz, p->ordz);
+    s_v8 tn = s_v8_max(s_v8_max(tnx, tny), s_v8_max(tnz, p->tmin8));
+    s_v8 tf = s_v8_min(s_v8_min(tfx, tfy), s_v8_min(tfz, s_v8_set1(tmax)));
+    s_v8_store(dist, tn);
+    return s_v8_le(tn, tf);
+}
+
+/* 4-wide triangle test. Returns the lane mask of hits in (tmin, tmax); the
+ * scaled T, U, V and |den| for each lane go to the out arrays. */
+static inline unsigned s_tri4_test(const struct bvh_tri4 *t, const struct s_pre *p, float tmax,
+                                   __m128 *T, __m128 *U, __m128 *V, __m128 *A)
+{
+    const __m128 sign = _mm_set1_ps(-0.0f);
+    __m128 cx = _mm_sub_ps(_mm_load_ps(t->v0[0]), p->ox);
+    __m128 cy = _mm_sub_ps(_mm_load_ps(t->v0[1]), p->oy);
+    __m128 cz = _mm_sub_ps(_mm_load_ps(t->v0[2]), p->oz);
+    __m128 e1x = _mm_load_ps(t->e1[0]), e1y = _mm_load_ps(t->e1[1]), e1z = _mm_load_ps(t->e1[2]);
+    __m128 e2x = _mm_load_ps(t->e2[0]), e2y = _mm_load_ps(t->e2[1]), e2z = _mm_load_ps(t->e2[2]);
+    /* R = d x C */
+    __m128 rx = s_mul_sub(p->dy, cz, _mm_mul_ps(p->dz, cy));
+    __m128 ry = s_mul_sub(p->dz, cx, _mm_mul_ps(p->dx, cz));
+    __m128 rz = s_mul_sub(p->dx, cy, _mm_mul_ps(p->dy, cx));
+    /* Ng = e1 x e2 */
+    __m128 nx = s_mul_sub(e1y, e2z, _mm_mul_ps(e1z, e2y));
+    __m128 ny = s_mul_sub(e1z, e2x, _mm_mul_ps(e1x, e2z));
+    __m128 nz = s_mul_sub(e1x, e2y, _mm_mul_ps(e1y, e2x));
+    __m128 den = s_dot4(nx, ny, nz, p->dx, p->dy, p->dz);
+    __m128 sgn = _mm_and_ps(den, sign);
+    __m128 absden = _mm_xor_ps(den, sgn);
+    __m128 u = _mm_xor_ps(s_dot4(e2x, e2y, e2z, rx, ry, rz), _mm_xor_ps(sgn, sign));
+    __m128 v = _mm_xor_ps(s_dot4(e1x, e1y, e1z, rx, ry, rz), sgn);
+    __m128 tt = _mm_xor_ps(s_dot4(cx, cy, cz, nx, ny, nz), sgn);
+    __m128 zero = _mm_setzero_ps();
+    __m128 ok = _mm_and_ps(_mm_cmpge_ps(u, zero), _mm_cmpge_ps(v, zero));
+    ok = _mm_and_ps(ok, _mm_cmple_ps(_mm_add_ps(u, v), absden));
+    ok = _mm_and_ps(ok, _mm_cmpgt_ps(tt, _mm_mul_ps(absden, _mm_set1_ps(p->tmin))));
+    ok = _mm_and_ps(ok, _mm_cmplt_ps(tt, _mm_mul_ps(absden, _mm_set1_ps(tmax))));
+    ok = _mm_and_ps(ok, _mm_cmpneq_ps(den, zero));
+    *T = tt;
+    *U = u;
+    *V = v;
+    *A = absden;
+    return (unsigned)_mm_movemask_ps(ok);
+}
+
+struct s_tri_hit {
+    float t, u, v;
+    uint32_t prim;
+};
+
+/* Closest of the hits in a pack; returns 1 and shrinks *tmax if one is closer. */
+static inline int s_tri4_closest(const struct bvh_tri4 *t, const struct s_pre *p, float *tmax,
+                                 struct s_tri_hit *h)
+{
+    __m128 T, U, V, A;
+    unsigned m = s_tri4_test(t, p, *tmax, &T, &U, &V, &A);
+    if (!m)
+        return 0;
+    __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), A);
+    __m128 tv = _mm_mul_ps(T, inv);
+    float ts[4] __attribute__((aligned(16)));
+    _mm_store_ps(ts, tv);
+    int best = -1;
+    float bt = *tmax;
+    while (m) {
+        unsigned lane = s_ctz(m);
+        m &= m - 1;
+        if (ts[lane] < bt) {
+            bt = ts[lane];
+            best = (int)lane;
+        }
+    }
+    if (best < 0)
+        return 0;
+    float us[4] __attribute__((aligned(16))), vs[4] __attribute__((aligned(16)));
+    _mm_store_ps(us, _mm_mul_ps(U, inv));
+    _mm_store_ps(vs, _mm_mul_ps(V, inv));
+    *tmax = bt;
+    h->t = bt;
+    h->u = us[best];
+    h->v = vs[best];
+    h->prim = t->prim[best];
+    return 1;
+}
+
+struct s_entry {
+    uint32_t ref;
+    float dist;
+};
+
+/* Sorts the top k stack entries so the nearest is on top (k is 3..8). */
+static inline void s_sort_top(struct s_entry *top, int k)
+{
+    for (int i = 1; i < k; i++) {
+        struct s_entry e = top[i];
+        int j = i - 1;
+        while (j >= 0 && top[j].dist < e.dist) {
+            top[j + 1] = top[j];
+            j--;
+        }
+        top[j + 1] = e;
+    }
+}
+
+/* Closest hit in a bottom-level BVH. */
+static int s_blas_closest(const struct bvh *b, const struct s_pre *p, float *tmax,
+                          struct s_tri_hit *h)
+{
+    if (!b->nnodes)
+        return 0;
+    struct s_entry stack[BVH_STACK_SIZE];
+    float dist[BVH_WIDTH] __attribute__((aligned(32)));
+    int sp = 0, found = 0;
+    uint32_t ref = 0;
+    for (;;) {
+        while (!(ref & BVH_LEAF)) {
+            const struct bvh_node *n = &b->nodes[ref];
+            unsigned m = s_node_test(n, p, *tmax, dist);
+            if (!m)
+                goto pop;
+            unsigned c0 = s_ctz(m);
+            m &= m - 1;
+            if (!m) {
+                ref = n->child[c0];
+                continue;
+            }
+            unsigned c1 = s_ctz(m);
+            m &= m - 1;
+            if (!m) {
+                if (dist[c0] <= dist[c1]) {
+                    stack[sp].ref = n->child[c1], stack[sp].dist = dist[c1], sp++;
+                    ref = n->child[c0];
+                } else {
+                    stack[sp].ref = n->child[c0], stack[sp].dist = dist[c0], sp++;
+                    ref = n->child[c1];
+                }
+                continue;
+            }
+            struct s_entry *top = &stack[sp];
+            int k = 0;
+            top[k].ref = n->child[c0], top[k].dist = dist[c0], k++;
+            top[k].ref = n->child[c1], top[k].dist = dist[c1], k++;
+            while (m) {
+                unsigned c = s_ctz(m);
+                m &= m - 1;
+                top[k].ref = n->child[c], top[k].dist = dist[c], k++;
+            }
+            s_sort_top(top, k);
+            sp += k - 1;
+            ref = top[k - 1].ref;
+        }
+        {
+            const struct bvh_tri4 *t = &b->tris[bvh_leaf_first(ref)];
+            uint32_t cnt = bvh_leaf_count(ref);
+            for (uint32_t i = 0; i < cnt; i++)
+                found |= s_tri4_closest(&t[i], p, tmax, h);
+        }
+    pop:
+        for (;;) {
+            if (sp == 0)
+                return found;
+            sp--;
+            if (stack[sp].dist <= *tmax)
+                break;
+        }
+        ref = stack[sp].ref;
+    }
+}
+
+/* Any hit in a bottom-level BVH (shadow rays): first hit wins. */
+static int s_blas_any(const struct bvh *b, const struct s_pre *p, float tmax)
+{
+    if (!b->nnodes)
+        return 0;
+    uint32_t stack[BVH_STACK_SIZE];
+    float dist[BVH_WIDTH] __attribute__((aligned(32)));
+    int sp = 0;
+    uint32_t ref = 0;
+    for (;;) {
+        while (!(ref & BVH_LEAF)) {
+            const struct bvh_node *n = &b->nodes[ref];
+            unsigned m = s_node_test(n, p, tmax, dist);
+            if (!m)
+                goto pop;
+            unsigned c0 = s_ctz(m);
+            m &= m - 1;
+            ref = n->child[c0];
+            while (m) {
+                unsigned c = s_ctz(m);
+                m &= m - 1;
+                stack[sp++] = n->child[c];
+            }
+        }
+        {
+            const struct bvh_tri4 *t = &b->tris[bvh_leaf_first(ref)];
+            uint32_t cnt = bvh_leaf_count(ref);
+            for (uint32_t i = 0; i < cnt; i++) {
+                __m128 T, U, V, A;
+                if (s_tri4_test(&t[i], p, tmax, &T, &U, &V, &A))
+                    return 1;
+            }
+        }
+    pop:
+        if (sp == 0)
+            return 0;
+        ref = stack[--sp];
+    }
+}
+
+/* ---- instances ------------------------------------------------------------ */
+
+static inline void s_to_object(const struct accel_inst *in, vec3 o, vec3 d, vec3 *oo, vec3 *od)
+{
+    const float(*m)[4] = in->object_from_world;
+    *oo = vec3_make(m[0][0] * o.x + m[0][1] * o.y + m[0][2] * o.z + m[0][3],
+                    m[1][0] * o.x + m[1][1] * o.y + m[1][2] * o.z + m[1][3],
+                    m[2][0] * o.x + m[2][1] * o.y + m[2][2] * o.z + m[2][3]);
+    *od = vec3_make(m[0][0] * d.x + m[0][1] * d.y + m[0][2] * d.z,
+                    m[1][0] * d.x + m[1][1] * d.y + m[1][2] * d.z,
+                    m[2][0] * d.x + m[2][1] * d.y + m[2][2] * d.z);
+}
+
+/* Unit sphere at the origin, in double (a few spheres per scene; the
+ * quadratic loses too much in float for distant grazing rays). Writes the
+ * nearest root in (tmin, tmax) to *t. */
+static int s_sphere(vec3 o, vec3 d, float tmin, float tmax, float *t)
+{
+    double ox = o.x, oy = o.y, oz = o.z, dx = d.x, dy = d.y, dz = d.z;
+    double a = dx * dx + dy * dy + dz * dz;
+    if (!(a > 0.0))
+        return 0;
+    double b = ox * dx + oy * dy + oz * dz;
+    /* disc/a = 1 - |o - (b/a) d|^2, computed from the closest-approach point */
+    double s = b / a;
+    double lx = ox - s * dx, ly = oy - s * dy, lz = oz - s * dz;
+    double disc = a * (1.0 - (lx * lx + ly * ly + lz * lz));
+    if (disc < 0.0)
+        return 0;
+    double q = -(b + copysign(sqrt(a * disc), b));
+    double r0, r1;
+    if (q == 0.0) {
+        r0 = r1 = -s;
+    } else {
+        r0 = q / a;
+        r1 = (ox * ox + oy * oy + oz * oz - 1.0) / q;
+    }
+    if (r0 > r1) {
+        double tmp = r0;
+        r0 = r1;
+        r1 = tmp;
+    }
+    if (r0 > tmin && r0 < tmax) {
+        *t = (float)r0;
+        return 1;
+    }
+    if (r1 > tmin && r1 < tmax) {
+        *t = (float)r1;
+        return 1;
+    }
+    return 0;
+}
+
+static inline int s_inst_closest(const struct accel *a, uint32_t idx, const ray *r,
+                                 const struct s_pre *wp, float *tmax, struct hit *h)
+{
+    const struct accel_inst *in = &a->insts[idx];
+    if (in->kind == ACCEL_MESH) {
+        struct s_tri_hit th;
+        int got;
+        if (in->identity) {
+            got = s_blas_closest(in->mesh->bvh, wp, tmax, &th);
+        } else {
+            vec3 oo, od;
+            struct s_pre op;
+            s_to_object(in, r->o, r->d, &oo, &od);
+            s_pre_init(&op, oo, od, r->tmin);
+            got = s_blas_closest(in->mesh->bvh, &op, tmax, &th);
+        }
+        if (got) {
+            h->t = th.t;
+            h->u = th.u;
+            h->v = th.v;
+            h->prim = th.prim;
+            h->inst = idx;
+        }
+        return got;
+    }
+    vec3 oo, od;
+    float t;
+    s_to_object(in, r->o, r->d, &oo, &od);
+    if (s_sphere(oo, od, r->tmin, *tmax, &t)) {
+        *tmax = t;
+        h->t = t;
+        h->u = h->v = 0.0f;
+        h->prim = 0;
+        h->inst = idx;
+        return 1;
+    }
+    return 0;
+}
+
+static inline int s_inst_any(const struct accel *a, uint32_t idx, const ray *r,
+                             const struct s_pre *wp, float tmax)
+{
+    const struct accel_inst *in = &a->insts[idx];
+    vec3 oo, od;
+    if (in->kind == ACCEL_MESH) {
+        if (in->identity)
+            return s_blas_any(in->mesh->bvh, wp, tmax);
+        struct s_pre op;
+        s_to_object(in, r->o, r->d, &oo, &od);
+        s_pre_init(&op, oo, od, r->tmin);
+        return s_blas_any(in->mesh->bvh, &op, tmax);
+    }
+    float t;
+    s_to_object(in, r->o, r->d, &oo, &od);
+    return s_sphere(oo, od, r->tmin, tmax, &t);
+}
+
+static inline int s_plane(const struct accel_plane *pl, const ray *r, float tmax, float *t)
+{
+    float den = vec3_dot(r->d, pl->normal);
+    if (den == 0.0f)
+        return 0;
+    float tt = vec3_dot(vec3_sub(pl->point, r->o), pl->normal) / den;
+    if (tt > r->tmin && tt < tmax) {
+        *t = tt;
+        return 1;
+    }
+    return 0;
+}
+
+static int s_intersect(const struct accel *a, const ray *r, struct hit *h)
+{
+    float tmax = r->tmax;
+    int found = 0;
+    for (uint32_t i = 0; i < a->nplanes; i++) {
+        float t;
+        if (s_plane(&a->planes[i], r, tmax, &t)) {
+            tmax = t;
+            h->t = t;
+            h->u = h->v = 0.0f;
+            h->prim = 0;
+            h->inst = ACCEL_PLANE_BIT | i;
+            found = 1;
+        }
+    }
+    struct s_pre wp;
+    s_pre_init(&wp, r->o, r->d, r->tmin);
+    if (a->direct)
+        return s_inst_closest(a, 0, r, &wp, &tmax, h) | found;
+    const struct bvh *b = a->tlas;
+    if (!b || !b->nnodes)
+        return found;
+    struct s_entry stack[BVH_STACK_SIZE];
+    float dist[BVH_WIDTH] __attribute__((aligned(32)));
+    int sp = 0;
+    uint32_t ref = 0;
+    for (;;) {
+        while (!(ref & BVH_LEAF)) {
+            const struct bvh_node *n = &b->nodes[ref];
+            unsigned m = s_node_test(n, &wp, tmax, dist);
+            if (!m)
+                goto pop;
+            int k = 0;
+            struct s_entry *top = &stack[sp];
+            while (m) {
+                unsigned c = s_ctz(m);
+                m &= m - 1;
+                top[k].ref = n->child[c], top[k].dist = dist[c], k++;
+            }
+            if (k > 1)
+                s_sort_top(top, k);
+            sp += k - 1;
+            ref = top[k - 1].ref;
+        }
+        {
+            uint32_t first = bvh_leaf_first(ref), cnt = bvh_leaf_count(ref);
+            for (uint32_t i = 0; i < cnt; i++)
+                found |= s_inst_closest(a, b->items[first + i], r, &wp, &tmax, h);
+        }
+    pop:
+        for (;;) {
+            if (sp == 0)
+                return found;
+            sp--;
+            if (stack[sp].dist <= tmax)
+                break;
+        }
+        ref = stack[sp].ref;
+    }
+}
+
+static int s_occluded(const struct accel *a, const ray *r)
+{
+    for (uint32_t i = 0; i < a->nplanes; i++) {
+        float t;
+        if (s_plane(&a->planes[i], r, r->tmax, &t))
+            return 1;
+    }
+    struct s_pre wp;
+    s_pre_init(&wp, r->o, r->d, r->tmin);
+    if (a->direct)
+        return s_inst_any(a, 0, r, &wp, r->tmax);
+    const struct bvh *b = a->tlas;
+    if (!b || !b->nnodes)
+        return 0;
+    uint32_t stack[BVH_STACK_SIZE];
+    float dist[BVH_WIDTH] __attribute__((aligned(32)));
+    int sp = 0;
+    uint32_t ref = 0;
+    for (;;) {
+        while (!(ref & BVH_LEAF)) {
+            const struct bvh_node *n = &b->nodes[ref];
+            unsigned m = s_node_test(n, &wp, r->tmax, dist);
+            if (!m)
+                goto pop;
+            unsigned c0 = s_ctz(m);
+            m &= m - 1;
+            ref = n->child[c0];
+            while (m) {
+                unsigned c = s_ctz(m);
+                m &= m - 1;
+                stack[sp++] = n->child[c];
+            }
+        }
+        {
+            uint32_t first = bvh_leaf_first(ref), cnt = bvh_leaf_count(ref);
+            for (uint32_t i = 0; i < cnt; i++)
+                if (s_inst_any(a, b->items[first + i], r, &wp, r->tmax))
+                    return 1;
+        }
+    pop:
+        if (sp == 0)
+            return 0;
+        ref = stack[--sp];
+    }
+}
+
+const struct accel_kernels ACCEL_KERNELS_TABLE = {ACCEL_KERNELS_NAME, s_intersect, s_occluded};

@@ -1,0 +1,68 @@
+/* core/diag.c: see diag.h. */
+#include "core/diag.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+void diag_clear(struct diag *d)
+{
+    d->code = DIAG_OK;
+    d->line = 0;
+    d->file[0] = '\0';
+    d->msg[0] = '\0';
+}
+
+int diag_set(struct diag *d, int code, const char *file, int line, const char *fmt, ...)
+{
+    if (!d || d->code != DIAG_OK)
+        return code;
+    d->code = code;
+    d->line = line;
+    snprintf(d->file, sizeof d->file, "%s", file ? file : "");
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(d->msg, sizeof d->msg, fmt, ap);
+    va_end(ap);
+    /* one line, always: a message built from input text must not break it */
+    for (char *p = d->msg; *p; p++)
+        if (*p == '\n' || *p == '\r' || *p == '\t')
+            *p = ' ';
+    return code;
+}
+
+void diag_format(const struct diag *d, char *buf, size_t n)
+{
+    if (n == 0)
+        return;
+    if (d->file[0] && d->line > 0)
+        snprintf(buf, n, "%s:%d: %s", d->file, d->line, d->msg);
+    else if (d->file[0])
+        snprintf(buf, n, "%s: %s", d->file, d->msg);
+    else
+        snprintf(buf, n, "%s", d->msg);
+}
+
+const char *diag_strerror(int code)
+{
+    switch (code) {
+#define DIAG_X_TEXT(name, value, text, status) \
+    case value:                                \
+        return text;
+        DIAG_CODES(DIAG_X_TEXT)
+#undef DIAG_X_TEXT
+    }
+    return "unknown error";
+}
+
+int diag_exit_status(int code)
+{
+    switch (code) {
+#define DIAG_X_STATUS(name, value, text, status) \
+    case value:                                  \
+        return status;
+        DIAG_CODES(DIAG_X_STATUS)
+#undef DIAG_X_STATUS
+    }
+    return 1;
+}

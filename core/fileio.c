@@ -1,0 +1,175 @@
+/* core/fileio.c: see fileio.h. */
+#include "core/fileio.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "core/xmalloc.h"
+
+int fileio_read_all(const char *path, size_t max_bytes, char **buf, size_t *len, struct diag *d)
+{
+    *buf = NULL;
+    *len = 0;
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0) {
+        int e = errno;
+        return diag_set(d, e == ENOENT || e == ENOTDIR ? DIAG_ENOENT : DIAG_EIO, NULL, 0,
+                        "cannot open %s: %s", path, strerror(e));
+    }
+    struct stat st;
+    if (fstat(fd, &st) != 0) {
+        int e = errno;
+        close(fd);
+        return diag_set(d, DIAG_EIO, NULL, 0, "cannot stat %s: %s", path, strerror(e));
+    }
+    if (S_ISDIR(st.st_mode)) {
+        close(fd);
+        return diag_set(d, DIAG_EINPUT, NULL, 0, "%s is a directory, not a file", path);
+    }
+    /* Regular files: read exactly st_size. Others (pipes, /dev/...) grow up to max. */
+    size_t cap = S_ISREG(st.st_mode) ? (size_t)st.st_size : 65536;
+    if (S_ISREG(st.st_mode) && (size_t)st.st_size > max_bytes) {
+        close(fd);
+        return diag_set(d, DIAG_ELIMIT, NULL, 0, "%s is %lld bytes, more than the limit of %zu",
+                        path, (long long)st.st_size, max_bytes);
+    }
+    char *p = xmalloc(cap + 1);
+    size_t n = 0;
+    for (;;) {
+        if (n == cap) {
+            if (S_ISREG(st.st_mode) && n == (size_t)st.st_size) {
+                /* file may have grown; stop at the size we were promised */
+                break;
+            }
+            if (cap >= max_bytes) {
+                free(p);
+                close(fd);
+                return diag_set(d, DIAG_ELIMIT, NULL, 0, "%s is larger than the limit of %zu bytes",
+                                path, max_bytes);
+            }
+            cap = cap * 2 > max_bytes ? max_bytes : cap * 2;
+            p = xreallocarray(p, cap + 1, 1);
+        }
+        ssize_t r = read(fd, p + n, cap - n);
+        if (r < 0) {
+            if (errno == EINTR)
+                continue;
+            int e = errno;
+            free(p);
+            close(fd);
+            return diag_set(d, DIAG_EIO, NULL, 0, "cannot read %s: %s", path, strerror(e));
+        }
+        if (r == 0)
+            break;
+        n += (size_t)r;
+    }
+    close(fd);
+    p[n] = '\0';
+    *buf = p;
+    *len = n;
+    return 0;
+}
+
+void fileio_dirname(const char *path, char *out, size_t n)
+{
+    const char *slash = strrchr(path, '/');
+    if (!slash) {
+        snprintf(out, n, ".");
+    } else if (slash == path) {
+        snprintf(out, n, "/");
+    } else {
+        snprintf(out, n, "%.*s", (int)(slash - path), path);
+    }
+}
+
+int fileio_mkdirs(const char *dir, struct diag *d)
+{
+    char tmp[4096];
+    if (snprintf(tmp, sizeof tmp, "%s", dir) >= (int)sizeof tmp)
+        return diag_set(d, DIAG_EUSAGE, NULL, 0, "directory name too long: %s", dir);
+    size_t len = strlen(tmp);
+    for (size_t i = 1; i <= len; i++) {
+        if (tmp[i] == '/' || tmp[i] == '\0') {
+            char c = tmp[i];
+            tmp[i] = '\0';
+            if (mkdir(tmp, 0777) != 0 && errno != EEXIST) {
+                int e = errno;
+                return diag_set(d, DIAG_EIO, NULL, 0, "cannot create directory %s: %s", tmp,
+                                strerror(e));
+            }
+            tmp[i] = c;
+        }
+    }
+    struct stat st;
+    if (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode))
+        return diag_set(d, DIAG_EIO, NULL, 0, "%s is not a directory", dir);
+    return 0;
+}
+
+static atomic_uint s_tmp_counter;
+
+int fileio_tmp_open(struct fileio_tmp *t, const char *final_path, struct diag *d)
+{
+    memset(t, 0, sizeof *t);
+    if (snprintf(t->final_path, sizeof t->final_path, "%s", final_path) >=
+        (int)sizeof t->final_path)
+        return diag_set(d, DIAG_EUSAGE, NULL, 0, "output path too long: %s", final_path);
+    char dir[4096];
+    fileio_dirname(final_path, dir, sizeof dir);
+    const char *slash = strrchr(final_path, '/');
+    const char *base = slash ? slash + 1 : final_path;
+    unsigned n = atomic_fetch_add(&s_tmp_counter, 1);
+    if (snprintf(t->tmp_path, sizeof t->tmp_path, "%s/.%s.tmp.%ld.%u", dir, base, (long)getpid(),
+                 n) >= (int)sizeof t->tmp_path)
+        return diag_set(d, DIAG_EUSAGE, NULL, 0, "output path too long: %s", final_path);
+    int fd = open(t->tmp_path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0) {
+        int e = errno;
+        return diag_set(d, DIAG_EIO, NULL, 0, "cannot write %s: %s", final_path, strerror(e));
+    }
+    t->f = fdopen(fd, "wb");
+    if (!t->f) {
+        close(fd);
+        unlink(t->tmp_path);
+        return diag_set(d, DIAG_EIO, NULL, 0, "cannot write %s", final_path);
+    }
+    return 0;
+}
+
+int fileio_tmp_commit(struct fileio_tmp *t, struct diag *d)
+{
+    int bad = fflush(t->f) != 0 || ferror(t->f);
+    if (!bad && fsync(fileno(t->f)) != 0)
+        bad = 1;
+    int e = errno;
+    if (fclose(t->f) != 0)
+        bad = 1;
+    t->f = NULL;
+    if (bad) {
+        unlink(t->tmp_path);
+        return diag_set(d, DIAG_EIO, NULL, 0, "cannot write %s: %s", t->final_path,
+                        strerror(e ? e : EIO));
+    }
+    if (rename(t->tmp_path, t->final_path) != 0) {
+        e = errno;
+        unlink(t->tmp_path);
+        return diag_set(d, DIAG_EIO, NULL, 0, "cannot rename onto %s: %s", t->final_path,
+                        strerror(e));
+    }
+    return 0;
+}
+
+void fileio_tmp_abort(struct fileio_tmp *t)
+{
+    if (t->f) {
+        fclose(t->f);
+        t->f = NULL;
+    }
+    if (t->tmp_path[0])
+        unlink(t->tmp_path);
+}

@@ -1,0 +1,47 @@
+/* core/fileio.h: whole-file reads and crash-safe writes.
+ *
+ * Owns: reading a file into one heap buffer (with a size cap, so a hostile path
+ * like /dev/zero cannot exhaust memory), and the temporary-name-then-rename
+ * protocol by which every output file appears: a reader never sees a
+ * half-written file under its final name.
+ *
+ * Not here: file formats (ply.c, image_png.c), path policy (scene_xml.c). */
+#ifndef TESSERA_CORE_FILEIO_H
+#define TESSERA_CORE_FILEIO_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include "core/diag.h"
+
+/* Largest file fileio_read_all accepts by default (4 GiB). */
+#define FILEIO_MAX_READ ((size_t)4 << 30)
+
+/* Reads all of `path` into a new buffer (NUL-terminated one past *len, so text
+ * parsers may rely on a terminator). Caller frees *buf. A missing file gives
+ * DIAG_ENOENT "cannot open PATH: No such file or directory"; a directory or a
+ * file larger than `max_bytes` gives DIAG_EINPUT / DIAG_ELIMIT. */
+int fileio_read_all(const char *path, size_t max_bytes, char **buf, size_t *len,
+                    struct diag *d);
+
+/* An output file being written under a temporary name beside its final one. */
+struct fileio_tmp {
+    FILE *f;
+    char tmp_path[4096];
+    char final_path[4096];
+};
+
+/* Opens "<dir of final>/.<base of final>.tmp.<pid>.<n>" for writing. */
+int fileio_tmp_open(struct fileio_tmp *t, const char *final_path, struct diag *d);
+/* Flushes, fsyncs and renames onto the final name. On any failure the temporary
+ * is removed and the final name is untouched. */
+int fileio_tmp_commit(struct fileio_tmp *t, struct diag *d);
+/* Closes and removes the temporary (after an error while writing). */
+void fileio_tmp_abort(struct fileio_tmp *t);
+
+/* Directory part of `path` ("." when it has none) into out. */
+void fileio_dirname(const char *path, char *out, size_t n);
+/* Creates `dir` and its parents if missing (mode 0777 & umask). */
+int fileio_mkdirs(const char *dir, struct diag *d);
+
+#endif

@@ -1,0 +1,49 @@
+/* core/film.c: see film.h. */
+#include "core/film.h"
+
+#include <assert.h>
+#include <stdlib.h>
+
+#include "core/image_png.h"
+#include "core/xmalloc.h"
+
+struct film *film_new(int width, int height)
+{
+    assert(width > 0 && height > 0);
+    struct film *f = xcalloc(1, sizeof *f);
+    f->width = width;
+    f->height = height;
+    f->rgb = xcalloc((size_t)width * (size_t)height, 3);
+    return f;
+}
+
+void film_destroy(struct film **f)
+{
+    if (!f || !*f)
+        return;
+    free((*f)->rgb);
+    free(*f);
+    *f = NULL;
+}
+
+void film_put_tile(struct film *f, int x, int y, int w, int h, const float *rgb)
+{
+    assert(x >= 0 && y >= 0 && w > 0 && h > 0 && x + w <= f->width && y + h <= f->height);
+    for (int j = 0; j < h; j++) {
+        uint8_t *dst = &f->rgb[3 * ((size_t)(y + j) * f->width + x)];
+        const float *src = &rgb[3 * (size_t)j * w];
+        for (int i = 0; i < 3 * w; i++)
+            dst[i] = film_quantize(src[i]);
+    }
+    f->pixels_done += (uint64_t)w * h;
+}
+
+int film_complete(const struct film *f)
+{
+    return f->pixels_done >= (uint64_t)f->width * f->height;
+}
+
+int film_write_png(const struct film *f, const char *path, struct diag *d)
+{
+    return image_png_write(path, f->rgb, f->width, f->height, d);
+}

@@ -1,0 +1,99 @@
+/* core/mesh.c: see mesh.h. */
+#include "core/mesh.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/xmalloc.h"
+
+struct mesh *mesh_new(uint32_t nverts, uint32_t ntris)
+{
+    struct mesh *m = xcalloc(1, sizeof *m);
+    m->refs = 1;
+    m->nverts = nverts;
+    m->ntris = ntris;
+    m->pos = xmallocarray(nverts ? nverts : 1, sizeof *m->pos);
+    m->tris = xmallocarray(ntris ? 3 * (size_t)ntris : 1, sizeof *m->tris);
+    return m;
+}
+
+struct mesh *mesh_from_ply(struct ply_mesh *pm)
+{
+    struct mesh *m = xcalloc(1, sizeof *m);
+    m->refs = 1;
+    m->nverts = pm->nverts;
+    m->ntris = pm->ntris;
+    /* float[3] triples and vec3 share one layout */
+    _Static_assert(sizeof(vec3) == 3 * sizeof(float), "vec3 must be three packed floats");
+    m->pos = (vec3 *)(void *)pm->pos;
+    m->tris = pm->tris;
+    if (!m->pos)
+        m->pos = xmalloc(sizeof *m->pos);
+    if (!m->tris)
+        m->tris = xmalloc(sizeof *m->tris);
+    pm->pos = NULL;
+    pm->tris = NULL;
+    pm->nverts = pm->ntris = 0;
+    return m;
+}
+
+struct mesh *mesh_retain(struct mesh *m)
+{
+    __atomic_add_fetch(&m->refs, 1, __ATOMIC_RELAXED);
+    return m;
+}
+
+void mesh_destroy(struct mesh **mp)
+{
+    if (!mp || !*mp)
+        return;
+    struct mesh *m = *mp;
+    *mp = NULL;
+    if (__atomic_sub_fetch(&m->refs, 1, __ATOMIC_ACQ_REL) > 0)
+        return;
+    free(m->pos);
+    free(m->tris);
+    free(m->normals);
+    free(m->tri_owner);
+    bvh_destroy(&m->bvh);
+    free(m);
+}
+
+void mesh_compute_normals(struct mesh *m)
+{
+    if (m->normals)
+        return;
+    vec3 *n = xcalloc(m->nverts ? m->nverts : 1, sizeof *n);
+    for (uint32_t i = 0; i < m->ntris; i++) {
+        const uint32_t *t = &m->tris[3 * (size_t)i];
+        vec3 v0 = m->pos[t[0]], v1 = m->pos[t[1]], v2 = m->pos[t[2]];
+        /* unnormalised cross product: weight by twice the face area */
+        vec3 fn = vec3_cross(vec3_sub(v1, v0), vec3_sub(v2, v0));
+        for (int k = 0; k < 3; k++)
+            n[t[k]] = vec3_add(n[t[k]], fn);
+    }
+    for (uint32_t i = 0; i < m->nverts; i++)
+        n[i] = vec3_normalize(n[i]);
+    m->normals = n;
+}
+
+void mesh_commit(struct mesh *m, int nthreads)
+{
+    if (!m->bvh)
+        m->bvh = bvh_build_triangles(m->pos, m->tris, m->ntris, nthreads);
+    m->view.pos = m->pos;
+    m->view.tris = m->tris;
+    m->view.normals = m->normals;
+    m->view.tri_owner = m->tri_owner;
+    m->view.bvh = m->bvh;
+}
+
+size_t mesh_bytes(const struct mesh *m)
+{
+    size_t b = (size_t)m->nverts * sizeof(vec3) + (size_t)m->ntris * 3 * sizeof(uint32_t);
+    if (m->normals)
+        b += (size_t)m->nverts * sizeof(vec3);
+    if (m->tri_owner)
+        b += (size_t)m->ntris * sizeof(uint32_t);
+    return b;
+}

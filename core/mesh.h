@@ -1,0 +1,53 @@
+/* core/mesh.h: triangle meshes in object space and their bottom-level BVHs.
+ *
+ * Owns: vertex positions, triangle indices, per-vertex normals for smooth
+ * shading (the normalised sum of the area-weighted normals of the faces around
+ * a vertex), and the mesh's BVH once built. A mesh is shared by every
+ * instance that places it, and by every scene that holds a reference to it
+ * (a worker keeps meshes across the frames of an animation); it is immutable
+ * after mesh_commit. References are counted: mesh_retain adds one,
+ * mesh_destroy drops one and frees the mesh with the last.
+ *
+ * Not here: transforms and materials (scene.h), PLY decoding (ply.c). */
+#ifndef TESSERA_CORE_MESH_H
+#define TESSERA_CORE_MESH_H
+
+#include <stdint.h>
+
+#include "core/accel.h"
+#include "core/bvh.h"
+#include "core/ply.h"
+#include "core/vec3.h"
+
+struct mesh {
+    int refs; /* atomic */
+    uint32_t nverts, ntris;
+    vec3 *pos;
+    uint32_t *tris;      /* 3 per triangle, each < nverts */
+    vec3 *normals;       /* per vertex; NULL until mesh_compute_normals */
+    uint32_t *tri_owner; /* optional per-triangle owner ids (merged meshes) */
+    struct bvh *bvh;     /* NULL until mesh_commit */
+    struct accel_mesh view; /* what accel reads; valid after mesh_commit */
+};
+
+/* A mesh with room for nverts vertices and ntris triangles (contents unset). */
+struct mesh *mesh_new(uint32_t nverts, uint32_t ntris);
+/* Takes the arrays of *pm (left empty). */
+struct mesh *mesh_from_ply(struct ply_mesh *pm);
+/* Adds a reference; returns m. */
+struct mesh *mesh_retain(struct mesh *m);
+/* Drops the caller's reference (freeing the mesh with the last) and NULLs *m. */
+void mesh_destroy(struct mesh **m);
+
+/* Fills m->normals (allocating them) from the face normals. Vertices that touch
+ * only degenerate faces get a zero normal; shading then uses the face normal. */
+void mesh_compute_normals(struct mesh *m);
+
+/* Builds the BVH (if not built yet) and fills m->view. Not thread-safe for
+ * one mesh: callers sharing a mesh commit it under their own lock. */
+void mesh_commit(struct mesh *m, int nthreads);
+
+/* Bytes of positions, indices, normals and owners (not the BVH). */
+size_t mesh_bytes(const struct mesh *m);
+
+#endif

@@ -1,0 +1,98 @@
+/* core/scene.h: a scene as plain data, then committed for tracing.
+ *
+ * Owns: the cameras, lights, materials, meshes and placed objects of one scene
+ * file, filled in through scene_add_* by a loader (scene_xml.c) or a test,
+ * and scene_commit, which turns them into ray-query structures:
+ *   - meshes placed exactly once, and loose triangles, are baked into one
+ *     world-space mesh with one BVH (the fastest layout for static geometry);
+ *   - meshes placed more than once (MeshInstance) keep one object-space BVH,
+ *     placed by each instance's transform;
+ *   - spheres become unit spheres under their full transform (ellipsoids);
+ *   - planes stay out of the BVH.
+ * After commit the scene is immutable and shared by all render threads.
+ *
+ * Not here: the XML format (scene_xml.c), shading (integrator.c). */
+#ifndef TESSERA_CORE_SCENE_H
+#define TESSERA_CORE_SCENE_H
+
+#include <stdint.h>
+
+#include "core/accel.h"
+#include "core/camera.h"
+#include "core/diag.h"
+#include "core/material.h"
+#include "core/mesh.h"
+#include "core/xform.h"
+
+enum scene_shape { SCENE_MESH, SCENE_TRIANGLE, SCENE_SPHERE, SCENE_PLANE };
+
+struct scene_light {
+    int id;
+    vec3 pos;       /* world space, transforms applied */
+    vec3 intensity; /* I; irradiance at distance d is I / d^2 */
+};
+
+struct scene_object {
+    int shape;    /* enum scene_shape */
+    int id;       /* id in the scene file, for messages */
+    int material; /* index into scene.materials */
+    int smooth;   /* SCENE_MESH: interpolate vertex normals */
+    int mesh;     /* SCENE_MESH: index into scene.meshes */
+    mat4 world_from_object;
+    vec3 p[3];    /* triangle corners / sphere centre / plane point (object space) */
+    vec3 normal;  /* plane normal (object space) */
+    float radius; /* sphere */
+};
+
+struct scene_stats {
+    uint64_t triangles;        /* placed, counting every instance */
+    uint64_t unique_triangles; /* stored */
+    uint32_t instances;        /* top-level entries */
+    uint64_t accel_bytes;      /* BVH nodes and triangle packs */
+    uint64_t mesh_bytes;       /* positions, indices, normals */
+};
+
+struct scene {
+    vec3 background;  /* primary rays that miss */
+    vec3 ambient;     /* AmbientLight */
+    float shadow_eps; /* ShadowRayEpsilon */
+    float isect_eps;  /* IntersectionTestEpsilon */
+    int max_depth;    /* MaxRecursionDepth */
+
+    struct camera *cameras;
+    int ncameras;
+    struct scene_light *lights;
+    int nlights;
+    struct material *materials;
+    int nmaterials;
+    struct mesh **meshes;
+    int nmeshes;
+    struct scene_object *objects;
+    int nobjects;
+
+    /* filled by scene_commit */
+    struct accel *accel;
+    struct mesh *baked;
+    struct scene_stats stats;
+    int committed;
+};
+
+/* An empty scene with the format's defaults (ShadowRayEpsilon 1e-3,
+ * IntersectionTestEpsilon 1e-6, MaxRecursionDepth 0, black background). */
+struct scene *scene_new(void);
+void scene_destroy(struct scene **s);
+
+/* Each returns the index of the new element. */
+int scene_add_camera(struct scene *s, const struct camera *c);
+int scene_add_light(struct scene *s, const struct scene_light *l);
+int scene_add_material(struct scene *s, const struct material *m);
+/* Takes the caller's reference to m. */
+int scene_add_mesh(struct scene *s, struct mesh *m);
+int scene_add_object(struct scene *s, const struct scene_object *o);
+
+/* Builds every BVH and the top level on `nthreads` threads. Returns 0, or a
+ * DIAG code with *d set (a singular transform is the only input that can fail
+ * here; loaders check it first with a file location). */
+int scene_commit(struct scene *s, int nthreads, struct diag *d);
+
+#endif

@@ -1,0 +1,54 @@
+/* core/scene_xml.h: the CENG795 XML scene format (the only file that includes
+ * libxml2).
+ *
+ * Owns: turning the text of a scene file into a struct scene, following
+ * ../shared/scenes/FORMAT.md rule by rule: elements in any order, values
+ * trimmed, duplicate <Transformations> blocks merged, 1-based vertex ids,
+ * 5-value NearPlane, missing PhongExponent, untyped materials whose
+ * MirrorReflectance is ignored, look-at cameras with FovY, several cameras,
+ * Plane, MeshInstance chains with resetTransform and inherited materials.
+ * Every error names the file and line: "x.xml:42: Material 7 referenced by
+ * Mesh 3 is not defined".
+ *
+ * The parser reads from a memory buffer. PLY files are obtained through a
+ * callback, so a local render reads them from disk beside the XML file while a
+ * worker gets them from its content-addressed cache (scene_xml_load_file is
+ * the thin adapter for the local case).
+ *
+ * Not here: committing (scene.c), rendering. */
+#ifndef TESSERA_CORE_SCENE_XML_H
+#define TESSERA_CORE_SCENE_XML_H
+
+#include <stddef.h>
+
+#include "core/diag.h"
+#include "core/mesh.h"
+#include "core/scene.h"
+
+/* Largest MaxRecursionDepth accepted (recursion is on the C stack). */
+#define SCENE_XML_MAX_DEPTH 64
+/* Largest vertex or face count in one element. */
+#define SCENE_XML_MAX_ITEMS (1u << 28)
+
+/* Returns a new reference to the mesh of the PLY file that the plyFile
+ * attribute `rel_path` names, or NULL with *d set. A missing file must give
+ * DIAG_ENOENT with a message naming the path tried. */
+typedef struct mesh *(*scene_xml_ply_fn)(void *ctx, const char *rel_path, struct diag *d);
+
+/* Parses `len` bytes of XML. `name` is the file name used in diagnostics. On
+ * failure returns NULL with *d set. */
+struct scene *scene_xml_parse(const char *xml, size_t len, const char *name,
+                              scene_xml_ply_fn ply, void *ply_ctx, struct diag *d);
+
+/* Reads `path` and parses it, resolving plyFile paths against the directory
+ * of `path`. */
+struct scene *scene_xml_load_file(const char *path, struct diag *d);
+
+/* Calls fn for every plyFile attribute in the XML (in document order), without
+ * building a scene: what a coordinator needs to ship a scene's files. Returns
+ * 0 or a DIAG code (malformed XML). */
+int scene_xml_list_plys(const char *xml, size_t len, const char *name,
+                        void (*fn)(void *ctx, const char *rel_path, int line), void *ctx,
+                        struct diag *d);
+
+#endif

@@ -1,0 +1,68 @@
+/* core/xmalloc.c: see xmalloc.h. */
+#include "core/xmalloc.h"
+
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static void s_die(size_t n)
+{
+    fprintf(stderr, "tessera: out of memory (allocating %zu bytes)\n", n);
+    abort();
+}
+
+static size_t s_mul(size_t a, size_t b)
+{
+    if (b && a > SIZE_MAX / b)
+        s_die(SIZE_MAX);
+    return a * b;
+}
+
+void *xmalloc(size_t n)
+{
+    void *p = malloc(n ? n : 1);
+    if (!p)
+        s_die(n);
+    return p;
+}
+
+void *xcalloc(size_t count, size_t size)
+{
+    void *p = calloc(count ? count : 1, size ? size : 1);
+    if (!p)
+        s_die(s_mul(count, size));
+    return p;
+}
+
+void *xmallocarray(size_t count, size_t size)
+{
+    return xmalloc(s_mul(count, size));
+}
+
+void *xreallocarray(void *p, size_t count, size_t size)
+{
+    size_t n = s_mul(count, size);
+    void *q = realloc(p, n ? n : 1);
+    if (!q)
+        s_die(n);
+    return q;
+}
+
+void *xaligned(size_t count, size_t size)
+{
+    size_t n = s_mul(count, size);
+    n = (n + 63) & ~(size_t)63;
+    void *p = aligned_alloc(64, n ? n : 64);
+    if (!p)
+        s_die(n);
+    return p;
+}
+
+char *xstrdup(const char *s)
+{
+    size_t n = strlen(s) + 1;
+    char *p = xmalloc(n);
+    memcpy(p, s, n);
+    return p;
+}

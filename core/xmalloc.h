@@ -1,0 +1,23 @@
+/* core/xmalloc.h: the allocation family that never returns NULL.
+ *
+ * Owns: the policy that running out of memory is not an error path callers handle
+ * one by one: it prints one line and aborts. Sizes are checked for overflow, so a
+ * count read from a file can never wrap into a small allocation (callers still
+ * bound counts against the bytes actually present before allocating).
+ *
+ * Not here: limits on input sizes (each parser enforces its own). */
+#ifndef TESSERA_CORE_XMALLOC_H
+#define TESSERA_CORE_XMALLOC_H
+
+#include <stddef.h>
+
+void *xmalloc(size_t n);
+void *xcalloc(size_t count, size_t size);
+/* n elements of `size` bytes: aborts on overflow of count * size. */
+void *xmallocarray(size_t count, size_t size);
+void *xreallocarray(void *p, size_t count, size_t size);
+/* 64-byte aligned (cache line), released with free(). */
+void *xaligned(size_t count, size_t size);
+char *xstrdup(const char *s);
+
+#endif

@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# tests/reference.sh BINDIR: renders every HW1/HW2 scene of ../shared and compares
+# each image with its official reference (HW1: the closer of outputs/ and
+# outputs_nobfc/). The bar per image: at least 99.5% of pixels within 2 levels
+# on every channel, and a mean absolute error of at most 0.5 levels.
+# Scenes whose PLY files are missing must fail with the clear missing-file
+# error; the test checks the message names the path and the path is absent.
+# Skips (exit 0, with a visible message) when ../shared is absent.
+set -u
+BIN=${1:-bin}
+SHARED=${TESSERA_SHARED:-../shared}
+MIN_WITHIN=99.5
+MAX_MAE=0.5
+if [ ! -d "$SHARED/scenes/hw1" ]; then
+    echo "SKIP reference images: $SHARED/scenes is absent"
+    exit 0
+fi
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail=0
+printf '%-52s %8s %9s %8s  %s\n' scene time_s within% mae result
+for hw in hw1 hw2; do
+    in="$SHARED/scenes/$hw/inputs"
+    while IFS= read -r xml; do
+        rel=${xml#"$in"/}
+        reldir=$(dirname "$rel")
+        out="$tmp/$hw/$rel.d"
+        mkdir -p "$out"
+        t0=$(date +%s.%N)
+        "$BIN/tessera" render -q -o "$out" "$xml" 2> "$out/err.txt"
+        rc=$?
+        t1=$(date +%s.%N)
+        secs=$(echo "$t1 - $t0" | bc)
+        if [ $rc -ne 0 ]; then
+            msg=$(head -n 1 "$out/err.txt")
+            missing=$(sed -n 's/.*cannot open \(.*\): No such file or directory.*/\1/p' "$out/err.txt" | head -n 1)
+            if [ $rc -eq 2 ] && [ -n "$missing" ] && [ ! -e "$missing" ]; then
+                printf '%-52s %8.2f %9s %8s  %s\n' "$hw/$rel" "$secs" - - "ok (missing file: ${missing#"$SHARED"/})"
+            else
+                printf '%-52s %8.2f %9s %8s  %s\n' "$hw/$rel" "$secs" - - "FAIL exit $rc: $msg"
+                fail=1
+            fi
+            continue
+        fi
+        for png in "$out"/*.png; do
+            name=$(basename "$png")
+            best_w=-1 best_m=999 best_ref=
+            for refdir in outputs outputs_nobfc; do
+                ref="$SHARED/scenes/$hw/$refdir/$reldir/$name"
+                [ -f "$ref" ] || continue
+                line=$("$BIN/tessera-imgdiff" "$png" "$ref") || { echo "imgdiff failed: $line"; fail=1; continue; }
+                w=$(echo "$line" | sed -n 's/.*within=\([0-9.]*\).*/\1/p')
+                m=$(echo "$line" | sed -n 's/.*mae=\([0-9.]*\).*/\1/p')
+                if [ "$(echo "$m < $best_m" | bc)" = 1 ]; then best_w=$w best_m=$m best_ref=$refdir; fi
+            done
+            if [ -z "$best_ref" ]; then
+                printf '%-52s %8.2f %9s %8s  %s\n' "$hw/$rel:$name" "$secs" - - "FAIL no reference image"
+                fail=1
+                continue
+            fi
+            verdict=ok
+            if [ "$(echo "$best_w < $MIN_WITHIN || $best_m > $MAX_MAE" | bc)" = 1 ]; then verdict=FAIL; fail=1; fi
+            printf '%-52s %8.2f %9.3f %8.4f  %s\n' "$hw/$rel:$name" "$secs" "$best_w" "$best_m" "$verdict ($best_ref)"
+        done
+    done < <(find "$in" -name '*.xml' | sort)
+done
+if [ $fail -ne 0 ]; then
+    echo "FAIL reference images: some scenes are below the bar ($MIN_WITHIN% within 2 levels, mae <= $MAX_MAE)"
+    exit 1
+fi
+echo "ok reference images"
