@@ -46,6 +46,8 @@ static void s_help(FILE *f)
             "                     for every tile size\n"
             "      --stats FILE   write JSON timings per scene: parse, build and render ms,\n"
             "                     triangles, rays traced\n"
+            "      --round MODE   8-bit conversion: 'down' (default; truncation, as the official\n"
+            "                     reference images do) or 'nearest' (as the HW1 text says)\n"
             "  -q, --quiet        no progress bar\n"
             "  -h, --help         this text\n"
             "\n"
@@ -125,7 +127,8 @@ static void s_report(struct progress *pg, const struct diag *d)
 }
 
 /* Renders one scene; returns 0 or a DIAG code (already reported). */
-static int s_render_scene(const char *file, const char *outdir, int tile, struct pool *pool,
+static int s_render_scene(const char *file, const char *outdir, int tile, int rounding,
+                          struct pool *pool,
                           struct progress *pg, struct s_scene_stats *st, char ***written,
                           int *nwritten)
 {
@@ -176,7 +179,7 @@ static int s_render_scene(const char *file, const char *outdir, int tile, struct
         return rc;
     }
     for (int c = 0; c < ncam; c++)
-        img[c].film = film_new(s->cameras[c].width, s->cameras[c].height);
+        img[c].film = film_new(s->cameras[c].width, s->cameras[c].height, rounding);
 
     int nslots = pool_threads(pool) * RENDER_TILES_IN_FLIGHT;
     struct pool_job *jobs = xcalloc((size_t)nslots, sizeof *jobs);
@@ -254,11 +257,12 @@ int cmd_render(int argc, char **argv)
         {"output", required_argument, NULL, 'o'}, {"threads", required_argument, NULL, 'j'},
         {"tile", required_argument, NULL, 't'},   {"stats", required_argument, NULL, 's'},
         {"quiet", no_argument, NULL, 'q'},        {"help", no_argument, NULL, 'h'},
+        {"round", required_argument, NULL, 'r'},
         {NULL, 0, NULL, 0},
     };
     const char *outdir = ".", *stats_path = NULL;
     long threads = cmd_cpu_count(), tile = RENDER_DEFAULT_TILE;
-    int quiet = 0, c;
+    int quiet = 0, c, rounding = FILM_TRUNCATE;
     opterr = 0;
     optind = 1;
     while ((c = getopt_long(argc, argv, ":o:j:qh", opts, NULL)) != -1) {
@@ -282,6 +286,17 @@ int cmd_render(int argc, char **argv)
             break;
         case 's':
             stats_path = optarg;
+            break;
+        case 'r':
+            if (!strcmp(optarg, "down"))
+                rounding = FILM_TRUNCATE;
+            else if (!strcmp(optarg, "nearest"))
+                rounding = FILM_NEAREST;
+            else {
+                fprintf(stderr, "tessera render: --round takes 'down' or 'nearest', not '%s'\n",
+                        optarg);
+                return 2;
+            }
             break;
         case 'q':
             quiet = 1;
@@ -322,8 +337,8 @@ int cmd_render(int argc, char **argv)
     char **written = NULL;
     int nwritten = 0, status = 0;
     for (int i = 0; i < nscenes; i++) {
-        int rc = s_render_scene(argv[optind + i], outdir, (int)tile, pool, &pg, &st[i], &written,
-                                &nwritten);
+        int rc = s_render_scene(argv[optind + i], outdir, (int)tile, rounding, pool, &pg, &st[i],
+                                &written, &nwritten);
         if (rc) {
             int es = diag_exit_status(rc);
             status = status == 2 || es == 2 ? 2 : es;

@@ -382,13 +382,14 @@ static int s_sphere(vec3 o, vec3 d, float tmin, float tmax, float *t)
     if (!(a > 0.0))
         return 0;
     double b = ox * dx + oy * dy + oz * dz;
-    /* disc/a = 1 - |o - (b/a) d|^2, computed from the closest-approach point */
+    /* b^2 - a c = a (1 - |o - (b/a) d|^2): computed from the closest-approach
+     * point, which keeps the precision that b^2 - a c loses to cancellation */
     double s = b / a;
     double lx = ox - s * dx, ly = oy - s * dy, lz = oz - s * dz;
     double disc = a * (1.0 - (lx * lx + ly * ly + lz * lz));
     if (disc < 0.0)
         return 0;
-    double q = -(b + copysign(sqrt(a * disc), b));
+    double q = -(b + copysign(sqrt(disc), b));
     double r0, r1;
     if (q == 0.0) {
         r0 = r1 = -s;

@@ -7,10 +7,11 @@
 #include "core/image_png.h"
 #include "core/xmalloc.h"
 
-struct film *film_new(int width, int height)
+struct film *film_new(int width, int height, int rounding)
 {
     assert(width > 0 && height > 0);
     struct film *f = xcalloc(1, sizeof *f);
+    f->rounding = rounding;
     f->width = width;
     f->height = height;
     f->rgb = xcalloc((size_t)width * (size_t)height, 3);
@@ -33,7 +34,7 @@ void film_put_tile(struct film *f, int x, int y, int w, int h, const float *rgb)
         uint8_t *dst = &f->rgb[3 * ((size_t)(y + j) * f->width + x)];
         const float *src = &rgb[3 * (size_t)j * w];
         for (int i = 0; i < 3 * w; i++)
-            dst[i] = film_quantize(src[i]);
+            dst[i] = film_quantize(src[i], f->rounding);
     }
     f->pixels_done += (uint64_t)w * h;
 }
