@@ -48,6 +48,10 @@ static void s_help(FILE *f)
             "                     triangles, rays traced\n"
             "      --round MODE   8-bit conversion: 'down' (default; truncation, as the official\n"
             "                     reference images do) or 'nearest' (as the HW1 text says)\n"
+            "      --backfaces M  'cull' (default; as the official reference images were made:\n"
+            "                     camera, reflection and refraction rays skip triangles seen\n"
+            "                     from behind, except inside a dielectric; shadow rays never)\n"
+            "                     or 'keep' (every triangle is two-sided)\n"
             "  -q, --quiet        no progress bar\n"
             "  -h, --help         this text\n"
             "\n"
@@ -128,7 +132,7 @@ static void s_report(struct progress *pg, const struct diag *d)
 
 /* Renders one scene; returns 0 or a DIAG code (already reported). */
 static int s_render_scene(const char *file, const char *outdir, int tile, int rounding,
-                          struct pool *pool,
+                          int cull, struct pool *pool,
                           struct progress *pg, struct s_scene_stats *st, char ***written,
                           int *nwritten)
 {
@@ -143,6 +147,7 @@ static int s_render_scene(const char *file, const char *outdir, int tile, int ro
         s_report(pg, &d);
         return d.code;
     }
+    s->cull_backfaces = cull;
     if (scene_commit(s, pool_threads(pool), &d) != 0) {
         s_report(pg, &d);
         scene_destroy(&s);
@@ -257,12 +262,12 @@ int cmd_render(int argc, char **argv)
         {"output", required_argument, NULL, 'o'}, {"threads", required_argument, NULL, 'j'},
         {"tile", required_argument, NULL, 't'},   {"stats", required_argument, NULL, 's'},
         {"quiet", no_argument, NULL, 'q'},        {"help", no_argument, NULL, 'h'},
-        {"round", required_argument, NULL, 'r'},
+        {"round", required_argument, NULL, 'r'},  {"backfaces", required_argument, NULL, 'b'},
         {NULL, 0, NULL, 0},
     };
     const char *outdir = ".", *stats_path = NULL;
     long threads = cmd_cpu_count(), tile = RENDER_DEFAULT_TILE;
-    int quiet = 0, c, rounding = FILM_TRUNCATE;
+    int quiet = 0, c, rounding = FILM_TRUNCATE, cull = 1;
     opterr = 0;
     optind = 1;
     while ((c = getopt_long(argc, argv, ":o:j:qh", opts, NULL)) != -1) {
@@ -286,6 +291,17 @@ int cmd_render(int argc, char **argv)
             break;
         case 's':
             stats_path = optarg;
+            break;
+        case 'b':
+            if (!strcmp(optarg, "cull"))
+                cull = 1;
+            else if (!strcmp(optarg, "keep"))
+                cull = 0;
+            else {
+                fprintf(stderr, "tessera render: --backfaces takes 'cull' or 'keep', not '%s'\n",
+                        optarg);
+                return 2;
+            }
             break;
         case 'r':
             if (!strcmp(optarg, "down"))
@@ -337,8 +353,8 @@ int cmd_render(int argc, char **argv)
     char **written = NULL;
     int nwritten = 0, status = 0;
     for (int i = 0; i < nscenes; i++) {
-        int rc = s_render_scene(argv[optind + i], outdir, (int)tile, rounding, pool, &pg, &st[i],
-                                &written, &nwritten);
+        int rc = s_render_scene(argv[optind + i], outdir, (int)tile, rounding, cull, pool, &pg,
+                                &st[i], &written, &nwritten);
         if (rc) {
             int es = diag_exit_status(rc);
             status = status == 2 || es == 2 ? 2 : es;

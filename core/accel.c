@@ -123,9 +123,9 @@ void accel_destroy(struct accel **a)
     *a = NULL;
 }
 
-int accel_intersect(const struct accel *a, const ray *r, struct hit *h)
+int accel_intersect(const struct accel *a, const ray *r, int flags, struct hit *h)
 {
-    return s_kernels->intersect(a, r, h);
+    return s_kernels->intersect(a, r, flags, h);
 }
 
 int accel_occluded(const struct accel *a, const ray *r) { return s_kernels->occluded(a, r); }

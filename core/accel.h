@@ -90,8 +90,11 @@ struct accel *accel_new(const struct accel_inst_desc *insts, uint32_t n,
                         uint32_t *bad);
 void accel_destroy(struct accel **a);
 
+/* Query flags. */
+#define ACCEL_CULL_BACK 1u /* skip triangles seen from their back (winding) side */
+
 /* Closest hit with t in (r->tmin, r->tmax). Returns 1 and fills *h on a hit. */
-int accel_intersect(const struct accel *a, const ray *r, struct hit *h);
+int accel_intersect(const struct accel *a, const ray *r, int flags, struct hit *h);
 /* 1 when anything is hit with t in (r->tmin, r->tmax). */
 int accel_occluded(const struct accel *a, const ray *r);
 

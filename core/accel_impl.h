@@ -18,7 +18,7 @@ struct accel {
 
 struct accel_kernels {
     const char *name;
-    int (*intersect)(const struct accel *a, const ray *r, struct hit *h);
+    int (*intersect)(const struct accel *a, const ray *r, int flags, struct hit *h);
     int (*occluded)(const struct accel *a, const ray *r);
 };
 

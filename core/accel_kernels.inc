@@ -15,7 +15,10 @@
  *   u = -(e2 . R) / den,  v = (e1 . R) / den,  t = (C . Ng) / den,
  * compared in the scaled space of |den| so only a hit pays for a division.
  * Edges are inclusive (u >= 0, v >= 0, u + v <= 1), so a ray through a shared
- * edge finds at least one of its triangles. */
+ * edge finds at least one of its triangles. With ACCEL_CULL_BACK a triangle
+ * whose winding normal points along the ray (den > 0) is skipped; in object
+ * space this is the same test as in world space, because normals map by the
+ * inverse transpose. Spheres and planes are never culled. */
 
 #include <immintrin.h>
 #include <math.h>
@@ -105,6 +108,7 @@ static inline unsigned s_ctz(unsigned m) { return (unsigned)__builtin_ctz(m); }
 struct s_pre {
     s_v8 rdx, rdy, rdz, ordx, ordy, ordz, tmin8;
     __m128 ox, oy, oz, dx, dy, dz;
+    __m128 cull; /* all ones: ignore triangles whose front faces away from the ray */
     int nx, ny, nz, fx, fy, fz; /* box rows of the near and far slab per axis */
     float tmin;
 };
@@ -116,8 +120,9 @@ static inline float s_rcp_safe(float d)
     return fabsf(d) > 1e-30f ? 1.0f / d : copysignf(1e30f, d);
 }
 
-static inline void s_pre_init(struct s_pre *p, vec3 o, vec3 d, float tmin)
+static inline void s_pre_init(struct s_pre *p, vec3 o, vec3 d, float tmin, int cull)
 {
+    p->cull = cull ? _mm_castsi128_ps(_mm_set1_epi32(-1)) : _mm_setzero_ps();
     float rx = s_rcp_safe(d.x), ry = s_rcp_safe(d.y), rz = s_rcp_safe(d.z);
     p->rdx = s_v8_set1(rx);
     p->rdy = s_v8_set1(ry);
@@ -188,6 +193,8 @@ static inline unsigned s_tri4_test(const struct bvh_tri4 *t, const struct s_pre 
     ok = _mm_and_ps(ok, _mm_cmpgt_ps(tt, _mm_mul_ps(absden, _mm_set1_ps(p->tmin))));
     ok = _mm_and_ps(ok, _mm_cmplt_ps(tt, _mm_mul_ps(absden, _mm_set1_ps(tmax))));
     ok = _mm_and_ps(ok, _mm_cmpneq_ps(den, zero));
+    /* back face: the ray runs along the winding normal (den > 0) */
+    ok = _mm_andnot_ps(_mm_and_ps(p->cull, _mm_cmpgt_ps(den, zero)), ok);
     *T = tt;
     *U = u;
     *V = v;
@@ -413,7 +420,7 @@ static int s_sphere(vec3 o, vec3 d, float tmin, float tmax, float *t)
     return 0;
 }
 
-static inline int s_inst_closest(const struct accel *a, uint32_t idx, const ray *r,
+static inline int s_inst_closest(const struct accel *a, uint32_t idx, const ray *r, int cull,
                                  const struct s_pre *wp, float *tmax, struct hit *h)
 {
     const struct accel_inst *in = &a->insts[idx];
@@ -426,7 +433,7 @@ static inline int s_inst_closest(const struct accel *a, uint32_t idx, const ray 
             vec3 oo, od;
             struct s_pre op;
             s_to_object(in, r->o, r->d, &oo, &od);
-            s_pre_init(&op, oo, od, r->tmin);
+            s_pre_init(&op, oo, od, r->tmin, cull);
             got = s_blas_closest(in->mesh->bvh, &op, tmax, &th);
         }
         if (got) {
@@ -462,7 +469,7 @@ static inline int s_inst_any(const struct accel *a, uint32_t idx, const ray *r,
             return s_blas_any(in->mesh->bvh, wp, tmax);
         struct s_pre op;
         s_to_object(in, r->o, r->d, &oo, &od);
-        s_pre_init(&op, oo, od, r->tmin);
+        s_pre_init(&op, oo, od, r->tmin, 0);
         return s_blas_any(in->mesh->bvh, &op, tmax);
     }
     float t;
@@ -483,8 +490,9 @@ static inline int s_plane(const struct accel_plane *pl, const ray *r, float tmax
     return 0;
 }
 
-static int s_intersect(const struct accel *a, const ray *r, struct hit *h)
+static int s_intersect(const struct accel *a, const ray *r, int flags, struct hit *h)
 {
+    int cull = (flags & ACCEL_CULL_BACK) != 0;
     float tmax = r->tmax;
     int found = 0;
     for (uint32_t i = 0; i < a->nplanes; i++) {
@@ -499,9 +507,9 @@ static int s_intersect(const struct accel *a, const ray *r, struct hit *h)
         }
     }
     struct s_pre wp;
-    s_pre_init(&wp, r->o, r->d, r->tmin);
+    s_pre_init(&wp, r->o, r->d, r->tmin, cull);
     if (a->direct)
-        return s_inst_closest(a, 0, r, &wp, &tmax, h) | found;
+        return s_inst_closest(a, 0, r, cull, &wp, &tmax, h) | found;
     const struct bvh *b = a->tlas;
     if (!b || !b->nnodes)
         return found;
@@ -530,7 +538,7 @@ static int s_intersect(const struct accel *a, const ray *r, struct hit *h)
         {
             uint32_t first = bvh_leaf_first(ref), cnt = bvh_leaf_count(ref);
             for (uint32_t i = 0; i < cnt; i++)
-                found |= s_inst_closest(a, b->items[first + i], r, &wp, &tmax, h);
+                found |= s_inst_closest(a, b->items[first + i], r, cull, &wp, &tmax, h);
         }
     pop:
         for (;;) {
@@ -552,7 +560,7 @@ static int s_occluded(const struct accel *a, const ray *r)
             return 1;
     }
     struct s_pre wp;
-    s_pre_init(&wp, r->o, r->d, r->tmin);
+    s_pre_init(&wp, r->o, r->d, r->tmin, 0);
     if (a->direct)
         return s_inst_any(a, 0, r, &wp, r->tmax);
     const struct bvh *b = a->tlas;

@@ -11,7 +11,7 @@ struct s_ctx {
     struct integrator_stats *st;
 };
 
-static vec3 s_trace(const struct s_ctx *c, const ray *r, int depth, float *t_hit);
+static vec3 s_trace(const struct s_ctx *c, const ray *r, int depth, int inside, float *t_hit);
 
 /* Reflection of the incoming direction d about n. */
 static inline vec3 s_reflect(vec3 d, vec3 n) { return vec3_sub(d, vec3_scale(n, 2.0f * vec3_dot(d, n))); }
@@ -56,11 +56,12 @@ static vec3 s_direct(const struct s_ctx *c, const struct material *m, vec3 p, ve
     return L;
 }
 
-static vec3 s_spawn(const struct s_ctx *c, vec3 p, vec3 offset_n, vec3 dir, int depth, float *t)
+static vec3 s_spawn(const struct s_ctx *c, vec3 p, vec3 offset_n, vec3 dir, int depth,
+                    int inside, float *t)
 {
     ray r = {vec3_madd(p, offset_n, c->s->shadow_eps), vec3_normalize(dir), 0.0f, INFINITY};
     c->st->secondary_rays++;
-    return s_trace(c, &r, depth, t);
+    return s_trace(c, &r, depth, inside, t);
 }
 
 static vec3 s_dielectric(const struct s_ctx *c, const struct material *m, vec3 p, vec3 n,
@@ -76,14 +77,14 @@ static vec3 s_dielectric(const struct s_ctx *c, const struct material *m, vec3 p
     vec3 L = vec3_make(0.0f, 0.0f, 0.0f);
     float t;
     /* reflected ray stays on the incoming side: inside the medium when exiting */
-    vec3 Lr = s_spawn(c, p, nn, s_reflect(d, nn), depth + 1, &t);
+    vec3 Lr = s_spawn(c, p, nn, s_reflect(d, nn), depth + 1, !entering, &t);
     if (!entering && isfinite(t))
         Lr = vec3_mul(Lr, s_exp_atten(m->absorption, t));
     L = vec3_add(L, vec3_scale(Lr, fr));
     if (fr < 1.0f) {
         float eta = n1 / n2;
         vec3 dir = vec3_add(vec3_scale(d, eta), vec3_scale(nn, eta * cos_i - cos_t));
-        vec3 Lt = s_spawn(c, p, vec3_neg(nn), dir, depth + 1, &t);
+        vec3 Lt = s_spawn(c, p, vec3_neg(nn), dir, depth + 1, entering, &t);
         /* refracted ray runs inside the medium when entering */
         if (entering && isfinite(t))
             Lt = vec3_mul(Lt, s_exp_atten(m->absorption, t));
@@ -92,12 +93,16 @@ static vec3 s_dielectric(const struct s_ctx *c, const struct material *m, vec3 p
     return L;
 }
 
-static vec3 s_trace(const struct s_ctx *c, const ray *r, int depth, float *t_hit)
+/* Radiance arriving along r. `inside`: r runs inside a dielectric, where the
+ * back faces of the medium's boundary are exactly what it must find, so it is
+ * never culled. */
+static vec3 s_trace(const struct s_ctx *c, const ray *r, int depth, int inside, float *t_hit)
 {
     const struct scene *s = c->s;
     struct hit h;
     *t_hit = INFINITY;
-    if (!accel_intersect(s->accel, r, &h))
+    int flags = s->cull_backfaces && !inside ? ACCEL_CULL_BACK : 0;
+    if (!accel_intersect(s->accel, r, flags, &h))
         return depth == 0 ? s->background : vec3_make(0.0f, 0.0f, 0.0f);
     *t_hit = h.t;
     struct accel_surface surf;
@@ -116,7 +121,7 @@ static vec3 s_trace(const struct s_ctx *c, const ray *r, int depth, float *t_hit
     case MATERIAL_CONDUCTOR: {
         vec3 nf = vec3_dot(n, w0) >= 0.0f ? n : vec3_neg(n);
         float t;
-        vec3 Lr = s_spawn(c, surf.p, nf, s_reflect(r->d, nf), depth + 1, &t);
+        vec3 Lr = s_spawn(c, surf.p, nf, s_reflect(r->d, nf), depth + 1, inside, &t);
         vec3 k = m->km;
         if (m->type == MATERIAL_CONDUCTOR)
             k = vec3_scale(k, material_fresnel_conductor(vec3_dot(nf, w0), m->ior, m->kappa));
@@ -137,7 +142,7 @@ vec3 integrator_radiance(const struct scene *s, const ray *r, struct integrator_
     struct s_ctx c = {s, st};
     float t;
     st->primary_rays++;
-    return s_trace(&c, r, 0, &t);
+    return s_trace(&c, r, 0, 0, &t);
 }
 
 void integrator_render_tile(const struct scene *s, const struct integrator_tile *t, float *rgb,

@@ -4,8 +4,9 @@
  * (FORMAT.md §4, §5, §9): ambient + Blinn-Phong point lights with 1/d^2
  * falloff and shadow rays, mirror, conductor (Fresnel with eta + i kappa,
  * times MirrorReflectance) and dielectric (Fresnel reflection + refraction,
- * total internal reflection, Beer's law inside), MaxRecursionDepth, and
- * BackgroundColor for primary rays only.
+ * total internal reflection, Beer's law inside), MaxRecursionDepth,
+ * BackgroundColor for primary rays only, and back-face culling as
+ * scene.cull_backfaces says.
  *
  * Every pixel is a pure function of (scene, camera, pixel): no state is
  * carried between pixels, so a tile renders to the same floats whatever the

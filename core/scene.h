@@ -58,6 +58,11 @@ struct scene {
     float shadow_eps; /* ShadowRayEpsilon */
     float isect_eps;  /* IntersectionTestEpsilon */
     int max_depth;    /* MaxRecursionDepth */
+    /* Back-face culling for camera, reflection and refraction rays outside
+     * dielectrics (never for shadow rays or rays inside a medium). On by
+     * default: the official reference images were rendered so (grass_desert
+     * matches to 93.2% without it, 99.9% with it; docs/FORMAT-NOTES.md). */
+    int cull_backfaces;
 
     struct camera *cameras;
     int ncameras;
@@ -78,7 +83,8 @@ struct scene {
 };
 
 /* An empty scene with the format's defaults (ShadowRayEpsilon 1e-3,
- * IntersectionTestEpsilon 1e-6, MaxRecursionDepth 0, black background). */
+ * IntersectionTestEpsilon 1e-6, MaxRecursionDepth 0, black background) and
+ * back-face culling on. */
 struct scene *scene_new(void);
 void scene_destroy(struct scene **s);
 
