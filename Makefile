@@ -18,12 +18,12 @@ PKGS := libxml-2.0 libpng libzmq libsodium
 ifeq ($(V),asan)
 OUT := build/asan
 BINDIR := $(OUT)/bin
-OPTFLAGS := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined \
+OPTFLAGS := -O1 -g -fno-math-errno -fno-omit-frame-pointer -fsanitize=address,undefined \
             -fno-sanitize-recover=all
 else ifeq ($(V),release)
 OUT := build/release
 BINDIR := bin
-OPTFLAGS := -O2 -g
+OPTFLAGS := -O2 -g -fno-math-errno
 else
 $(error V must be release or asan)
 endif

@@ -17,14 +17,42 @@
 static const struct accel_kernels *s_kernels;
 static pthread_once_t s_once = PTHREAD_ONCE_INIT;
 
+static int s_has_avx2(void)
+{
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+           __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2");
+}
+
+static int s_has_avx512(void)
+{
+    return s_has_avx2() && __builtin_cpu_supports("avx512f") &&
+           __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq") &&
+           __builtin_cpu_supports("avx512bw");
+}
+
+/* The kernel set by name if this CPU can run it, else NULL. */
+static const struct accel_kernels *s_by_name(const char *name)
+{
+    if (!strcmp(name, "sse2"))
+        return &accel_kernels_sse2;
+    if (!strcmp(name, "avx2") && s_has_avx2())
+        return &accel_kernels_avx2;
+    if (!strcmp(name, "avx512") && s_has_avx512())
+        return &accel_kernels_avx512;
+    return NULL;
+}
+
 static void s_choose_kernels(void)
 {
-    const char *force = getenv("TESSERA_ISA");
     __builtin_cpu_init();
-    int avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-    s_kernels = avx2 ? &accel_kernels_avx2 : &accel_kernels_sse2;
-    if (force && !strcmp(force, "sse2"))
-        s_kernels = &accel_kernels_sse2;
+    s_kernels = s_has_avx512() ? &accel_kernels_avx512
+                : s_has_avx2() ? &accel_kernels_avx2
+                               : &accel_kernels_sse2;
+    /* TESSERA_ISA=sse2|avx2|avx512 caps the choice (tests, benchmarks) */
+    const char *force = getenv("TESSERA_ISA");
+    const struct accel_kernels *k = force ? s_by_name(force) : NULL;
+    if (k)
+        s_kernels = k;
 }
 
 static const struct accel_kernels *s_get(void)
@@ -38,15 +66,11 @@ const char *accel_isa(void) { return s_get()->name; }
 int accel_force_isa(const char *name)
 {
     s_get();
-    if (!strcmp(name, "sse2")) {
-        s_kernels = &accel_kernels_sse2;
-        return 0;
-    }
-    if (!strcmp(name, "avx2") && __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
-        s_kernels = &accel_kernels_avx2;
-        return 0;
-    }
-    return -1;
+    const struct accel_kernels *k = s_by_name(name);
+    if (!k)
+        return -1;
+    s_kernels = k;
+    return 0;
 }
 
 static aabb s_world_box(aabb local, mat4 m)

@@ -4,9 +4,9 @@
  * the top-level BVH over instances (bounds from the 8 transformed corners of
  * each local box), infinite planes (kept out of the BVH, tested linearly), and
  * the two queries the tracer asks: closest hit and any hit (shadow rays).
- * Kernels exist in a baseline SSE2 build and an AVX2+FMA build; the best one
- * the CPU supports is chosen once at first use, so one binary runs on every
- * x86-64 machine of a farm.
+ * Kernels exist in a baseline SSE2 build, an AVX2+FMA build and an AVX-512
+ * build; the best one the CPU supports is chosen once at first use (CPUID), so
+ * one binary runs on every x86-64 machine of a farm.
  *
  * Rays against instances are transformed to object space without normalising
  * the direction, so the hit distance t means the same in both spaces.
@@ -102,7 +102,7 @@ int accel_occluded(const struct accel *a, const ray *r);
 void accel_surface_at(const struct accel *a, const ray *r, const struct hit *h,
                       struct accel_surface *s);
 
-/* Name of the kernel set in use ("avx2", "sse2"). */
+/* Name of the kernel set in use ("avx512", "avx2", "sse2"). */
 const char *accel_isa(void);
 /* Forces a kernel set by name (for tests and benchmarks); 0 on success. */
 int accel_force_isa(const char *name);

@@ -24,5 +24,6 @@ struct accel_kernels {
 
 extern const struct accel_kernels accel_kernels_sse2;
 extern const struct accel_kernels accel_kernels_avx2;
+extern const struct accel_kernels accel_kernels_avx512;
 
 #endif

@@ -147,9 +147,16 @@ static inline void s_pre_init(struct s_pre *p, vec3 o, vec3 d, float tmin, int c
 }
 
 /* Slab test of the 8 children of n; returns the hit mask, near distances in dist. */
+#ifdef ACCEL_COUNT
+extern __thread unsigned long long accel_cnt_nodes, accel_cnt_tris, accel_cnt_hitchild;
+#define S_COUNT(x) (x)
+#else
+#define S_COUNT(x) ((void)0)
+#endif
 static inline unsigned s_node_test(const struct bvh_node *n, const struct s_pre *p, float tmax,
                                    float *dist)
 {
+    S_COUNT(accel_cnt_nodes++);
     s_v8 tnx = s_v8_msub(s_v8_load(n->box[p->nx]), p->rdx, p->ordx);
     s_v8 tny = s_v8_msub(s_v8_load(n->box[p->ny]), p->rdy, p->ordy);
     s_v8 tnz = s_v8_msub(s_v8_load(n->box[p->nz]), p->rdz, p->ordz);
@@ -168,6 +175,7 @@ static inline unsigned s_tri4_test(const struct bvh_tri4 *t, const struct s_pre 
                                    __m128 *T, __m128 *U, __m128 *V, __m128 *A)
 {
     const __m128 sign = _mm_set1_ps(-0.0f);
+    S_COUNT(accel_cnt_tris++);
     __m128 cx = _mm_sub_ps(_mm_load_ps(t->v0[0]), p->ox);
     __m128 cy = _mm_sub_ps(_mm_load_ps(t->v0[1]), p->oy);
     __m128 cz = _mm_sub_ps(_mm_load_ps(t->v0[2]), p->oz);
@@ -261,20 +269,27 @@ static inline void s_sort_top(struct s_entry *top, int k)
     }
 }
 
-/* Closest hit in a bottom-level BVH. */
-static int s_blas_closest(const struct bvh *b, const struct s_pre *p, float *tmax,
-                          struct s_tri_hit *h)
+/* Closest hit in a bottom-level BVH. The ray constants are copied into a
+ * local and tmax lives in a local, so both stay in registers across the loop
+ * (through a pointer the compiler must reload them at every node). */
+static int s_blas_closest(const struct bvh *b, vec3 o, vec3 d, float tmin, int cull,
+                          float *tmax_io, struct s_tri_hit *h)
 {
     if (!b->nnodes)
         return 0;
+    struct s_pre p;
+    s_pre_init(&p, o, d, tmin, cull);
+    const struct bvh_node *nodes = b->nodes;
+    const struct bvh_tri4 *tris = b->tris;
+    float tmax = *tmax_io;
     struct s_entry stack[BVH_STACK_SIZE];
     float dist[BVH_WIDTH] __attribute__((aligned(32)));
     int sp = 0, found = 0;
     uint32_t ref = 0;
     for (;;) {
         while (!(ref & BVH_LEAF)) {
-            const struct bvh_node *n = &b->nodes[ref];
-            unsigned m = s_node_test(n, p, *tmax, dist);
+            const struct bvh_node *n = &nodes[ref];
+            unsigned m = s_node_test(n, &p, tmax, dist);
             if (!m)
                 goto pop;
             unsigned c0 = s_ctz(m);
@@ -309,17 +324,19 @@ static int s_blas_closest(const struct bvh *b, const struct s_pre *p, float *tma
             ref = top[k - 1].ref;
         }
         {
-            const struct bvh_tri4 *t = &b->tris[bvh_leaf_first(ref)];
+            const struct bvh_tri4 *t = &tris[bvh_leaf_first(ref)];
             uint32_t cnt = bvh_leaf_count(ref);
             for (uint32_t i = 0; i < cnt; i++)
-                found |= s_tri4_closest(&t[i], p, tmax, h);
+                found |= s_tri4_closest(&t[i], &p, &tmax, h);
         }
     pop:
         for (;;) {
-            if (sp == 0)
+            if (sp == 0) {
+                *tmax_io = tmax;
                 return found;
+            }
             sp--;
-            if (stack[sp].dist <= *tmax)
+            if (stack[sp].dist <= tmax)
                 break;
         }
         ref = stack[sp].ref;
@@ -327,10 +344,12 @@ static int s_blas_closest(const struct bvh *b, const struct s_pre *p, float *tma
 }
 
 /* Any hit in a bottom-level BVH (shadow rays): first hit wins. */
-static int s_blas_any(const struct bvh *b, const struct s_pre *p, float tmax)
+static int s_blas_any(const struct bvh *b, vec3 o, vec3 d, float tmin, float tmax)
 {
     if (!b->nnodes)
         return 0;
+    struct s_pre pl, *p = &pl;
+    s_pre_init(&pl, o, d, tmin, 0);
     uint32_t stack[BVH_STACK_SIZE];
     float dist[BVH_WIDTH] __attribute__((aligned(32)));
     int sp = 0;
@@ -421,59 +440,43 @@ static int s_sphere(vec3 o, vec3 d, float tmin, float tmax, float *t)
 }
 
 static inline int s_inst_closest(const struct accel *a, uint32_t idx, const ray *r, int cull,
-                                 const struct s_pre *wp, float *tmax, struct hit *h)
+                                 float *tmax, struct hit *h)
 {
     const struct accel_inst *in = &a->insts[idx];
+    vec3 oo = r->o, od = r->d;
+    if (!in->identity)
+        s_to_object(in, r->o, r->d, &oo, &od);
     if (in->kind == ACCEL_MESH) {
         struct s_tri_hit th;
-        int got;
-        if (in->identity) {
-            got = s_blas_closest(in->mesh->bvh, wp, tmax, &th);
-        } else {
-            vec3 oo, od;
-            struct s_pre op;
-            s_to_object(in, r->o, r->d, &oo, &od);
-            s_pre_init(&op, oo, od, r->tmin, cull);
-            got = s_blas_closest(in->mesh->bvh, &op, tmax, &th);
-        }
-        if (got) {
-            h->t = th.t;
-            h->u = th.u;
-            h->v = th.v;
-            h->prim = th.prim;
-            h->inst = idx;
-        }
-        return got;
-    }
-    vec3 oo, od;
-    float t;
-    s_to_object(in, r->o, r->d, &oo, &od);
-    if (s_sphere(oo, od, r->tmin, *tmax, &t)) {
-        *tmax = t;
-        h->t = t;
-        h->u = h->v = 0.0f;
-        h->prim = 0;
+        if (!s_blas_closest(in->mesh->bvh, oo, od, r->tmin, cull, tmax, &th))
+            return 0;
+        h->t = th.t;
+        h->u = th.u;
+        h->v = th.v;
+        h->prim = th.prim;
         h->inst = idx;
         return 1;
     }
-    return 0;
+    float t;
+    if (!s_sphere(oo, od, r->tmin, *tmax, &t))
+        return 0;
+    *tmax = t;
+    h->t = t;
+    h->u = h->v = 0.0f;
+    h->prim = 0;
+    h->inst = idx;
+    return 1;
 }
 
-static inline int s_inst_any(const struct accel *a, uint32_t idx, const ray *r,
-                             const struct s_pre *wp, float tmax)
+static inline int s_inst_any(const struct accel *a, uint32_t idx, const ray *r, float tmax)
 {
     const struct accel_inst *in = &a->insts[idx];
-    vec3 oo, od;
-    if (in->kind == ACCEL_MESH) {
-        if (in->identity)
-            return s_blas_any(in->mesh->bvh, wp, tmax);
-        struct s_pre op;
+    vec3 oo = r->o, od = r->d;
+    if (!in->identity)
         s_to_object(in, r->o, r->d, &oo, &od);
-        s_pre_init(&op, oo, od, r->tmin, 0);
-        return s_blas_any(in->mesh->bvh, &op, tmax);
-    }
+    if (in->kind == ACCEL_MESH)
+        return s_blas_any(in->mesh->bvh, oo, od, r->tmin, tmax);
     float t;
-    s_to_object(in, r->o, r->d, &oo, &od);
     return s_sphere(oo, od, r->tmin, tmax, &t);
 }
 
@@ -506,13 +509,13 @@ static int s_intersect(const struct accel *a, const ray *r, int flags, struct hi
             found = 1;
         }
     }
-    struct s_pre wp;
-    s_pre_init(&wp, r->o, r->d, r->tmin, cull);
     if (a->direct)
-        return s_inst_closest(a, 0, r, cull, &wp, &tmax, h) | found;
+        return s_inst_closest(a, 0, r, cull, &tmax, h) | found;
     const struct bvh *b = a->tlas;
     if (!b || !b->nnodes)
         return found;
+    struct s_pre wp;
+    s_pre_init(&wp, r->o, r->d, r->tmin, cull);
     struct s_entry stack[BVH_STACK_SIZE];
     float dist[BVH_WIDTH] __attribute__((aligned(32)));
     int sp = 0;
@@ -538,7 +541,7 @@ static int s_intersect(const struct accel *a, const ray *r, int flags, struct hi
         {
             uint32_t first = bvh_leaf_first(ref), cnt = bvh_leaf_count(ref);
             for (uint32_t i = 0; i < cnt; i++)
-                found |= s_inst_closest(a, b->items[first + i], r, cull, &wp, &tmax, h);
+                found |= s_inst_closest(a, b->items[first + i], r, cull, &tmax, h);
         }
     pop:
         for (;;) {
@@ -559,13 +562,13 @@ static int s_occluded(const struct accel *a, const ray *r)
         if (s_plane(&a->planes[i], r, r->tmax, &t))
             return 1;
     }
-    struct s_pre wp;
-    s_pre_init(&wp, r->o, r->d, r->tmin, 0);
     if (a->direct)
-        return s_inst_any(a, 0, r, &wp, r->tmax);
+        return s_inst_any(a, 0, r, r->tmax);
     const struct bvh *b = a->tlas;
     if (!b || !b->nnodes)
         return 0;
+    struct s_pre wp;
+    s_pre_init(&wp, r->o, r->d, r->tmin, 0);
     uint32_t stack[BVH_STACK_SIZE];
     float dist[BVH_WIDTH] __attribute__((aligned(32)));
     int sp = 0;
@@ -588,7 +591,7 @@ static int s_occluded(const struct accel *a, const ray *r)
         {
             uint32_t first = bvh_leaf_first(ref), cnt = bvh_leaf_count(ref);
             for (uint32_t i = 0; i < cnt; i++)
-                if (s_inst_any(a, b->items[first + i], r, &wp, r->tmax))
+                if (s_inst_any(a, b->items[first + i], r, r->tmax))
                     return 1;
         }
     pop:

@@ -9,6 +9,7 @@
  * are close in memory. */
 #include "core/bvh.h"
 
+#include <emmintrin.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
@@ -26,12 +27,14 @@
  * smaller ones are cheaper to build than to hand over. */
 #define BVH_TASK_MIN_PRIMS 8192
 
+/* A primitive reference: exactly two SSE registers (the id and pad ride in
+ * the unused fourth lanes). */
 struct s_prim {
     float lo[3];
     uint32_t id;
     float hi[3];
     uint32_t pad;
-};
+} __attribute__((aligned(16)));
 
 #define S_BLEAF 0x80000000u
 
@@ -52,7 +55,7 @@ struct s_build {
     struct s_prim *prims;
     struct s_bnode *nodes;
     atomic_uint nnodes;
-    uint32_t pack;     /* primitives per leaf block: 4 (triangles) or 1 (boxes) */
+    uint32_t pack;     /* log2 of primitives per leaf block: 2 (triangles) or 0 (boxes) */
     uint32_t max_leaf; /* primitives */
     int nthreads;
     pthread_mutex_t mu;
@@ -73,7 +76,12 @@ static inline vec3 s_prim_centroid2(const struct s_prim *p)
     return vec3_make(p->lo[0] + p->hi[0], p->lo[1] + p->hi[1], p->lo[2] + p->hi[2]);
 }
 
-static inline float s_blocks(uint32_t n, uint32_t pack) { return (float)((n + pack - 1) / pack); }
+/* Leaf blocks for n primitives, packs being 1 << shift wide (a shift, not a
+ * division: this runs in the innermost loop of the SAH sweep). */
+static inline float s_blocks(uint32_t n, uint32_t shift)
+{
+    return (float)((n + (1u << shift) - 1) >> shift);
+}
 
 static void s_set_leaf(struct s_bnode *nd, aabb box, uint32_t begin, uint32_t n)
 {
@@ -136,37 +144,76 @@ static uint32_t s_median_split(struct s_prim *p, uint32_t begin, uint32_t end, a
 }
 
 struct s_bin {
-    aabb box;
-    uint32_t count;
+    __m128 lo, hi;
 };
 
-/* Binned SAH. Returns the split position or 0 when no split beats the best
- * leaf (in which case *make_leaf is set) or binning cannot separate. */
+static inline __m128 s_load_lo(const struct s_prim *p) { return _mm_load_ps(p->lo); }
+static inline __m128 s_load_hi(const struct s_prim *p) { return _mm_load_ps(p->hi); }
+
+static inline aabb s_aabb_of(__m128 lo, __m128 hi)
+{
+    float l[4] __attribute__((aligned(16))), h[4] __attribute__((aligned(16)));
+    _mm_store_ps(l, lo);
+    _mm_store_ps(h, hi);
+    aabb b = {{l[0], l[1], l[2]}, {h[0], h[1], h[2]}};
+    return b;
+}
+
+static inline float s_half_area4(__m128 lo, __m128 hi)
+{
+    float e[4] __attribute__((aligned(16)));
+    _mm_store_ps(e, _mm_sub_ps(hi, lo));
+    if (!(e[0] >= 0.0f))
+        return 0.0f; /* empty */
+    return e[0] * e[1] + e[1] * e[2] + e[2] * e[0];
+}
+
+/* Bin coordinates of a doubled centroid: (c - lo) * k, clamped to the bins. */
+static inline __m128i s_bin_of(__m128 c, __m128 lo, __m128 k, int nbins)
+{
+    __m128 f = _mm_mul_ps(_mm_sub_ps(c, lo), k);
+    f = _mm_min_ps(_mm_max_ps(f, _mm_setzero_ps()), _mm_set1_ps((float)(nbins - 1)));
+    return _mm_cvttps_epi32(f);
+}
+
+/* Binned SAH, 4-wide over the three axes at once. Returns the split position
+ * (with the children's boxes and centroid boxes in *l and *r), or 0 when a
+ * leaf is cheaper (*make_leaf set) or binning cannot separate the centroids. */
 static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aabb box, aabb cbox,
-                            int *make_leaf)
+                            int *make_leaf, struct s_task *l, struct s_task *r)
 {
     struct s_prim *p = B->prims;
     uint32_t n = end - begin;
     struct s_bin bins[3][BVH_BINS];
-    float k[3], lo[3] = {cbox.lo.x, cbox.lo.y, cbox.lo.z};
+    uint32_t counts[3][BVH_BINS];
+    float k[4] __attribute__((aligned(16))) = {0, 0, 0, 0};
     vec3 ext = vec3_sub(cbox.hi, cbox.lo);
+    const __m128 inf = _mm_set1_ps(INFINITY), ninf = _mm_set1_ps(-INFINITY);
+    /* small nodes get fewer bins: the sweep over all of them would cost more
+     * than the binning itself (Embree's rule, 4 + n/20 up to BVH_BINS) */
+    int nb = 4 + (int)(n / 20);
+    if (nb > BVH_BINS)
+        nb = BVH_BINS;
     for (int a = 0; a < 3; a++) {
         float e = vec3_comp(ext, a);
-        k[a] = e > 0.0f ? (float)BVH_BINS * (1.0f - 1e-6f) / e : 0.0f;
-        for (int i = 0; i < BVH_BINS; i++) {
-            bins[a][i].box = aabb_empty();
-            bins[a][i].count = 0;
+        k[a] = e > 0.0f ? (float)nb * (1.0f - 1e-6f) / e : 0.0f;
+        for (int i = 0; i < nb; i++) {
+            bins[a][i].lo = inf;
+            bins[a][i].hi = ninf;
+            counts[a][i] = 0;
         }
     }
+    const __m128 clo = _mm_setr_ps(cbox.lo.x, cbox.lo.y, cbox.lo.z, 0.0f);
+    const __m128 kv = _mm_load_ps(k);
     for (uint32_t i = begin; i < end; i++) {
-        vec3 c = s_prim_centroid2(&p[i]);
-        aabb pb = s_prim_box(&p[i]);
-        for (int a = 0; a < 3; a++) {
-            int bi = (int)((vec3_comp(c, a) - lo[a]) * k[a]);
-            bi = bi < 0 ? 0 : bi >= BVH_BINS ? BVH_BINS - 1 : bi;
-            bins[a][bi].box = aabb_union(bins[a][bi].box, pb);
-            bins[a][bi].count++;
-        }
+        __m128 lo = s_load_lo(&p[i]), hi = s_load_hi(&p[i]);
+        int bi[4] __attribute__((aligned(16)));
+        _mm_store_si128((__m128i *)bi, s_bin_of(_mm_add_ps(lo, hi), clo, kv, nb));
+        struct s_bin *bx = &bins[0][bi[0]], *by = &bins[1][bi[1]], *bz = &bins[2][bi[2]];
+        bx->lo = _mm_min_ps(bx->lo, lo), bx->hi = _mm_max_ps(bx->hi, hi);
+        by->lo = _mm_min_ps(by->lo, lo), by->hi = _mm_max_ps(by->hi, hi);
+        bz->lo = _mm_min_ps(bz->lo, lo), bz->hi = _mm_max_ps(bz->hi, hi);
+        counts[0][bi[0]]++, counts[1][bi[1]]++, counts[2][bi[2]]++;
     }
     float best = INFINITY;
     int best_axis = -1, best_bin = -1;
@@ -174,21 +221,23 @@ static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aab
         if (k[a] == 0.0f)
             continue;
         float rcost[BVH_BINS];
-        aabb acc = aabb_empty();
+        __m128 alo = inf, ahi = ninf;
         uint32_t cnt = 0;
-        for (int i = BVH_BINS - 1; i > 0; i--) {
-            acc = aabb_union(acc, bins[a][i].box);
-            cnt += bins[a][i].count;
-            rcost[i] = aabb_half_area(acc) * s_blocks(cnt, B->pack);
+        for (int i = nb - 1; i > 0; i--) {
+            alo = _mm_min_ps(alo, bins[a][i].lo);
+            ahi = _mm_max_ps(ahi, bins[a][i].hi);
+            cnt += counts[a][i];
+            rcost[i] = s_half_area4(alo, ahi) * s_blocks(cnt, B->pack);
         }
-        acc = aabb_empty();
+        alo = inf, ahi = ninf;
         cnt = 0;
-        for (int i = 0; i < BVH_BINS - 1; i++) {
-            acc = aabb_union(acc, bins[a][i].box);
-            cnt += bins[a][i].count;
+        for (int i = 0; i < nb - 1; i++) {
+            alo = _mm_min_ps(alo, bins[a][i].lo);
+            ahi = _mm_max_ps(ahi, bins[a][i].hi);
+            cnt += counts[a][i];
             if (cnt == 0 || cnt == n)
                 continue;
-            float c = aabb_half_area(acc) * s_blocks(cnt, B->pack) + rcost[i + 1];
+            float c = s_half_area4(alo, ahi) * s_blocks(cnt, B->pack) + rcost[i + 1];
             if (c < best) {
                 best = c;
                 best_axis = a;
@@ -206,23 +255,36 @@ static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aab
     }
     if (best_axis < 0)
         return 0;
-    /* partition: bin index <= best_bin goes left */
+    /* partition (bin index <= best_bin goes left), gathering both sides'
+     * boxes and centroid boxes on the way */
     uint32_t i = begin, j = end;
     int a = best_axis;
+    __m128 llo = inf, lhi = ninf, lclo = inf, lchi = ninf;
+    __m128 rlo = inf, rhi = ninf, rclo = inf, rchi = ninf;
     while (i < j) {
-        float c = p[i].lo[a] + p[i].hi[a];
-        int bi = (int)((c - lo[a]) * k[a]);
-        bi = bi < 0 ? 0 : bi >= BVH_BINS ? BVH_BINS - 1 : bi;
-        if (bi <= best_bin) {
+        __m128 lo = s_load_lo(&p[i]), hi = s_load_hi(&p[i]), c = _mm_add_ps(lo, hi);
+        int bi[4] __attribute__((aligned(16)));
+        _mm_store_si128((__m128i *)bi, s_bin_of(c, clo, kv, nb));
+        if (bi[a] <= best_bin) {
+            llo = _mm_min_ps(llo, lo), lhi = _mm_max_ps(lhi, hi);
+            lclo = _mm_min_ps(lclo, c), lchi = _mm_max_ps(lchi, c);
             i++;
         } else {
+            rlo = _mm_min_ps(rlo, lo), rhi = _mm_max_ps(rhi, hi);
+            rclo = _mm_min_ps(rclo, c), rchi = _mm_max_ps(rchi, c);
             j--;
             struct s_prim t = p[i];
             p[i] = p[j];
             p[j] = t;
         }
     }
-    return i > begin && i < end ? i : 0;
+    if (i == begin || i == end)
+        return 0;
+    l->box = s_aabb_of(llo, lhi);
+    l->cbox = s_aabb_of(lclo, lchi);
+    r->box = s_aabb_of(rlo, rhi);
+    r->cbox = s_aabb_of(rclo, rchi);
+    return i;
 }
 
 static void s_push_task(struct s_build *B, const struct s_task *t)
@@ -248,9 +310,12 @@ static void s_build_subtree(struct s_build *B, struct s_task t)
         int flat = !(ce.x > 0.0f || ce.y > 0.0f || ce.z > 0.0f);
         if (!leaf && flat && n <= B->max_leaf)
             leaf = 1;
+        struct s_task l, r;
+        int have_bounds = 0;
         if (!leaf) {
             if (t.depth < BVH_MAX_DEPTH && !flat)
-                mid = s_sah_split(B, t.begin, t.end, t.box, t.cbox, &leaf);
+                mid = s_sah_split(B, t.begin, t.end, t.box, t.cbox, &leaf, &l, &r);
+            have_bounds = mid != 0;
             if (!leaf && mid == 0)
                 mid = s_median_split(B->prims, t.begin, t.end, t.cbox);
         }
@@ -263,10 +328,12 @@ static void s_build_subtree(struct s_build *B, struct s_task t)
         uint32_t ci = atomic_fetch_add_explicit(&B->nnodes, 2, memory_order_relaxed);
         nd->a = ci;
         nd->b = 0;
-        struct s_task l = {ci, t.begin, mid, t.depth + 1, aabb_empty(), aabb_empty()};
-        struct s_task r = {ci + 1, mid, t.end, t.depth + 1, aabb_empty(), aabb_empty()};
-        s_bounds_of(B->prims, l.begin, l.end, &l.box, &l.cbox);
-        s_bounds_of(B->prims, r.begin, r.end, &r.box, &r.cbox);
+        l.node = ci, l.begin = t.begin, l.end = mid, l.depth = t.depth + 1;
+        r.node = ci + 1, r.begin = mid, r.end = t.end, r.depth = t.depth + 1;
+        if (!have_bounds) {
+            s_bounds_of(B->prims, l.begin, l.end, &l.box, &l.cbox);
+            s_bounds_of(B->prims, r.begin, r.end, &r.box, &r.cbox);
+        }
         /* hand the larger side to another thread when it is worth it */
         struct s_task *big = (l.end - l.begin) >= (r.end - r.begin) ? &l : &r;
         struct s_task *small = big == &l ? &r : &l;
@@ -499,7 +566,8 @@ struct bvh *bvh_build_triangles(const vec3 *pos, const uint32_t *tris, uint32_t 
         p->id = i;
         p->pad = 0;
     }
-    B.pack = BVH_PACK;
+    B.pack = 2;
+    _Static_assert(BVH_PACK == 4, "pack shift assumes 4-wide packs");
     B.max_leaf = BVH_PACK * BVH_MAX_LEAF_PACKS;
     B.nthreads = nthreads < 1 ? 1 : nthreads;
     uint32_t nbin = s_build_binary(&B, ntris);
@@ -534,7 +602,7 @@ struct bvh *bvh_build_boxes(const aabb *boxes, uint32_t n, int max_leaf, int nth
         free(B.prims);
         return out;
     }
-    B.pack = 1;
+    B.pack = 0;
     B.max_leaf = max_leaf < 1 ? 1 : max_leaf > (int)BVH_LEAF_MAX_COUNT ? BVH_LEAF_MAX_COUNT
                                                                        : (uint32_t)max_leaf;
     B.nthreads = nthreads < 1 ? 1 : nthreads;

@@ -31,8 +31,9 @@
 #include "core/vec3.h"
 
 #define BVH_WIDTH 8
-/* SAH bins per axis: 32 is the usual sweet spot of build speed and quality;
- * 16 builds faster with slightly worse trees, 64 rarely pays. */
+/* SAH bins per axis for large nodes: 32 is the usual sweet spot of build
+ * speed and quality; 16 builds faster with slightly worse trees, 64 rarely
+ * pays. Small nodes use fewer (bvh.c). */
 #define BVH_BINS 32
 /* Triangles per pack (the SIMD width of the leaf test). */
 #define BVH_PACK 4

@@ -50,13 +50,18 @@ static inline vec3 vec3_madd(vec3 a, vec3 b, float s)
 {
     return vec3_make(a.x + b.x * s, a.y + b.y * s, a.z + b.z * s);
 }
+/* Plain comparisons rather than fminf/fmaxf: they compile to one minss/maxss
+ * (fminf's NaN rules make it a library call on baseline x86-64). With a NaN
+ * operand the result is the second operand. */
+static inline float vec3_fmin(float a, float b) { return a < b ? a : b; }
+static inline float vec3_fmax(float a, float b) { return a > b ? a : b; }
 static inline vec3 vec3_min(vec3 a, vec3 b)
 {
-    return vec3_make(fminf(a.x, b.x), fminf(a.y, b.y), fminf(a.z, b.z));
+    return vec3_make(vec3_fmin(a.x, b.x), vec3_fmin(a.y, b.y), vec3_fmin(a.z, b.z));
 }
 static inline vec3 vec3_max(vec3 a, vec3 b)
 {
-    return vec3_make(fmaxf(a.x, b.x), fmaxf(a.y, b.y), fmaxf(a.z, b.z));
+    return vec3_make(vec3_fmax(a.x, b.x), vec3_fmax(a.y, b.y), vec3_fmax(a.z, b.z));
 }
 static inline float vec3_comp(vec3 a, int axis) { return axis == 0 ? a.x : axis == 1 ? a.y : a.z; }
 static inline int vec3_isfinite(vec3 a) { return isfinite(a.x) && isfinite(a.y) && isfinite(a.z); }
