@@ -31,29 +31,37 @@ int fileio_read_all(const char *path, size_t max_bytes, char **buf, size_t *len,
         close(fd);
         return diag_set(d, DIAG_EINPUT, NULL, 0, "%s is a directory, not a file", path);
     }
-    /* Regular files: read exactly st_size. Others (pipes, /dev/...) grow up to max. */
-    size_t cap = S_ISREG(st.st_mode) ? (size_t)st.st_size : 65536;
-    if (S_ISREG(st.st_mode) && (size_t)st.st_size > max_bytes) {
+    /* Regular files: read exactly st_size. Others (pipes, /dev/...) grow up to
+     * max_bytes, and one byte past it tells "exactly at the limit" from "over". */
+    int regular = S_ISREG(st.st_mode);
+    if (regular && (size_t)st.st_size > max_bytes) {
         close(fd);
         return diag_set(d, DIAG_ELIMIT, NULL, 0, "%s is %lld bytes, more than the limit of %zu",
                         path, (long long)st.st_size, max_bytes);
     }
-    char *p = xmalloc(cap + 1);
+    size_t cap = regular ? (size_t)st.st_size : (max_bytes < 65536 ? max_bytes : 65536);
+    char *p = xmalloc(cap + 2);
     size_t n = 0;
     for (;;) {
         if (n == cap) {
-            if (S_ISREG(st.st_mode) && n == (size_t)st.st_size) {
-                /* file may have grown; stop at the size we were promised */
+            if (regular)
+                break; /* the file may have grown; stop at the size we were promised */
+            if (cap >= max_bytes) {
+                /* full at the limit: end of stream, or one byte too many? */
+                ssize_t r;
+                do
+                    r = read(fd, p + n, 1);
+                while (r < 0 && errno == EINTR);
+                if (r > 0) {
+                    free(p);
+                    close(fd);
+                    return diag_set(d, DIAG_ELIMIT, NULL, 0,
+                                    "%s is larger than the limit of %zu bytes", path, max_bytes);
+                }
                 break;
             }
-            if (cap >= max_bytes) {
-                free(p);
-                close(fd);
-                return diag_set(d, DIAG_ELIMIT, NULL, 0, "%s is larger than the limit of %zu bytes",
-                                path, max_bytes);
-            }
-            cap = cap * 2 > max_bytes ? max_bytes : cap * 2;
-            p = xreallocarray(p, cap + 1, 1);
+            cap = cap > max_bytes / 2 ? max_bytes : cap * 2;
+            p = xreallocarray(p, cap + 2, 1);
         }
         ssize_t r = read(fd, p + n, cap - n);
         if (r < 0) {
@@ -119,6 +127,12 @@ int fileio_tmp_open(struct fileio_tmp *t, const char *final_path, struct diag *d
     if (snprintf(t->final_path, sizeof t->final_path, "%s", final_path) >=
         (int)sizeof t->final_path)
         return diag_set(d, DIAG_EUSAGE, NULL, 0, "output path too long: %s", final_path);
+    /* rename() would replace a device, FIFO or directory entry by a regular
+     * file (root writing "/dev/null" would destroy the device node) */
+    struct stat st;
+    if (stat(final_path, &st) == 0 && !S_ISREG(st.st_mode))
+        return diag_set(d, DIAG_EIO, NULL, 0, "cannot write %s: it exists and is not a regular file",
+                        final_path);
     char dir[4096];
     fileio_dirname(final_path, dir, sizeof dir);
     const char *slash = strrchr(final_path, '/');

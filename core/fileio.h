@@ -31,7 +31,9 @@ struct fileio_tmp {
     char final_path[4096];
 };
 
-/* Opens "<dir of final>/.<base of final>.tmp.<pid>.<n>" for writing. */
+/* Opens "<dir of final>/.<base of final>.tmp.<pid>.<n>" for writing. Refuses
+ * a final path that exists and is not a regular file (a device, a FIFO, a
+ * directory), which the rename would otherwise replace. */
 int fileio_tmp_open(struct fileio_tmp *t, const char *final_path, struct diag *d);
 /* Flushes, fsyncs and renames onto the final name. On any failure the temporary
  * is removed and the final name is untouched. */

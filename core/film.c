@@ -15,6 +15,7 @@ struct film *film_new(int width, int height, int rounding)
     f->width = width;
     f->height = height;
     f->rgb = xcalloc((size_t)width * (size_t)height, 3);
+    f->seen = xcalloc(((size_t)width * (size_t)height + 7) / 8, 1);
     return f;
 }
 
@@ -23,6 +24,7 @@ void film_destroy(struct film **f)
     if (!f || !*f)
         return;
     free((*f)->rgb);
+    free((*f)->seen);
     free(*f);
     *f = NULL;
 }
@@ -35,8 +37,15 @@ void film_put_tile(struct film *f, int x, int y, int w, int h, const float *rgb)
         const float *src = &rgb[3 * (size_t)j * w];
         for (int i = 0; i < 3 * w; i++)
             dst[i] = film_quantize(src[i], f->rounding);
+        for (int i = 0; i < w; i++) {
+            size_t px = (size_t)(y + j) * f->width + (size_t)(x + i);
+            uint8_t bit = (uint8_t)(1u << (px & 7));
+            if (!(f->seen[px >> 3] & bit)) {
+                f->seen[px >> 3] |= bit;
+                f->pixels_done++;
+            }
+        }
     }
-    f->pixels_done += (uint64_t)w * h;
 }
 
 int film_complete(const struct film *f)

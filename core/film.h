@@ -28,7 +28,8 @@ struct film {
     int width, height;
     int rounding;          /* enum film_rounding */
     uint8_t *rgb;          /* width * height * 3 */
-    uint64_t pixels_done;  /* pixels written so far */
+    uint8_t *seen;         /* one bit per pixel: stored at least once */
+    uint64_t pixels_done;  /* distinct pixels stored so far */
 };
 
 struct film *film_new(int width, int height, int rounding);
@@ -40,18 +41,21 @@ static inline uint8_t film_quantize(float v, int rounding)
 {
     if (!(v > 0.0f))
         return 0;
-    if (rounding == FILM_NEAREST)
-        v += 0.5f;
     if (v >= 255.0f)
         return 255;
-    return (uint8_t)(int)v;
+    int i = (int)v;
+    /* v - i is exact in float; v + 0.5f is not (0.49999997f + 0.5f == 1.0f) */
+    if (rounding == FILM_NEAREST && v - (float)i >= 0.5f)
+        i++;
+    return (uint8_t)i;
 }
 
 /* Stores a tile of w x h pixels (3 floats each, rows of w) at (x, y). The
  * rectangle must lie inside the film. */
 void film_put_tile(struct film *f, int x, int y, int w, int h, const float *rgb);
 
-/* 1 when every pixel has been stored once. */
+/* 1 when every pixel has been stored at least once (a tile stored twice
+ * counts once). */
 int film_complete(const struct film *f);
 
 int film_write_png(const struct film *f, const char *path, struct diag *d);

@@ -39,11 +39,19 @@ static inline vec3 vec3_cross(vec3 a, vec3 b)
     return vec3_make(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
 }
 static inline float vec3_length(vec3 a) { return sqrtf(vec3_dot(a, a)); }
-/* Unit vector along a; the zero vector stays zero (no NaN). */
+/* Unit vector along a; the zero vector stays zero (no NaN). Vectors whose
+ * squared length would overflow or underflow float are rescaled first. */
 static inline vec3 vec3_normalize(vec3 a)
 {
     float l2 = vec3_dot(a, a);
-    return l2 > 0.0f ? vec3_scale(a, 1.0f / sqrtf(l2)) : a;
+    if (l2 > 1e-30f && l2 < 1e30f)
+        return vec3_scale(a, 1.0f / sqrtf(l2));
+    float m = fabsf(a.x) > fabsf(a.y) ? fabsf(a.x) : fabsf(a.y);
+    m = fabsf(a.z) > m ? fabsf(a.z) : m;
+    if (!(m > 0.0f) || !isfinite(m))
+        return a;
+    a = vec3_scale(a, 1.0f / m);
+    return vec3_scale(a, 1.0f / sqrtf(vec3_dot(a, a)));
 }
 /* a + s*b */
 static inline vec3 vec3_madd(vec3 a, vec3 b, float s)
@@ -51,10 +59,11 @@ static inline vec3 vec3_madd(vec3 a, vec3 b, float s)
     return vec3_make(a.x + b.x * s, a.y + b.y * s, a.z + b.z * s);
 }
 /* Plain comparisons rather than fminf/fmaxf: they compile to one minss/maxss
- * (fminf's NaN rules make it a library call on baseline x86-64). With a NaN
- * operand the result is the second operand. */
-static inline float vec3_fmin(float a, float b) { return a < b ? a : b; }
-static inline float vec3_fmax(float a, float b) { return a > b ? a : b; }
+ * (fminf's NaN rules make it a library call on baseline x86-64). A NaN second
+ * operand is ignored (the first is returned), so extending a box by a NaN
+ * point leaves the box as it was. */
+static inline float vec3_fmin(float a, float b) { return b < a ? b : a; }
+static inline float vec3_fmax(float a, float b) { return b > a ? b : a; }
 static inline vec3 vec3_min(vec3 a, vec3 b)
 {
     return vec3_make(vec3_fmin(a.x, b.x), vec3_fmin(a.y, b.y), vec3_fmin(a.z, b.z));

@@ -30,7 +30,7 @@ for hw in hw1 hw2; do
         "$BIN/tessera" render -q -o "$out" "$xml" 2> "$out/err.txt"
         rc=$?
         t1=$(date +%s.%N)
-        secs=$(echo "$t1 - $t0" | bc)
+        secs=$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.2f", b - a }')
         if [ $rc -ne 0 ]; then
             msg=$(head -n 1 "$out/err.txt")
             missing=$(sed -n 's/.*cannot open \(.*\): No such file or directory.*/\1/p' "$out/err.txt" | head -n 1)
@@ -51,7 +51,9 @@ for hw in hw1 hw2; do
                 line=$("$BIN/tessera-imgdiff" "$png" "$ref") || { echo "imgdiff failed: $line"; fail=1; continue; }
                 w=$(echo "$line" | sed -n 's/.*within=\([0-9.]*\).*/\1/p')
                 m=$(echo "$line" | sed -n 's/.*mae=\([0-9.]*\).*/\1/p')
-                if [ "$(echo "$m < $best_m" | bc)" = 1 ]; then best_w=$w best_m=$m best_ref=$refdir; fi
+                if awk -v m="$m" -v b="$best_m" 'BEGIN { exit !(m < b) }'; then
+                    best_w=$w best_m=$m best_ref=$refdir
+                fi
             done
             if [ -z "$best_ref" ]; then
                 printf '%-52s %8.2f %9s %8s  %s\n' "$hw/$rel:$name" "$secs" - - "FAIL no reference image"
@@ -59,7 +61,11 @@ for hw in hw1 hw2; do
                 continue
             fi
             verdict=ok
-            if [ "$(echo "$best_w < $MIN_WITHIN || $best_m > $MAX_MAE" | bc)" = 1 ]; then verdict=FAIL; fail=1; fi
+            if awk -v w="$best_w" -v m="$best_m" -v mw="$MIN_WITHIN" -v mm="$MAX_MAE" \
+                'BEGIN { exit !(w < mw || m > mm) }'; then
+                verdict=FAIL
+                fail=1
+            fi
             printf '%-52s %8.2f %9.3f %8.4f  %s\n' "$hw/$rel:$name" "$secs" "$best_w" "$best_m" "$verdict ($best_ref)"
         done
     done < <(find "$in" -name '*.xml' | sort)

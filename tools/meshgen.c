@@ -54,16 +54,14 @@
  *   Horner form; atan: two half-angle reductions, atan(x) = 2 atan(x / (1 + sqrt(1 + x^2))),
  *   then its Taylor series. */
 #include <assert.h>
-#include <errno.h>
-#include <fcntl.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
+#include "core/diag.h"
+#include "core/fileio.h"
 #include "core/xmalloc.h"
 
 #if defined(__clang__)
@@ -103,12 +101,6 @@
  * the one before; 2 and 0.5 are the classic values (1/f noise). */
 #define FBM_LACUNARITY 2.0
 #define FBM_GAIN 0.5
-
-/* Temporary names tried (with a counter) before giving up with EEXIST. */
-#define MESHGEN_TMP_ATTEMPTS 100
-/* s_ply_write's one failure that is not an errno: the output path names a device, FIFO
- * or socket, which rename() would replace by a regular file. */
-#define MESHGEN_ENOTREG (-4096)
 
 #define MESHGEN_PI 3.14159265358979323846
 
@@ -567,67 +559,23 @@ static uint8_t *s_ply_encode(const struct meshgen_mesh *m, const char *name, siz
     return buf;
 }
 
-static int s_write_all(int fd, const uint8_t *p, size_t n)
+/* Writes `m` to `path` through core/fileio's temporary-name-and-rename, so
+ * `path` is either untouched or the complete file. */
+static int s_ply_write(const struct meshgen_mesh *m, const char *name, const char *path,
+                       struct diag *d)
 {
-    while (n > 0) {
-        ssize_t w = write(fd, p, n);
-        if (w < 0 && errno == EINTR)
-            continue;
-        if (w < 0)
-            return -errno;
-        p += w;
-        n -= (size_t)w;
-    }
-    return 0;
-}
-
-/* Writes `m` to `path` by way of "<dir>/.<base>.tmp.<pid>.<n>" and rename(), so `path`
- * is either untouched or the complete file. Returns 0, a negative errno or
- * MESHGEN_ENOTREG (s_strerror gives the text); on failure the temporary is removed. */
-static int s_ply_write(const struct meshgen_mesh *m, const char *name, const char *path)
-{
-    const char *slash = strrchr(path, '/');
-    const char *base = slash ? slash + 1 : path;
-    int dirlen = (int)(base - path);
-    char tmp[4096];
-    int fd = -1, err = 0;
-
-    struct stat st;
-    int exists = stat(path, &st) == 0;
-    if (*base == '\0' || (exists && S_ISDIR(st.st_mode)))
-        return -EISDIR;
-    if (exists && !S_ISREG(st.st_mode))
-        return MESHGEN_ENOTREG;
-    for (unsigned n = 0; fd < 0 && n < MESHGEN_TMP_ATTEMPTS; n++) {
-        int k = snprintf(tmp, sizeof tmp, "%.*s.%s.tmp.%ld.%u", dirlen, path, base,
-                         (long)getpid(), n);
-        if (k < 0 || (size_t)k >= sizeof tmp)
-            return -ENAMETOOLONG;
-        fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-        if (fd < 0 && errno != EEXIST)
-            return -errno;
-    }
-    if (fd < 0)
-        return -EEXIST;
-
+    struct fileio_tmp t;
+    if (fileio_tmp_open(&t, path, d) != 0)
+        return -1;
     size_t len;
     uint8_t *buf = s_ply_encode(m, name, &len);
-    err = s_write_all(fd, buf, len);
+    size_t w = fwrite(buf, 1, len, t.f);
     free(buf);
-    if (err == 0 && fsync(fd) != 0)
-        err = -errno;
-    if (close(fd) != 0 && err == 0)
-        err = -errno;
-    if (err == 0 && rename(tmp, path) != 0)
-        err = -errno;
-    if (err != 0)
-        unlink(tmp);
-    return err;
-}
-
-static const char *s_strerror(int err)
-{
-    return err == MESHGEN_ENOTREG ? "exists and is not a regular file" : strerror(-err);
+    if (w != len) {
+        fileio_tmp_abort(&t);
+        return diag_set(d, DIAG_EIO, NULL, 0, "cannot write %s", path);
+    }
+    return fileio_tmp_commit(&t, d);
 }
 
 /* --- main ------------------------------------------------------------------------------- */
@@ -678,10 +626,14 @@ int main(int argc, char **argv)
 
     struct meshgen_mesh m;
     s_shapes[shape].build(&m);
-    int err = s_ply_write(&m, s_shapes[shape].name, argv[2]);
+    struct diag d;
+    diag_clear(&d);
+    int err = s_ply_write(&m, s_shapes[shape].name, argv[2], &d);
     s_mesh_release(&m);
     if (err != 0) {
-        fprintf(stderr, "tessera-meshgen: cannot write %s: %s\n", argv[2], s_strerror(err));
+        char msg[DIAG_FILE_MAX + DIAG_MSG_MAX];
+        diag_format(&d, msg, sizeof msg);
+        fprintf(stderr, "tessera-meshgen: %s\n", msg);
         return 1;
     }
     return 0;
