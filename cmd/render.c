@@ -163,12 +163,13 @@ static int s_render_scene(const char *file, const char *outdir, int tile, int ro
     struct s_image *img = xcalloc((size_t)ncam, sizeof *img);
     long long total = 0;
     int rc = 0;
-    for (int c = 0; c < ncam; c++) {
+    for (int c = 0; c < ncam && !rc; c++) {
         const struct camera *cam = &s->cameras[c];
         snprintf(img[c].path, sizeof img[c].path, "%s/%s", outdir, cam->image_name);
-        for (int k = 0; k < *nwritten; k++)
+        for (int k = 0; k < *nwritten && !rc; k++)
             if (!strcmp((*written)[k], img[c].path)) {
-                diag_set(&d, DIAG_EINPUT, file, 0,
+                /* one line per failing scene: the first clash is reported */
+                diag_set(&d, DIAG_EINPUT, file, cam->line,
                          "ImageName '%s' of Camera %d was already written by an earlier scene",
                          cam->image_name, cam->id);
                 s_report(pg, &d);

@@ -60,7 +60,6 @@ int main(int argc, char **argv)
         s_usage(stdout);
         return 0;
     }
-    fprintf(stderr, "tessera: unknown command '%s'\n", cmd);
-    s_usage(stderr);
+    fprintf(stderr, "tessera: unknown command '%s' (see tessera help)\n", cmd);
     return 2;
 }

@@ -113,11 +113,15 @@ struct s_pre {
     float tmin;
 };
 
+/* Directions components smaller than this count as zero in the slab test. */
+#define ACCEL_MIN_DIR 1e-18f
+
 static inline float s_rcp_safe(float d)
 {
-    /* 1/d, with zero components replaced by a huge finite value of the same
-     * sign: keeps 0 * inf (a NaN) out of the slab test */
-    return fabsf(d) > 1e-30f ? 1.0f / d : copysignf(1e30f, d);
+    /* 1/d, with (near-)zero components replaced by a large finite value of the
+     * same sign: keeps 0 * inf (a NaN) out of the slab test, and o/d finite
+     * for coordinates up to ~1e20 */
+    return fabsf(d) > ACCEL_MIN_DIR ? 1.0f / d : copysignf(1.0f / ACCEL_MIN_DIR, d);
 }
 
 static inline void s_pre_init(struct s_pre *p, vec3 o, vec3 d, float tmin, int cull)

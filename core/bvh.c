@@ -498,7 +498,7 @@ static uint32_t s_collapse_node(struct s_collapse *C, uint32_t bi, int depth)
             n->box[r][k] = INFINITY;
             n->box[r + 3][k] = -INFINITY;
         }
-        n->child[k] = 0;
+        n->child[k] = BVH_EMPTY_SLOT;
         n->pad[k] = 0;
     }
     for (int k = 0; k < nk; k++)
@@ -528,7 +528,7 @@ static void s_collapse(struct s_build *B, uint32_t nbin, struct bvh *out, const 
                 n->box[r][k] = INFINITY;
                 n->box[r + 3][k] = -INFINITY;
             }
-            n->child[k] = 0;
+            n->child[k] = BVH_EMPTY_SLOT;
             n->pad[k] = 0;
         }
         s_set_slot(n, 0, root);

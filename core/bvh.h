@@ -8,7 +8,9 @@
  * Layout. Every node holds up to 8 children as SoA float boxes (so one AVX
  * instruction tests 8 boxes) and 8 child references. A reference is either an
  * inner node index or a leaf (BVH_LEAF bit, first item, item count). Unused
- * slots carry an empty box (lo = +inf, hi = -inf) that no ray can hit. Bottom
+ * slots carry an empty box (lo = +inf, hi = -inf) that no ray can hit, and an
+ * empty leaf (BVH_EMPTY_SLOT), so that even a slab test turned to NaN by
+ * overflowing coordinates, which may report a hit, visits nothing. Bottom
  * level leaves point at packs of 4 triangles stored as (v0, e1, e2) in SoA form
  * for a 4-wide intersection test; top level leaves point at ranges of `items`.
  *
@@ -56,6 +58,8 @@ static inline uint32_t bvh_leaf_ref(uint32_t first, uint32_t count)
 {
     return BVH_LEAF | (first << BVH_LEAF_COUNT_BITS) | count;
 }
+/* The reference in unused child slots: a leaf of zero items. */
+#define BVH_EMPTY_SLOT BVH_LEAF
 static inline uint32_t bvh_leaf_first(uint32_t ref) { return (ref & ~BVH_LEAF) >> BVH_LEAF_COUNT_BITS; }
 static inline uint32_t bvh_leaf_count(uint32_t ref) { return ref & BVH_LEAF_MAX_COUNT; }
 

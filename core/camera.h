@@ -21,6 +21,7 @@
 
 struct camera {
     int id;
+    int line;              /* line of its ImageName in the scene file, 0 if none */
     int width, height;
     vec3 pos;
     vec3 u, v, w;          /* right, up, backwards (w = -gaze), unit length */

@@ -138,8 +138,11 @@ int fileio_tmp_open(struct fileio_tmp *t, const char *final_path, struct diag *d
     const char *slash = strrchr(final_path, '/');
     const char *base = slash ? slash + 1 : final_path;
     unsigned n = atomic_fetch_add(&s_tmp_counter, 1);
-    if (snprintf(t->tmp_path, sizeof t->tmp_path, "%s/.%s.tmp.%ld.%u", dir, base, (long)getpid(),
-                 n) >= (int)sizeof t->tmp_path)
+    /* the base is cut to 200 bytes so that the temporary name stays within
+     * NAME_MAX (255) whatever the final name's length; pid and counter keep it
+     * unique */
+    if (snprintf(t->tmp_path, sizeof t->tmp_path, "%s/.%.200s.tmp.%ld.%u", dir, base,
+                 (long)getpid(), n) >= (int)sizeof t->tmp_path)
         return diag_set(d, DIAG_EUSAGE, NULL, 0, "output path too long: %s", final_path);
     int fd = open(t->tmp_path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd < 0) {

@@ -369,8 +369,11 @@ static int s_read_transformations(struct s_parse *P, const xmlNode *block)
             x.m = xform_translate(f[0], f[1], f[2]);
         else if (kind == S_XF_S)
             x.m = xform_scale(f[0], f[1], f[2]);
-        else if (kind == S_XF_R)
+        else if (kind == S_XF_R) {
+            if (!(f[1] != 0.0f || f[2] != 0.0f || f[3] != 0.0f))
+                return s_err(P, x.line, "%s has a zero rotation axis", what);
             x.m = xform_rotate(f[0], f[1], f[2], f[3]);
+        }
         else
             x.m = xform_from_rows(x.vals);
         int at = s_idmap_get(&P->xf_ids[kind], id);
@@ -552,6 +555,11 @@ static int s_read_vertex_data(struct s_parse *P, const xmlNode *n)
             rc = -1;
             break;
         }
+        if (!(fabsf(f[k]) <= SCENE_XML_MAX_COORD)) {
+            rc = s_err(P, t.line, "VertexData: %.*s is beyond the supported range of coordinates (%g)",
+                       (int)(len > 40 ? 40 : len), s, SCENE_XML_MAX_COORD);
+            break;
+        }
         k++;
     }
     if (!rc && k % 3)
@@ -589,6 +597,41 @@ static int s_single_vertex(struct s_parse *P, const xmlNode *n, const char *chil
         return -1;
     *out = P->verts[vi];
     return 0;
+}
+
+/* World-space range check: the box `local` (object space) under M must stay
+ * finite and within SCENE_XML_MAX_COORD. */
+static int s_check_range(struct s_parse *P, long line, const char *owner, mat4 m, aabb local)
+{
+    if (aabb_is_empty(local))
+        return 0;
+    for (int c = 0; c < 8; c++) {
+        vec3 p = vec3_make(c & 1 ? local.hi.x : local.lo.x, c & 2 ? local.hi.y : local.lo.y,
+                           c & 4 ? local.hi.z : local.lo.z);
+        /* in double: the float result may already be inf */
+        for (int r = 0; r < 3; r++) {
+            double v = m.m[r][0] * p.x + m.m[r][1] * p.y + m.m[r][2] * p.z + m.m[r][3];
+            if (!(fabs(v) <= SCENE_XML_MAX_COORD))
+                return s_err(P, line,
+                             "%s has a transformation that takes it beyond the supported range "
+                             "of coordinates (%g)", owner, SCENE_XML_MAX_COORD);
+        }
+    }
+    return 0;
+}
+
+static aabb s_mesh_bounds(const struct mesh *m)
+{
+    aabb b = aabb_empty();
+    for (uint32_t i = 0; i < m->nverts; i++)
+        b = aabb_extend(b, m->pos[i]);
+    return b;
+}
+
+static int s_check_point(struct s_parse *P, long line, const char *owner, vec3 p)
+{
+    aabb b = {p, p};
+    return s_check_range(P, line, owner, xform_identity(), b);
 }
 
 /* ---- §3 cameras ---------------------------------------------------------------- */
@@ -719,7 +762,10 @@ static int s_read_camera(struct s_parse *P, const xmlNode *n)
     if (rc)
         return s_err(P, s_line(n), "%s: %s and Up must be non-zero and not parallel", owner,
                      lookat ? "GazePoint - Position" : "Gaze");
+    if (s_check_point(P, s_line(n), owner, cam.pos))
+        return -1;
     cam.id = id;
+    cam.line = (int)s_line(in);
     snprintf(cam.image_name, sizeof cam.image_name, "%s", name);
     scene_add_camera(P->s, &cam);
     return 0;
@@ -755,8 +801,8 @@ static int s_read_lights(struct s_parse *P, const xmlNode *block)
                 return -1;
             l.pos = xform_point(xf, s_v3(pos));
             l.intensity = s_v3(in);
-            if (!vec3_isfinite(l.pos))
-                return s_err(P, s_line(c), "%s is transformed to a non-finite position", owner);
+            if (s_check_point(P, s_line(c), owner, l.pos))
+                return -1;
             scene_add_light(P->s, &l);
         }
     }
@@ -928,6 +974,8 @@ static int s_read_mesh(struct s_parse *P, const xmlNode *n)
             return -1;
     }
     int mi = scene_add_mesh(P->s, m);
+    if (s_check_range(P, s_line(n), owner, xf, s_mesh_bounds(m)))
+        return -1;
     struct s_base b;
     memset(&b, 0, sizeof b);
     b.id = id;
@@ -1098,6 +1146,22 @@ static int s_read_objects(struct s_parse *P, const xmlNode *block)
                 if (!(vec3_length(o.normal) > 0.0f))
                     return s_err(P, s_line(s_child(c, "Normal")), "Normal of %s is zero", owner);
             }
+            aabb ob = aabb_empty();
+            if (o.shape == SCENE_TRIANGLE)
+                for (int k = 0; k < 3; k++)
+                    ob = aabb_extend(ob, o.p[k]);
+            else if (o.shape == SCENE_SPHERE) {
+                if (!(o.radius <= SCENE_XML_MAX_COORD))
+                    return s_err(P, s_line(s_child(c, "Radius")),
+                                 "Radius of %s is beyond the supported range (%g)", owner,
+                                 SCENE_XML_MAX_COORD);
+                vec3 rr = vec3_make(o.radius, o.radius, o.radius);
+                ob.lo = vec3_sub(o.p[0], rr);
+                ob.hi = vec3_add(o.p[0], rr);
+            } else
+                ob = aabb_extend(ob, o.p[0]);
+            if (s_check_range(P, s_line(c), owner, o.world_from_object, ob))
+                return -1;
             scene_add_object(P->s, &o);
         }
     }
@@ -1134,6 +1198,22 @@ static xmlDoc *s_read_doc(const char *xml, size_t len, const char *name, struct 
         return NULL;
     }
     xmlFreeParserCtxt(ctx);
+    if (doc->intSubset || doc->extSubset) {
+        /* the line of the declaration: libxml2 keeps none for DTD nodes */
+        long line = 1;
+        const char *at = NULL;
+        for (size_t i = 0; i + 9 <= len; i++)
+            if (!memcmp(xml + i, "<!DOCTYPE", 9)) {
+                at = xml + i;
+                break;
+            }
+        for (const char *q = xml; at && q < at; q++)
+            line += *q == '\n';
+        xmlFreeDoc(doc);
+        diag_set(d, DIAG_EINPUT, name, (int)line,
+                 "DOCTYPE declarations are not allowed in scene files (no entities, no DTD)");
+        return NULL;
+    }
     return doc;
 }
 
@@ -1201,6 +1281,8 @@ static int s_parse_scene(struct s_parse *P, const xmlNode *root)
             if (xform_invert(b->world, &inv) != 0 || !xform_isfinite(b->world))
                 return s_err(P, b->line, "%s has a singular transformation (a scaling by zero?)",
                              owner);
+            if (s_check_range(P, b->line, owner, b->world, s_mesh_bounds(s->meshes[b->root_mesh])))
+                return -1;
         }
         struct scene_object o;
         memset(&o, 0, sizeof o);

@@ -8,7 +8,9 @@
  * MirrorReflectance is ignored, look-at cameras with FovY, several cameras,
  * Plane, MeshInstance chains with resetTransform and inherited materials.
  * Every error names the file and line: "x.xml:42: Material 7 referenced by
- * Mesh 3 is not defined".
+ * Mesh 3 is not defined". Documents with a DOCTYPE are refused: the format
+ * never uses one, and entity declarations are how XML bombs and external
+ * entity reads get in.
  *
  * The parser reads from a memory buffer. PLY files are obtained through a
  * callback, so a local render reads them from disk beside the XML file while a
@@ -27,6 +29,10 @@
 
 /* Largest MaxRecursionDepth accepted (recursion is on the C stack). */
 #define SCENE_XML_MAX_DEPTH 64
+/* Largest world-space coordinate (after transforms) of any object, camera or
+ * light. Beyond it float ray arithmetic (o / d, squared distances) overflows;
+ * 1e15 is far past any scene float precision can render meaningfully. */
+#define SCENE_XML_MAX_COORD 1e15
 /* Largest vertex or face count in one element. */
 #define SCENE_XML_MAX_ITEMS (1u << 28)
 
