@@ -1,0 +1,2 @@
+This is a scene, honest.
+Camera at 0 0 0, looking at -z.
