@@ -34,6 +34,8 @@ static inline s_v8 s_v8_set1(float x) { return _mm256_set1_ps(x); }
 static inline s_v8 s_v8_min(s_v8 a, s_v8 b) { return _mm256_min_ps(a, b); }
 static inline s_v8 s_v8_max(s_v8 a, s_v8 b) { return _mm256_max_ps(a, b); }
 static inline s_v8 s_v8_msub(s_v8 a, s_v8 b, s_v8 c) { return _mm256_fmsub_ps(a, b, c); }
+static inline s_v8 s_v8_mul(s_v8 a, s_v8 b) { return _mm256_mul_ps(a, b); }
+static inline s_v8 s_v8_sub(s_v8 a, s_v8 b) { return _mm256_sub_ps(a, b); }
 static inline unsigned s_v8_le(s_v8 a, s_v8 b)
 {
     return (unsigned)_mm256_movemask_ps(_mm256_cmp_ps(a, b, _CMP_LE_OQ));
@@ -66,6 +68,16 @@ static inline s_v8 s_v8_max(s_v8 x, s_v8 y)
 static inline s_v8 s_v8_msub(s_v8 x, s_v8 y, s_v8 z)
 {
     s_v8 r = {_mm_sub_ps(_mm_mul_ps(x.a, y.a), z.a), _mm_sub_ps(_mm_mul_ps(x.b, y.b), z.b)};
+    return r;
+}
+static inline s_v8 s_v8_mul(s_v8 x, s_v8 y)
+{
+    s_v8 r = {_mm_mul_ps(x.a, y.a), _mm_mul_ps(x.b, y.b)};
+    return r;
+}
+static inline s_v8 s_v8_sub(s_v8 x, s_v8 y)
+{
+    s_v8 r = {_mm_sub_ps(x.a, y.a), _mm_sub_ps(x.b, y.b)};
     return r;
 }
 static inline unsigned s_v8_le(s_v8 x, s_v8 y)
@@ -110,30 +122,47 @@ struct s_pre {
     __m128 ox, oy, oz, dx, dy, dz;
     __m128 cull; /* all ones: ignore triangles whose front faces away from the ray */
     int nx, ny, nz, fx, fy, fz; /* box rows of the near and far slab per axis */
+    int exact;                  /* a direction component is (near) zero: see below */
     float tmin;
 };
 
-/* Directions components smaller than this count as zero in the slab test. */
+#ifdef ACCEL_COUNT
+/* traversal statistics for tuning (bench builds with -DACCEL_COUNT only) */
+extern __thread unsigned long long accel_cnt_nodes, accel_cnt_tris;
+#define S_COUNT(x) (x)
+#else
+#define S_COUNT(x) ((void)0)
+#endif
+
+/* Direction components below this (in magnitude) take the exact slab test. */
 #define ACCEL_MIN_DIR 1e-18f
 
-static inline float s_rcp_safe(float d)
-{
-    /* 1/d, with (near-)zero components replaced by a large finite value of the
-     * same sign: keeps 0 * inf (a NaN) out of the slab test, and o/d finite
-     * for coordinates up to ~1e20 */
-    return fabsf(d) > ACCEL_MIN_DIR ? 1.0f / d : copysignf(1.0f / ACCEL_MIN_DIR, d);
-}
-
+/* Two forms of the slab test. The fast one computes t = box * (1/d) - o/d with
+ * one fused multiply-subtract per plane. It is wrong for a ray that lies in a
+ * box face with a zero direction component (the rounding residual of o/d can
+ * exclude it: rays along the shared edge of two quads fell through the crack),
+ * and o/d overflows for tiny components. Such rays (rare: axis-aligned ones)
+ * take the exact form t = (box - o) * (1/d), where 1/0 = inf and a ray in a
+ * face gives 0 * inf = NaN, which the min/max order below treats as "no
+ * constraint on this axis": inclusive, and never a false miss. */
 static inline void s_pre_init(struct s_pre *p, vec3 o, vec3 d, float tmin, int cull)
 {
     p->cull = cull ? _mm_castsi128_ps(_mm_set1_epi32(-1)) : _mm_setzero_ps();
-    float rx = s_rcp_safe(d.x), ry = s_rcp_safe(d.y), rz = s_rcp_safe(d.z);
+    float rx = 1.0f / d.x, ry = 1.0f / d.y, rz = 1.0f / d.z;
+    p->exact = !(fabsf(d.x) >= ACCEL_MIN_DIR && fabsf(d.y) >= ACCEL_MIN_DIR &&
+                 fabsf(d.z) >= ACCEL_MIN_DIR);
     p->rdx = s_v8_set1(rx);
     p->rdy = s_v8_set1(ry);
     p->rdz = s_v8_set1(rz);
-    p->ordx = s_v8_set1(o.x * rx);
-    p->ordy = s_v8_set1(o.y * ry);
-    p->ordz = s_v8_set1(o.z * rz);
+    if (p->exact) {
+        p->ordx = s_v8_set1(o.x);
+        p->ordy = s_v8_set1(o.y);
+        p->ordz = s_v8_set1(o.z);
+    } else {
+        p->ordx = s_v8_set1(o.x * rx);
+        p->ordy = s_v8_set1(o.y * ry);
+        p->ordz = s_v8_set1(o.z * rz);
+    }
     p->tmin8 = s_v8_set1(tmin);
     p->ox = _mm_set1_ps(o.x);
     p->oy = _mm_set1_ps(o.y);
@@ -141,36 +170,52 @@ static inline void s_pre_init(struct s_pre *p, vec3 o, vec3 d, float tmin, int c
     p->dx = _mm_set1_ps(d.x);
     p->dy = _mm_set1_ps(d.y);
     p->dz = _mm_set1_ps(d.z);
-    p->nx = rx >= 0.0f ? 0 : 3;
-    p->ny = ry >= 0.0f ? 1 : 4;
-    p->nz = rz >= 0.0f ? 2 : 5;
+    /* signbit, not rx < 0: d = -0 gives rx = -inf, whose near plane is hi */
+    p->nx = signbit(rx) ? 3 : 0;
+    p->ny = signbit(ry) ? 4 : 1;
+    p->nz = signbit(rz) ? 5 : 2;
     p->fx = 3 - p->nx;
     p->fy = 5 - p->ny;
     p->fz = 7 - p->nz;
     p->tmin = tmin;
 }
 
-/* Slab test of the 8 children of n; returns the hit mask, near distances in dist. */
-#ifdef ACCEL_COUNT
-extern __thread unsigned long long accel_cnt_nodes, accel_cnt_tris, accel_cnt_hitchild;
-#define S_COUNT(x) (x)
-#else
-#define S_COUNT(x) ((void)0)
-#endif
+/* Slab test of the 8 children of n; returns the hit mask, near distances in
+ * dist. max/min return their second operand when either is NaN; the operand
+ * order below makes a NaN term widen the slab, never narrow it. */
+static inline __attribute__((always_inline)) unsigned
+s_node_test_x(const struct bvh_node *n, const struct s_pre *p, float tmax, float *dist, int exact)
+{
+    S_COUNT(accel_cnt_nodes++);
+    s_v8 tnx, tny, tnz, tfx, tfy, tfz;
+    if (exact) {
+        tnx = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->nx]), p->ordx), p->rdx);
+        tny = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->ny]), p->ordy), p->rdy);
+        tnz = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->nz]), p->ordz), p->rdz);
+        tfx = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fx]), p->ordx), p->rdx);
+        tfy = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fy]), p->ordy), p->rdy);
+        tfz = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fz]), p->ordz), p->rdz);
+    } else {
+        tnx = s_v8_msub(s_v8_load(n->box[p->nx]), p->rdx, p->ordx);
+        tny = s_v8_msub(s_v8_load(n->box[p->ny]), p->rdy, p->ordy);
+        tnz = s_v8_msub(s_v8_load(n->box[p->nz]), p->rdz, p->ordz);
+        tfx = s_v8_msub(s_v8_load(n->box[p->fx]), p->rdx, p->ordx);
+        tfy = s_v8_msub(s_v8_load(n->box[p->fy]), p->rdy, p->ordy);
+        tfz = s_v8_msub(s_v8_load(n->box[p->fz]), p->rdz, p->ordz);
+    }
+    /* a NaN in tny/tnz drops both their constraints (first operand of the
+     * outer max), one in tnx only its own: a NaN can add a box, never lose one */
+    s_v8 tn = s_v8_max(s_v8_max(tny, tnz), s_v8_max(tnx, p->tmin8));
+    s_v8 tf = s_v8_min(s_v8_min(tfy, tfz), s_v8_min(tfx, s_v8_set1(tmax)));
+    s_v8_store(dist, tn);
+    return s_v8_le(tn, tf);
+}
+
+/* The node test for callers that do not specialise on p->exact. */
 static inline unsigned s_node_test(const struct bvh_node *n, const struct s_pre *p, float tmax,
                                    float *dist)
 {
-    S_COUNT(accel_cnt_nodes++);
-    s_v8 tnx = s_v8_msub(s_v8_load(n->box[p->nx]), p->rdx, p->ordx);
-    s_v8 tny = s_v8_msub(s_v8_load(n->box[p->ny]), p->rdy, p->ordy);
-    s_v8 tnz = s_v8_msub(s_v8_load(n->box[p->nz]), p->rdz, p->ordz);
-    s_v8 tfx = s_v8_msub(s_v8_load(n->box[p->fx]), p->rdx, p->ordx);
-    s_v8 tfy = s_v8_msub(s_v8_load(n->box[p->fy]), p->rdy, p->ordy);
-    s_v8 tfz = s_v8_msub(s_v8_load(n->box[p->fz]), p->rdz, p->ordz);
-    s_v8 tn = s_v8_max(s_v8_max(tnx, tny), s_v8_max(tnz, p->tmin8));
-    s_v8 tf = s_v8_min(s_v8_min(tfx, tfy), s_v8_min(tfz, s_v8_set1(tmax)));
-    s_v8_store(dist, tn);
-    return s_v8_le(tn, tf);
+    return s_node_test_x(n, p, tmax, dist, p->exact);
 }
 
 /* 4-wide triangle test. Returns the lane mask of hits in (tmin, tmax); the
@@ -276,13 +321,11 @@ static inline void s_sort_top(struct s_entry *top, int k)
 /* Closest hit in a bottom-level BVH. The ray constants are copied into a
  * local and tmax lives in a local, so both stay in registers across the loop
  * (through a pointer the compiler must reload them at every node). */
-static int s_blas_closest(const struct bvh *b, vec3 o, vec3 d, float tmin, int cull,
-                          float *tmax_io, struct s_tri_hit *h)
+static inline __attribute__((always_inline)) int
+s_blas_closest_x(const struct bvh *b, const struct s_pre *pp, float *tmax_io, struct s_tri_hit *h,
+                 int exact)
 {
-    if (!b->nnodes)
-        return 0;
-    struct s_pre p;
-    s_pre_init(&p, o, d, tmin, cull);
+    const struct s_pre p = *pp;
     const struct bvh_node *nodes = b->nodes;
     const struct bvh_tri4 *tris = b->tris;
     float tmax = *tmax_io;
@@ -293,7 +336,7 @@ static int s_blas_closest(const struct bvh *b, vec3 o, vec3 d, float tmin, int c
     for (;;) {
         while (!(ref & BVH_LEAF)) {
             const struct bvh_node *n = &nodes[ref];
-            unsigned m = s_node_test(n, &p, tmax, dist);
+            unsigned m = s_node_test_x(n, &p, tmax, dist, exact);
             if (!m)
                 goto pop;
             unsigned c0 = s_ctz(m);
@@ -347,13 +390,21 @@ static int s_blas_closest(const struct bvh *b, vec3 o, vec3 d, float tmin, int c
     }
 }
 
-/* Any hit in a bottom-level BVH (shadow rays): first hit wins. */
-static int s_blas_any(const struct bvh *b, vec3 o, vec3 d, float tmin, float tmax)
+static int s_blas_closest(const struct bvh *b, vec3 o, vec3 d, float tmin, int cull,
+                          float *tmax_io, struct s_tri_hit *h)
 {
     if (!b->nnodes)
         return 0;
-    struct s_pre pl, *p = &pl;
-    s_pre_init(&pl, o, d, tmin, 0);
+    struct s_pre p;
+    s_pre_init(&p, o, d, tmin, cull);
+    return p.exact ? s_blas_closest_x(b, &p, tmax_io, h, 1) : s_blas_closest_x(b, &p, tmax_io, h, 0);
+}
+
+/* Any hit in a bottom-level BVH (shadow rays): first hit wins. */
+static inline __attribute__((always_inline)) int
+s_blas_any_x(const struct bvh *b, const struct s_pre *pp, float tmax, int exact)
+{
+    const struct s_pre pl = *pp, *p = &pl;
     uint32_t stack[BVH_STACK_SIZE];
     float dist[BVH_WIDTH] __attribute__((aligned(32)));
     int sp = 0;
@@ -361,7 +412,7 @@ static int s_blas_any(const struct bvh *b, vec3 o, vec3 d, float tmin, float tma
     for (;;) {
         while (!(ref & BVH_LEAF)) {
             const struct bvh_node *n = &b->nodes[ref];
-            unsigned m = s_node_test(n, p, tmax, dist);
+            unsigned m = s_node_test_x(n, p, tmax, dist, exact);
             if (!m)
                 goto pop;
             unsigned c0 = s_ctz(m);
@@ -387,6 +438,15 @@ static int s_blas_any(const struct bvh *b, vec3 o, vec3 d, float tmin, float tma
             return 0;
         ref = stack[--sp];
     }
+}
+
+static int s_blas_any(const struct bvh *b, vec3 o, vec3 d, float tmin, float tmax)
+{
+    if (!b->nnodes)
+        return 0;
+    struct s_pre p;
+    s_pre_init(&p, o, d, tmin, 0);
+    return p.exact ? s_blas_any_x(b, &p, tmax, 1) : s_blas_any_x(b, &p, tmax, 0);
 }
 
 /* ---- instances ------------------------------------------------------------ */

@@ -556,26 +556,39 @@ struct bvh *bvh_build_triangles(const vec3 *pos, const uint32_t *tris, uint32_t 
     struct s_build B;
     memset(&B, 0, sizeof B);
     B.prims = xaligned(ntris, sizeof *B.prims);
+    uint32_t m = 0;
     for (uint32_t i = 0; i < ntris; i++) {
         vec3 a = pos[tris[3 * (size_t)i]], b = pos[tris[3 * (size_t)i + 1]],
              c = pos[tris[3 * (size_t)i + 2]];
+        /* degenerate triangles (zero area, exactly) can never be hit; left in,
+         * the fused multiply-add of the 4-wide test could report a hit on them
+         * from its rounding residual */
+        double e1x = (double)b.x - a.x, e1y = (double)b.y - a.y, e1z = (double)b.z - a.z;
+        double e2x = (double)c.x - a.x, e2y = (double)c.y - a.y, e2z = (double)c.z - a.z;
+        double nx = e1y * e2z - e1z * e2y, ny = e1z * e2x - e1x * e2z, nz = e1x * e2y - e1y * e2x;
+        if (nx == 0.0 && ny == 0.0 && nz == 0.0)
+            continue;
         vec3 lo = vec3_min(a, vec3_min(b, c)), hi = vec3_max(a, vec3_max(b, c));
-        struct s_prim *p = &B.prims[i];
+        struct s_prim *p = &B.prims[m++];
         p->lo[0] = lo.x, p->lo[1] = lo.y, p->lo[2] = lo.z;
         p->hi[0] = hi.x, p->hi[1] = hi.y, p->hi[2] = hi.z;
         p->id = i;
         p->pad = 0;
     }
+    if (m == 0) {
+        free(B.prims);
+        return out;
+    }
     B.pack = 2;
     _Static_assert(BVH_PACK == 4, "pack shift assumes 4-wide packs");
     B.max_leaf = BVH_PACK * BVH_MAX_LEAF_PACKS;
     B.nthreads = nthreads < 1 ? 1 : nthreads;
-    uint32_t nbin = s_build_binary(&B, ntris);
-    /* packs: at most one partly filled pack per leaf, leaves <= ntris */
-    size_t max_packs = (size_t)ntris / BVH_PACK + (nbin + 1) / 2 + 1;
+    uint32_t nbin = s_build_binary(&B, m);
+    /* packs: at most one partly filled pack per leaf, leaves <= m */
+    size_t max_packs = (size_t)m / BVH_PACK + (nbin + 1) / 2 + 1;
     out->tris = xaligned(max_packs, sizeof *out->tris);
     s_collapse(&B, nbin, out, pos, tris);
-    out->nprims = ntris;
+    out->nprims = m;
     free(B.prims);
     free(B.nodes);
     return out;

@@ -95,8 +95,8 @@ struct bvh {
 
 /* Builds a bottom-level BVH over the triangles of a mesh (3 indices per
  * triangle into pos). Triangle data is copied into packs; pos/tris are only
- * read during the call. Returns a new BVH (never NULL); with ntris == 0 it is
- * empty. */
+ * read during the call. Degenerate (zero-area) triangles are left out. Returns
+ * a new BVH (never NULL); with no triangle left it is empty. */
 struct bvh *bvh_build_triangles(const vec3 *pos, const uint32_t *tris, uint32_t ntris,
                                 int nthreads);
 

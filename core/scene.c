@@ -147,6 +147,9 @@ int scene_commit(struct scene *s, int nthreads, struct diag *d)
 {
     if (s->committed)
         return 0;
+    /* a commit that failed part-way may be retried: start from plain data */
+    accel_destroy(&s->accel);
+    mesh_destroy(&s->baked);
     int *placements = xcalloc((size_t)s->nmeshes + 1, sizeof *placements);
     int *smooth = xcalloc((size_t)s->nmeshes + 1, sizeof *smooth);
     for (int i = 0; i < s->nobjects; i++) {

@@ -237,8 +237,36 @@ static int s_tok_long(struct s_parse *P, const struct s_tok *t, const char *s, s
     return 0;
 }
 
-/* Text of an element, or NULL. Caller frees with xmlFree. */
-static char *s_text(const xmlNode *n) { return (char *)xmlNodeGetContent((xmlNode *)n); }
+/* Text of an element: its text and CDATA children joined, with each comment
+ * replaced by a space and the comment's newlines, so that tokens keep their
+ * line numbers and a comment separates tokens. Never NULL; caller frees with
+ * free(). (xmlNodeGetContent drops comments, shifting every later line.) */
+static char *s_text(const xmlNode *n)
+{
+    size_t len = 0;
+    for (const xmlNode *c = n->children; c; c = c->next)
+        if ((c->type == XML_TEXT_NODE || c->type == XML_CDATA_SECTION_NODE ||
+             c->type == XML_COMMENT_NODE) && c->content)
+            len += strlen((const char *)c->content) + 1;
+    char *out = xmalloc(len + 1), *w = out;
+    for (const xmlNode *c = n->children; c; c = c->next) {
+        if (!c->content)
+            continue;
+        const char *t = (const char *)c->content;
+        if (c->type == XML_TEXT_NODE || c->type == XML_CDATA_SECTION_NODE) {
+            size_t l = strlen(t);
+            memcpy(w, t, l);
+            w += l;
+        } else if (c->type == XML_COMMENT_NODE) {
+            *w++ = ' ';
+            for (; *t; t++)
+                if (*t == '\n')
+                    *w++ = '\n';
+        }
+    }
+    *w = '\0';
+    return out;
+}
 
 /* Reads between min_n and max_n floats from element n into out; returns the
  * count or -1. */
@@ -266,7 +294,7 @@ static int s_floats_of(struct s_parse *P, const xmlNode *n, const char *what, fl
     if (rc == 0 && k < min_n)
         rc = s_err(P, s_line(n), "%s needs %d number%s, found %d", what, min_n,
                    min_n > 1 ? "s" : "", k);
-    xmlFree(txt);
+    free(txt);
     return rc ? -1 : k;
 }
 
@@ -311,7 +339,7 @@ static int s_single_long(struct s_parse *P, const xmlNode *n, const char *what, 
     else
         rc = 0;
     if (txt)
-        xmlFree(txt);
+        free(txt);
     return rc;
 }
 
@@ -380,7 +408,10 @@ static int s_read_transformations(struct s_parse *P, const xmlNode *block)
         if (at >= 0) {
             /* §1: duplicate blocks repeat the same definitions; merge them */
             struct s_xf *old = &P->xf[kind][at];
-            if (memcmp(old->vals, x.vals, sizeof x.vals) != 0)
+            int same = 1;
+            for (int i = 0; i < want; i++)
+                same &= old->vals[i] == x.vals[i]; /* numerically: 0 == -0 */
+            if (!same)
                 return s_err(P, x.line, "%s is defined twice with different values (first at line %ld)",
                              what, old->line);
             continue;
@@ -436,7 +467,7 @@ static int s_transform_of(struct s_parse *P, const xmlNode *owner_node, const ch
         *out = xform_mul(P->xf[kind][at].m, *out);
     }
     if (txt)
-        xmlFree(txt);
+        free(txt);
     return rc;
 }
 
@@ -541,7 +572,9 @@ static int s_read_vertex_data(struct s_parse *P, const xmlNode *n)
     size_t cap = P->nverts, k = 3 * (size_t)P->nverts;
     float *f = (float *)(void *)P->verts;
     int rc = 0;
+    long last_line = t.line;
     while (s_tok_next(&t, &s, &len)) {
+        last_line = t.line;
         if (k / 3 >= SCENE_XML_MAX_ITEMS) {
             rc = diag_set(P->d, DIAG_ELIMIT, P->name, (int)t.line,
                           "VertexData has more than %u vertices", SCENE_XML_MAX_ITEMS);
@@ -563,9 +596,9 @@ static int s_read_vertex_data(struct s_parse *P, const xmlNode *n)
         k++;
     }
     if (!rc && k % 3)
-        rc = s_err(P, t.line, "VertexData has %zu numbers, not a multiple of 3", k);
+        rc = s_err(P, last_line, "VertexData has %zu numbers, not a multiple of 3", k);
     if (txt)
-        xmlFree(txt);
+        free(txt);
     P->verts = (vec3 *)(void *)f;
     P->nverts = (uint32_t)(k / 3);
     P->have_vertex_data = 1;
@@ -714,7 +747,7 @@ static int s_read_camera(struct s_parse *P, const xmlNode *n)
         if (!rc && k < 2)
             rc = s_err(P, s_line(res), "%s needs 2 numbers (width height), found %d", what, k);
         if (txt)
-            xmlFree(txt);
+            free(txt);
         if (rc)
             return -1;
         if ((long long)wh[0] * wh[1] > CAMERA_MAX_PIXELS)
@@ -736,14 +769,14 @@ static int s_read_camera(struct s_parse *P, const xmlNode *n)
             l--;
         if (l >= sizeof name) {
             if (name_raw)
-                xmlFree(name_raw);
+                free(name_raw);
             return s_err(P, s_line(in), "ImageName of %s is too long", owner);
         }
         memcpy(name, a, l);
         name[l] = '\0';
     }
     if (name_raw)
-        xmlFree(name_raw);
+        free(name_raw);
     if (!s_valid_image_name(name))
         return s_err(P, s_line(in),
                      "ImageName '%s' of %s must be a plain file name (no '/', not '..')", name, owner);
@@ -832,9 +865,11 @@ static struct mesh *s_inline_faces(struct s_parse *P, const xmlNode *faces, cons
     char what[96];
     snprintf(what, sizeof what, "Faces of %s", owner);
     int rc = 0;
+    long last_line = t.line;
     while (s_tok_next(&t, &s, &len)) {
         long id;
         uint32_t vi = 0;
+        last_line = t.line;
         if (n / 3 >= SCENE_XML_MAX_ITEMS) {
             rc = diag_set(P->d, DIAG_ELIMIT, P->name, (int)t.line, "%s has more than %u faces",
                           what, SCENE_XML_MAX_ITEMS);
@@ -852,9 +887,9 @@ static struct mesh *s_inline_faces(struct s_parse *P, const xmlNode *faces, cons
         idx[n++] = vi;
     }
     if (!rc && n % 3)
-        rc = s_err(P, t.line, "%s has %zu vertex ids, not a multiple of 3", what, n);
+        rc = s_err(P, last_line, "%s has %zu vertex ids, not a multiple of 3", what, n);
     if (txt)
-        xmlFree(txt);
+        free(txt);
     if (rc) {
         free(idx);
         return NULL;
@@ -929,7 +964,7 @@ static int s_read_mesh(struct s_parse *P, const xmlNode *n)
         for (const char *p = txt ? txt : ""; *p; p++)
             has_text |= !isspace((unsigned char)*p);
         if (txt)
-            xmlFree(txt);
+            free(txt);
         if (has_text) {
             xmlFree(ply);
             return s_err(P, s_line(faces), "Faces of %s has both a plyFile and inline indices", owner);
@@ -974,7 +1009,9 @@ static int s_read_mesh(struct s_parse *P, const xmlNode *n)
             return -1;
     }
     int mi = scene_add_mesh(P->s, m);
-    if (s_check_range(P, s_line(n), owner, xf, s_mesh_bounds(m)))
+    aabb mb = s_mesh_bounds(m);
+    if (s_check_range(P, s_line(n), owner, xform_identity(), mb) ||
+        s_check_range(P, s_line(n), owner, xf, mb))
         return -1;
     struct s_base b;
     memset(&b, 0, sizeof b);
@@ -1037,43 +1074,65 @@ static int s_read_instance(struct s_parse *P, const xmlNode *n)
     return 0;
 }
 
-/* Resolves an instance chain: world transform, root mesh, material (§6). */
-static int s_resolve(struct s_parse *P, int i, int depth)
+/* Resolves the baseMeshId chain of bases[i]: world transform, root mesh,
+ * material (§6). Iterative: a chain may be as long as the file (a recursive
+ * walk overflowed the stack at ~70,000 links). */
+static int s_resolve(struct s_parse *P, int i)
 {
-    struct s_base *b = &P->bases[i];
-    if (b->state == 2)
+    if (P->bases[i].state == 2)
         return 0;
-    if (b->state == 1 || depth > P->nbases)
-        return s_err(P, b->line, "MeshInstance %d: baseMeshId chain loops back to itself", b->id);
-    if (!b->is_instance) {
-        b->root_mesh = b->mesh;
-        b->eff_material = b->material;
-        b->eff_smooth = b->smooth;
-        b->world = b->local;
-        b->state = 2;
-        return 0;
+    /* walk down to a resolved base or a Mesh, marking the path */
+    int *path = xmallocarray((size_t)P->nbases + 1, sizeof *path);
+    int np = 0, j = i, rc = 0;
+    for (;;) {
+        struct s_base *b = &P->bases[j];
+        if (b->state == 2)
+            break;
+        if (b->state == 1) {
+            rc = s_err(P, b->line, "MeshInstance %d: baseMeshId chain loops back to itself",
+                       b->id);
+            goto out;
+        }
+        if (!b->is_instance) {
+            b->root_mesh = b->mesh;
+            b->eff_material = b->material;
+            b->eff_smooth = b->smooth;
+            b->world = b->local;
+            b->state = 2;
+            break;
+        }
+        b->state = 1;
+        path[np++] = j;
+        int k = s_idmap_get(&P->base_ids, b->base_id);
+        if (k == -1) {
+            rc = s_err(P, b->line, "Mesh %d referenced by MeshInstance %d is not defined",
+                       b->base_id, b->id);
+            goto out;
+        }
+        if (k == -2) {
+            rc = s_err(P, b->line,
+                       "baseMeshId %d of MeshInstance %d is ambiguous: several Mesh/MeshInstance "
+                       "elements have that id", b->base_id, b->id);
+            goto out;
+        }
+        j = k;
     }
-    b->state = 1;
-    int j = s_idmap_get(&P->base_ids, b->base_id);
-    if (j == -1)
-        return s_err(P, b->line, "Mesh %d referenced by MeshInstance %d is not defined", b->base_id,
-                     b->id);
-    if (j == -2)
-        return s_err(P, b->line,
-                     "baseMeshId %d of MeshInstance %d is ambiguous: several Mesh/MeshInstance "
-                     "elements have that id", b->base_id, b->id);
-    if (s_resolve(P, j, depth + 1))
-        return -1;
-    b = &P->bases[i];
-    const struct s_base *base = &P->bases[j];
-    b->root_mesh = base->root_mesh;
-    b->eff_material = b->material >= 0 ? b->material : base->eff_material;
-    b->eff_smooth = base->eff_smooth;
-    /* resetTransform=true: only the instance's own transform, applied to the
-     * base's untransformed geometry; else T * M_base */
-    b->world = b->reset ? b->local : xform_mul(b->local, base->world);
-    b->state = 2;
-    return 0;
+    /* unwind: each instance on the path from its (now resolved) base */
+    while (np > 0) {
+        struct s_base *b = &P->bases[path[--np]];
+        const struct s_base *base = &P->bases[j];
+        b->root_mesh = base->root_mesh;
+        b->eff_material = b->material >= 0 ? b->material : base->eff_material;
+        b->eff_smooth = base->eff_smooth;
+        /* resetTransform=true: only the instance's own transform, applied to the
+         * base's untransformed geometry; else T * M_base */
+        b->world = b->reset ? b->local : xform_mul(b->local, base->world);
+        b->state = 2;
+        j = (int)(b - P->bases);
+    }
+out:
+    free(path);
+    return rc;
 }
 
 static int s_read_objects(struct s_parse *P, const xmlNode *block)
@@ -1123,7 +1182,7 @@ static int s_read_objects(struct s_parse *P, const xmlNode *block)
                         o.p[k++] = P->verts[vi];
                 }
                 if (txt)
-                    xmlFree(txt);
+                    free(txt);
                 if (!rc && k < 3)
                     rc = s_err(P, s_line(ind), "%s needs 3 vertex ids, found %d", what, k);
                 if (rc)
@@ -1173,6 +1232,27 @@ static int s_read_objects(struct s_parse *P, const xmlNode *block)
 static pthread_once_t s_xml_once = PTHREAD_ONCE_INIT;
 static void s_xml_init(void) { xmlInitParser(); }
 
+/* Keeps the first error libxml2 reports: later ones are mostly consequences
+ * ("Premature end of data" at the end of the file after an unclosed tag). */
+struct s_xml_err {
+    int have;
+    int line;
+    char msg[DIAG_MSG_MAX];
+};
+
+static void s_xml_error(void *ctx, xmlErrorPtr e)
+{
+    struct s_xml_err *x = ctx;
+    if (x->have || !e || e->level < XML_ERR_ERROR)
+        return;
+    x->have = 1;
+    x->line = e->line;
+    snprintf(x->msg, sizeof x->msg, "%s", e->message ? e->message : "not well-formed XML");
+    size_t l = strlen(x->msg);
+    while (l && (x->msg[l - 1] == '\n' || x->msg[l - 1] == ' '))
+        x->msg[--l] = '\0';
+}
+
 static xmlDoc *s_read_doc(const char *xml, size_t len, const char *name, struct diag *d)
 {
     pthread_once(&s_xml_once, s_xml_init);
@@ -1181,17 +1261,23 @@ static xmlDoc *s_read_doc(const char *xml, size_t len, const char *name, struct 
     xmlParserCtxt *ctx = xmlNewParserCtxt();
     if (!ctx)
         return diag_set(d, DIAG_EINTERNAL, name, 0, "cannot create an XML parser"), NULL;
+    /* the structured handler is per thread in libxml2; restored afterwards */
+    struct s_xml_err first = {0, 0, ""};
+    xmlStructuredErrorFunc old_fn = xmlStructuredError;
+    void *old_ctx = xmlStructuredErrorContext;
+    xmlSetStructuredErrorFunc(&first, s_xml_error);
     xmlDoc *doc = xmlCtxtReadMemory(ctx, xml, (int)len, name, NULL,
-                                    XML_PARSE_NONET | XML_PARSE_NOERROR | XML_PARSE_NOWARNING |
-                                        XML_PARSE_BIG_LINES | XML_PARSE_HUGE);
+                                    XML_PARSE_NONET | XML_PARSE_NOWARNING | XML_PARSE_BIG_LINES |
+                                        XML_PARSE_HUGE);
+    xmlSetStructuredErrorFunc(old_ctx, old_fn);
     if (!doc || !ctx->wellFormed) {
-        const xmlError *e = xmlCtxtGetLastError(ctx);
-        char msg[DIAG_MSG_MAX];
-        snprintf(msg, sizeof msg, "%s", e && e->message ? e->message : "not well-formed XML");
-        size_t l = strlen(msg);
-        while (l && (msg[l - 1] == '\n' || msg[l - 1] == ' '))
-            msg[--l] = '\0';
-        diag_set(d, DIAG_EINPUT, name, e ? e->line : 0, "malformed XML: %s", msg);
+        if (!first.have) {
+            const xmlError *e = xmlCtxtGetLastError(ctx);
+            first.line = e ? e->line : 0;
+            snprintf(first.msg, sizeof first.msg, "%s",
+                     e && e->message ? e->message : "not well-formed XML");
+        }
+        diag_set(d, DIAG_EINPUT, name, first.line, "malformed XML: %s", first.msg);
         if (doc)
             xmlFreeDoc(doc);
         xmlFreeParserCtxt(ctx);
@@ -1270,7 +1356,7 @@ static int s_parse_scene(struct s_parse *P, const xmlNode *root)
         return s_err(P, s_line(root), "the scene has no Camera");
     /* place every Mesh and MeshInstance (§6) */
     for (int i = 0; i < P->nbases; i++)
-        if (s_resolve(P, i, 0))
+        if (s_resolve(P, i))
             return -1;
     for (int i = 0; i < P->nbases; i++) {
         const struct s_base *b = &P->bases[i];

@@ -29,10 +29,12 @@
 
 /* Largest MaxRecursionDepth accepted (recursion is on the C stack). */
 #define SCENE_XML_MAX_DEPTH 64
-/* Largest world-space coordinate (after transforms) of any object, camera or
- * light. Beyond it float ray arithmetic (o / d, squared distances) overflows;
- * 1e15 is far past any scene float precision can render meaningfully. */
-#define SCENE_XML_MAX_COORD 1e15
+/* Largest coordinate of any object (in world space after its transforms, and
+ * in its own object space), camera or light. The division-free triangle test
+ * multiplies three lengths (|v0 - o| |e1| |e2|), which overflows float near
+ * 1e13; 1e12 keeps every product finite and is far beyond anything float
+ * precision renders meaningfully. */
+#define SCENE_XML_MAX_COORD 1e12
 /* Largest vertex or face count in one element. */
 #define SCENE_XML_MAX_ITEMS (1u << 28)
 

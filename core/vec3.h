@@ -93,7 +93,11 @@ static inline aabb aabb_union(aabb a, aabb b)
     a.hi = vec3_max(a.hi, b.hi);
     return a;
 }
-static inline int aabb_is_empty(aabb b) { return !(b.lo.x <= b.hi.x); }
+/* Empty when inverted (or NaN) on any axis. */
+static inline int aabb_is_empty(aabb b)
+{
+    return !(b.lo.x <= b.hi.x && b.lo.y <= b.hi.y && b.lo.z <= b.hi.z);
+}
 /* Half the surface area (the SAH only needs ratios); 0 for an empty box. */
 static inline float aabb_half_area(aabb b)
 {
