@@ -117,10 +117,12 @@ static inline __m128 s_dot4(__m128 ax, __m128 ay, __m128 az, __m128 bx, __m128 b
 static inline unsigned s_ctz(unsigned m) { return (unsigned)__builtin_ctz(m); }
 
 /* ---- per-ray precomputation --------------------------------------------- */
+/* Scalars only: cheap to build per ray and per instance, and inside the
+ * traversal loops the compiler keeps their broadcasts in registers. */
 struct s_pre {
-    s_v8 rdx, rdy, rdz, ordx, ordy, ordz, tmin8;
-    __m128 ox, oy, oz, dx, dy, dz;
-    __m128 cull; /* all ones: ignore triangles whose front faces away from the ray */
+    float rdx, rdy, rdz, ordx, ordy, ordz; /* 1/d and o/d (exact form: o) */
+    float ox, oy, oz, dx, dy, dz;
+    int cull; /* ignore triangles whose front faces away from the ray */
     int nx, ny, nz, fx, fy, fz; /* box rows of the near and far slab per axis */
     int exact;                  /* a direction component is (near) zero: see below */
     float tmin;
@@ -147,29 +149,17 @@ extern __thread unsigned long long accel_cnt_nodes, accel_cnt_tris;
  * constraint on this axis": inclusive, and never a false miss. */
 static inline void s_pre_init(struct s_pre *p, vec3 o, vec3 d, float tmin, int cull)
 {
-    p->cull = cull ? _mm_castsi128_ps(_mm_set1_epi32(-1)) : _mm_setzero_ps();
+    p->cull = cull;
     float rx = 1.0f / d.x, ry = 1.0f / d.y, rz = 1.0f / d.z;
     p->exact = !(fabsf(d.x) >= ACCEL_MIN_DIR && fabsf(d.y) >= ACCEL_MIN_DIR &&
                  fabsf(d.z) >= ACCEL_MIN_DIR);
-    p->rdx = s_v8_set1(rx);
-    p->rdy = s_v8_set1(ry);
-    p->rdz = s_v8_set1(rz);
-    if (p->exact) {
-        p->ordx = s_v8_set1(o.x);
-        p->ordy = s_v8_set1(o.y);
-        p->ordz = s_v8_set1(o.z);
-    } else {
-        p->ordx = s_v8_set1(o.x * rx);
-        p->ordy = s_v8_set1(o.y * ry);
-        p->ordz = s_v8_set1(o.z * rz);
-    }
-    p->tmin8 = s_v8_set1(tmin);
-    p->ox = _mm_set1_ps(o.x);
-    p->oy = _mm_set1_ps(o.y);
-    p->oz = _mm_set1_ps(o.z);
-    p->dx = _mm_set1_ps(d.x);
-    p->dy = _mm_set1_ps(d.y);
-    p->dz = _mm_set1_ps(d.z);
+    p->rdx = rx, p->rdy = ry, p->rdz = rz;
+    if (p->exact)
+        p->ordx = o.x, p->ordy = o.y, p->ordz = o.z;
+    else
+        p->ordx = o.x * rx, p->ordy = o.y * ry, p->ordz = o.z * rz;
+    p->ox = o.x, p->oy = o.y, p->oz = o.z;
+    p->dx = d.x, p->dy = d.y, p->dz = d.z;
     /* signbit, not rx < 0: d = -0 gives rx = -inf, whose near plane is hi */
     p->nx = signbit(rx) ? 3 : 0;
     p->ny = signbit(ry) ? 4 : 1;
@@ -188,24 +178,26 @@ s_node_test_x(const struct bvh_node *n, const struct s_pre *p, float tmax, float
 {
     S_COUNT(accel_cnt_nodes++);
     s_v8 tnx, tny, tnz, tfx, tfy, tfz;
+    const s_v8 rdx = s_v8_set1(p->rdx), rdy = s_v8_set1(p->rdy), rdz = s_v8_set1(p->rdz);
+    const s_v8 ordx = s_v8_set1(p->ordx), ordy = s_v8_set1(p->ordy), ordz = s_v8_set1(p->ordz);
     if (exact) {
-        tnx = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->nx]), p->ordx), p->rdx);
-        tny = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->ny]), p->ordy), p->rdy);
-        tnz = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->nz]), p->ordz), p->rdz);
-        tfx = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fx]), p->ordx), p->rdx);
-        tfy = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fy]), p->ordy), p->rdy);
-        tfz = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fz]), p->ordz), p->rdz);
+        tnx = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->nx]), ordx), rdx);
+        tny = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->ny]), ordy), rdy);
+        tnz = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->nz]), ordz), rdz);
+        tfx = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fx]), ordx), rdx);
+        tfy = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fy]), ordy), rdy);
+        tfz = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fz]), ordz), rdz);
     } else {
-        tnx = s_v8_msub(s_v8_load(n->box[p->nx]), p->rdx, p->ordx);
-        tny = s_v8_msub(s_v8_load(n->box[p->ny]), p->rdy, p->ordy);
-        tnz = s_v8_msub(s_v8_load(n->box[p->nz]), p->rdz, p->ordz);
-        tfx = s_v8_msub(s_v8_load(n->box[p->fx]), p->rdx, p->ordx);
-        tfy = s_v8_msub(s_v8_load(n->box[p->fy]), p->rdy, p->ordy);
-        tfz = s_v8_msub(s_v8_load(n->box[p->fz]), p->rdz, p->ordz);
+        tnx = s_v8_msub(s_v8_load(n->box[p->nx]), rdx, ordx);
+        tny = s_v8_msub(s_v8_load(n->box[p->ny]), rdy, ordy);
+        tnz = s_v8_msub(s_v8_load(n->box[p->nz]), rdz, ordz);
+        tfx = s_v8_msub(s_v8_load(n->box[p->fx]), rdx, ordx);
+        tfy = s_v8_msub(s_v8_load(n->box[p->fy]), rdy, ordy);
+        tfz = s_v8_msub(s_v8_load(n->box[p->fz]), rdz, ordz);
     }
     /* a NaN in tny/tnz drops both their constraints (first operand of the
      * outer max), one in tnx only its own: a NaN can add a box, never lose one */
-    s_v8 tn = s_v8_max(s_v8_max(tny, tnz), s_v8_max(tnx, p->tmin8));
+    s_v8 tn = s_v8_max(s_v8_max(tny, tnz), s_v8_max(tnx, s_v8_set1(p->tmin)));
     s_v8 tf = s_v8_min(s_v8_min(tfy, tfz), s_v8_min(tfx, s_v8_set1(tmax)));
     s_v8_store(dist, tn);
     return s_v8_le(tn, tf);
@@ -225,20 +217,21 @@ static inline unsigned s_tri4_test(const struct bvh_tri4 *t, const struct s_pre 
 {
     const __m128 sign = _mm_set1_ps(-0.0f);
     S_COUNT(accel_cnt_tris++);
-    __m128 cx = _mm_sub_ps(_mm_load_ps(t->v0[0]), p->ox);
-    __m128 cy = _mm_sub_ps(_mm_load_ps(t->v0[1]), p->oy);
-    __m128 cz = _mm_sub_ps(_mm_load_ps(t->v0[2]), p->oz);
+    const __m128 pdx = _mm_set1_ps(p->dx), pdy = _mm_set1_ps(p->dy), pdz = _mm_set1_ps(p->dz);
+    __m128 cx = _mm_sub_ps(_mm_load_ps(t->v0[0]), _mm_set1_ps(p->ox));
+    __m128 cy = _mm_sub_ps(_mm_load_ps(t->v0[1]), _mm_set1_ps(p->oy));
+    __m128 cz = _mm_sub_ps(_mm_load_ps(t->v0[2]), _mm_set1_ps(p->oz));
     __m128 e1x = _mm_load_ps(t->e1[0]), e1y = _mm_load_ps(t->e1[1]), e1z = _mm_load_ps(t->e1[2]);
     __m128 e2x = _mm_load_ps(t->e2[0]), e2y = _mm_load_ps(t->e2[1]), e2z = _mm_load_ps(t->e2[2]);
     /* R = d x C */
-    __m128 rx = s_mul_sub(p->dy, cz, _mm_mul_ps(p->dz, cy));
-    __m128 ry = s_mul_sub(p->dz, cx, _mm_mul_ps(p->dx, cz));
-    __m128 rz = s_mul_sub(p->dx, cy, _mm_mul_ps(p->dy, cx));
+    __m128 rx = s_mul_sub(pdy, cz, _mm_mul_ps(pdz, cy));
+    __m128 ry = s_mul_sub(pdz, cx, _mm_mul_ps(pdx, cz));
+    __m128 rz = s_mul_sub(pdx, cy, _mm_mul_ps(pdy, cx));
     /* Ng = e1 x e2 */
     __m128 nx = s_mul_sub(e1y, e2z, _mm_mul_ps(e1z, e2y));
     __m128 ny = s_mul_sub(e1z, e2x, _mm_mul_ps(e1x, e2z));
     __m128 nz = s_mul_sub(e1x, e2y, _mm_mul_ps(e1y, e2x));
-    __m128 den = s_dot4(nx, ny, nz, p->dx, p->dy, p->dz);
+    __m128 den = s_dot4(nx, ny, nz, pdx, pdy, pdz);
     __m128 sgn = _mm_and_ps(den, sign);
     __m128 absden = _mm_xor_ps(den, sgn);
     __m128 u = _mm_xor_ps(s_dot4(e2x, e2y, e2z, rx, ry, rz), _mm_xor_ps(sgn, sign));
@@ -251,7 +244,8 @@ static inline unsigned s_tri4_test(const struct bvh_tri4 *t, const struct s_pre 
     ok = _mm_and_ps(ok, _mm_cmplt_ps(tt, _mm_mul_ps(absden, _mm_set1_ps(tmax))));
     ok = _mm_and_ps(ok, _mm_cmpneq_ps(den, zero));
     /* back face: the ray runs along the winding normal (den > 0) */
-    ok = _mm_andnot_ps(_mm_and_ps(p->cull, _mm_cmpgt_ps(den, zero)), ok);
+    if (p->cull)
+        ok = _mm_andnot_ps(_mm_cmpgt_ps(den, zero), ok);
     *T = tt;
     *U = u;
     *V = v;

@@ -13,6 +13,7 @@ struct scene *scene_new(void)
     s->isect_eps = 1e-6f;
     s->max_depth = 0;
     s->cull_backfaces = 1;
+    s->bake_budget = SCENE_BAKE_MAX_TRIANGLES;
     return s;
 }
 
@@ -77,8 +78,40 @@ static uint32_t s_owner(const struct scene_object *o, int index)
     return (uint32_t)index | (o->smooth ? ACCEL_OWNER_SMOOTH : 0u);
 }
 
-/* Bakes objects placed once (and loose triangles) into one world-space mesh. */
-static struct mesh *s_bake(struct scene *s, const int *placements)
+/* Decides which meshes are baked into the world-space mesh: those placed
+ * once, then those placed several times, smallest total first, while the baked
+ * total stays within s->bake_budget. One flat BVH is the fastest
+ * structure for static geometry (grass_desert's 12 overlapping instances of a
+ * 4.9k-triangle clump traced ~2x faster baked); instancing remains for what
+ * would not fit (thousands of copies, huge meshes placed often). */
+static void s_choose_baked(const struct scene *s, const int *placements, uint8_t *bake)
+{
+    uint64_t total = 0;
+    for (int i = 0; i < s->nmeshes; i++)
+        if (placements[i] == 1) {
+            bake[i] = 1;
+            total += s->meshes[i]->ntris;
+        }
+    for (;;) {
+        int best = -1;
+        uint64_t best_cost = 0;
+        for (int i = 0; i < s->nmeshes; i++) {
+            uint64_t cost = (uint64_t)placements[i] * s->meshes[i]->ntris;
+            if (!bake[i] && placements[i] > 1 && (best < 0 || cost < best_cost)) {
+                best = i;
+                best_cost = cost;
+            }
+        }
+        if (best < 0 || total + best_cost > s->bake_budget)
+            return;
+        bake[best] = 1;
+        total += best_cost;
+    }
+}
+
+/* Bakes the chosen meshes (every placement) and loose triangles into one
+ * world-space mesh. */
+static struct mesh *s_bake(struct scene *s, const uint8_t *baked)
 {
     uint64_t nv = 0, nt = 0;
     int any_smooth = 0;
@@ -86,7 +119,7 @@ static struct mesh *s_bake(struct scene *s, const int *placements)
         const struct scene_object *o = &s->objects[i];
         if (o->shape == SCENE_TRIANGLE) {
             nv += 3, nt += 1;
-        } else if (o->shape == SCENE_MESH && placements[o->mesh] == 1) {
+        } else if (o->shape == SCENE_MESH && baked[o->mesh]) {
             nv += s->meshes[o->mesh]->nverts;
             nt += s->meshes[o->mesh]->ntris;
             any_smooth |= o->smooth;
@@ -113,7 +146,7 @@ static struct mesh *s_bake(struct scene *s, const int *placements)
             v += 3, t += 1;
             continue;
         }
-        if (o->shape != SCENE_MESH || placements[o->mesh] != 1)
+        if (o->shape != SCENE_MESH || !baked[o->mesh])
             continue;
         const struct mesh *m = s->meshes[o->mesh];
         int identity = xform_is_identity(o->world_from_object);
@@ -150,6 +183,12 @@ int scene_commit(struct scene *s, int nthreads, struct diag *d)
     /* a commit that failed part-way may be retried: start from plain data */
     accel_destroy(&s->accel);
     mesh_destroy(&s->baked);
+    for (int i = 0; i < s->nobjects; i++) {
+        mat4 inv;
+        if (xform_invert(s->objects[i].world_from_object, &inv) != 0)
+            return diag_set(d, DIAG_EINPUT, NULL, 0, "object %d (id %d) has a singular transformation",
+                            i, s->objects[i].id);
+    }
     int *placements = xcalloc((size_t)s->nmeshes + 1, sizeof *placements);
     int *smooth = xcalloc((size_t)s->nmeshes + 1, sizeof *smooth);
     for (int i = 0; i < s->nobjects; i++) {
@@ -164,13 +203,15 @@ int scene_commit(struct scene *s, int nthreads, struct diag *d)
             mesh_compute_normals(s->meshes[i]);
 
     memset(&s->stats, 0, sizeof s->stats);
-    s->baked = s_bake(s, placements);
+    uint8_t *baked = xcalloc((size_t)s->nmeshes + 1, 1);
+    s_choose_baked(s, placements, baked);
+    s->baked = s_bake(s, baked);
     uint32_t ninst = 0, nplanes = 0;
     for (int i = 0; i < s->nobjects; i++) {
         int sh = s->objects[i].shape;
         if (sh == SCENE_PLANE)
             nplanes++;
-        else if (sh == SCENE_SPHERE || (sh == SCENE_MESH && placements[s->objects[i].mesh] > 1))
+        else if (sh == SCENE_SPHERE || (sh == SCENE_MESH && !baked[s->objects[i].mesh]))
             ninst++;
     }
     struct accel_inst_desc *insts = xmallocarray((size_t)ninst + 1, sizeof *insts);
@@ -189,7 +230,7 @@ int scene_commit(struct scene *s, int nthreads, struct diag *d)
         s->stats.mesh_bytes += mesh_bytes(s->baked);
     }
     for (int i = 0; i < s->nmeshes; i++)
-        if (placements[i] > 1) {
+        if (placements[i] > 0 && !baked[i]) {
             mesh_commit(s->meshes[i], nthreads);
             s->stats.unique_triangles += s->meshes[i]->ntris;
             s->stats.accel_bytes += bvh_bytes(s->meshes[i]->bvh);
@@ -197,7 +238,7 @@ int scene_commit(struct scene *s, int nthreads, struct diag *d)
         }
     for (int i = 0; i < s->nobjects; i++) {
         const struct scene_object *o = &s->objects[i];
-        if (o->shape == SCENE_MESH && placements[o->mesh] > 1) {
+        if (o->shape == SCENE_MESH && !baked[o->mesh]) {
             insts[ni].kind = ACCEL_MESH;
             insts[ni].owner = s_owner(o, i);
             insts[ni].mesh = &s->meshes[o->mesh]->view;
@@ -228,6 +269,7 @@ int scene_commit(struct scene *s, int nthreads, struct diag *d)
     free(planes);
     free(placements);
     free(smooth);
+    free(baked);
     if (!s->accel)
         return diag_set(d, DIAG_EINPUT, NULL, 0, "an object has a singular transformation");
     s->stats.instances = ni;

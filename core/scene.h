@@ -3,9 +3,11 @@
  * Owns: the cameras, lights, materials, meshes and placed objects of one scene
  * file, filled in through scene_add_* by a loader (scene_xml.c) or a test,
  * and scene_commit, which turns them into ray-query structures:
- *   - meshes placed exactly once, and loose triangles, are baked into one
- *     world-space mesh with one BVH (the fastest layout for static geometry);
- *   - meshes placed more than once (MeshInstance) keep one object-space BVH,
+ *   - loose triangles, meshes placed once, and meshes placed several times
+ *     while the total stays within SCENE_BAKE_MAX_TRIANGLES, are baked into
+ *     one world-space mesh with one BVH (the fastest layout for static
+ *     geometry);
+ *   - other meshes (many copies: MeshInstance) keep one object-space BVH,
  *     placed by each instance's transform;
  *   - spheres become unit spheres under their full transform (ellipsoids);
  *   - planes stay out of the BVH.
@@ -23,6 +25,11 @@
 #include "core/material.h"
 #include "core/mesh.h"
 #include "core/xform.h"
+
+/* Most triangles baked into the world-space mesh, counting every placement.
+ * Memory is ~60 bytes per baked triangle for the BVH plus the mesh itself, so
+ * 2M bounds it near 200 MB; instanced copies cost almost nothing each. */
+#define SCENE_BAKE_MAX_TRIANGLES (2u << 20)
 
 enum scene_shape { SCENE_MESH, SCENE_TRIANGLE, SCENE_SPHERE, SCENE_PLANE };
 
@@ -63,6 +70,10 @@ struct scene {
      * default: the official reference images were rendered so (grass_desert
      * matches to 93.2% without it, 99.9% with it; docs/FORMAT-NOTES.md). */
     int cull_backfaces;
+    /* Most triangles scene_commit bakes into the world-space mesh (every
+     * placement counted; meshes placed once are always baked). Default
+     * SCENE_BAKE_MAX_TRIANGLES; 0 keeps every multiply-placed mesh instanced. */
+    uint64_t bake_budget;
 
     struct camera *cameras;
     int ncameras;

@@ -297,6 +297,7 @@ SC_TEST(loose_triangle_is_baked_in_world_space)
 SC_TEST(mesh_placed_twice_is_instanced_not_baked)
 {
     struct scene *s = s_new_with_material();
+    s->bake_budget = 0; /* keep multiply-placed meshes instanced */
     int mi = scene_add_mesh(s, s_square());
     s_add_mesh_object(s, mi, xform_translate(-3, 0, 0), 0, 1);
     s_add_mesh_object(s, mi, xform_translate(3, 0, 0), 0, 2);
@@ -311,10 +312,46 @@ SC_TEST(mesh_placed_twice_is_instanced_not_baked)
     scene_destroy(&s);
 }
 
+/* Within the bake budget, every placement of a multiply-placed mesh is baked
+ * into the world-space mesh (one BVH), and nothing is instanced. */
+SC_TEST(mesh_placed_twice_is_baked_within_budget)
+{
+    struct scene *s = s_new_with_material();
+    int mi = scene_add_mesh(s, s_square());
+    s_add_mesh_object(s, mi, xform_translate(-3, 0, 0), 0, 1);
+    s_add_mesh_object(s, mi, xform_translate(3, 0, 0), 0, 2);
+    REQUIRE(s_commit(s) == 0);
+    REQUIRE(s->baked != NULL);
+    CHECK_INT(s->baked->ntris, 4);
+    CHECK_INT(s->stats.instances, 1);
+    CHECK_INT(s->stats.triangles, 4);
+    CHECK(s->meshes[mi]->bvh == NULL); /* the object-space mesh needs no BVH of its own */
+    /* each copy at its own place: baked x spans both translations */
+    float lo = INFINITY, hi = -INFINITY;
+    for (uint32_t i = 0; i < s->baked->nverts; i++) {
+        lo = fminf(lo, s->baked->pos[i].x);
+        hi = fmaxf(hi, s->baked->pos[i].x);
+    }
+    CHECK_NEAR(lo, -4, 1e-6);
+    CHECK_NEAR(hi, 4, 1e-6);
+    /* one unit over the budget: the second placement stays instanced */
+    struct scene *t = s_new_with_material();
+    t->bake_budget = 3;
+    int mj = scene_add_mesh(t, s_square());
+    s_add_mesh_object(t, mj, xform_translate(-3, 0, 0), 0, 1);
+    s_add_mesh_object(t, mj, xform_translate(3, 0, 0), 0, 2);
+    REQUIRE(s_commit(t) == 0);
+    CHECK(t->baked == NULL);
+    CHECK_INT(t->stats.instances, 2);
+    scene_destroy(&s);
+    scene_destroy(&t);
+}
+
 /* stats.triangles counts every placement; unique_triangles what is stored. */
 SC_TEST(stats_count_every_placement)
 {
     struct scene *s = s_new_with_material();
+    s->bake_budget = 0; /* keep multiply-placed meshes instanced */
     int once = scene_add_mesh(s, s_square());
     int twice = scene_add_mesh(s, s_tent());
     int thrice = scene_add_mesh(s, s_tri());
@@ -512,6 +549,7 @@ SC_TEST(committed_scene_queries_hit_the_right_object)
 SC_TEST(mirrored_instance_normal_follows_inverse_transpose)
 {
     struct scene *s = s_new_with_material();
+    s->bake_budget = 0; /* keep multiply-placed meshes instanced */
     int mi = scene_add_mesh(s, s_tri());
     mat4 m = s_mirroring();
     s_add_mesh_object(s, mi, m, 0, 1);
@@ -647,7 +685,8 @@ SC_TEST(singular_instance_transform_fails_commit)
 TEST_MAIN(RUN(scene_new_has_format_defaults); RUN(adders_return_consecutive_indices_and_copy);
           RUN(mesh_placed_once_is_baked_in_world_space);
           RUN(loose_triangle_is_baked_in_world_space);
-          RUN(mesh_placed_twice_is_instanced_not_baked); RUN(stats_count_every_placement);
+          RUN(mesh_placed_twice_is_instanced_not_baked);
+          RUN(mesh_placed_twice_is_baked_within_budget); RUN(stats_count_every_placement);
           RUN(baked_winding_stays_outward_under_mirroring);
           RUN(baked_smooth_normals_follow_inverse_transpose);
           RUN(smooth_objects_get_vertex_normals);
