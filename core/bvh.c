@@ -462,12 +462,14 @@ static void s_set_slot(struct bvh_node *n, int k, const struct s_bnode *b)
     n->box[3][k] = b->hi[0], n->box[4][k] = b->hi[1], n->box[5][k] = b->hi[2];
 }
 
-static uint32_t s_collapse_node(struct s_collapse *C, uint32_t bi, int depth)
+/* Fills 8-wide node ni from binary inner node bi. The inner children of a node
+ * get consecutive node indices and its leaf children consecutive packs, all
+ * reserved before any grandchild: siblings, which a ray often visits one after
+ * another, share cache lines and pages. */
+static void s_collapse_node(struct s_collapse *C, uint32_t bi, uint32_t ni, int depth)
 {
     const struct s_bnode *nodes = C->B->nodes;
     const struct s_bnode *bn = &nodes[bi];
-    if (bn->b & S_BLEAF)
-        return s_emit_leaf(C, bn);
     uint32_t kids[BVH_WIDTH];
     int nk = 2;
     kids[0] = bn->a;
@@ -489,7 +491,6 @@ static uint32_t s_collapse_node(struct s_collapse *C, uint32_t bi, int depth)
         kids[nk++] = nodes[open].a + 1;
     }
     struct bvh *o = C->out;
-    uint32_t ni = o->nnodes++;
     if (depth > o->depth)
         o->depth = depth;
     struct bvh_node *n = &o->nodes[ni];
@@ -501,13 +502,20 @@ static uint32_t s_collapse_node(struct s_collapse *C, uint32_t bi, int depth)
         n->child[k] = BVH_EMPTY_SLOT;
         n->pad[k] = 0;
     }
-    for (int k = 0; k < nk; k++)
-        s_set_slot(n, k, &nodes[kids[k]]);
+    uint32_t child_ni[BVH_WIDTH];
     for (int k = 0; k < nk; k++) {
-        uint32_t ref = s_collapse_node(C, kids[k], depth + 1);
-        o->nodes[ni].child[k] = ref; /* nodes never move: capacity preallocated */
+        const struct s_bnode *c = &nodes[kids[k]];
+        s_set_slot(n, k, c);
+        if (c->b & S_BLEAF) {
+            n->child[k] = s_emit_leaf(C, c);
+        } else {
+            child_ni[k] = o->nnodes++; /* capacity preallocated: nodes never move */
+            n->child[k] = child_ni[k];
+        }
     }
-    return ni;
+    for (int k = 0; k < nk; k++)
+        if (!(nodes[kids[k]].b & S_BLEAF))
+            s_collapse_node(C, kids[k], child_ni[k], depth + 1);
 }
 
 static void s_collapse(struct s_build *B, uint32_t nbin, struct bvh *out, const vec3 *pos,
@@ -534,7 +542,8 @@ static void s_collapse(struct s_build *B, uint32_t nbin, struct bvh *out, const 
         s_set_slot(n, 0, root);
         n->child[0] = s_emit_leaf(&C, root);
     } else {
-        s_collapse_node(&C, 0, 1);
+        out->nnodes = 1;
+        s_collapse_node(&C, 0, 0, 1);
     }
     out->bounds.lo = vec3_make(root->lo[0], root->lo[1], root->lo[2]);
     out->bounds.hi = vec3_make(root->hi[0], root->hi[1], root->hi[2]);
