@@ -523,7 +523,7 @@ static void s_collapse(struct s_build *B, uint32_t nbin, struct bvh *out, const 
 {
     /* an 8-wide tree has at most as many nodes as the binary tree has inner nodes */
     uint32_t inner = nbin / 2 + 1;
-    out->nodes = xaligned(inner, sizeof *out->nodes);
+    out->nodes = xhuge(inner, sizeof *out->nodes);
     struct s_collapse C = {B, out, inner, pos, tris};
     const struct s_bnode *root = &B->nodes[0];
     if (root->b & S_BLEAF) {
@@ -595,7 +595,7 @@ struct bvh *bvh_build_triangles(const vec3 *pos, const uint32_t *tris, uint32_t 
     uint32_t nbin = s_build_binary(&B, m);
     /* packs: at most one partly filled pack per leaf, leaves <= m */
     size_t max_packs = (size_t)m / BVH_PACK + (nbin + 1) / 2 + 1;
-    out->tris = xaligned(max_packs, sizeof *out->tris);
+    out->tris = xhuge(max_packs, sizeof *out->tris);
     s_collapse(&B, nbin, out, pos, tris);
     out->nprims = m;
     free(B.prims);

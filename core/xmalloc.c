@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 
 static void s_die(size_t n)
 {
@@ -56,6 +57,24 @@ void *xaligned(size_t count, size_t size)
     void *p = aligned_alloc(64, n ? n : 64);
     if (!p)
         s_die(n);
+    return p;
+}
+
+/* Blocks this large get huge pages (the size of one on x86-64). */
+#define XMALLOC_HUGE_PAGE ((size_t)2 << 20)
+
+void *xhuge(size_t count, size_t size)
+{
+    size_t n = s_mul(count, size);
+    if (n < XMALLOC_HUGE_PAGE)
+        return xaligned(count, size);
+    n = (n + XMALLOC_HUGE_PAGE - 1) & ~(XMALLOC_HUGE_PAGE - 1);
+    void *p = aligned_alloc(XMALLOC_HUGE_PAGE, n);
+    if (!p)
+        s_die(n);
+#ifdef MADV_HUGEPAGE
+    madvise(p, n, MADV_HUGEPAGE); /* advice only: failure changes nothing */
+#endif
     return p;
 }
 

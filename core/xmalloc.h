@@ -18,6 +18,11 @@ void *xmallocarray(size_t count, size_t size);
 void *xreallocarray(void *p, size_t count, size_t size);
 /* 64-byte aligned (cache line), released with free(). */
 void *xaligned(size_t count, size_t size);
+/* Like xaligned, but a block of 2 MiB or more is 2 MiB-aligned and the kernel
+ * is asked to back it with transparent huge pages (madvise): a BVH of tens of
+ * megabytes is walked in no order a 4 KiB-page TLB can follow. Released with
+ * free(). */
+void *xhuge(size_t count, size_t size);
 char *xstrdup(const char *s);
 
 #endif
