@@ -1,80 +1,148 @@
-/* cmd/render.c: `tessera render`: every camera of every scene to PNG.
+/* cmd/render.c: `tessera render`, `tessera coordinator` and `tessera worker`.
  *
- * Scenes are rendered one after another; a scene that fails (bad XML, a
- * missing PLY, an unwritable output) is reported in one line and the next
- * scene still renders. The tiles of all cameras of a scene go through one
- * render pool, at most RENDER_TILES_IN_FLIGHT per thread at a time, and each
- * image is written as soon as its last tile is in. */
+ * `render` is the single-process mode: the coordinator runs in this thread
+ * and one worker with N render threads in another, talking over inproc://
+ * through the same coordinator, worker and codec code as a farm does. With
+ * --bind, remote workers can join the same render. `coordinator` and
+ * `worker` are the two halves as processes of their own. */
 #include <getopt.h>
+#include <pthread.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
+#include <unistd.h>
+#include <zmq.h>
 
 #include "cmd/cmd.h"
-#include "cmd/progress.h"
+#include "coordinator/coordinator.h"
 #include "core/accel.h"
 #include "core/diag.h"
 #include "core/fileio.h"
 #include "core/film.h"
-#include "core/integrator.h"
-#include "core/scene.h"
-#include "core/scene_xml.h"
 #include "core/xmalloc.h"
-#include "worker/pool.h"
+#include "proto/msg.h"
+#include "worker/worker.h"
 
 #define RENDER_DEFAULT_TILE 32
 #define RENDER_MAX_TILE 4096
 #define RENDER_MAX_THREADS 1024
-/* Tiles queued per render thread: enough that no thread waits for the main
- * thread, few enough that buffers stay small. */
-#define RENDER_TILES_IN_FLIGHT 4
+#define RENDER_MAX_BINDS 16
+#define COORD_DEFAULT_BIND "tcp://127.0.0.1:5555"
 
-static void s_help(FILE *f)
+static volatile sig_atomic_t s_stop;
+
+static void s_on_signal(int sig)
 {
-    fprintf(f,
-            "usage: tessera render [-o OUTDIR] [-j THREADS] [--tile N] [--stats FILE] SCENE.xml...\n"
-            "\n"
-            "Renders every camera of every scene given, one PNG per camera, named by the\n"
-            "camera's ImageName, into OUTDIR. A scene that fails is reported and the\n"
-            "others still render.\n"
-            "\n"
-            "options:\n"
-            "  -o, --output DIR   output folder (default: the current folder; created if missing)\n"
-            "  -j, --threads N    render threads (default: all cores, here %d)\n"
-            "      --tile N       tile side in pixels, 1..%d (default %d); the image is the same\n"
-            "                     for every tile size\n"
-            "      --stats FILE   write JSON timings per scene: parse, build and render ms,\n"
-            "                     triangles, rays traced\n"
-            "      --round MODE   8-bit conversion: 'down' (default; truncation, as the official\n"
-            "                     reference images do) or 'nearest' (as the HW1 text says)\n"
-            "      --backfaces M  'cull' (default; as the official reference images were made:\n"
-            "                     camera, reflection and refraction rays skip triangles seen\n"
-            "                     from behind, except inside a dielectric; shadow rays never)\n"
-            "                     or 'keep' (every triangle is two-sided)\n"
-            "  -q, --quiet        no progress bar\n"
-            "  -h, --help         this text\n"
-            "\n"
-            "exit status: 0 all scenes rendered, 2 bad input or usage, 1 other failure\n",
-            cmd_cpu_count(), RENDER_MAX_TILE, RENDER_DEFAULT_TILE);
+    (void)sig;
+    s_stop = 1;
 }
 
-struct s_image {
-    struct film *film;
-    char path[4096];
-    int tiles_left;
-    int written;
+static void s_catch_signals(void)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = s_on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    signal(SIGPIPE, SIG_IGN);
+}
+
+/* Options shared by render and coordinator. */
+struct s_job_opts {
+    const char *outdir, *stats_path, *status_path;
+    const char *binds[RENDER_MAX_BINDS];
+    int nbinds;
+    long threads, tile;
+    int quiet, verbose, rounding, cull;
 };
 
-struct s_scene_stats {
-    const char *file;
-    int ok;
-    double parse_ms, build_ms, render_ms;
-    uint64_t triangles, unique_triangles;
-    uint64_t accel_bytes;
-    struct integrator_stats rays;
-    int images;
-};
+static int s_usage_error(const char *cmd, const char *fmt, const char *arg)
+{
+    fprintf(stderr, "tessera %s: ", cmd);
+    fprintf(stderr, fmt, arg);
+    fprintf(stderr, " (see tessera %s --help)\n", cmd);
+    return 2;
+}
+
+enum { O_TILE = 256, O_STATS, O_ROUND, O_BACKFACES, O_BIND, O_STATUS, O_CONNECT, O_NAME, O_CACHE };
+
+/* Parses the options of render/coordinator; returns -1 to go on, else an
+ * exit status (help printed, or a usage error). */
+static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job_opts *jo,
+                            void (*help)(FILE *))
+{
+    static const struct option opts[] = {
+        {"output", required_argument, NULL, 'o'},   {"threads", required_argument, NULL, 'j'},
+        {"tile", required_argument, NULL, O_TILE},   {"stats", required_argument, NULL, O_STATS},
+        {"round", required_argument, NULL, O_ROUND}, {"backfaces", required_argument, NULL, O_BACKFACES},
+        {"bind", required_argument, NULL, O_BIND},   {"status", required_argument, NULL, O_STATUS},
+        {"quiet", no_argument, NULL, 'q'},           {"verbose", no_argument, NULL, 'v'},
+        {"help", no_argument, NULL, 'h'},            {NULL, 0, NULL, 0},
+    };
+    int c;
+    opterr = 0;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, ":o:j:qvh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o':
+            jo->outdir = optarg;
+            break;
+        case 'j':
+            if (cmd_parse_int(optarg, 1, RENDER_MAX_THREADS, &jo->threads))
+                return s_usage_error(cmd, "-j takes a thread count 1..1024, not '%s'", optarg);
+            break;
+        case O_TILE:
+            if (cmd_parse_int(optarg, 1, RENDER_MAX_TILE, &jo->tile))
+                return s_usage_error(cmd, "--tile takes a size 1..4096, not '%s'", optarg);
+            break;
+        case O_STATS:
+            jo->stats_path = optarg;
+            break;
+        case O_STATUS:
+            jo->status_path = optarg;
+            break;
+        case O_ROUND:
+            if (!strcmp(optarg, "down"))
+                jo->rounding = FILM_TRUNCATE;
+            else if (!strcmp(optarg, "nearest"))
+                jo->rounding = FILM_NEAREST;
+            else
+                return s_usage_error(cmd, "--round takes 'down' or 'nearest', not '%s'", optarg);
+            break;
+        case O_BACKFACES:
+            if (!strcmp(optarg, "cull"))
+                jo->cull = 1;
+            else if (!strcmp(optarg, "keep"))
+                jo->cull = 0;
+            else
+                return s_usage_error(cmd, "--backfaces takes 'cull' or 'keep', not '%s'", optarg);
+            break;
+        case O_BIND:
+            if (jo->nbinds >= RENDER_MAX_BINDS)
+                return s_usage_error(cmd, "at most 16 --bind endpoints%s", "");
+            jo->binds[jo->nbinds++] = optarg;
+            break;
+        case 'q':
+            jo->quiet = 1;
+            break;
+        case 'v':
+            jo->verbose = 1;
+            break;
+        case 'h':
+            help(stdout);
+            return 0;
+        case ':':
+            return s_usage_error(cmd, "option '%s' needs a value", argv[optind - 1]);
+        default:
+            return s_usage_error(cmd, "unknown option '%s'", argv[optind - 1]);
+        }
+    }
+    if (optind >= argc)
+        return s_usage_error(cmd, "no scene given%s", "");
+    return -1;
+}
 
 static void s_json_str(FILE *f, const char *s)
 {
@@ -91,7 +159,7 @@ static void s_json_str(FILE *f, const char *s)
     fputc('"', f);
 }
 
-static int s_write_stats(const char *path, const struct s_scene_stats *st, int n, int threads,
+static int s_write_stats(const char *path, const struct coord_report *rep, int threads,
                          struct diag *d)
 {
     struct fileio_tmp t;
@@ -99,279 +167,310 @@ static int s_write_stats(const char *path, const struct s_scene_stats *st, int n
         return -1;
     FILE *f = t.f;
     fprintf(f, "{\n  \"threads\": %d,\n  \"isa\": \"%s\",\n  \"scenes\": [\n", threads, accel_isa());
-    for (int i = 0; i < n; i++) {
-        const struct s_scene_stats *s = &st[i];
+    for (int i = 0; i < rep->nscenes; i++) {
+        const struct coord_scene_report *s = &rep->scenes[i];
         fprintf(f, "    {\"file\": ");
-        s_json_str(f, s->file);
+        s_json_str(f, s->file ? s->file : "");
         fprintf(f,
                 ", \"ok\": %s, \"parse_ms\": %.3f, \"build_ms\": %.3f, \"render_ms\": %.3f, "
                 "\"total_ms\": %.3f, \"images\": %d, \"triangles\": %llu, "
-                "\"unique_triangles\": %llu, \"accel_bytes\": %llu, \"rays\": {\"primary\": %llu, "
-                "\"secondary\": %llu, \"shadow\": %llu, \"total\": %llu}}%s\n",
+                "\"rays\": {\"total\": %llu}}%s\n",
                 s->ok ? "true" : "false", s->parse_ms, s->build_ms, s->render_ms,
                 s->parse_ms + s->build_ms + s->render_ms, s->images,
-                (unsigned long long)s->triangles, (unsigned long long)s->unique_triangles,
-                (unsigned long long)s->accel_bytes, (unsigned long long)s->rays.primary_rays,
-                (unsigned long long)s->rays.secondary_rays,
-                (unsigned long long)s->rays.shadow_rays,
-                (unsigned long long)(s->rays.primary_rays + s->rays.secondary_rays +
-                                     s->rays.shadow_rays),
-                i + 1 < n ? "," : "");
+                (unsigned long long)s->triangles, (unsigned long long)s->rays,
+                i + 1 < rep->nscenes ? "," : "");
     }
     fprintf(f, "  ]\n}\n");
     return fileio_tmp_commit(&t, d);
 }
 
-static void s_report(struct progress *pg, const struct diag *d)
+static void s_print_diag(const char *cmd, const struct diag *d)
 {
-    char line[DIAG_FILE_MAX + DIAG_MSG_MAX + 16];
+    char line[DIAG_MSG_MAX + DIAG_FILE_MAX];
     diag_format(d, line, sizeof line);
-    progress_clear(pg);
-    fprintf(stderr, "tessera: %s\n", line);
+    fprintf(stderr, "tessera %s: %s\n", cmd, line);
 }
 
-/* Renders one scene; returns 0 or a DIAG code (already reported). */
-static int s_render_scene(const char *file, const char *outdir, int tile, int rounding,
-                          int cull, struct pool *pool,
-                          struct progress *pg, struct s_scene_stats *st, char ***written,
-                          int *nwritten)
+/* ---- render ------------------------------------------------------------------ */
+
+static void s_render_help(FILE *f)
 {
+    fprintf(f,
+            "usage: tessera render [-o OUTDIR] [-j THREADS] [--tile N] [--stats FILE]\n"
+            "                      [--round down|nearest] [--backfaces cull|keep]\n"
+            "                      [--bind ENDPOINT]... [--status FILE] [-q] [-v] SCENE.xml...\n"
+            "\n"
+            "Renders every camera of every scene given, one PNG per camera, named by the\n"
+            "camera's ImageName, into OUTDIR. A scene that fails is reported and the\n"
+            "others still render. Runs a coordinator and a worker in this process (over\n"
+            "inproc://); with --bind, workers on other machines can join the render.\n"
+            "\n"
+            "options:\n"
+            "  -o, --output DIR   output folder (default: the current folder; created if missing)\n"
+            "  -j, --threads N    render threads (default: all cores, here %d)\n"
+            "      --tile N       tile side in pixels, 1..%d (default %d); the image is the same\n"
+            "                     for every tile size, thread count and worker count\n"
+            "      --stats FILE   write JSON timings per scene: parse, build and render ms,\n"
+            "                     triangles, rays traced\n"
+            "      --round MODE   8-bit conversion: 'down' (default; truncation, as the official\n"
+            "                     reference images do) or 'nearest' (as the HW1 text says)\n"
+            "      --backfaces M  'cull' (default; as the official reference images were made:\n"
+            "                     camera, reflection and refraction rays skip triangles seen\n"
+            "                     from behind, except inside a dielectric; shadow rays never)\n"
+            "                     or 'keep' (every triangle is two-sided)\n"
+            "      --bind EP      also accept remote workers on EP (e.g. tcp://0.0.0.0:5555)\n"
+            "      --status FILE  rewrite a JSON progress status every second\n"
+            "  -q, --quiet        no progress bar\n"
+            "  -v, --verbose      log workers joining and leaving\n"
+            "  -h, --help         this text\n"
+            "\n"
+            "exit status: 0 all scenes rendered, 2 bad input or usage, 1 other failure\n",
+            cmd_cpu_count(), RENDER_MAX_TILE, RENDER_DEFAULT_TILE);
+}
+
+struct s_worker_thread {
+    void *zctx;
+    struct worker_opts wo;
+    struct diag d;
+    int rc;
+};
+
+static void *s_worker_main(void *arg)
+{
+    struct s_worker_thread *t = arg;
+    diag_clear(&t->d);
+    t->rc = worker_run(t->zctx, &t->wo, &t->d);
+    return NULL;
+}
+
+static void s_job_defaults(struct s_job_opts *jo)
+{
+    memset(jo, 0, sizeof *jo);
+    jo->outdir = ".";
+    jo->threads = cmd_cpu_count();
+    jo->tile = RENDER_DEFAULT_TILE;
+    jo->rounding = FILM_TRUNCATE;
+    jo->cull = 1;
+}
+
+static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **argv, int local)
+{
+    s_catch_signals();
+    void *zctx = zmq_ctx_new();
+    if (!zctx) {
+        fprintf(stderr, "tessera %s: cannot create a ZeroMQ context\n", cmd);
+        return 1;
+    }
+    char inproc[64];
+    snprintf(inproc, sizeof inproc, "inproc://tessera-render-%ld", (long)getpid());
+    const char *binds[RENDER_MAX_BINDS + 1];
+    int nb = 0;
+    if (local)
+        binds[nb++] = inproc;
+    for (int i = 0; i < jo->nbinds; i++)
+        binds[nb++] = jo->binds[i];
+    if (nb == 0)
+        binds[nb++] = COORD_DEFAULT_BIND;
+    static volatile sig_atomic_t worker_stop;
+    worker_stop = 0;
+    struct s_worker_thread wt;
+    memset(&wt, 0, sizeof wt);
+    pthread_t th;
+    int started = 0;
+    struct coord_opts co;
+    memset(&co, 0, sizeof co);
+    co.binds = binds;
+    co.nbinds = nb;
+    co.outdir = jo->outdir;
+    co.tile = (int)jo->tile;
+    co.rounding = jo->rounding;
+    co.tile_flags = jo->cull ? PROTO_TILE_CULL : 0;
+    co.status_path = jo->status_path;
+    co.progress = !jo->quiet;
+    co.verbose = jo->verbose;
+    co.heartbeat_ms = COORD_HEARTBEAT_MS;
+    co.timeout_ms = COORD_TIMEOUT_MS;
+    co.stop = &s_stop;
+    int nscenes = argc - optind;
+    struct coord_report rep;
+    memset(&rep, 0, sizeof rep);
+    rep.scenes = xcalloc((size_t)nscenes, sizeof *rep.scenes);
     struct diag d;
     diag_clear(&d);
-    st->file = file;
-    double t0 = progress_now_ms();
-    struct scene *s = scene_xml_load_file(file, &d);
-    double t1 = progress_now_ms();
-    st->parse_ms = t1 - t0;
-    if (!s) {
-        s_report(pg, &d);
-        return d.code;
-    }
-    s->cull_backfaces = cull;
-    if (scene_commit(s, pool_threads(pool), &d) != 0) {
-        s_report(pg, &d);
-        scene_destroy(&s);
-        return d.code;
-    }
-    double t2 = progress_now_ms();
-    st->build_ms = t2 - t1;
-    st->triangles = s->stats.triangles;
-    st->unique_triangles = s->stats.unique_triangles;
-    st->accel_bytes = s->stats.accel_bytes;
-
-    int ncam = s->ncameras;
-    struct s_image *img = xcalloc((size_t)ncam, sizeof *img);
-    long long total = 0;
-    int rc = 0;
-    for (int c = 0; c < ncam && !rc; c++) {
-        const struct camera *cam = &s->cameras[c];
-        snprintf(img[c].path, sizeof img[c].path, "%s/%s", outdir, cam->image_name);
-        for (int k = 0; k < *nwritten && !rc; k++)
-            if (!strcmp((*written)[k], img[c].path)) {
-                /* one line per failing scene: the first clash is reported */
-                diag_set(&d, DIAG_EINPUT, file, cam->line,
-                         "ImageName '%s' of Camera %d was already written by an earlier scene",
-                         cam->image_name, cam->id);
-                s_report(pg, &d);
-                rc = DIAG_EINPUT;
-            }
-        int tx = (cam->width + tile - 1) / tile, ty = (cam->height + tile - 1) / tile;
-        img[c].tiles_left = tx * ty;
-        total += (long long)tx * ty;
-    }
-    if (rc) {
-        free(img);
-        scene_destroy(&s);
-        return rc;
-    }
-    for (int c = 0; c < ncam; c++)
-        img[c].film = film_new(s->cameras[c].width, s->cameras[c].height, rounding);
-
-    int nslots = pool_threads(pool) * RENDER_TILES_IN_FLIGHT;
-    struct pool_job *jobs = xcalloc((size_t)nslots, sizeof *jobs);
-    float *bufs = xmallocarray((size_t)nslots * tile * tile, 3 * sizeof(float));
-    struct pool_job **free_jobs = xmallocarray((size_t)nslots, sizeof *free_jobs);
-    int nfree = nslots;
-    for (int i = 0; i < nslots; i++) {
-        jobs[i].rgb = &bufs[(size_t)i * tile * tile * 3];
-        free_jobs[i] = &jobs[nslots - 1 - i];
-    }
-    /* next tile to hand out: camera, tile x, tile y */
-    int cc = 0, cx = 0, cy = 0;
-    long long done = 0;
-    char label[64];
-    const char *base = strrchr(file, '/');
-    snprintf(label, sizeof label, "%.40s", base ? base + 1 : file);
-    while (done < total) {
-        while (nfree > 0 && cc < ncam) {
-            const struct camera *cam = &s->cameras[cc];
-            struct pool_job *j = free_jobs[--nfree];
-            j->scene = s;
-            j->tile.camera = cc;
-            j->tile.x = cx * tile;
-            j->tile.y = cy * tile;
-            j->tile.w = cam->width - j->tile.x < tile ? cam->width - j->tile.x : tile;
-            j->tile.h = cam->height - j->tile.y < tile ? cam->height - j->tile.y : tile;
-            pool_push(pool, j);
-            if (++cx * tile >= cam->width) {
-                cx = 0;
-                if (++cy * tile >= cam->height) {
-                    cy = 0;
-                    cc++;
-                }
-            }
+    int status;
+    if (local) {
+        wt.zctx = zctx;
+        wt.wo.endpoint = inproc;
+        wt.wo.threads = (int)jo->threads;
+        wt.wo.name = "local";
+        wt.wo.once = 1;
+        wt.wo.verbose = jo->verbose;
+        wt.wo.stop = &worker_stop;
+        started = pthread_create(&th, NULL, s_worker_main, &wt) == 0;
+        if (!started) {
+            fprintf(stderr, "tessera %s: cannot start the worker thread\n", cmd);
+            free(rep.scenes);
+            zmq_ctx_term(zctx);
+            return 1;
         }
-        struct pool_job *j = pool_pop(pool, -1);
-        struct s_image *im = &img[j->tile.camera];
-        film_put_tile(im->film, j->tile.x, j->tile.y, j->tile.w, j->tile.h, j->rgb);
-        st->rays.primary_rays += j->stats.primary_rays;
-        st->rays.secondary_rays += j->stats.secondary_rays;
-        st->rays.shadow_rays += j->stats.shadow_rays;
-        free_jobs[nfree++] = j;
-        done++;
-        if (--im->tiles_left == 0) {
-            if (film_write_png(im->film, im->path, &d) != 0) {
-                s_report(pg, &d);
-                diag_clear(&d);
-                rc = DIAG_EIO;
-            } else {
-                im->written = 1;
-                st->images++;
-                *written = xreallocarray(*written, (size_t)*nwritten + 1, sizeof **written);
-                (*written)[(*nwritten)++] = xstrdup(im->path);
-            }
-            film_destroy(&im->film);
-        }
-        progress_update(pg, label, done, total, "tiles", NULL);
     }
-    st->render_ms = progress_now_ms() - t2;
-    progress_clear(pg);
-    free(jobs);
-    free(bufs);
-    free(free_jobs);
-    for (int c = 0; c < ncam; c++)
-        film_destroy(&img[c].film);
-    free(img);
-    scene_destroy(&s);
-    st->ok = rc == 0;
-    return rc;
+    if (coord_run(zctx, &co, argv + optind, nscenes, &rep, &d) != 0) {
+        s_print_diag(cmd, &d);
+        status = diag_exit_status(d.code);
+    } else {
+        status = rep.status;
+    }
+    if (started) {
+        worker_stop = 1;
+        pthread_join(th, NULL);
+        if (wt.rc) {
+            s_print_diag(cmd, &wt.d);
+            if (!status)
+                status = 1;
+        }
+    }
+    if (jo->stats_path) {
+        diag_clear(&d);
+        if (s_write_stats(jo->stats_path, &rep, (int)jo->threads, &d) != 0) {
+            s_print_diag(cmd, &d);
+            if (!status)
+                status = 1;
+        }
+    }
+    free(rep.scenes);
+    zmq_ctx_term(zctx);
+    if (s_stop && !status)
+        status = 1;
+    return status;
 }
 
 int cmd_render(int argc, char **argv)
 {
+    struct s_job_opts jo;
+    s_job_defaults(&jo);
+    int rc = s_parse_job_opts("render", argc, argv, &jo, s_render_help);
+    if (rc >= 0)
+        return rc;
+    return s_run_job("render", &jo, argc, argv, 1);
+}
+
+/* ---- coordinator ----------------------------------------------------------------- */
+
+static void s_coord_help(FILE *f)
+{
+    fprintf(f,
+            "usage: tessera coordinator [--bind ENDPOINT]... [-o OUTDIR] [--tile N]\n"
+            "                           [--round down|nearest] [--backfaces cull|keep]\n"
+            "                           [--status FILE] [--stats FILE] [-q] [-v] SCENE.xml...\n"
+            "\n"
+            "Splits every camera image of every scene into tiles and hands them to workers\n"
+            "(tessera worker --connect ENDPOINT) that ask for them; writes each image as its\n"
+            "last tile arrives and exits when all are written. Workers need no shared\n"
+            "filesystem: scenes and their PLY files travel with the jobs.\n"
+            "\n"
+            "options:\n"
+            "      --bind EP      endpoint to listen on, repeatable (default %s)\n"
+            "  -o, --output DIR   output folder (default: the current folder)\n"
+            "      --tile N       tile side in pixels (default %d)\n"
+            "      --round, --backfaces, --stats, -q, -v: as for tessera render\n"
+            "      --status FILE  rewrite a JSON progress status every second\n"
+            "  -h, --help         this text\n",
+            COORD_DEFAULT_BIND, RENDER_DEFAULT_TILE);
+}
+
+int cmd_coordinator(int argc, char **argv)
+{
+    struct s_job_opts jo;
+    s_job_defaults(&jo);
+    int rc = s_parse_job_opts("coordinator", argc, argv, &jo, s_coord_help);
+    if (rc >= 0)
+        return rc;
+    return s_run_job("coordinator", &jo, argc, argv, 0);
+}
+
+/* ---- worker ---------------------------------------------------------------------- */
+
+static void s_worker_help(FILE *f)
+{
+    fprintf(f,
+            "usage: tessera worker --connect ENDPOINT [-j THREADS] [--name NAME]\n"
+            "                      [--cache DIR] [-v]\n"
+            "\n"
+            "Renders tiles for a coordinator on all cores. Waits for the coordinator if it is\n"
+            "not there yet, reconnects if it goes away, and serves one job after another\n"
+            "until stopped with SIGINT or SIGTERM.\n"
+            "\n"
+            "options:\n"
+            "      --connect EP   the coordinator's endpoint (e.g. tcp://host:5555)\n"
+            "  -j, --threads N    render threads (default: all cores, here %d)\n"
+            "      --name NAME    shown by the coordinator (default: host:pid)\n"
+            "      --cache DIR    keep received scene files under DIR (by content hash) so a\n"
+            "                     restarted worker need not fetch them again\n"
+            "  -v, --verbose      log session events\n"
+            "  -h, --help         this text\n",
+            cmd_cpu_count());
+}
+
+int cmd_worker(int argc, char **argv)
+{
     static const struct option opts[] = {
-        {"output", required_argument, NULL, 'o'}, {"threads", required_argument, NULL, 'j'},
-        {"tile", required_argument, NULL, 't'},   {"stats", required_argument, NULL, 's'},
-        {"quiet", no_argument, NULL, 'q'},        {"help", no_argument, NULL, 'h'},
-        {"round", required_argument, NULL, 'r'},  {"backfaces", required_argument, NULL, 'b'},
+        {"connect", required_argument, NULL, O_CONNECT}, {"threads", required_argument, NULL, 'j'},
+        {"name", required_argument, NULL, O_NAME},       {"cache", required_argument, NULL, O_CACHE},
+        {"verbose", no_argument, NULL, 'v'},             {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
     };
-    const char *outdir = ".", *stats_path = NULL;
-    long threads = cmd_cpu_count(), tile = RENDER_DEFAULT_TILE;
-    int quiet = 0, c, rounding = FILM_TRUNCATE, cull = 1;
+    struct worker_opts wo;
+    memset(&wo, 0, sizeof wo);
+    long threads = cmd_cpu_count();
+    int c;
     opterr = 0;
     optind = 1;
-    while ((c = getopt_long(argc, argv, ":o:j:qh", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, ":j:vh", opts, NULL)) != -1) {
         switch (c) {
-        case 'o':
-            outdir = optarg;
+        case O_CONNECT:
+            wo.endpoint = optarg;
             break;
         case 'j':
-            if (cmd_parse_int(optarg, 1, RENDER_MAX_THREADS, &threads)) {
-                fprintf(stderr, "tessera render: -j takes a thread count 1..%d, not '%s'\n",
-                        RENDER_MAX_THREADS, optarg);
-                return 2;
-            }
+            if (cmd_parse_int(optarg, 1, RENDER_MAX_THREADS, &threads))
+                return s_usage_error("worker", "-j takes a thread count 1..1024, not '%s'", optarg);
             break;
-        case 't':
-            if (cmd_parse_int(optarg, 1, RENDER_MAX_TILE, &tile)) {
-                fprintf(stderr, "tessera render: --tile takes a size 1..%d, not '%s'\n",
-                        RENDER_MAX_TILE, optarg);
-                return 2;
-            }
+        case O_NAME:
+            wo.name = optarg;
             break;
-        case 's':
-            stats_path = optarg;
+        case O_CACHE:
+            wo.cache_dir = optarg;
             break;
-        case 'b':
-            if (!strcmp(optarg, "cull"))
-                cull = 1;
-            else if (!strcmp(optarg, "keep"))
-                cull = 0;
-            else {
-                fprintf(stderr, "tessera render: --backfaces takes 'cull' or 'keep', not '%s'\n",
-                        optarg);
-                return 2;
-            }
-            break;
-        case 'r':
-            if (!strcmp(optarg, "down"))
-                rounding = FILM_TRUNCATE;
-            else if (!strcmp(optarg, "nearest"))
-                rounding = FILM_NEAREST;
-            else {
-                fprintf(stderr, "tessera render: --round takes 'down' or 'nearest', not '%s'\n",
-                        optarg);
-                return 2;
-            }
-            break;
-        case 'q':
-            quiet = 1;
+        case 'v':
+            wo.verbose = 1;
             break;
         case 'h':
-            s_help(stdout);
+            s_worker_help(stdout);
             return 0;
         case ':':
-            fprintf(stderr, "tessera render: option '%s' needs a value\n", argv[optind - 1]);
-            return 2;
+            return s_usage_error("worker", "option '%s' needs a value", argv[optind - 1]);
         default:
-            fprintf(stderr, "tessera render: unknown option '%s' (see tessera render --help)\n",
-                    argv[optind - 1]);
-            return 2;
+            return s_usage_error("worker", "unknown option '%s'", argv[optind - 1]);
         }
     }
-    if (optind >= argc) {
-        fprintf(stderr, "tessera render: no scene given (see tessera render --help)\n");
-        return 2;
+    if (optind < argc)
+        return s_usage_error("worker", "unexpected argument '%s'", argv[optind]);
+    if (!wo.endpoint)
+        return s_usage_error("worker", "--connect ENDPOINT is required%s", "");
+    wo.threads = (int)threads;
+    wo.stop = &s_stop;
+    s_catch_signals();
+    void *zctx = zmq_ctx_new();
+    if (!zctx) {
+        fprintf(stderr, "tessera worker: cannot create a ZeroMQ context\n");
+        return 1;
     }
     struct diag d;
     diag_clear(&d);
-    if (fileio_mkdirs(outdir, &d) != 0) {
-        char line[DIAG_MSG_MAX + DIAG_FILE_MAX];
-        diag_format(&d, line, sizeof line);
-        fprintf(stderr, "tessera render: %s\n", line);
-        return 1;
+    int rc = worker_run(zctx, &wo, &d);
+    zmq_ctx_term(zctx);
+    if (rc) {
+        s_print_diag("worker", &d);
+        return diag_exit_status(rc);
     }
-    struct pool *pool = pool_new((int)threads);
-    if (!pool) {
-        fprintf(stderr, "tessera render: cannot start render threads\n");
-        return 1;
-    }
-    struct progress pg;
-    progress_init(&pg, quiet ? -1 : 0);
-    int nscenes = argc - optind;
-    struct s_scene_stats *st = xcalloc((size_t)nscenes, sizeof *st);
-    char **written = NULL;
-    int nwritten = 0, status = 0;
-    for (int i = 0; i < nscenes; i++) {
-        int rc = s_render_scene(argv[optind + i], outdir, (int)tile, rounding, cull, pool, &pg,
-                                &st[i], &written, &nwritten);
-        if (rc) {
-            int es = diag_exit_status(rc);
-            status = status == 2 || es == 2 ? 2 : es;
-        }
-    }
-    pool_destroy(&pool);
-    if (stats_path && s_write_stats(stats_path, st, nscenes, (int)threads, &d) != 0) {
-        char line[DIAG_MSG_MAX + DIAG_FILE_MAX];
-        diag_format(&d, line, sizeof line);
-        fprintf(stderr, "tessera render: %s\n", line);
-        if (!status)
-            status = 1;
-    }
-    for (int i = 0; i < nwritten; i++)
-        free(written[i]);
-    free(written);
-    free(st);
-    return status;
+    return 0;
 }

@@ -16,7 +16,9 @@ static void s_usage(FILE *f)
             "Tessera renders CENG795 XML scenes with its own ray tracer.\n"
             "\n"
             "commands:\n"
-            "  render SCENE.xml...   render every camera of every scene to PNG\n"
+            "  render SCENE.xml...   render every camera of every scene to PNG, in this process\n"
+            "  coordinator SCENE...  hand the tiles of the scenes to workers over the network\n"
+            "  worker --connect EP   render tiles for a coordinator\n"
             "  help                  this text\n"
             "\n"
             "Run 'tessera COMMAND --help' for the options of a command.\n");
@@ -56,6 +58,10 @@ int main(int argc, char **argv)
     const char *cmd = argv[1];
     if (!strcmp(cmd, "render"))
         return cmd_render(argc - 1, argv + 1);
+    if (!strcmp(cmd, "coordinator"))
+        return cmd_coordinator(argc - 1, argv + 1);
+    if (!strcmp(cmd, "worker"))
+        return cmd_worker(argc - 1, argv + 1);
     if (!strcmp(cmd, "help") || !strcmp(cmd, "--help") || !strcmp(cmd, "-h")) {
         s_usage(stdout);
         return 0;

@@ -9,6 +9,7 @@
 struct s_ctx {
     const struct scene *s;
     struct integrator_stats *st;
+    int cull;
 };
 
 static vec3 s_trace(const struct s_ctx *c, const ray *r, int depth, int inside, float *t_hit);
@@ -101,7 +102,7 @@ static vec3 s_trace(const struct s_ctx *c, const ray *r, int depth, int inside, 
     const struct scene *s = c->s;
     struct hit h;
     *t_hit = INFINITY;
-    int flags = s->cull_backfaces && !inside ? ACCEL_CULL_BACK : 0;
+    int flags = c->cull && !inside ? ACCEL_CULL_BACK : 0;
     if (!accel_intersect(s->accel, r, flags, &h))
         return depth == 0 ? s->background : vec3_make(0.0f, 0.0f, 0.0f);
     *t_hit = h.t;
@@ -137,9 +138,10 @@ static vec3 s_trace(const struct s_ctx *c, const ray *r, int depth, int inside, 
     return L;
 }
 
-vec3 integrator_radiance(const struct scene *s, const ray *r, struct integrator_stats *st)
+vec3 integrator_radiance(const struct scene *s, const ray *r, unsigned flags,
+                         struct integrator_stats *st)
 {
-    struct s_ctx c = {s, st};
+    struct s_ctx c = {s, st, (flags & INTEGRATOR_CULL_BACK) != 0};
     float t;
     st->primary_rays++;
     return s_trace(&c, r, 0, 0, &t);
@@ -152,7 +154,7 @@ void integrator_render_tile(const struct scene *s, const struct integrator_tile 
     for (int y = 0; y < t->h; y++)
         for (int x = 0; x < t->w; x++) {
             ray r = camera_ray(cam, t->x + x, t->y + y);
-            vec3 L = integrator_radiance(s, &r, st);
+            vec3 L = integrator_radiance(s, &r, t->flags, st);
             float *px = &rgb[3 * ((size_t)y * t->w + x)];
             px[0] = L.x;
             px[1] = L.y;

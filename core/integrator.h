@@ -5,8 +5,9 @@
  * falloff and shadow rays, mirror, conductor (Fresnel with eta + i kappa,
  * times MirrorReflectance) and dielectric (Fresnel reflection + refraction,
  * total internal reflection, Beer's law inside), MaxRecursionDepth,
- * BackgroundColor for primary rays only, and back-face culling as
- * scene.cull_backfaces says.
+ * BackgroundColor for primary rays only, and back-face culling when the
+ * request asks for it (INTEGRATOR_CULL_BACK: as the official reference
+ * images were rendered, docs/FORMAT-NOTES.md).
  *
  * Every pixel is a pure function of (scene, camera, pixel): no state is
  * carried between pixels, so a tile renders to the same floats whatever the
@@ -29,10 +30,14 @@ struct integrator_stats {
     uint64_t shadow_rays;
 };
 
+/* Render options of a request (they travel with every tile). */
+#define INTEGRATOR_CULL_BACK 1u /* back-face culling for non-shadow rays outside dielectrics */
+
 /* A rectangle of pixels of one camera's image; (x, y) is its top-left pixel. */
 struct integrator_tile {
     int camera; /* index into scene.cameras */
     int x, y, w, h;
+    unsigned flags; /* INTEGRATOR_* */
 };
 
 /* Renders the tile of a committed scene into rgb: 3 floats per pixel, rows of
@@ -41,7 +46,8 @@ struct integrator_tile {
 void integrator_render_tile(const struct scene *s, const struct integrator_tile *t, float *rgb,
                             struct integrator_stats *st);
 
-/* Radiance along one primary ray (exposed for tests). */
-vec3 integrator_radiance(const struct scene *s, const ray *r, struct integrator_stats *st);
+/* Radiance along one primary ray (exposed for tests); flags as in a tile. */
+vec3 integrator_radiance(const struct scene *s, const ray *r, unsigned flags,
+                         struct integrator_stats *st);
 
 #endif

@@ -12,7 +12,6 @@ struct scene *scene_new(void)
     s->shadow_eps = 1e-3f;
     s->isect_eps = 1e-6f;
     s->max_depth = 0;
-    s->cull_backfaces = 1;
     s->bake_budget = SCENE_BAKE_MAX_TRIANGLES;
     return s;
 }

@@ -65,11 +65,6 @@ struct scene {
     float shadow_eps; /* ShadowRayEpsilon */
     float isect_eps;  /* IntersectionTestEpsilon */
     int max_depth;    /* MaxRecursionDepth */
-    /* Back-face culling for camera, reflection and refraction rays outside
-     * dielectrics (never for shadow rays or rays inside a medium). On by
-     * default: the official reference images were rendered so (grass_desert
-     * matches to 93.2% without it, 99.9% with it; docs/FORMAT-NOTES.md). */
-    int cull_backfaces;
     /* Most triangles scene_commit bakes into the world-space mesh (every
      * placement counted; meshes placed once are always baked). Default
      * SCENE_BAKE_MAX_TRIANGLES; 0 keeps every multiply-placed mesh instanced. */
@@ -94,8 +89,7 @@ struct scene {
 };
 
 /* An empty scene with the format's defaults (ShadowRayEpsilon 1e-3,
- * IntersectionTestEpsilon 1e-6, MaxRecursionDepth 0, black background) and
- * back-face culling on. */
+ * IntersectionTestEpsilon 1e-6, MaxRecursionDepth 0, black background). */
 struct scene *scene_new(void);
 void scene_destroy(struct scene **s);
 

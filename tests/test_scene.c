@@ -209,7 +209,6 @@ SC_TEST(scene_new_has_format_defaults)
     CHECK_INT(s->max_depth, 0);
     CHECK_V3(s->background, 0, 0, 0, 0);
     CHECK_V3(s->ambient, 0, 0, 0, 0);
-    CHECK_INT(s->cull_backfaces, 1);
     CHECK_INT(s->ncameras + s->nlights + s->nmaterials + s->nmeshes + s->nobjects, 0);
     CHECK(s->accel == NULL && s->baked == NULL);
     CHECK_INT(s->committed, 0);

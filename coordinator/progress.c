@@ -1,5 +1,5 @@
-/* cmd/progress.c: see progress.h. */
-#include "cmd/progress.h"
+/* coordinator/progress.c: see progress.h. */
+#include "coordinator/progress.h"
 
 #include <stdio.h>
 #include <string.h>

@@ -1,4 +1,4 @@
-/* cmd/progress.h: a one-line progress bar on a terminal.
+/* coordinator/progress.h: a one-line progress bar on a terminal.
  *
  * Owns: drawing "label [=====>    ] done/total unit  elapsed  ETA" on stderr at
  * most 10 times a second, and clearing it. Draws nothing when stderr is not a

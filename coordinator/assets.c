@@ -1,0 +1,286 @@
+/* coordinator/assets.c: see assets.h. */
+#include "coordinator/assets.h"
+
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "core/fileio.h"
+#include "core/mesh.h"
+#include "core/ply.h"
+#include "core/scene.h"
+#include "core/scene_xml.h"
+#include "core/xmalloc.h"
+
+/* Largest scene XML or PLY a coordinator ships (a blob's limit). */
+#define ASSETS_MAX_FILE ((size_t)PROTO_MAX_BLOB)
+
+struct s_blob {
+    struct assets_blob b;
+    uint8_t *owned;
+    struct mesh *mesh; /* parsed once, for validation and reuse (PLY blobs) */
+};
+
+/* A file read from disk: its full path and blob (a later scene naming the
+ * same file does not read it again). */
+struct s_path {
+    char *path;
+    uint8_t hash[PROTO_HASH_SIZE];
+};
+
+struct assets {
+    struct assets_scene *scenes;
+    int nscenes;
+    struct s_blob *blobs; /* open addressing by hash; size is a power of two */
+    size_t cap_blobs, nblobs;
+    struct s_path *paths;
+    size_t npaths;
+    uint64_t blob_bytes;
+};
+
+struct assets *assets_new(void) { return xcalloc(1, sizeof(struct assets)); }
+
+void assets_destroy(struct assets **ap)
+{
+    if (!ap || !*ap)
+        return;
+    struct assets *a = *ap;
+    for (int i = 0; i < a->nscenes; i++) {
+        free(a->scenes[i].file);
+        free(a->scenes[i].manifest);
+        free(a->scenes[i].cameras);
+    }
+    free(a->scenes);
+    for (size_t i = 0; i < a->cap_blobs; i++) {
+        free(a->blobs[i].owned);
+        mesh_destroy(&a->blobs[i].mesh);
+    }
+    free(a->blobs);
+    for (size_t i = 0; i < a->npaths; i++)
+        free(a->paths[i].path);
+    free(a->paths);
+    free(a);
+    *ap = NULL;
+}
+
+static size_t s_slot_of(const uint8_t *h, size_t cap)
+{
+    uint64_t k;
+    memcpy(&k, h, sizeof k);
+    return (size_t)(k & (cap - 1));
+}
+
+static struct s_blob *s_find(const struct assets *a, const uint8_t hash[PROTO_HASH_SIZE])
+{
+    if (!a->cap_blobs)
+        return NULL;
+    for (size_t i = s_slot_of(hash, a->cap_blobs);; i = (i + 1) & (a->cap_blobs - 1)) {
+        struct s_blob *b = &a->blobs[i];
+        if (!b->owned)
+            return NULL;
+        if (!memcmp(b->b.hash, hash, PROTO_HASH_SIZE))
+            return b;
+    }
+}
+
+/* Adds bytes (taking ownership) unless the same content is stored; returns
+ * the stored blob. */
+static struct s_blob *s_add_blob(struct assets *a, uint8_t *data, size_t size)
+{
+    uint8_t hash[PROTO_HASH_SIZE];
+    msg_hash(data, size, hash);
+    struct s_blob *old = s_find(a, hash);
+    if (old) {
+        free(data);
+        return old;
+    }
+    if (2 * (a->nblobs + 1) > a->cap_blobs) {
+        size_t cap = a->cap_blobs ? 2 * a->cap_blobs : 64;
+        struct s_blob *nb = xcalloc(cap, sizeof *nb);
+        for (size_t i = 0; i < a->cap_blobs; i++)
+            if (a->blobs[i].owned) {
+                size_t j = s_slot_of(a->blobs[i].b.hash, cap);
+                while (nb[j].owned)
+                    j = (j + 1) & (cap - 1);
+                nb[j] = a->blobs[i];
+            }
+        free(a->blobs);
+        a->blobs = nb;
+        a->cap_blobs = cap;
+    }
+    size_t i = s_slot_of(hash, a->cap_blobs);
+    while (a->blobs[i].owned)
+        i = (i + 1) & (a->cap_blobs - 1);
+    struct s_blob *b = &a->blobs[i];
+    memcpy(b->b.hash, hash, PROTO_HASH_SIZE);
+    b->b.data = data;
+    b->b.size = (uint32_t)size;
+    b->owned = data;
+    b->mesh = NULL;
+    a->nblobs++;
+    a->blob_bytes += size;
+    return b;
+}
+
+/* The files one scene references while it is being loaded. */
+struct s_load {
+    struct assets *a;
+    char dir[4096];
+    struct msg_file *files;
+    uint32_t nfiles;
+    char **names; /* owned copies of the plyFile strings */
+    uint64_t triangles;
+};
+
+static struct mesh *s_resolve_ply(void *ctx, const char *rel, struct diag *d)
+{
+    struct s_load *L = ctx;
+    struct assets *a = L->a;
+    char path[8192];
+    if (rel[0] == '/')
+        snprintf(path, sizeof path, "%s", rel);
+    else
+        snprintf(path, sizeof path, "%s/%s", L->dir, rel);
+    struct s_blob *b = NULL;
+    for (size_t i = 0; i < a->npaths && !b; i++)
+        if (!strcmp(a->paths[i].path, path))
+            b = s_find(a, a->paths[i].hash);
+    if (!b) {
+        char *buf;
+        size_t len;
+        if (fileio_read_all(path, ASSETS_MAX_FILE, &buf, &len, d) != 0)
+            return NULL;
+        b = s_add_blob(a, (uint8_t *)buf, len);
+        a->paths = xreallocarray(a->paths, a->npaths + 1, sizeof *a->paths);
+        a->paths[a->npaths].path = xstrdup(path);
+        memcpy(a->paths[a->npaths].hash, b->b.hash, PROTO_HASH_SIZE);
+        a->npaths++;
+    }
+    if (!b->mesh) {
+        struct ply_mesh pm;
+        if (ply_parse(b->b.data, b->b.size, path, &pm, d) != 0)
+            return NULL;
+        b->mesh = mesh_from_ply(&pm);
+    }
+    /* one manifest entry per distinct plyFile name */
+    int known = 0;
+    for (uint32_t i = 0; i < L->nfiles && !known; i++)
+        known = !strcmp(L->names[i], rel);
+    if (!known) {
+        if (L->nfiles >= PROTO_MAX_FILES) {
+            diag_set(d, DIAG_ELIMIT, NULL, 0, "the scene references more than %d PLY files",
+                     PROTO_MAX_FILES);
+            return NULL;
+        }
+        size_t rl = strlen(rel);
+        if (rl > PROTO_MAX_STRING) {
+            diag_set(d, DIAG_ELIMIT, NULL, 0, "plyFile name longer than %d bytes",
+                     PROTO_MAX_STRING);
+            return NULL;
+        }
+        L->files = xreallocarray(L->files, L->nfiles + 1, sizeof *L->files);
+        L->names = xreallocarray(L->names, L->nfiles + 1, sizeof *L->names);
+        L->names[L->nfiles] = xstrdup(rel);
+        L->files[L->nfiles].path.p = L->names[L->nfiles];
+        L->files[L->nfiles].path.len = (uint16_t)rl;
+        memcpy(L->files[L->nfiles].hash, b->b.hash, PROTO_HASH_SIZE);
+        L->nfiles++;
+    }
+    L->triangles += b->mesh->ntris;
+    return mesh_retain(b->mesh);
+}
+
+static double s_now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+int assets_add_scene(struct assets *a, const char *path, struct diag *d)
+{
+    double t0 = s_now_ms();
+    char *xml;
+    size_t len;
+    if (fileio_read_all(path, ASSETS_MAX_FILE, &xml, &len, d) != 0)
+        return d->code;
+    struct s_load L;
+    memset(&L, 0, sizeof L);
+    L.a = a;
+    fileio_dirname(path, L.dir, sizeof L.dir);
+    struct scene *s = scene_xml_parse(xml, len, path, s_resolve_ply, &L, d);
+    int rc = 0;
+    if (!s) {
+        free(xml);
+        rc = d->code;
+        goto out;
+    }
+    struct s_blob *xb = s_add_blob(a, (uint8_t *)xml, len);
+    a->scenes = xreallocarray(a->scenes, (size_t)a->nscenes + 1, sizeof *a->scenes);
+    struct assets_scene *sc = &a->scenes[a->nscenes];
+    memset(sc, 0, sizeof *sc);
+    sc->file = xstrdup(path);
+    sc->ncameras = s->ncameras;
+    sc->cameras = xcalloc((size_t)s->ncameras, sizeof *sc->cameras);
+    for (int i = 0; i < s->ncameras; i++) {
+        sc->cameras[i].id = s->cameras[i].id;
+        sc->cameras[i].width = (uint32_t)s->cameras[i].width;
+        sc->cameras[i].height = (uint32_t)s->cameras[i].height;
+        sc->cameras[i].line = s->cameras[i].line;
+        snprintf(sc->cameras[i].image_name, sizeof sc->cameras[i].image_name, "%s",
+                 s->cameras[i].image_name);
+    }
+    for (int i = 0; i < s->nmeshes; i++)
+        if (!s->meshes[i])
+            continue;
+    sc->triangles = L.triangles;
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_MANIFEST;
+    memcpy(m.u.manifest.xml, xb->b.hash, PROTO_HASH_SIZE);
+    const char *base = strrchr(path, '/') ? strrchr(path, '/') + 1 : path;
+    size_t bl = strlen(base);
+    m.u.manifest.name.p = base;
+    m.u.manifest.name.len = (uint16_t)(bl > PROTO_MAX_STRING ? PROTO_MAX_STRING : bl);
+    m.u.manifest.count = L.nfiles;
+    m.u.manifest.files = L.files;
+    msg_manifest_hash(&m, sc->hash);
+    memcpy(m.u.manifest.scene, sc->hash, PROTO_HASH_SIZE);
+    struct wire_w w;
+    wire_w_init(&w);
+    msg_encode(&m, &w);
+    sc->manifest = w.buf;
+    sc->manifest_len = w.len;
+    sc->parse_ms = s_now_ms() - t0;
+    rc = a->nscenes++;
+    scene_destroy(&s);
+out:
+    for (uint32_t i = 0; i < L.nfiles; i++)
+        free(L.names[i]);
+    free(L.names);
+    free(L.files);
+    return rc;
+}
+
+const struct assets_scene *assets_scene(const struct assets *a, int index)
+{
+    return &a->scenes[index];
+}
+
+int assets_scene_count(const struct assets *a) { return a->nscenes; }
+
+int assets_find_scene(const struct assets *a, const uint8_t hash[PROTO_HASH_SIZE])
+{
+    for (int i = a->nscenes - 1; i >= 0; i--)
+        if (!memcmp(a->scenes[i].hash, hash, PROTO_HASH_SIZE))
+            return i;
+    return -1;
+}
+
+const struct assets_blob *assets_blob(const struct assets *a, const uint8_t hash[PROTO_HASH_SIZE])
+{
+    const struct s_blob *b = s_find(a, hash);
+    return b ? &b->b : NULL;
+}
+
+uint64_t assets_blob_bytes(const struct assets *a) { return a->blob_bytes; }

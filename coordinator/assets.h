@@ -1,0 +1,64 @@
+/* coordinator/assets.h: the scenes of a job and the files workers need.
+ *
+ * Owns: loading each scene file once on the coordinator (so a bad scene is
+ * reported with its file and line before any worker sees it), the bytes of the
+ * XML and of every PLY it references as content-addressed blobs (BLAKE2b-256),
+ * each scene's MANIFEST (plyFile name -> blob hash) and the hash that names
+ * the scene, and the cameras (size, output name) the job will render. A blob
+ * referenced by several scenes (the meshes of an animation's frames) is
+ * stored once.
+ *
+ * Not here: tiles (jobs.c), sending (coordinator.c). */
+#ifndef TESSERA_COORDINATOR_ASSETS_H
+#define TESSERA_COORDINATOR_ASSETS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "core/camera.h"
+#include "core/diag.h"
+#include "proto/msg.h"
+
+struct assets_camera {
+    int id;
+    uint32_t width, height;
+    char image_name[CAMERA_NAME_MAX];
+    int line; /* of its ImageName */
+};
+
+struct assets_scene {
+    char *file;                      /* as given on the command line */
+    uint8_t hash[PROTO_HASH_SIZE];   /* the manifest's hash: the scene's identity */
+    uint8_t *manifest;               /* the encoded MANIFEST message */
+    size_t manifest_len;
+    struct assets_camera *cameras;
+    int ncameras;
+    uint64_t triangles;
+    double parse_ms;
+};
+
+struct assets_blob {
+    uint8_t hash[PROTO_HASH_SIZE];
+    const uint8_t *data;
+    uint32_t size;
+};
+
+struct assets;
+
+struct assets *assets_new(void);
+void assets_destroy(struct assets **a);
+
+/* Loads the scene file at `path` (XML and every PLY, which are parsed to
+ * validate them and then dropped). Returns its index, or a negative DIAG code
+ * with *d set (the scene is then not added). */
+int assets_add_scene(struct assets *a, const char *path, struct diag *d);
+
+const struct assets_scene *assets_scene(const struct assets *a, int index);
+int assets_scene_count(const struct assets *a);
+/* The scene whose identity is `hash`, or -1. */
+int assets_find_scene(const struct assets *a, const uint8_t hash[PROTO_HASH_SIZE]);
+/* The blob of that hash, or NULL. */
+const struct assets_blob *assets_blob(const struct assets *a, const uint8_t hash[PROTO_HASH_SIZE]);
+uint64_t assets_blob_bytes(const struct assets *a);
+
+#endif

@@ -1,0 +1,71 @@
+/* coordinator/coordinator.h: the protocol's coordinator side.
+ *
+ * Owns: one job: every camera image of every scene given, cut into tiles,
+ * handed out in order to the workers that ask (credit windows: a worker with
+ * more threads, or a faster one, gets more), the pixels taken back exactly
+ * once per tile, each image written as its last tile arrives, worker liveness
+ * (heartbeats, timeouts: a vanished worker's tiles go back to the queue),
+ * progress on a terminal and a JSON status file.
+ *
+ * The same code runs as `tessera coordinator` (over TCP) and inside
+ * `tessera render` (with its workers on inproc://).
+ *
+ * Not here: the job table (jobs.c), scene files (assets.c), workers. */
+#ifndef TESSERA_COORDINATOR_COORDINATOR_H
+#define TESSERA_COORDINATOR_COORDINATOR_H
+
+#include <signal.h>
+#include <stdint.h>
+
+#include "core/diag.h"
+
+/* Liveness defaults: a side that sent nothing for HEARTBEAT_MS sends a
+ * HEARTBEAT; a worker silent for TIMEOUT_MS loses its tiles. */
+#define COORD_HEARTBEAT_MS 1000
+#define COORD_TIMEOUT_MS 10000
+/* Error reports on one tile after which its image fails (the rest of the
+ * job continues). */
+#define COORD_MAX_TILE_FAILURES 3
+/* How often the status file is rewritten (ms). */
+#define COORD_STATUS_MS 1000
+
+struct coord_opts {
+    const char *const *binds; /* endpoints to bind (at least one) */
+    int nbinds;
+    const char *outdir;
+    int tile;            /* tile side, pixels */
+    int rounding;        /* enum film_rounding */
+    unsigned tile_flags; /* PROTO_TILE_* for every tile */
+    const char *status_path; /* JSON status file, or NULL */
+    int progress;        /* draw the progress bar (on a terminal) */
+    int verbose;         /* log worker events on stderr */
+    uint32_t heartbeat_ms, timeout_ms;
+    volatile sig_atomic_t *stop; /* set to abandon the job; may be NULL */
+};
+
+/* Per scene figures, for --stats. */
+struct coord_scene_report {
+    const char *file;
+    int ok;             /* every image written */
+    int images;         /* images written */
+    double parse_ms;    /* on the coordinator */
+    double build_ms;    /* on the first worker that reported it */
+    double render_ms;   /* first tile out to last tile in */
+    uint64_t triangles;
+    uint64_t rays;
+};
+
+struct coord_report {
+    struct coord_scene_report *scenes; /* nscenes entries, owned by the caller */
+    int nscenes;
+    int status; /* process exit status: 0, 2 (bad input), 1 (other failures) */
+};
+
+/* Runs the job over `nscenes` scene files. Returns once every image is
+ * written or failed (or *stop is set). Errors of single scenes are reported
+ * on stderr and reflected in rep->status; the return value is 0 unless the
+ * job could not start at all (bad endpoint, unwritable output folder: *d). */
+int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int nscenes,
+              struct coord_report *rep, struct diag *d);
+
+#endif

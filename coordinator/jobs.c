@@ -1,0 +1,229 @@
+/* coordinator/jobs.c: see jobs.h. Requeued tiles wait in a binary min-heap
+ * keyed by tile index, so the earliest frame's tiles always go first. */
+#include "coordinator/jobs.h"
+
+#include <assert.h>
+#include <stdlib.h>
+
+#include "core/xmalloc.h"
+
+struct jobs {
+    struct jobs_tile *tiles;
+    uint64_t ntiles, cap_tiles;
+    struct jobs_image *images;
+    uint32_t nimages, cap_images;
+    uint64_t next_new; /* first never-issued tile */
+    uint32_t *heap;    /* requeued tile indices */
+    uint64_t nheap, cap_heap;
+    uint64_t done, leased;
+    uint32_t images_done;
+};
+
+struct jobs *jobs_new(void) { return xcalloc(1, sizeof(struct jobs)); }
+
+void jobs_destroy(struct jobs **j)
+{
+    if (!j || !*j)
+        return;
+    free((*j)->tiles);
+    free((*j)->images);
+    free((*j)->heap);
+    free(*j);
+    *j = NULL;
+}
+
+uint32_t jobs_add_image(struct jobs *j, uint32_t scene, uint32_t camera, uint32_t width,
+                        uint32_t height, uint32_t tile)
+{
+    assert(width > 0 && height > 0 && tile > 0);
+    if (j->nimages == j->cap_images) {
+        j->cap_images = j->cap_images ? 2 * j->cap_images : 16;
+        j->images = xreallocarray(j->images, j->cap_images, sizeof *j->images);
+    }
+    uint32_t tx = (width + tile - 1) / tile, ty = (height + tile - 1) / tile;
+    uint64_t n = (uint64_t)tx * ty;
+    assert(j->ntiles + n < UINT32_MAX); /* tile indices fit the lease's low half */
+    if (j->ntiles + n > j->cap_tiles) {
+        while (j->ntiles + n > j->cap_tiles)
+            j->cap_tiles = j->cap_tiles ? 2 * j->cap_tiles : 1024;
+        j->tiles = xreallocarray(j->tiles, j->cap_tiles, sizeof *j->tiles);
+    }
+    uint32_t idx = j->nimages++;
+    struct jobs_image *im = &j->images[idx];
+    im->scene = scene;
+    im->camera = camera;
+    im->width = width;
+    im->height = height;
+    im->first_tile = (uint32_t)j->ntiles;
+    im->ntiles = (uint32_t)n;
+    im->tiles_done = 0;
+    im->failed = 0;
+    for (uint32_t y = 0; y < ty; y++)
+        for (uint32_t x = 0; x < tx; x++) {
+            struct jobs_tile *t = &j->tiles[j->ntiles++];
+            t->image = idx;
+            t->x = x * tile;
+            t->y = y * tile;
+            t->w = width - t->x < tile ? width - t->x : tile;
+            t->h = height - t->y < tile ? height - t->y : tile;
+            t->state = JOBS_PENDING;
+            t->epoch = 0;
+            t->worker = 0;
+            t->failures = 0;
+        }
+    return idx;
+}
+
+static void s_heap_push(struct jobs *j, uint32_t v)
+{
+    if (j->nheap == j->cap_heap) {
+        j->cap_heap = j->cap_heap ? 2 * j->cap_heap : 64;
+        j->heap = xreallocarray(j->heap, j->cap_heap, sizeof *j->heap);
+    }
+    uint64_t i = j->nheap++;
+    while (i > 0 && j->heap[(i - 1) / 2] > v) {
+        j->heap[i] = j->heap[(i - 1) / 2];
+        i = (i - 1) / 2;
+    }
+    j->heap[i] = v;
+}
+
+static uint32_t s_heap_pop(struct jobs *j)
+{
+    uint32_t top = j->heap[0];
+    uint32_t last = j->heap[--j->nheap];
+    uint64_t i = 0;
+    for (;;) {
+        uint64_t c = 2 * i + 1;
+        if (c >= j->nheap)
+            break;
+        if (c + 1 < j->nheap && j->heap[c + 1] < j->heap[c])
+            c++;
+        if (j->heap[c] >= last)
+            break;
+        j->heap[i] = j->heap[c];
+        i = c;
+    }
+    if (j->nheap)
+        j->heap[i] = last;
+    return top;
+}
+
+static uint64_t s_lease_of(const struct jobs_tile *t, uint64_t index)
+{
+    return (uint64_t)t->epoch << 32 | index;
+}
+
+int64_t jobs_lease(struct jobs *j, uint32_t worker, uint64_t *lease)
+{
+    for (;;) {
+        uint64_t idx;
+        if (j->nheap)
+            idx = s_heap_pop(j);
+        else if (j->next_new < j->ntiles)
+            idx = j->next_new++;
+        else
+            return -1;
+        struct jobs_tile *t = &j->tiles[idx];
+        if (t->state != JOBS_PENDING)
+            continue; /* its image failed meanwhile */
+        t->state = JOBS_LEASED;
+        t->epoch++;
+        t->worker = worker;
+        j->leased++;
+        *lease = s_lease_of(t, idx);
+        return (int64_t)idx;
+    }
+}
+
+/* The tile of an outstanding lease, or NULL. */
+static struct jobs_tile *s_outstanding(struct jobs *j, uint64_t lease, uint64_t *idx)
+{
+    *idx = lease & 0xffffffffu;
+    if (*idx >= j->ntiles)
+        return NULL;
+    struct jobs_tile *t = &j->tiles[*idx];
+    if (t->state != JOBS_LEASED || s_lease_of(t, *idx) != lease)
+        return NULL;
+    return t;
+}
+
+static void s_image_settled(struct jobs *j, struct jobs_image *im)
+{
+    (void)im;
+    j->images_done++;
+}
+
+int64_t jobs_complete(struct jobs *j, uint64_t lease)
+{
+    uint64_t idx;
+    struct jobs_tile *t = s_outstanding(j, lease, &idx);
+    if (!t)
+        return -1;
+    t->state = JOBS_DONE;
+    j->leased--;
+    j->done++;
+    struct jobs_image *im = &j->images[t->image];
+    if (++im->tiles_done == im->ntiles && !im->failed)
+        s_image_settled(j, im);
+    return (int64_t)idx;
+}
+
+int64_t jobs_release(struct jobs *j, uint64_t lease, int failed)
+{
+    uint64_t idx;
+    struct jobs_tile *t = s_outstanding(j, lease, &idx);
+    if (!t)
+        return -1;
+    j->leased--;
+    if (failed)
+        t->failures++;
+    t->state = JOBS_PENDING;
+    s_heap_push(j, (uint32_t)idx);
+    return (int64_t)idx;
+}
+
+uint32_t jobs_release_worker(struct jobs *j, uint32_t worker)
+{
+    uint32_t n = 0;
+    if (!j->leased)
+        return 0;
+    /* leased tiles lie between the oldest requeued and next_new; a scan of
+     * issued tiles is fine: this happens once per worker loss */
+    for (uint64_t i = 0; i < j->next_new; i++) {
+        struct jobs_tile *t = &j->tiles[i];
+        if (t->state == JOBS_LEASED && t->worker == worker) {
+            jobs_release(j, s_lease_of(t, i), 0);
+            n++;
+        }
+    }
+    return n;
+}
+
+void jobs_fail_image(struct jobs *j, uint32_t image)
+{
+    struct jobs_image *im = &j->images[image];
+    if (im->failed || im->tiles_done == im->ntiles)
+        return;
+    im->failed = 1;
+    for (uint32_t i = 0; i < im->ntiles; i++) {
+        struct jobs_tile *t = &j->tiles[im->first_tile + i];
+        if (t->state == JOBS_LEASED)
+            j->leased--;
+        if (t->state == JOBS_LEASED || t->state == JOBS_PENDING)
+            t->state = JOBS_FAILED;
+    }
+    s_image_settled(j, im);
+}
+
+const struct jobs_tile *jobs_tile(const struct jobs *j, uint32_t tile) { return &j->tiles[tile]; }
+const struct jobs_image *jobs_image(const struct jobs *j, uint32_t image)
+{
+    return &j->images[image];
+}
+uint32_t jobs_image_count(const struct jobs *j) { return j->nimages; }
+uint64_t jobs_tile_count(const struct jobs *j) { return j->ntiles; }
+uint64_t jobs_tiles_done(const struct jobs *j) { return j->done; }
+uint32_t jobs_images_done(const struct jobs *j) { return j->images_done; }
+uint64_t jobs_leased(const struct jobs *j) { return j->leased; }
+int jobs_finished(const struct jobs *j) { return j->images_done == j->nimages; }

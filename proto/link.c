@@ -1,0 +1,181 @@
+/* proto/link.c: see link.h. Uses only libzmq's C API (zmq.h, 4.x). */
+#include "proto/link.h"
+
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+#include <zmq.h>
+
+#include "core/xmalloc.h"
+
+static int s_opt(void *sock, int opt, int v) { return zmq_setsockopt(sock, opt, &v, sizeof v); }
+
+void *link_socket(void *zctx, int kind, struct diag *d)
+{
+    void *s = zmq_socket(zctx, kind == LINK_ROUTER ? ZMQ_ROUTER : ZMQ_DEALER);
+    if (!s) {
+        diag_set(d, DIAG_EIO, NULL, 0, "cannot create a ZeroMQ socket: %s", zmq_strerror(errno));
+        return NULL;
+    }
+    int64_t maxmsg = (int64_t)PROTO_MAX_MESSAGE + 64;
+    int hwm = kind == LINK_ROUTER ? LINK_ROUTER_HWM : LINK_DEALER_HWM;
+    int rc = zmq_setsockopt(s, ZMQ_MAXMSGSIZE, &maxmsg, sizeof maxmsg);
+    rc |= s_opt(s, ZMQ_SNDHWM, hwm);
+    rc |= s_opt(s, ZMQ_RCVHWM, hwm);
+    rc |= s_opt(s, ZMQ_LINGER, 0);
+    rc |= s_opt(s, ZMQ_HEARTBEAT_IVL, LINK_ZMQ_HEARTBEAT_MS);
+    rc |= s_opt(s, ZMQ_HEARTBEAT_TIMEOUT, LINK_ZMQ_HEARTBEAT_TIMEOUT_MS);
+    rc |= s_opt(s, ZMQ_HEARTBEAT_TTL, LINK_ZMQ_HEARTBEAT_TIMEOUT_MS);
+    if (kind == LINK_ROUTER) {
+        rc |= s_opt(s, ZMQ_ROUTER_MANDATORY, 1);
+    } else {
+        rc |= s_opt(s, ZMQ_RECONNECT_IVL, LINK_RECONNECT_MS);
+        rc |= s_opt(s, ZMQ_RECONNECT_IVL_MAX, LINK_RECONNECT_MAX_MS);
+        /* queue nothing for a peer that is not there yet: a HELLO sent before
+         * the coordinator exists is resent by the worker's own timer */
+        rc |= s_opt(s, ZMQ_IMMEDIATE, 1);
+    }
+    if (rc != 0) {
+        diag_set(d, DIAG_EIO, NULL, 0, "cannot configure a ZeroMQ socket: %s",
+                 zmq_strerror(errno));
+        zmq_close(s);
+        return NULL;
+    }
+    return s;
+}
+
+int link_bind(void *sock, const char *endpoint, struct diag *d)
+{
+    if (zmq_bind(sock, endpoint) != 0)
+        return diag_set(d, DIAG_EUSAGE, NULL, 0, "cannot bind %s: %s", endpoint,
+                        zmq_strerror(errno));
+    return 0;
+}
+
+int link_connect(void *sock, const char *endpoint, struct diag *d)
+{
+    if (zmq_connect(sock, endpoint) != 0)
+        return diag_set(d, DIAG_EUSAGE, NULL, 0, "cannot connect to %s: %s", endpoint,
+                        zmq_strerror(errno));
+    return 0;
+}
+
+void link_close(void **sock)
+{
+    if (sock && *sock) {
+        zmq_close(*sock);
+        *sock = NULL;
+    }
+}
+
+static void s_drain(void *sock)
+{
+    int more = 1;
+    size_t sz = sizeof more;
+    while (zmq_getsockopt(sock, ZMQ_RCVMORE, &more, &sz) == 0 && more) {
+        zmq_msg_t junk;
+        zmq_msg_init(&junk);
+        if (zmq_msg_recv(&junk, sock, ZMQ_DONTWAIT) < 0) {
+            zmq_msg_close(&junk);
+            break;
+        }
+        zmq_msg_close(&junk);
+        sz = sizeof more;
+    }
+}
+
+int link_recv(void *sock, int kind, struct link_in *in, struct diag *d)
+{
+    memset(in, 0, sizeof *in);
+    zmq_msg_t *f = xmalloc(sizeof *f);
+    zmq_msg_init(f);
+    in->frame_ = f;
+    if (kind == LINK_ROUTER) {
+        zmq_msg_t id;
+        zmq_msg_init(&id);
+        if (zmq_msg_recv(&id, sock, ZMQ_DONTWAIT) < 0) {
+            int e = errno;
+            zmq_msg_close(&id);
+            if (e == EAGAIN)
+                return 0;
+            return diag_set(d, DIAG_EIO, NULL, 0, "receive failed: %s", zmq_strerror(e));
+        }
+        size_t n = zmq_msg_size(&id);
+        in->peer_len = n < sizeof in->peer ? n : sizeof in->peer;
+        memcpy(in->peer, zmq_msg_data(&id), in->peer_len);
+        int more = zmq_msg_more(&id);
+        zmq_msg_close(&id);
+        if (!more)
+            return diag_set(d, DIAG_EINPUT, NULL, 0, "empty message (identity frame only)");
+    }
+    if (zmq_msg_recv(f, sock, kind == LINK_ROUTER ? 0 : ZMQ_DONTWAIT) < 0) {
+        int e = errno;
+        if (e == EAGAIN && kind == LINK_DEALER)
+            return 0;
+        return diag_set(d, DIAG_EIO, NULL, 0, "receive failed: %s", zmq_strerror(e));
+    }
+    in->bytes = zmq_msg_size(f);
+    if (zmq_msg_more(f)) {
+        s_drain(sock);
+        return diag_set(d, DIAG_EINPUT, NULL, 0, "a message of several frames");
+    }
+    int rc = msg_decode(zmq_msg_data(f), in->bytes, &in->m, d);
+    if (rc)
+        return rc;
+    in->decoded = 1;
+    return 1;
+}
+
+void link_in_release(struct link_in *in)
+{
+    if (in->decoded)
+        msg_release(&in->m);
+    in->decoded = 0;
+    if (in->frame_) {
+        zmq_msg_close(in->frame_);
+        free(in->frame_);
+        in->frame_ = NULL;
+    }
+}
+
+static void s_free_buf(void *data, void *hint)
+{
+    (void)hint;
+    free(data);
+}
+
+int link_send(void *sock, const uint8_t *peer, size_t peer_len, const struct msg *m,
+              struct diag *d)
+{
+    if (peer) {
+        if (zmq_send(sock, peer, peer_len, ZMQ_SNDMORE | ZMQ_DONTWAIT) < 0) {
+            int e = errno;
+            return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(e));
+        }
+    }
+    struct wire_w w;
+    wire_w_init(&w);
+    msg_encode(m, &w);
+    zmq_msg_t f;
+    if (zmq_msg_init_data(&f, w.buf, w.len, s_free_buf, NULL) != 0) {
+        wire_w_free(&w);
+        return diag_set(d, DIAG_EIO, NULL, 0, "cannot queue a message: %s", zmq_strerror(errno));
+    }
+    /* ownership of w.buf passed to the frame */
+    if (zmq_msg_send(&f, sock, ZMQ_DONTWAIT) < 0) {
+        int e = errno;
+        zmq_msg_close(&f);
+        return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(e));
+    }
+    return 0;
+}
+
+int link_send_raw(void *sock, const uint8_t *peer, size_t peer_len, const void *buf, size_t len,
+                  struct diag *d)
+{
+    if (peer && zmq_send(sock, peer, peer_len, ZMQ_SNDMORE | ZMQ_DONTWAIT) < 0)
+        return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(errno));
+    if (zmq_send(sock, buf, len, ZMQ_DONTWAIT) < 0)
+        return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(errno));
+    return 0;
+}

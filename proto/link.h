@@ -1,0 +1,70 @@
+/* proto/link.h: protocol messages over ZeroMQ sockets.
+ *
+ * Owns: creating the coordinator's ROUTER and the worker's DEALER with the
+ * options PROTOCOL.md sets (message size cap, high-water marks, mandatory
+ * routing, no linger, transport heartbeats), and moving one decoded message
+ * in or out. A received message keeps its ZeroMQ frame alive, so the decoded
+ * fields that point into it stay valid until link_in_release. Sends hand the
+ * encoded buffer to ZeroMQ without a copy.
+ *
+ * A socket is used only by the thread that created it (ZeroMQ's rule).
+ *
+ * Not here: message layouts (msg.c), what a message means (coordinator/,
+ * worker/). */
+#ifndef TESSERA_PROTO_LINK_H
+#define TESSERA_PROTO_LINK_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "core/diag.h"
+#include "proto/msg.h"
+
+/* Socket queue limits (ZMQ_SNDHWM / ZMQ_RCVHWM), messages. Credit keeps real
+ * use far below them; they bound memory when a peer misbehaves. */
+#define LINK_ROUTER_HWM 10000
+#define LINK_DEALER_HWM 1000
+/* ZeroMQ's own heartbeats (transport hygiene; liveness is the protocol's). */
+#define LINK_ZMQ_HEARTBEAT_MS 2000
+#define LINK_ZMQ_HEARTBEAT_TIMEOUT_MS 10000
+/* Reconnect back-off of a DEALER whose peer is not there (ms). */
+#define LINK_RECONNECT_MS 200
+#define LINK_RECONNECT_MAX_MS 2000
+#define LINK_MAX_PEER_ID 255
+
+enum link_kind { LINK_ROUTER, LINK_DEALER };
+
+/* A new socket of that kind with the protocol's options, or NULL (*d set). */
+void *link_socket(void *zctx, int kind, struct diag *d);
+int link_bind(void *sock, const char *endpoint, struct diag *d);
+int link_connect(void *sock, const char *endpoint, struct diag *d);
+void link_close(void **sock);
+
+struct link_in {
+    uint8_t peer[LINK_MAX_PEER_ID];
+    size_t peer_len; /* ROUTER: the sender's identity; DEALER: 0 */
+    struct msg m;
+    int decoded; /* m is valid */
+    size_t bytes; /* frame size */
+    void *frame_; /* the zmq_msg_t holding the frame (opaque) */
+};
+
+/* Receives one message. Returns 1 when one was received and decoded into
+ * in->m, 0 when none is waiting (non-blocking), and DIAG_EINPUT when a
+ * message arrived but does not decode or has extra frames (*d says why; for a
+ * ROUTER in->peer names the offender). Always call link_in_release after a
+ * non-zero return. Other errors return DIAG_EIO. */
+int link_recv(void *sock, int kind, struct link_in *in, struct diag *d);
+void link_in_release(struct link_in *in);
+
+/* Encodes and sends m (to `peer` on a ROUTER). Returns 0, DIAG_EIO when the
+ * peer is gone or the send queue is full (EAGAIN, EHOSTUNREACH), or another
+ * DIAG code. Never blocks. */
+int link_send(void *sock, const uint8_t *peer, size_t peer_len, const struct msg *m,
+              struct diag *d);
+
+/* Sends bytes already encoded by msg_encode (copied). */
+int link_send_raw(void *sock, const uint8_t *peer, size_t peer_len, const void *buf, size_t len,
+                  struct diag *d);
+
+#endif

@@ -1,0 +1,452 @@
+/* proto/msg.c: the codec of PROTOCOL.md. Every decoder reads the whole body
+ * through the latching bounded reader, checks the field rules, and leaves by
+ * the one `malformed:` exit on any failure. */
+#include "proto/msg.h"
+
+#include <assert.h>
+#include <math.h>
+#include <sodium.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/xmalloc.h"
+
+const char *msg_type_name(int type)
+{
+    switch (type) {
+#define MSG_X_NAME(name, value, text) \
+    case value:                       \
+        return text;
+        MSG_TYPES(MSG_X_NAME)
+#undef MSG_X_NAME
+    }
+    return "UNKNOWN";
+}
+
+void msg_hash(const void *p, size_t n, uint8_t out[PROTO_HASH_SIZE])
+{
+    crypto_generichash(out, PROTO_HASH_SIZE, p, n, NULL, 0);
+}
+
+void msg_hash_hex(const uint8_t hash[PROTO_HASH_SIZE], char out[2 * PROTO_HASH_SIZE + 1])
+{
+    static const char hex[] = "0123456789abcdef";
+    for (int i = 0; i < PROTO_HASH_SIZE; i++) {
+        out[2 * i] = hex[hash[i] >> 4];
+        out[2 * i + 1] = hex[hash[i] & 15];
+    }
+    out[2 * PROTO_HASH_SIZE] = '\0';
+}
+
+int msg_name_ok(const char *p, size_t n)
+{
+    return n > 0 && memchr(p, '\0', n) == NULL;
+}
+
+static int s_little_endian(void)
+{
+    const uint16_t one = 1;
+    uint8_t b;
+    memcpy(&b, &one, 1);
+    return b == 1;
+}
+
+/* ---- encoding -------------------------------------------------------------- */
+
+static void s_put_str(struct wire_w *w, struct msg_str s)
+{
+    assert(s.len <= PROTO_MAX_STRING);
+    wire_put_str(w, s.p, s.len);
+}
+
+void msg_encode(const struct msg *m, struct wire_w *w)
+{
+    w->len = 0;
+    wire_put_u16(w, PROTO_MAGIC);
+    wire_put_u8(w, PROTO_VERSION);
+    wire_put_u8(w, (uint8_t)m->type);
+    wire_put_u32(w, 0); /* body length, patched below */
+    switch (m->type) {
+    case MSG_HELLO:
+        wire_put_u16(w, m->u.hello.version_min);
+        wire_put_u16(w, m->u.hello.version_max);
+        wire_put_u32(w, m->u.hello.threads);
+        s_put_str(w, m->u.hello.name);
+        break;
+    case MSG_WELCOME:
+        wire_put_u16(w, m->u.welcome.version);
+        wire_put_u32(w, m->u.welcome.heartbeat_ms);
+        wire_put_u32(w, m->u.welcome.timeout_ms);
+        wire_put_u64(w, m->u.welcome.session);
+        break;
+    case MSG_CREDIT:
+        wire_put_u32(w, m->u.credit.tiles);
+        break;
+    case MSG_TILE:
+        wire_put_u64(w, m->u.tile.lease);
+        wire_put_bytes(w, m->u.tile.scene, PROTO_HASH_SIZE);
+        wire_put_u32(w, m->u.tile.camera);
+        wire_put_u32(w, m->u.tile.x);
+        wire_put_u32(w, m->u.tile.y);
+        wire_put_u32(w, m->u.tile.w);
+        wire_put_u32(w, m->u.tile.h);
+        wire_put_u32(w, m->u.tile.image_w);
+        wire_put_u32(w, m->u.tile.image_h);
+        wire_put_u32(w, m->u.tile.flags);
+        break;
+    case MSG_FETCH:
+        wire_put_bytes(w, m->u.fetch.hash, PROTO_HASH_SIZE);
+        break;
+    case MSG_BLOB:
+        assert(m->u.blob.size <= PROTO_MAX_BLOB);
+        wire_put_bytes(w, m->u.blob.hash, PROTO_HASH_SIZE);
+        wire_put_u32(w, m->u.blob.size);
+        wire_put_bytes(w, m->u.blob.data, m->u.blob.size);
+        break;
+    case MSG_RESULT: {
+        const uint32_t n = 3 * m->u.result.w * m->u.result.h;
+        assert(m->u.result.w <= PROTO_MAX_TILE && m->u.result.h <= PROTO_MAX_TILE);
+        wire_put_u64(w, m->u.result.lease);
+        wire_put_u32(w, m->u.result.x);
+        wire_put_u32(w, m->u.result.y);
+        wire_put_u32(w, m->u.result.w);
+        wire_put_u32(w, m->u.result.h);
+        wire_put_u64(w, m->u.result.rays);
+        wire_put_u32(w, m->u.result.render_us);
+        if (s_little_endian()) {
+            wire_put_bytes(w, m->u.result.pixels, (size_t)n * sizeof(float));
+        } else {
+            for (uint32_t i = 0; i < n; i++)
+                wire_put_f32(w, m->u.result.pixels[i]);
+        }
+        break;
+    }
+    case MSG_HEARTBEAT:
+        break;
+    case MSG_GOODBYE:
+        s_put_str(w, m->u.goodbye.reason);
+        break;
+    case MSG_ERROR:
+        wire_put_u64(w, m->u.error.lease);
+        wire_put_u32(w, m->u.error.code);
+        s_put_str(w, m->u.error.text);
+        break;
+    case MSG_MANIFEST:
+        assert(m->u.manifest.count <= PROTO_MAX_FILES);
+        wire_put_bytes(w, m->u.manifest.scene, PROTO_HASH_SIZE);
+        wire_put_bytes(w, m->u.manifest.xml, PROTO_HASH_SIZE);
+        s_put_str(w, m->u.manifest.name);
+        wire_put_u32(w, m->u.manifest.count);
+        for (uint32_t i = 0; i < m->u.manifest.count; i++) {
+            s_put_str(w, m->u.manifest.files[i].path);
+            wire_put_bytes(w, m->u.manifest.files[i].hash, PROTO_HASH_SIZE);
+        }
+        break;
+    case MSG_LOADED:
+        wire_put_bytes(w, m->u.loaded.scene, PROTO_HASH_SIZE);
+        wire_put_u32(w, m->u.loaded.build_us);
+        wire_put_u64(w, m->u.loaded.triangles);
+        break;
+    default:
+        assert(!"msg_encode: unknown message type");
+    }
+    wire_patch_u32(w, 4, (uint32_t)(w->len - PROTO_HEADER_SIZE));
+}
+
+void msg_manifest_hash(const struct msg *m, uint8_t out[PROTO_HASH_SIZE])
+{
+    struct wire_w w;
+    wire_w_init(&w);
+    msg_encode(m, &w);
+    const size_t skip = PROTO_HEADER_SIZE + PROTO_HASH_SIZE;
+    msg_hash(w.buf + skip, w.len - skip, out);
+    wire_w_free(&w);
+}
+
+/* ---- decoding -------------------------------------------------------------- */
+
+void msg_release(struct msg *m)
+{
+    if (m->type == MSG_MANIFEST) {
+        free(m->u.manifest.files);
+        m->u.manifest.files = NULL;
+        m->u.manifest.count = 0;
+    }
+}
+
+/* A tile rectangle inside an image of iw x ih (64-bit: no overflow). */
+static int s_rect_ok(uint32_t x, uint32_t y, uint32_t w, uint32_t h, uint32_t iw, uint32_t ih)
+{
+    return w >= 1 && h >= 1 && w <= PROTO_MAX_TILE && h <= PROTO_MAX_TILE &&
+           (uint64_t)x + w <= iw && (uint64_t)y + h <= ih;
+}
+
+static int s_cmp_path(const void *a, const void *b)
+{
+    const struct msg_str *x = *(const struct msg_str *const *)a;
+    const struct msg_str *y = *(const struct msg_str *const *)b;
+    if (x->len != y->len)
+        return x->len < y->len ? -1 : 1;
+    return memcmp(x->p, y->p, x->len);
+}
+
+/* Sorting, not comparing all pairs: a 65536-file manifest must not cost 2^31
+ * comparisons. */
+static int s_has_duplicate_path(const struct msg_file *f, uint32_t n)
+{
+    if (n < 2)
+        return 0;
+    const struct msg_str **v = xmallocarray(n, sizeof *v);
+    for (uint32_t i = 0; i < n; i++)
+        v[i] = &f[i].path;
+    qsort(v, n, sizeof *v, s_cmp_path);
+    int dup = 0;
+    for (uint32_t i = 1; i < n && !dup; i++)
+        dup = s_cmp_path(&v[i - 1], &v[i]) == 0;
+    free(v);
+    return dup;
+}
+
+static void s_get_hash(struct wire_r *r, uint8_t out[PROTO_HASH_SIZE])
+{
+    const uint8_t *p = wire_get_bytes(r, PROTO_HASH_SIZE);
+    if (p)
+        memcpy(out, p, PROTO_HASH_SIZE);
+    else
+        memset(out, 0, PROTO_HASH_SIZE);
+}
+
+static struct msg_str s_get_str(struct wire_r *r)
+{
+    struct msg_str s;
+    s.p = wire_get_str(r, PROTO_MAX_STRING, &s.len);
+    return s;
+}
+
+int msg_decode(const void *buf, size_t len, struct msg *m, struct diag *d)
+{
+    struct wire_r r;
+    const char *why = "truncated";
+    uint8_t type = 0;
+    memset(m, 0, sizeof *m);
+    m->type = -1;
+    wire_r_init(&r, buf, len);
+    if (len < PROTO_HEADER_SIZE) {
+        why = "shorter than the 8-byte header";
+        goto malformed;
+    }
+    if (len > PROTO_MAX_MESSAGE) {
+        why = "larger than the largest message";
+        goto malformed;
+    }
+    uint16_t magic = wire_get_u16(&r);
+    uint8_t version = wire_get_u8(&r);
+    type = wire_get_u8(&r);
+    uint32_t body = wire_get_u32(&r);
+    if (magic != PROTO_MAGIC) {
+        why = "bad magic (not a Tessera message)";
+        goto malformed;
+    }
+    if (version != PROTO_VERSION) {
+        diag_set(d, DIAG_EINPUT, NULL, 0, "unsupported protocol version %u (this side speaks %d)",
+                 version, PROTO_VERSION);
+        return DIAG_EINPUT;
+    }
+    if (body != len - PROTO_HEADER_SIZE) {
+        diag_set(d, DIAG_EINPUT, NULL, 0, "%s: length field says %u bytes, frame has %zu",
+                 msg_type_name(type), body, len - PROTO_HEADER_SIZE);
+        return DIAG_EINPUT;
+    }
+    m->type = type;
+    switch (type) {
+    case MSG_HELLO:
+        m->u.hello.version_min = wire_get_u16(&r);
+        m->u.hello.version_max = wire_get_u16(&r);
+        m->u.hello.threads = wire_get_u32(&r);
+        m->u.hello.name = s_get_str(&r);
+        if (r.bad)
+            goto malformed;
+        if (m->u.hello.version_min < 1 || m->u.hello.version_min > m->u.hello.version_max) {
+            why = "version range is empty";
+            goto malformed;
+        }
+        if (m->u.hello.threads < 1 || m->u.hello.threads > PROTO_MAX_THREADS) {
+            why = "thread count out of range";
+            goto malformed;
+        }
+        break;
+    case MSG_WELCOME:
+        m->u.welcome.version = wire_get_u16(&r);
+        m->u.welcome.heartbeat_ms = wire_get_u32(&r);
+        m->u.welcome.timeout_ms = wire_get_u32(&r);
+        m->u.welcome.session = wire_get_u64(&r);
+        if (r.bad)
+            goto malformed;
+        if (m->u.welcome.version != PROTO_VERSION || m->u.welcome.heartbeat_ms == 0 ||
+            m->u.welcome.timeout_ms <= m->u.welcome.heartbeat_ms) {
+            why = "bad version or heartbeat settings";
+            goto malformed;
+        }
+        break;
+    case MSG_CREDIT:
+        m->u.credit.tiles = wire_get_u32(&r);
+        if (r.bad)
+            goto malformed;
+        if (m->u.credit.tiles > 4 * PROTO_MAX_THREADS) {
+            why = "credit out of range";
+            goto malformed;
+        }
+        break;
+    case MSG_TILE:
+        m->u.tile.lease = wire_get_u64(&r);
+        s_get_hash(&r, m->u.tile.scene);
+        m->u.tile.camera = wire_get_u32(&r);
+        m->u.tile.x = wire_get_u32(&r);
+        m->u.tile.y = wire_get_u32(&r);
+        m->u.tile.w = wire_get_u32(&r);
+        m->u.tile.h = wire_get_u32(&r);
+        m->u.tile.image_w = wire_get_u32(&r);
+        m->u.tile.image_h = wire_get_u32(&r);
+        m->u.tile.flags = wire_get_u32(&r);
+        if (r.bad)
+            goto malformed;
+        if (m->u.tile.image_w < 1 || m->u.tile.image_h < 1 ||
+            m->u.tile.image_w > PROTO_MAX_IMAGE_SIDE || m->u.tile.image_h > PROTO_MAX_IMAGE_SIDE) {
+            why = "image size out of range";
+            goto malformed;
+        }
+        if (!s_rect_ok(m->u.tile.x, m->u.tile.y, m->u.tile.w, m->u.tile.h, m->u.tile.image_w,
+                       m->u.tile.image_h)) {
+            why = "tile rectangle outside the image or too large";
+            goto malformed;
+        }
+        if (m->u.tile.flags & ~PROTO_TILE_FLAGS_ALL) {
+            why = "unknown tile flags";
+            goto malformed;
+        }
+        break;
+    case MSG_FETCH:
+        s_get_hash(&r, m->u.fetch.hash);
+        break;
+    case MSG_BLOB:
+        s_get_hash(&r, m->u.blob.hash);
+        m->u.blob.size = wire_get_u32(&r);
+        if (r.bad)
+            goto malformed;
+        if (m->u.blob.size > PROTO_MAX_BLOB || m->u.blob.size != wire_left(&r)) {
+            why = "blob size disagrees with the frame or exceeds the limit";
+            goto malformed;
+        }
+        m->u.blob.data = wire_get_bytes(&r, m->u.blob.size);
+        break;
+    case MSG_RESULT: {
+        m->u.result.lease = wire_get_u64(&r);
+        m->u.result.x = wire_get_u32(&r);
+        m->u.result.y = wire_get_u32(&r);
+        m->u.result.w = wire_get_u32(&r);
+        m->u.result.h = wire_get_u32(&r);
+        m->u.result.rays = wire_get_u64(&r);
+        m->u.result.render_us = wire_get_u32(&r);
+        if (r.bad)
+            goto malformed;
+        if (!s_rect_ok(m->u.result.x, m->u.result.y, m->u.result.w, m->u.result.h,
+                       PROTO_MAX_IMAGE_SIDE, PROTO_MAX_IMAGE_SIDE)) {
+            why = "tile rectangle out of range";
+            goto malformed;
+        }
+        uint64_t bytes = (uint64_t)m->u.result.w * m->u.result.h * 3 * sizeof(float);
+        if (bytes != wire_left(&r)) {
+            why = "pixel data size disagrees with the tile size";
+            goto malformed;
+        }
+        m->u.result.raw = wire_get_bytes(&r, (size_t)bytes);
+        /* every pixel finite and non-negative */
+        struct wire_r px;
+        wire_r_init(&px, m->u.result.raw, (size_t)bytes);
+        for (uint64_t i = 0; i < bytes / 4; i++) {
+            float f = wire_get_f32(&px);
+            if (!(f >= 0.0f) || !isfinite(f)) {
+                why = "a pixel is negative or not finite";
+                goto malformed;
+            }
+        }
+        break;
+    }
+    case MSG_HEARTBEAT:
+        break;
+    case MSG_GOODBYE:
+        m->u.goodbye.reason = s_get_str(&r);
+        break;
+    case MSG_ERROR:
+        m->u.error.lease = wire_get_u64(&r);
+        m->u.error.code = wire_get_u32(&r);
+        m->u.error.text = s_get_str(&r);
+        break;
+    case MSG_MANIFEST: {
+        s_get_hash(&r, m->u.manifest.scene);
+        s_get_hash(&r, m->u.manifest.xml);
+        m->u.manifest.name = s_get_str(&r);
+        uint32_t count = wire_get_u32(&r);
+        if (r.bad)
+            goto malformed;
+        /* each entry takes at least 2 + 1 + 32 bytes: bound count before allocating */
+        if (count > PROTO_MAX_FILES || (uint64_t)count * (2 + 1 + PROTO_HASH_SIZE) > wire_left(&r)) {
+            why = "file count out of range for the bytes present";
+            goto malformed;
+        }
+        m->u.manifest.files = count ? xcalloc(count, sizeof *m->u.manifest.files) : NULL;
+        m->u.manifest.count = count;
+        for (uint32_t i = 0; i < count; i++) {
+            struct msg_file *f = &m->u.manifest.files[i];
+            f->path = s_get_str(&r);
+            s_get_hash(&r, f->hash);
+            if (r.bad)
+                goto malformed;
+            if (!msg_name_ok(f->path.p, f->path.len)) {
+                why = "a file name is empty or holds a NUL byte";
+                goto malformed;
+            }
+        }
+        if (s_has_duplicate_path(m->u.manifest.files, count)) {
+            why = "a file name appears twice";
+            goto malformed;
+        }
+        break;
+    }
+    case MSG_LOADED:
+        s_get_hash(&r, m->u.loaded.scene);
+        m->u.loaded.build_us = wire_get_u32(&r);
+        m->u.loaded.triangles = wire_get_u64(&r);
+        break;
+    default:
+        diag_set(d, DIAG_EINPUT, NULL, 0, "unknown message type %u", type);
+        m->type = -1;
+        return DIAG_EINPUT;
+    }
+    if (r.bad)
+        goto malformed;
+    if (wire_left(&r) != 0) {
+        why = "trailing bytes after the body";
+        goto malformed;
+    }
+    return 0;
+malformed:
+    diag_set(d, DIAG_EINPUT, NULL, 0, "malformed %s message: %s", msg_type_name(type), why);
+    msg_release(m);
+    m->type = -1;
+    return DIAG_EINPUT;
+}
+
+void msg_result_pixels(const struct msg *m, float *out)
+{
+    size_t n = (size_t)3 * m->u.result.w * m->u.result.h;
+    if (s_little_endian()) {
+        memcpy(out, m->u.result.raw, n * sizeof(float));
+        return;
+    }
+    struct wire_r r;
+    wire_r_init(&r, m->u.result.raw, n * sizeof(float));
+    for (size_t i = 0; i < n; i++)
+        out[i] = wire_get_f32(&r);
+}

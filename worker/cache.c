@@ -1,0 +1,356 @@
+/* worker/cache.c: see cache.h. */
+#include "worker/cache.h"
+
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/fileio.h"
+#include "core/mesh.h"
+#include "core/ply.h"
+#include "core/scene_xml.h"
+#include "core/xmalloc.h"
+
+struct s_blob {
+    uint8_t hash[PROTO_HASH_SIZE];
+    int used;
+    uint8_t *data; /* NULL once parsed into `mesh`, or when only on disk */
+    size_t size;
+    int on_disk;
+    struct mesh *mesh; /* parsed PLY, shared by the scenes that use it */
+};
+
+struct s_scene {
+    uint8_t hash[PROTO_HASH_SIZE];
+    struct scene *scene;
+    int refs;
+    uint64_t last_use;
+};
+
+struct cache {
+    pthread_mutex_t mu;
+    char *dir;
+    struct s_blob *blobs;
+    size_t cap, n;
+    struct s_scene *scenes;
+    int nscenes;
+    uint64_t clock;
+    uint64_t bytes;
+};
+
+struct cache *cache_new(const char *dir, struct diag *d)
+{
+    if (dir && fileio_mkdirs(dir, d) != 0)
+        return NULL;
+    struct cache *c = xcalloc(1, sizeof *c);
+    pthread_mutex_init(&c->mu, NULL);
+    c->dir = dir ? xstrdup(dir) : NULL;
+    return c;
+}
+
+void cache_destroy(struct cache **cp)
+{
+    if (!cp || !*cp)
+        return;
+    struct cache *c = *cp;
+    for (size_t i = 0; i < c->cap; i++) {
+        free(c->blobs[i].data);
+        mesh_destroy(&c->blobs[i].mesh);
+    }
+    free(c->blobs);
+    for (int i = 0; i < c->nscenes; i++)
+        scene_destroy(&c->scenes[i].scene);
+    free(c->scenes);
+    free(c->dir);
+    pthread_mutex_destroy(&c->mu);
+    free(c);
+    *cp = NULL;
+}
+
+static size_t s_slot(const uint8_t *h, size_t cap)
+{
+    uint64_t k;
+    memcpy(&k, h, sizeof k);
+    return (size_t)(k & (cap - 1));
+}
+
+static struct s_blob *s_find(struct cache *c, const uint8_t *hash)
+{
+    if (!c->cap)
+        return NULL;
+    for (size_t i = s_slot(hash, c->cap);; i = (i + 1) & (c->cap - 1)) {
+        if (!c->blobs[i].used)
+            return NULL;
+        if (!memcmp(c->blobs[i].hash, hash, PROTO_HASH_SIZE))
+            return &c->blobs[i];
+    }
+}
+
+static struct s_blob *s_insert(struct cache *c, const uint8_t *hash)
+{
+    if (2 * (c->n + 1) > c->cap) {
+        size_t cap = c->cap ? 2 * c->cap : 64;
+        struct s_blob *nb = xcalloc(cap, sizeof *nb);
+        for (size_t i = 0; i < c->cap; i++)
+            if (c->blobs[i].used) {
+                size_t j = s_slot(c->blobs[i].hash, cap);
+                while (nb[j].used)
+                    j = (j + 1) & (cap - 1);
+                nb[j] = c->blobs[i];
+            }
+        free(c->blobs);
+        c->blobs = nb;
+        c->cap = cap;
+    }
+    size_t i = s_slot(hash, c->cap);
+    while (c->blobs[i].used)
+        i = (i + 1) & (c->cap - 1);
+    struct s_blob *b = &c->blobs[i];
+    memset(b, 0, sizeof *b);
+    memcpy(b->hash, hash, PROTO_HASH_SIZE);
+    b->used = 1;
+    c->n++;
+    return b;
+}
+
+static void s_disk_path(const struct cache *c, const uint8_t *hash, char *out, size_t n)
+{
+    char hex[2 * PROTO_HASH_SIZE + 1];
+    msg_hash_hex(hash, hex);
+    snprintf(out, n, "%s/%s.blob", c->dir, hex);
+}
+
+int cache_has_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE])
+{
+    pthread_mutex_lock(&c->mu);
+    struct s_blob *b = s_find(c, hash);
+    int have = b && (b->data || b->mesh || b->on_disk);
+    pthread_mutex_unlock(&c->mu);
+    if (have || !c->dir)
+        return have;
+    /* a blob kept on disk by an earlier run: check its content */
+    char path[4096];
+    s_disk_path(c, hash, path, sizeof path);
+    char *buf;
+    size_t len;
+    struct diag d;
+    diag_clear(&d);
+    if (fileio_read_all(path, PROTO_MAX_BLOB, &buf, &len, &d) != 0)
+        return 0;
+    uint8_t h[PROTO_HASH_SIZE];
+    msg_hash(buf, len, h);
+    free(buf);
+    if (memcmp(h, hash, PROTO_HASH_SIZE))
+        return 0;
+    pthread_mutex_lock(&c->mu);
+    b = s_find(c, hash);
+    if (!b)
+        b = s_insert(c, hash);
+    b->on_disk = 1;
+    pthread_mutex_unlock(&c->mu);
+    return 1;
+}
+
+int cache_put_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE], const void *data,
+                   size_t size, struct diag *d)
+{
+    uint8_t h[PROTO_HASH_SIZE];
+    msg_hash(data, size, h);
+    if (memcmp(h, hash, PROTO_HASH_SIZE))
+        return diag_set(d, DIAG_EINPUT, NULL, 0, "a blob's bytes do not match its hash");
+    uint8_t *copy = xmalloc(size ? size : 1);
+    memcpy(copy, data, size);
+    int on_disk = 0;
+    if (c->dir) {
+        char path[4096];
+        s_disk_path(c, hash, path, sizeof path);
+        struct fileio_tmp t;
+        struct diag wd;
+        diag_clear(&wd);
+        if (fileio_tmp_open(&t, path, &wd) == 0) {
+            if (fwrite(copy, 1, size, t.f) == size && fileio_tmp_commit(&t, &wd) == 0)
+                on_disk = 1;
+            else
+                fileio_tmp_abort(&t);
+        }
+    }
+    pthread_mutex_lock(&c->mu);
+    struct s_blob *b = s_find(c, hash);
+    if (!b)
+        b = s_insert(c, hash);
+    if (!b->data && !b->mesh) {
+        b->data = copy;
+        b->size = size;
+        c->bytes += size;
+        copy = NULL;
+    }
+    b->on_disk |= on_disk;
+    pthread_mutex_unlock(&c->mu);
+    free(copy);
+    return 0;
+}
+
+/* The bytes of a blob for the loader: from memory, else from disk (a new
+ * buffer the caller frees; *owned says which). NULL if neither has it. */
+static const uint8_t *s_bytes(struct cache *c, const uint8_t *hash, size_t *size, uint8_t **owned)
+{
+    *owned = NULL;
+    pthread_mutex_lock(&c->mu);
+    struct s_blob *b = s_find(c, hash);
+    const uint8_t *p = b ? b->data : NULL;
+    *size = b ? b->size : 0;
+    int disk = b && b->on_disk;
+    pthread_mutex_unlock(&c->mu);
+    if (p || !disk || !c->dir)
+        return p;
+    char path[4096];
+    s_disk_path(c, hash, path, sizeof path);
+    char *buf;
+    size_t len;
+    struct diag d;
+    diag_clear(&d);
+    if (fileio_read_all(path, PROTO_MAX_BLOB, &buf, &len, &d) != 0)
+        return NULL;
+    *owned = (uint8_t *)buf;
+    *size = len;
+    return *owned;
+}
+
+struct s_resolve {
+    struct cache *c;
+    const struct msg *manifest;
+};
+
+/* plyFile names resolve through the manifest to cached meshes: no path from
+ * a scene is ever opened. */
+static struct mesh *s_resolve(void *ctx, const char *name, struct diag *d)
+{
+    struct s_resolve *R = ctx;
+    struct cache *c = R->c;
+    const struct msg_file *f = NULL;
+    size_t nl = strlen(name);
+    for (uint32_t i = 0; i < R->manifest->u.manifest.count && !f; i++) {
+        const struct msg_file *e = &R->manifest->u.manifest.files[i];
+        if (e->path.len == nl && !memcmp(e->path.p, name, nl))
+            f = e;
+    }
+    if (!f) {
+        diag_set(d, DIAG_EINPUT, NULL, 0, "plyFile '%s' is not among the files shipped with the scene",
+                 name);
+        return NULL;
+    }
+    pthread_mutex_lock(&c->mu);
+    struct s_blob *b = s_find(c, f->hash);
+    struct mesh *m = b && b->mesh ? mesh_retain(b->mesh) : NULL;
+    pthread_mutex_unlock(&c->mu);
+    if (m)
+        return m;
+    size_t size;
+    uint8_t *owned;
+    const uint8_t *bytes = s_bytes(c, f->hash, &size, &owned);
+    if (!bytes) {
+        diag_set(d, DIAG_EINTERNAL, NULL, 0, "the blob of '%s' is missing from the cache", name);
+        return NULL;
+    }
+    struct ply_mesh pm;
+    int rc = ply_parse(bytes, size, name, &pm, d);
+    free(owned);
+    if (rc)
+        return NULL;
+    m = mesh_from_ply(&pm);
+    pthread_mutex_lock(&c->mu);
+    b = s_find(c, f->hash);
+    if (b && !b->mesh) {
+        b->mesh = mesh_retain(m);
+        /* the parsed mesh replaces the bytes in memory */
+        if (b->data) {
+            c->bytes -= b->size;
+            free(b->data);
+            b->data = NULL;
+        }
+    }
+    pthread_mutex_unlock(&c->mu);
+    return m;
+}
+
+static struct s_scene *s_find_scene(struct cache *c, const uint8_t *hash)
+{
+    for (int i = 0; i < c->nscenes; i++)
+        if (!memcmp(c->scenes[i].hash, hash, PROTO_HASH_SIZE))
+            return &c->scenes[i];
+    return NULL;
+}
+
+int cache_build_scene(struct cache *c, const struct msg *manifest, int nthreads, struct diag *d)
+{
+    const uint8_t *hash = manifest->u.manifest.scene;
+    pthread_mutex_lock(&c->mu);
+    int have = s_find_scene(c, hash) != NULL;
+    pthread_mutex_unlock(&c->mu);
+    if (have)
+        return 0;
+    char name[PROTO_MAX_STRING + 1];
+    snprintf(name, sizeof name, "%.*s", (int)manifest->u.manifest.name.len,
+             manifest->u.manifest.name.p);
+    size_t size;
+    uint8_t *owned;
+    const uint8_t *xml = s_bytes(c, manifest->u.manifest.xml, &size, &owned);
+    if (!xml)
+        return diag_set(d, DIAG_EINTERNAL, name, 0, "the scene's XML is missing from the cache");
+    struct s_resolve R = {c, manifest};
+    struct scene *s = scene_xml_parse((const char *)xml, size, name, s_resolve, &R, d);
+    free(owned);
+    if (!s)
+        return d->code;
+    if (scene_commit(s, nthreads, d) != 0) {
+        scene_destroy(&s);
+        return d->code;
+    }
+    pthread_mutex_lock(&c->mu);
+    if (c->nscenes >= CACHE_MAX_SCENES) {
+        /* evict the least recently used scene that no job holds */
+        int victim = -1;
+        for (int i = 0; i < c->nscenes; i++)
+            if (c->scenes[i].refs == 0 &&
+                (victim < 0 || c->scenes[i].last_use < c->scenes[victim].last_use))
+                victim = i;
+        if (victim >= 0) {
+            scene_destroy(&c->scenes[victim].scene);
+            c->scenes[victim] = c->scenes[--c->nscenes];
+        }
+    }
+    c->scenes = xreallocarray(c->scenes, (size_t)c->nscenes + 1, sizeof *c->scenes);
+    struct s_scene *e = &c->scenes[c->nscenes++];
+    memcpy(e->hash, hash, PROTO_HASH_SIZE);
+    e->scene = s;
+    e->refs = 0;
+    e->last_use = ++c->clock;
+    pthread_mutex_unlock(&c->mu);
+    return 0;
+}
+
+struct scene *cache_scene_get(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE])
+{
+    pthread_mutex_lock(&c->mu);
+    struct s_scene *e = s_find_scene(c, hash);
+    struct scene *s = NULL;
+    if (e) {
+        e->refs++;
+        e->last_use = ++c->clock;
+        s = e->scene;
+    }
+    pthread_mutex_unlock(&c->mu);
+    return s;
+}
+
+void cache_scene_release(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE])
+{
+    pthread_mutex_lock(&c->mu);
+    struct s_scene *e = s_find_scene(c, hash);
+    if (e && e->refs > 0)
+        e->refs--;
+    pthread_mutex_unlock(&c->mu);
+}
+
+uint64_t cache_blob_bytes(const struct cache *c) { return c->bytes; }
+int cache_scene_count(const struct cache *c) { return c->nscenes; }

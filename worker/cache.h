@@ -1,0 +1,61 @@
+/* worker/cache.h: what a worker keeps between tiles, keyed by content hash.
+ *
+ * Owns: blobs (the scene XML and PLY files the coordinator shipped), meshes
+ * parsed from PLY blobs (shared by every scene that uses them: the frames of
+ * an animation parse and build their meshes once), and committed scenes
+ * (named by their manifest hash, so a scene is parsed and committed once per
+ * worker, whatever the number of its tiles). With a cache directory, blobs
+ * are also kept on disk under their hex hash, the only files a worker ever
+ * writes; it never opens a path that comes from a scene.
+ *
+ * Memory is bounded: committed scenes beyond CACHE_MAX_SCENES that no
+ * render job uses are dropped, least recently used first, and a PLY blob's
+ * bytes are dropped once its mesh is parsed.
+ *
+ * Thread-safe: the worker's loop stores blobs while its loader thread builds
+ * scenes.
+ *
+ * Not here: the protocol (worker.c), rendering (pool.c). */
+#ifndef TESSERA_WORKER_CACHE_H
+#define TESSERA_WORKER_CACHE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "core/diag.h"
+#include "core/scene.h"
+#include "proto/msg.h"
+
+/* Committed scenes kept when no job uses them (the frames of an animation
+ * need only the current few). */
+#define CACHE_MAX_SCENES 4
+
+struct cache;
+
+/* dir may be NULL (memory only); it is created if missing. */
+struct cache *cache_new(const char *dir, struct diag *d);
+void cache_destroy(struct cache **c);
+
+/* 1 if the blob is held (in memory, or on disk), else 0. */
+int cache_has_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE]);
+/* Stores a copy of the bytes after checking they hash to `hash`. Returns 0,
+ * or DIAG_EINPUT when they do not (the blob is then dropped). */
+int cache_put_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE], const void *data,
+                   size_t size, struct diag *d);
+
+/* A committed scene by its hash (a new reference that the caller returns with
+ * cache_scene_release), or NULL. */
+struct scene *cache_scene_get(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE]);
+void cache_scene_release(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE]);
+
+/* Builds the scene of a decoded MANIFEST whose blobs are all held: parses the
+ * XML (plyFile names resolve through the manifest to cached meshes), commits
+ * it on nthreads and stores it. Returns 0 or a DIAG code with *d set (the
+ * message names the scene). Called from the loader thread. */
+int cache_build_scene(struct cache *c, const struct msg *manifest, int nthreads, struct diag *d);
+
+/* Counters for status output. */
+uint64_t cache_blob_bytes(const struct cache *c);
+int cache_scene_count(const struct cache *c);
+
+#endif

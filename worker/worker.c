@@ -1,0 +1,618 @@
+/* worker/worker.c: see worker.h and proto/PROTOCOL.md (the conversation). */
+#include "worker/worker.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/eventfd.h>
+#include <time.h>
+#include <unistd.h>
+#include <zmq.h>
+
+#include "core/integrator.h"
+#include "core/xmalloc.h"
+#include "proto/link.h"
+#include "proto/msg.h"
+#include "worker/cache.h"
+#include "worker/pool.h"
+
+/* ---- the loader thread: builds scenes off the loop ------------------------- */
+
+enum { S_FETCH_MANIFEST, S_FETCH_BLOBS, S_LOADING, S_READY, S_FAILED };
+
+struct s_pscene {
+    uint8_t hash[PROTO_HASH_SIZE];
+    int state;
+    uint8_t *manifest_bytes; /* our copy of the MANIFEST frame */
+    size_t manifest_len;
+    struct msg manifest; /* decoded from manifest_bytes */
+    int have_manifest;
+    struct diag err; /* S_FAILED */
+    double build_ms;
+    struct s_pscene *next_load; /* loader queue link */
+};
+
+struct s_loader {
+    pthread_t th;
+    pthread_mutex_t mu;
+    pthread_cond_t cv;
+    struct s_pscene *todo, *done_head;
+    int stop;
+    int efd;
+    struct cache *cache;
+    int nthreads;
+};
+
+static void *s_loader_main(void *arg)
+{
+    struct s_loader *L = arg;
+    pthread_mutex_lock(&L->mu);
+    for (;;) {
+        while (!L->todo && !L->stop)
+            pthread_cond_wait(&L->cv, &L->mu);
+        if (L->stop)
+            break;
+        struct s_pscene *p = L->todo;
+        L->todo = p->next_load;
+        pthread_mutex_unlock(&L->mu);
+        diag_clear(&p->err);
+        struct timespec t0, t1;
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        int rc = cache_build_scene(L->cache, &p->manifest, L->nthreads, &p->err);
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        p->build_ms = (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) * 1e-6;
+        pthread_mutex_lock(&L->mu);
+        p->state = rc ? S_FAILED : S_READY;
+        p->next_load = L->done_head;
+        L->done_head = p;
+        uint64_t one = 1;
+        ssize_t w = write(L->efd, &one, sizeof one);
+        (void)w;
+    }
+    pthread_mutex_unlock(&L->mu);
+    return NULL;
+}
+
+/* ---- worker state ------------------------------------------------------------ */
+
+struct s_job {
+    struct pool_job pj;
+    uint64_t lease;
+    uint64_t session;
+    uint8_t scene[PROTO_HASH_SIZE];
+    uint32_t x, y, w, h;
+};
+
+struct s_wait {
+    struct msg tile; /* a TILE (no pointers into frames) */
+    uint64_t session;
+};
+
+struct s_worker {
+    const struct worker_opts *o;
+    void *sock;
+    struct pool *pool;
+    struct cache *cache;
+    struct s_loader L;
+    char name[256];
+    int welcomed;
+    uint64_t session;
+    uint32_t heartbeat_ms, timeout_ms;
+    double last_send, last_recv, last_hello;
+    int bad_in_row;
+    int done;
+    struct s_pscene **pscenes;
+    int npscenes;
+    uint8_t (*requested)[PROTO_HASH_SIZE]; /* blobs asked for and not yet received */
+    int nrequested;
+    struct s_wait *waits;
+    int nwaits;
+    int in_flight; /* jobs in the pool */
+};
+
+static double s_now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+static void s_log(struct s_worker *W, const char *fmt, const char *a, const char *b)
+{
+    if (W->o->verbose)
+        fprintf(stderr, fmt, W->name, a ? a : "", b ? b : "");
+}
+
+static int s_send(struct s_worker *W, const struct msg *m)
+{
+    struct diag d;
+    diag_clear(&d);
+    int rc = link_send(W->sock, NULL, 0, m, &d);
+    if (rc == 0)
+        W->last_send = s_now_ms();
+    return rc;
+}
+
+static void s_send_hello(struct s_worker *W)
+{
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_HELLO;
+    m.u.hello.version_min = PROTO_VERSION;
+    m.u.hello.version_max = PROTO_VERSION;
+    m.u.hello.threads = (uint32_t)pool_threads(W->pool);
+    m.u.hello.name.p = W->name;
+    m.u.hello.name.len = (uint16_t)strlen(W->name);
+    s_send(W, &m);
+    W->last_hello = s_now_ms();
+}
+
+static void s_send_error(struct s_worker *W, uint64_t lease, int code, const char *text)
+{
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_ERROR;
+    m.u.error.lease = lease;
+    m.u.error.code = (uint32_t)(-code);
+    size_t n = strlen(text);
+    m.u.error.text.p = text;
+    m.u.error.text.len = (uint16_t)(n > PROTO_MAX_STRING ? PROTO_MAX_STRING : n);
+    s_send(W, &m);
+}
+
+static void s_send_fetch(struct s_worker *W, const uint8_t *hash)
+{
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_FETCH;
+    memcpy(m.u.fetch.hash, hash, PROTO_HASH_SIZE);
+    s_send(W, &m);
+}
+
+/* A new session starts from nothing: waiting tiles belong to the old one. */
+static void s_reset_session(struct s_worker *W, const char *why)
+{
+    if (W->welcomed)
+        s_log(W, "worker %s: session ended (%s%s)\n", why, NULL);
+    W->welcomed = 0;
+    W->nwaits = 0;
+    W->nrequested = 0;
+    W->bad_in_row = 0;
+    W->last_hello = 0;
+}
+
+static struct s_pscene *s_pscene(struct s_worker *W, const uint8_t *hash)
+{
+    for (int i = 0; i < W->npscenes; i++)
+        if (!memcmp(W->pscenes[i]->hash, hash, PROTO_HASH_SIZE))
+            return W->pscenes[i];
+    return NULL;
+}
+
+static void s_submit(struct s_worker *W, const struct msg *t, struct scene *s)
+{
+    size_t n = (size_t)3 * t->u.tile.w * t->u.tile.h;
+    struct s_job *j = xmalloc(sizeof *j);
+    memset(j, 0, sizeof *j);
+    j->pj.rgb = xmallocarray(n, sizeof(float));
+    j->pj.scene = s;
+    j->pj.tile.camera = (int)t->u.tile.camera;
+    j->pj.tile.x = (int)t->u.tile.x;
+    j->pj.tile.y = (int)t->u.tile.y;
+    j->pj.tile.w = (int)t->u.tile.w;
+    j->pj.tile.h = (int)t->u.tile.h;
+    j->pj.tile.flags = t->u.tile.flags & PROTO_TILE_CULL ? INTEGRATOR_CULL_BACK : 0;
+    j->pj.user = j;
+    j->lease = t->u.tile.lease;
+    j->session = W->session;
+    memcpy(j->scene, t->u.tile.scene, PROTO_HASH_SIZE);
+    j->x = t->u.tile.x, j->y = t->u.tile.y, j->w = t->u.tile.w, j->h = t->u.tile.h;
+    W->in_flight++;
+    pool_push(W->pool, &j->pj);
+}
+
+/* A tile is valid for a scene only if its camera exists and the image size
+ * matches: a coordinator and a worker must agree on what they render. */
+static int s_tile_fits(const struct msg *t, const struct scene *s)
+{
+    if (t->u.tile.camera >= (uint32_t)s->ncameras)
+        return 0;
+    const struct camera *c = &s->cameras[t->u.tile.camera];
+    return (uint32_t)c->width == t->u.tile.image_w && (uint32_t)c->height == t->u.tile.image_h;
+}
+
+static void s_start_tile(struct s_worker *W, const struct msg *t)
+{
+    struct scene *s = cache_scene_get(W->cache, t->u.tile.scene);
+    if (s) {
+        if (!s_tile_fits(t, s)) {
+            cache_scene_release(W->cache, t->u.tile.scene);
+            s_send_error(W, t->u.tile.lease, DIAG_EINPUT,
+                         "the tile's camera or image size does not match its scene");
+            return;
+        }
+        s_submit(W, t, s);
+        return;
+    }
+    struct s_pscene *p = s_pscene(W, t->u.tile.scene);
+    if (p && p->state == S_FAILED) {
+        char msg[DIAG_FILE_MAX + DIAG_MSG_MAX];
+        diag_format(&p->err, msg, sizeof msg);
+        s_send_error(W, t->u.tile.lease, p->err.code, msg);
+        return;
+    }
+    W->waits = xreallocarray(W->waits, (size_t)W->nwaits + 1, sizeof *W->waits);
+    W->waits[W->nwaits].tile = *t;
+    W->waits[W->nwaits].session = W->session;
+    W->nwaits++;
+    if (!p || p->state == S_READY) {
+        /* unknown, or built once and evicted since: fetch its manifest */
+        if (!p) {
+            p = xcalloc(1, sizeof *p);
+            memcpy(p->hash, t->u.tile.scene, PROTO_HASH_SIZE);
+            W->pscenes = xreallocarray(W->pscenes, (size_t)W->npscenes + 1, sizeof *W->pscenes);
+            W->pscenes[W->npscenes++] = p;
+        }
+        p->state = S_FETCH_MANIFEST;
+        s_send_fetch(W, p->hash);
+    }
+}
+
+static int s_requested(struct s_worker *W, const uint8_t *hash, int remove)
+{
+    for (int i = 0; i < W->nrequested; i++)
+        if (!memcmp(W->requested[i], hash, PROTO_HASH_SIZE)) {
+            if (remove)
+                memcpy(W->requested[i], W->requested[--W->nrequested], PROTO_HASH_SIZE);
+            return 1;
+        }
+    return 0;
+}
+
+static void s_need_blob(struct s_worker *W, const uint8_t *hash, int *missing)
+{
+    if (cache_has_blob(W->cache, hash))
+        return;
+    (*missing)++;
+    if (s_requested(W, hash, 0))
+        return;
+    W->requested = xreallocarray(W->requested, (size_t)W->nrequested + 1, sizeof *W->requested);
+    memcpy(W->requested[W->nrequested++], hash, PROTO_HASH_SIZE);
+    s_send_fetch(W, hash);
+}
+
+/* Counts a fetching scene's missing blobs (asking for them); with none left
+ * hands it to the loader. */
+static void s_advance(struct s_worker *W, struct s_pscene *p)
+{
+    if (p->state != S_FETCH_BLOBS)
+        return;
+    int missing = 0;
+    s_need_blob(W, p->manifest.u.manifest.xml, &missing);
+    for (uint32_t i = 0; i < p->manifest.u.manifest.count; i++)
+        s_need_blob(W, p->manifest.u.manifest.files[i].hash, &missing);
+    if (missing)
+        return;
+    p->state = S_LOADING;
+    pthread_mutex_lock(&W->L.mu);
+    p->next_load = NULL;
+    struct s_pscene **q = &W->L.todo;
+    while (*q)
+        q = &(*q)->next_load;
+    *q = p;
+    pthread_cond_signal(&W->L.cv);
+    pthread_mutex_unlock(&W->L.mu);
+}
+
+static void s_on_manifest(struct s_worker *W, const struct link_in *in, const struct msg *m)
+{
+    struct s_pscene *p = s_pscene(W, m->u.manifest.scene);
+    if (!p || p->state != S_FETCH_MANIFEST) {
+        s_log(W, "worker %s: dropped a MANIFEST it did not ask for%s%s\n", NULL, NULL);
+        return;
+    }
+    uint8_t h[PROTO_HASH_SIZE];
+    msg_manifest_hash(m, h);
+    if (memcmp(h, m->u.manifest.scene, PROTO_HASH_SIZE)) {
+        s_log(W, "worker %s: dropped a MANIFEST whose content does not match its hash%s%s\n",
+              NULL, NULL);
+        return;
+    }
+    /* keep our own copy of the frame: the decoded names point into it */
+    if (p->have_manifest) {
+        msg_release(&p->manifest);
+        free(p->manifest_bytes);
+        p->have_manifest = 0;
+    }
+    const void *frame = zmq_msg_data(in->frame_);
+    p->manifest_bytes = xmalloc(in->bytes);
+    memcpy(p->manifest_bytes, frame, in->bytes);
+    p->manifest_len = in->bytes;
+    struct diag d;
+    diag_clear(&d);
+    if (msg_decode(p->manifest_bytes, p->manifest_len, &p->manifest, &d) != 0) {
+        free(p->manifest_bytes);
+        p->manifest_bytes = NULL;
+        return;
+    }
+    p->have_manifest = 1;
+    p->state = S_FETCH_BLOBS;
+    s_advance(W, p);
+}
+
+static void s_on_blob(struct s_worker *W, const struct msg *m)
+{
+    if (!s_requested(W, m->u.blob.hash, 1)) {
+        s_log(W, "worker %s: dropped a BLOB it did not ask for%s%s\n", NULL, NULL);
+        return;
+    }
+    struct diag d;
+    diag_clear(&d);
+    if (cache_put_blob(W->cache, m->u.blob.hash, m->u.blob.data, m->u.blob.size, &d) != 0) {
+        s_log(W, "worker %s: dropped a BLOB: %s%s\n", d.msg, NULL);
+        return;
+    }
+    for (int i = 0; i < W->npscenes; i++)
+        s_advance(W, W->pscenes[i]);
+}
+
+/* Scenes the loader finished: start (or fail) the tiles that waited. */
+static void s_on_loaded(struct s_worker *W)
+{
+    uint64_t v;
+    ssize_t r = read(W->L.efd, &v, sizeof v);
+    (void)r;
+    pthread_mutex_lock(&W->L.mu);
+    struct s_pscene *done = W->L.done_head;
+    W->L.done_head = NULL;
+    pthread_mutex_unlock(&W->L.mu);
+    for (; done; done = done->next_load) {
+        if (done->state == S_FAILED) {
+            char msg[DIAG_FILE_MAX + DIAG_MSG_MAX];
+            diag_format(&done->err, msg, sizeof msg);
+            s_log(W, "worker %s: scene failed: %s%s\n", msg, NULL);
+            continue;
+        }
+        struct scene *sc = cache_scene_get(W->cache, done->hash);
+        if (sc && W->welcomed) {
+            struct msg m;
+            memset(&m, 0, sizeof m);
+            m.type = MSG_LOADED;
+            memcpy(m.u.loaded.scene, done->hash, PROTO_HASH_SIZE);
+            m.u.loaded.build_us = (uint32_t)(done->build_ms * 1e3);
+            m.u.loaded.triangles = sc->stats.triangles;
+            s_send(W, &m);
+        }
+        if (sc)
+            cache_scene_release(W->cache, done->hash);
+    }
+    int n = W->nwaits;
+    struct s_wait *waits = W->waits;
+    W->waits = NULL;
+    W->nwaits = 0;
+    for (int i = 0; i < n; i++) {
+        if (waits[i].session != W->session || !W->welcomed)
+            continue;
+        struct s_pscene *p = s_pscene(W, waits[i].tile.u.tile.scene);
+        if (p && (p->state == S_READY || p->state == S_FAILED))
+            s_start_tile(W, &waits[i].tile);
+        else {
+            W->waits = xreallocarray(W->waits, (size_t)W->nwaits + 1, sizeof *W->waits);
+            W->waits[W->nwaits++] = waits[i];
+        }
+    }
+    free(waits);
+}
+
+static void s_on_message(struct s_worker *W, const struct link_in *in)
+{
+    const struct msg *m = &in->m;
+    W->last_recv = s_now_ms();
+    W->bad_in_row = 0;
+    switch (m->type) {
+    case MSG_WELCOME:
+        if (W->welcomed)
+            break;
+        W->welcomed = 1;
+        W->session = m->u.welcome.session;
+        W->heartbeat_ms = m->u.welcome.heartbeat_ms;
+        W->timeout_ms = m->u.welcome.timeout_ms;
+        s_log(W, "worker %s: connected%s%s\n", NULL, NULL);
+        {
+            struct msg c;
+            memset(&c, 0, sizeof c);
+            c.type = MSG_CREDIT;
+            c.u.credit.tiles = (uint32_t)(WORKER_CREDIT_PER_THREAD * pool_threads(W->pool));
+            s_send(W, &c);
+        }
+        break;
+    case MSG_TILE:
+        if (W->welcomed)
+            s_start_tile(W, m);
+        break;
+    case MSG_MANIFEST:
+        if (W->welcomed)
+            s_on_manifest(W, in, m);
+        break;
+    case MSG_BLOB:
+        if (W->welcomed)
+            s_on_blob(W, m);
+        break;
+    case MSG_HEARTBEAT:
+        break;
+    case MSG_ERROR:
+        if (m->u.error.lease == 0) {
+            /* not (or no longer) known to the coordinator: start again */
+            s_reset_session(W, "the coordinator does not know this worker");
+        }
+        break;
+    case MSG_GOODBYE:
+        s_reset_session(W, "the coordinator said goodbye");
+        if (W->o->once)
+            W->done = 1;
+        break;
+    default:
+        s_log(W, "worker %s: ignored an unexpected %s message%s\n", msg_type_name(m->type), NULL);
+        break;
+    }
+}
+
+static void s_on_results(struct s_worker *W)
+{
+    struct pool_job *pj;
+    while ((pj = pool_pop(W->pool, 0)) != NULL) {
+        struct s_job *j = pj->user;
+        W->in_flight--;
+        if (W->welcomed && j->session == W->session) {
+            size_t n = (size_t)3 * j->w * j->h;
+            /* the protocol carries finite, non-negative radiance; these map
+             * to the same 8-bit values the originals would */
+            for (size_t i = 0; i < n; i++) {
+                float f = pj->rgb[i];
+                if (!(f >= 0.0f))
+                    pj->rgb[i] = 0.0f;
+                else if (!isfinite(f))
+                    pj->rgb[i] = 3.0e38f;
+            }
+            struct msg m;
+            memset(&m, 0, sizeof m);
+            m.type = MSG_RESULT;
+            m.u.result.lease = j->lease;
+            m.u.result.x = j->x, m.u.result.y = j->y, m.u.result.w = j->w, m.u.result.h = j->h;
+            m.u.result.rays =
+                pj->stats.primary_rays + pj->stats.secondary_rays + pj->stats.shadow_rays;
+            m.u.result.render_us = (uint32_t)(pj->render_ms * 1e3);
+            m.u.result.pixels = pj->rgb;
+            s_send(W, &m);
+        }
+        cache_scene_release(W->cache, j->scene);
+        free(pj->rgb);
+        free(j);
+    }
+}
+
+static void s_default_name(char *out, size_t n)
+{
+    char host[128] = "worker";
+    gethostname(host, sizeof host - 1);
+    host[sizeof host - 1] = '\0';
+    snprintf(out, n, "%s:%ld", host, (long)getpid());
+}
+
+int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
+{
+    struct s_worker W;
+    memset(&W, 0, sizeof W);
+    W.o = o;
+    if (o->name)
+        snprintf(W.name, sizeof W.name, "%s", o->name);
+    else
+        s_default_name(W.name, sizeof W.name);
+    int rc = 0;
+    W.cache = cache_new(o->cache_dir, d);
+    if (!W.cache)
+        return d->code;
+    W.pool = pool_new(o->threads);
+    if (!W.pool) {
+        cache_destroy(&W.cache);
+        return diag_set(d, DIAG_EINTERNAL, NULL, 0, "cannot start render threads");
+    }
+    W.sock = link_socket(zctx, LINK_DEALER, d);
+    if (!W.sock || link_connect(W.sock, o->endpoint, d) != 0) {
+        rc = d->code;
+        goto out;
+    }
+    pthread_mutex_init(&W.L.mu, NULL);
+    pthread_cond_init(&W.L.cv, NULL);
+    W.L.efd = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+    W.L.cache = W.cache;
+    W.L.nthreads = pool_threads(W.pool);
+    if (pthread_create(&W.L.th, NULL, s_loader_main, &W.L) != 0) {
+        rc = diag_set(d, DIAG_EINTERNAL, NULL, 0, "cannot start the scene loader thread");
+        goto out_loader;
+    }
+    while (!W.done && !(o->stop && *o->stop)) {
+        double now = s_now_ms();
+        if (!W.welcomed && now - W.last_hello >= WORKER_HELLO_MS)
+            s_send_hello(&W);
+        if (W.welcomed && now - W.last_send >= W.heartbeat_ms) {
+            struct msg hb;
+            memset(&hb, 0, sizeof hb);
+            hb.type = MSG_HEARTBEAT;
+            s_send(&W, &hb);
+        }
+        if (W.welcomed && now - W.last_recv > W.timeout_ms)
+            s_reset_session(&W, "the coordinator went silent");
+        zmq_pollitem_t items[3] = {
+            {W.sock, 0, ZMQ_POLLIN, 0},
+            {NULL, pool_fd(W.pool), ZMQ_POLLIN, 0},
+            {NULL, W.L.efd, ZMQ_POLLIN, 0},
+        };
+        long timeout = W.welcomed ? (long)(W.heartbeat_ms / 2) : WORKER_HELLO_MS / 2;
+        if (timeout > 100)
+            timeout = 100; /* bounds the delay before noticing *stop */
+        zmq_poll(items, 3, timeout);
+        for (int k = 0; k < 1000; k++) {
+            struct link_in in;
+            struct diag md;
+            diag_clear(&md);
+            int got = link_recv(W.sock, LINK_DEALER, &in, &md);
+            if (got == 1)
+                s_on_message(&W, &in);
+            else if (got < 0 && md.code == DIAG_EINPUT) {
+                s_log(&W, "worker %s: dropped a malformed message: %s%s\n", md.msg, NULL);
+                if (++W.bad_in_row >= WORKER_MAX_BAD)
+                    s_reset_session(&W, "too many malformed messages");
+            }
+            link_in_release(&in);
+            if (got == 0 || got == DIAG_EIO)
+                break;
+        }
+        s_on_results(&W);
+        if (items[2].revents & ZMQ_POLLIN)
+            s_on_loaded(&W);
+    }
+    if (W.welcomed) {
+        struct msg gb;
+        memset(&gb, 0, sizeof gb);
+        gb.type = MSG_GOODBYE;
+        gb.u.goodbye.reason.p = "shutting down";
+        gb.u.goodbye.reason.len = 13;
+        s_send(&W, &gb);
+    }
+    pthread_mutex_lock(&W.L.mu);
+    W.L.stop = 1;
+    pthread_cond_broadcast(&W.L.cv);
+    pthread_mutex_unlock(&W.L.mu);
+    pthread_join(W.L.th, NULL);
+out_loader:
+    close(W.L.efd);
+    pthread_mutex_destroy(&W.L.mu);
+    pthread_cond_destroy(&W.L.cv);
+out:
+    link_close(&W.sock);
+    /* the jobs still in the pool finish (a tile each) and are freed */
+    while (W.in_flight > 0) {
+        struct pool_job *pj = pool_pop(W.pool, -1);
+        struct s_job *j = pj->user;
+        W.in_flight--;
+        cache_scene_release(W.cache, j->scene);
+        free(pj->rgb);
+        free(j);
+    }
+    pool_destroy(&W.pool);
+    for (int i = 0; i < W.npscenes; i++) {
+        if (W.pscenes[i]->have_manifest)
+            msg_release(&W.pscenes[i]->manifest);
+        free(W.pscenes[i]->manifest_bytes);
+        free(W.pscenes[i]);
+    }
+    free(W.pscenes);
+    free(W.requested);
+    free(W.waits);
+    cache_destroy(&W.cache);
+    return rc;
+}

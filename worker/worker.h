@@ -1,0 +1,43 @@
+/* worker/worker.h: a render worker: the protocol's worker side.
+ *
+ * Owns: the session with one coordinator (HELLO, WELCOME, credit,
+ * heartbeats, reconnecting when the coordinator is not there yet or goes
+ * away), fetching the scenes that tiles name (MANIFEST, then only the blobs
+ * its cache lacks), building them on a loader thread so the loop stays
+ * responsive, rendering tiles on its pool, and sending RESULTs.
+ *
+ * The same code runs as `tessera worker` (a process of its own, over TCP)
+ * and inside `tessera render` (a thread, over inproc://).
+ *
+ * Not here: the coordinator (coordinator/), the cache (cache.c), the render
+ * threads (pool.c). */
+#ifndef TESSERA_WORKER_WORKER_H
+#define TESSERA_WORKER_WORKER_H
+
+#include <signal.h>
+
+#include "core/diag.h"
+
+/* Tiles a worker asks for per render thread: enough that no thread waits for
+ * the network round trip, few enough that a slow worker holds little work. */
+#define WORKER_CREDIT_PER_THREAD 2
+/* Resend HELLO this often until WELCOME (ms). */
+#define WORKER_HELLO_MS 500
+/* Consecutive undecodable messages before the worker resets its session. */
+#define WORKER_MAX_BAD 16
+
+struct worker_opts {
+    const char *endpoint; /* e.g. tcp://host:5555 or inproc://name */
+    int threads;          /* render threads, >= 1 */
+    const char *name;     /* shown by the coordinator; NULL: host name and pid */
+    const char *cache_dir; /* NULL: memory only */
+    int once;             /* return after the coordinator's GOODBYE (in-process use) */
+    int verbose;          /* one line per session event on stderr */
+    volatile sig_atomic_t *stop; /* set (by a signal handler) to stop; may be NULL */
+};
+
+/* Runs until *stop is set or, with `once`, the job is done. Uses its own
+ * socket in zctx. Returns 0, or a DIAG code (*d set) when it cannot start. */
+int worker_run(void *zctx, const struct worker_opts *o, struct diag *d);
+
+#endif
