@@ -27,9 +27,11 @@
 /* ZeroMQ's own heartbeats (transport hygiene; liveness is the protocol's). */
 #define LINK_ZMQ_HEARTBEAT_MS 2000
 #define LINK_ZMQ_HEARTBEAT_TIMEOUT_MS 10000
-/* Reconnect back-off of a DEALER whose peer is not there (ms). */
-#define LINK_RECONNECT_MS 200
-#define LINK_RECONNECT_MAX_MS 2000
+/* How often a DEALER whose peer is not there retries (ms). Fixed, not
+ * exponential: a worker waiting for a coordinator should start within this
+ * of its coming up (ZeroMQ's back-off had grown to ~0.4 s after a few
+ * seconds), and ten connection attempts a second cost nothing. */
+#define LINK_RECONNECT_MS 100
 #define LINK_MAX_PEER_ID 255
 
 enum link_kind { LINK_ROUTER, LINK_DEALER };

@@ -166,6 +166,22 @@ void msg_manifest_hash(const struct msg *m, uint8_t out[PROTO_HASH_SIZE])
 
 /* ---- decoding -------------------------------------------------------------- */
 
+/* Every little-endian f32 finite and >= 0 (+0 or -0): on the bit patterns,
+ * sign clear (or the value -0) and exponent not all ones. A branch-free loop
+ * over whole words, so a 32x32 tile costs about a microsecond. */
+static int s_pixels_ok(const uint8_t *p, size_t n)
+{
+    uint32_t bad = 0;
+    for (size_t i = 0; i < n; i++) {
+        uint32_t u = (uint32_t)p[4 * i] | (uint32_t)p[4 * i + 1] << 8 |
+                     (uint32_t)p[4 * i + 2] << 16 | (uint32_t)p[4 * i + 3] << 24;
+        uint32_t neg = (u >> 31) & (u != 0x80000000u);
+        uint32_t nonfinite = (u & 0x7f800000u) == 0x7f800000u;
+        bad |= neg | nonfinite;
+    }
+    return !bad;
+}
+
 void msg_release(struct msg *m)
 {
     if (m->type == MSG_MANIFEST) {
@@ -361,15 +377,9 @@ int msg_decode(const void *buf, size_t len, struct msg *m, struct diag *d)
             goto malformed;
         }
         m->u.result.raw = wire_get_bytes(&r, (size_t)bytes);
-        /* every pixel finite and non-negative */
-        struct wire_r px;
-        wire_r_init(&px, m->u.result.raw, (size_t)bytes);
-        for (uint64_t i = 0; i < bytes / 4; i++) {
-            float f = wire_get_f32(&px);
-            if (!(f >= 0.0f) || !isfinite(f)) {
-                why = "a pixel is negative or not finite";
-                goto malformed;
-            }
+        if (!s_pixels_ok(m->u.result.raw, (size_t)(bytes / 4))) {
+            why = "a pixel is negative or not finite";
+            goto malformed;
         }
         break;
     }

@@ -21,8 +21,11 @@
 /* Tiles a worker asks for per render thread: enough that no thread waits for
  * the network round trip, few enough that a slow worker holds little work. */
 #define WORKER_CREDIT_PER_THREAD 2
-/* Resend HELLO this often until WELCOME (ms). */
-#define WORKER_HELLO_MS 500
+/* Resend HELLO this often until WELCOME (ms): a HELLO sent before the
+ * connection exists is not queued (ZMQ_IMMEDIATE), so this bounds the delay
+ * from "coordinator up" to "worker at work". Duplicates are harmless: the
+ * coordinator treats a repeated HELLO as a reconnect. */
+#define WORKER_HELLO_MS 50
 /* Consecutive undecodable messages before the worker resets its session. */
 #define WORKER_MAX_BAD 16
 
