@@ -6,6 +6,7 @@
 #   make test-fast       the suite once, optimised build only
 #   make V=asan          the sanitizer build in build/asan/
 #   make bench           benchmark programs (bench/), never run by the tests
+#   make fuzz-run        fuzz the protocol decoder for FUZZ_SECONDS (clang + libFuzzer)
 #   make clean
 #
 # Dependencies by pkg-config: libxml-2.0, libpng, libzmq, libsodium.
@@ -113,10 +114,40 @@ test: test-fast
 	$(MAKE) V=asan tests
 	TESSERA_SANITIZE=1 tests/run.sh build/asan build/asan/bin
 
+# libFuzzer on the protocol codec (clang only): fuzz builds build/fuzz/fuzz_msg; fuzz-run
+# seeds a corpus with a valid encoding of every message type, fuzzes for FUZZ_SECONDS and
+# prints libFuzzer's final stats line (the log and any crash input stay in build/fuzz/).
+FUZZ_CC ?= clang
+FUZZ_SECONDS ?= 30
+FUZZ_DIR := build/fuzz
+FUZZ_SRC := proto/msg.c proto/wire.c core/diag.c core/xmalloc.c
+FUZZ_CFLAGS := -std=c11 -D_GNU_SOURCE -I. $(WARN) -g -O1 -fno-sanitize-recover=all \
+               $(shell $(PKG_CONFIG) --cflags libsodium)
+FUZZ_LIBS := $(shell $(PKG_CONFIG) --libs libsodium) -lm
+FUZZ_DEPS := $(FUZZ_SRC) $(wildcard proto/*.h core/*.h)
+
+fuzz: $(FUZZ_DIR)/fuzz_msg $(FUZZ_DIR)/fuzz_seeds
+
+$(FUZZ_DIR)/fuzz_msg: tests/fuzz_msg.c $(FUZZ_DEPS)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) -fsanitize=fuzzer,address,undefined -o $@ $< $(FUZZ_SRC) $(FUZZ_LIBS)
+
+$(FUZZ_DIR)/fuzz_seeds: tests/fuzz_seeds.c $(FUZZ_DEPS)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) -fsanitize=address,undefined -o $@ $< $(FUZZ_SRC) $(FUZZ_LIBS)
+
+fuzz-run: fuzz
+	@mkdir -p $(FUZZ_DIR)/corpus
+	$(FUZZ_DIR)/fuzz_seeds $(FUZZ_DIR)/corpus
+	@$(FUZZ_DIR)/fuzz_msg -max_total_time=$(FUZZ_SECONDS) -max_len=4096 \
+	    -artifact_prefix=$(FUZZ_DIR)/ $(FUZZ_DIR)/corpus 2>$(FUZZ_DIR)/fuzz.log; st=$$?; \
+	    grep '^Done ' $(FUZZ_DIR)/fuzz.log; \
+	    if [ $$st -ne 0 ]; then tail -n 30 $(FUZZ_DIR)/fuzz.log; fi; exit $$st
+
 clean:
 	rm -rf build bin scenes/meshes
 
-.PHONY: all clean test test-fast tests bench scenes
+.PHONY: all clean test test-fast tests bench scenes fuzz fuzz-run
 
 -include $(LIB_OBJ:.o=.d) $(CMD_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d) \
          $(TOOL_SRC:%.c=$(OUT)/%.d)

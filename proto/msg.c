@@ -233,10 +233,26 @@ static void s_get_hash(struct wire_r *r, uint8_t out[PROTO_HASH_SIZE])
         memset(out, 0, PROTO_HASH_SIZE);
 }
 
-static struct msg_str s_get_str(struct wire_r *r)
+/* A string field; on failure the reader is marked bad and *why says which
+ * rule the string broke (a frame that merely ends keeps "truncated"). */
+static struct msg_str s_get_str(struct wire_r *r, const char **why)
 {
-    struct msg_str s;
+    struct msg_str s = {NULL, 0};
+    if (!r->bad && wire_left(r) >= 2) {
+        uint16_t n = (uint16_t)(r->p[0] | r->p[1] << 8);
+        if (n > PROTO_MAX_STRING) {
+            *why = "a string is longer than the 4096-byte limit";
+            r->bad = 1;
+            return s;
+        }
+    }
     s.p = wire_get_str(r, PROTO_MAX_STRING, &s.len);
+    if (s.p && memchr(s.p, '\0', s.len)) {
+        *why = "a string holds a NUL byte";
+        r->bad = 1;
+        s.p = NULL;
+        s.len = 0;
+    }
     return s;
 }
 
@@ -280,7 +296,7 @@ int msg_decode(const void *buf, size_t len, struct msg *m, struct diag *d)
         m->u.hello.version_min = wire_get_u16(&r);
         m->u.hello.version_max = wire_get_u16(&r);
         m->u.hello.threads = wire_get_u32(&r);
-        m->u.hello.name = s_get_str(&r);
+        m->u.hello.name = s_get_str(&r, &why);
         if (r.bad)
             goto malformed;
         if (m->u.hello.version_min < 1 || m->u.hello.version_min > m->u.hello.version_max) {
@@ -386,17 +402,17 @@ int msg_decode(const void *buf, size_t len, struct msg *m, struct diag *d)
     case MSG_HEARTBEAT:
         break;
     case MSG_GOODBYE:
-        m->u.goodbye.reason = s_get_str(&r);
+        m->u.goodbye.reason = s_get_str(&r, &why);
         break;
     case MSG_ERROR:
         m->u.error.lease = wire_get_u64(&r);
         m->u.error.code = wire_get_u32(&r);
-        m->u.error.text = s_get_str(&r);
+        m->u.error.text = s_get_str(&r, &why);
         break;
     case MSG_MANIFEST: {
         s_get_hash(&r, m->u.manifest.scene);
         s_get_hash(&r, m->u.manifest.xml);
-        m->u.manifest.name = s_get_str(&r);
+        m->u.manifest.name = s_get_str(&r, &why);
         uint32_t count = wire_get_u32(&r);
         if (r.bad)
             goto malformed;
@@ -409,7 +425,7 @@ int msg_decode(const void *buf, size_t len, struct msg *m, struct diag *d)
         m->u.manifest.count = count;
         for (uint32_t i = 0; i < count; i++) {
             struct msg_file *f = &m->u.manifest.files[i];
-            f->path = s_get_str(&r);
+            f->path = s_get_str(&r, &why);
             s_get_hash(&r, f->hash);
             if (r.bad)
                 goto malformed;

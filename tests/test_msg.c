@@ -1,0 +1,1702 @@
+/* tests/test_msg.c: the protocol codec against PROTOCOL.md. Every message type round-trips
+ * with every field set (largest strings, tiles at the corner of the largest image, pixels of
+ * known floats, manifests with path-like keys and the most files); TILE, RESULT and HELLO
+ * match hand-written bytes; hostile frames (truncated at every offset, bad headers, every
+ * field rule broken, 32-bit overflow of rectangles, counts that promise more than the frame
+ * holds, random garbage and mutations) are rejected with DIAG_EINPUT and a message naming
+ * the problem, and whatever the decoder accepts re-encodes to the same bytes (the codec is
+ * canonical). msg_manifest_hash is the spec's BLAKE2b of the body after `scene`. */
+#include "proto/msg.h"
+
+#include <float.h>
+#include <sodium.h>
+#include <stdint.h>
+#include <sys/mman.h>
+#include <sys/resource.h>
+
+#include "core/xmalloc.h"
+#include "tests/test.h"
+
+#if defined(__SANITIZE_ADDRESS__)
+#define TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define TEST_ASAN 1
+#endif
+#endif
+#ifndef TEST_ASAN
+#define TEST_ASAN 0
+#endif
+
+/* Byte offsets of fields inside a frame (8-byte header included), from PROTOCOL.md. */
+#define OFF_LENGTH 4
+#define OFF_RESULT_PIXELS 44
+#define OFF_BLOB_SIZE 40
+
+#define NSAMPLES_MAX 32
+
+/* ---- helpers ------------------------------------------------------------------------ */
+
+static uint64_t s_rng_state;
+
+static void s_seed(uint64_t seed) { s_rng_state = seed; }
+
+/* splitmix64: a fixed, seeded sequence, so every failure reproduces. */
+static uint64_t s_rand(void)
+{
+    uint64_t z = (s_rng_state += 0x9e3779b97f4a7c15u);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9u;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebu;
+    return z ^ (z >> 31);
+}
+
+static uint32_t s_below(uint32_t n) { return (uint32_t)(s_rand() % n); }
+
+static void s_put32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v;
+    p[1] = (uint8_t)(v >> 8);
+    p[2] = (uint8_t)(v >> 16);
+    p[3] = (uint8_t)(v >> 24);
+}
+
+static uint32_t s_f32_bits(float f)
+{
+    uint32_t u;
+    memcpy(&u, &f, sizeof u);
+    return u;
+}
+
+static struct msg_str s_strn(const char *p, size_t n)
+{
+    struct msg_str s = {p, (uint16_t)n};
+    return s;
+}
+
+static struct msg_str s_str(const char *p) { return s_strn(p, strlen(p)); }
+
+static void s_fill_hash(uint8_t h[PROTO_HASH_SIZE], unsigned seed)
+{
+    for (unsigned i = 0; i < PROTO_HASH_SIZE; i++)
+        h[i] = (uint8_t)(seed * 97u + i * 37u + 0x5au);
+}
+
+/* Starts a hand-built frame: header with a length patched by s_end. */
+static void s_begin(struct wire_w *w, uint8_t type)
+{
+    w->len = 0;
+    wire_put_u16(w, PROTO_MAGIC);
+    wire_put_u8(w, PROTO_VERSION);
+    wire_put_u8(w, type);
+    wire_put_u32(w, 0);
+}
+
+/* Sets the header's length field to the bytes that follow it. */
+static void s_end(struct wire_w *w) { wire_patch_u32(w, OFF_LENGTH, (uint32_t)(w->len - 8)); }
+
+static void s_encode(const struct msg *m, struct wire_w *w)
+{
+    wire_w_init(w);
+    msg_encode(m, w);
+}
+
+/* Re-encodes a decoded message (a RESULT's pixels come from msg_result_pixels). */
+static void s_reencode(const struct msg *m, struct wire_w *w)
+{
+    struct msg c = *m;
+    float *px = NULL;
+    if (m->type == MSG_RESULT) {
+        px = xmallocarray((size_t)3 * m->u.result.w * m->u.result.h, sizeof *px);
+        msg_result_pixels(m, px);
+        c.u.result.pixels = px;
+    }
+    s_encode(&c, w);
+    free(px);
+}
+
+/* A heap copy of exactly len bytes, so AddressSanitizer sees any read past the frame. */
+static uint8_t *s_copy(const uint8_t *p, size_t len)
+{
+    uint8_t *c = xmalloc(len ? len : 1);
+    if (len)
+        memcpy(c, p, len);
+    return c;
+}
+
+/* Decodes frame and checks it is rejected: DIAG_EINPUT returned and recorded, no message
+ * type left behind, and a diagnostic containing `word` (NULL: any non-empty one). Prints
+ * `what` and the diagnostic when it is not. */
+static int s_rejects_in_place(const uint8_t *frame, size_t len, const char *word,
+                              const char *what)
+{
+    struct msg m;
+    struct diag d;
+    diag_clear(&d);
+    int rc = msg_decode(frame, len, &m, &d);
+    int ok = rc == DIAG_EINPUT && d.code == DIAG_EINPUT && m.type == -1 && d.msg[0] != '\0' &&
+             (!word || strstr(d.msg, word));
+    if (!ok)
+        fprintf(stderr, "  %s (%zu bytes): rc %d, type %d, message \"%s\"; expected a rejection"
+                        " mentioning \"%s\"\n",
+                what, len, rc, m.type, d.msg, word ? word : "");
+    if (rc == 0)
+        msg_release(&m);
+    return ok;
+}
+
+/* The same on a heap copy of exactly len bytes (AddressSanitizer sees any overread). */
+static int s_rejects(const uint8_t *frame, size_t len, const char *word, const char *what)
+{
+    uint8_t *copy = s_copy(frame, len);
+    int ok = s_rejects_in_place(copy, len, word, what);
+    free(copy);
+    return ok;
+}
+
+static int s_rejects_w(const struct wire_w *w, const char *word, const char *what)
+{
+    return s_rejects(w->buf, w->len, word, what);
+}
+
+/* Decodes a copy of frame and checks it is accepted. */
+static int s_accepts(const uint8_t *frame, size_t len, const char *what)
+{
+    uint8_t *copy = s_copy(frame, len);
+    struct msg m;
+    struct diag d;
+    diag_clear(&d);
+    int rc = msg_decode(copy, len, &m, &d);
+    if (rc != 0)
+        fprintf(stderr, "  %s: rejected: %s\n", what, d.msg);
+    else
+        msg_release(&m);
+    free(copy);
+    return rc == 0;
+}
+
+/* The decoder's contract on any bytes: a rejection is DIAG_EINPUT with a message and no
+ * type; an acceptance re-encodes to the identical bytes. Sets *accepted. */
+static int s_canonical(const uint8_t *frame, size_t len, int *accepted)
+{
+    uint8_t *copy = s_copy(frame, len);
+    struct msg m;
+    struct diag d;
+    diag_clear(&d);
+    int rc = msg_decode(copy, len, &m, &d);
+    int ok;
+    *accepted = rc == 0;
+    if (rc == 0) {
+        struct wire_w w;
+        s_reencode(&m, &w);
+        ok = w.len == len && memcmp(w.buf, copy, len) == 0;
+        if (!ok)
+            fprintf(stderr, "  accepted %s of %zu bytes re-encodes to %zu different bytes\n",
+                    msg_type_name(m.type), len, w.len);
+        wire_w_free(&w);
+        msg_release(&m);
+    } else {
+        ok = rc == DIAG_EINPUT && d.code == DIAG_EINPUT && d.msg[0] && m.type == -1;
+        if (!ok)
+            fprintf(stderr, "  rejection of %zu bytes: rc %d, type %d, message \"%s\"\n", len,
+                    rc, m.type, d.msg);
+    }
+    free(copy);
+    return ok;
+}
+
+/* ---- sample messages: every type, every field non-trivial ---------------------------- */
+
+static char s_long[PROTO_MAX_STRING]; /* a string of the largest legal length */
+static uint8_t s_blob_bytes[1000];
+static float s_pixels[3 * 5 * 3];
+static float s_pixel1[3];
+static struct msg_file s_files[7];
+
+static int s_samples(struct msg *s)
+{
+    int n = 0;
+    memset(s, 0, NSAMPLES_MAX * sizeof *s);
+    for (size_t i = 0; i < sizeof s_long; i++)
+        s_long[i] = (char)('a' + i % 26);
+    for (size_t i = 0; i < sizeof s_blob_bytes; i++)
+        s_blob_bytes[i] = (uint8_t)(i * 131 + 7);
+    for (int i = 0; i < 45; i++)
+        s_pixels[i] = (float)i * 0.375f + (float)(i % 3) * 1e-3f;
+    s_pixels[0] = 0.0f;
+    s_pixels[1] = FLT_MIN;
+    s_pixels[2] = FLT_MAX;
+    s_pixels[3] = 1e-45f; /* the smallest subnormal: finite and positive */
+    s_pixel1[0] = 0.0f;
+    s_pixel1[1] = 65504.0f;
+    s_pixel1[2] = 0.1f;
+
+    /* HELLO: the widest version range, the most threads, the longest name */
+    s[n].type = MSG_HELLO;
+    s[n].u.hello.version_min = 1;
+    s[n].u.hello.version_max = 0xffff;
+    s[n].u.hello.threads = PROTO_MAX_THREADS;
+    s[n++].u.hello.name = s_strn(s_long, PROTO_MAX_STRING);
+    s[n].type = MSG_HELLO;
+    s[n].u.hello.version_min = 3;
+    s[n].u.hello.version_max = 9;
+    s[n].u.hello.threads = 1;
+    s[n++].u.hello.name = s_str("render-07.farm \xc3\xa9");
+
+    s[n].type = MSG_WELCOME;
+    s[n].u.welcome.version = 1;
+    s[n].u.welcome.heartbeat_ms = 2000;
+    s[n].u.welcome.timeout_ms = 10000;
+    s[n++].u.welcome.session = 0x0123456789abcdefu;
+    s[n].type = MSG_WELCOME;
+    s[n].u.welcome.version = 1;
+    s[n].u.welcome.heartbeat_ms = 1;
+    s[n].u.welcome.timeout_ms = UINT32_MAX;
+    s[n++].u.welcome.session = UINT64_MAX;
+
+    s[n].type = MSG_CREDIT;
+    s[n++].u.credit.tiles = 48;
+    s[n].type = MSG_CREDIT;
+    s[n++].u.credit.tiles = 0;
+
+    /* TILE: the largest tile at the far corner of the largest image */
+    s[n].type = MSG_TILE;
+    s[n].u.tile.lease = 0xfedcba9876543210u;
+    s_fill_hash(s[n].u.tile.scene, 1);
+    s[n].u.tile.camera = 0xdeadbeefu;
+    s[n].u.tile.x = PROTO_MAX_IMAGE_SIDE - PROTO_MAX_TILE;
+    s[n].u.tile.y = PROTO_MAX_IMAGE_SIDE - PROTO_MAX_TILE;
+    s[n].u.tile.w = PROTO_MAX_TILE;
+    s[n].u.tile.h = PROTO_MAX_TILE;
+    s[n].u.tile.image_w = PROTO_MAX_IMAGE_SIDE;
+    s[n].u.tile.image_h = PROTO_MAX_IMAGE_SIDE;
+    s[n++].u.tile.flags = PROTO_TILE_CULL;
+    /* TILE: the 1x1 edge tile in the corner of a 33x17 image */
+    s[n].type = MSG_TILE;
+    s[n].u.tile.lease = (uint64_t)1 << 32 | 7;
+    s_fill_hash(s[n].u.tile.scene, 2);
+    s[n].u.tile.camera = 0;
+    s[n].u.tile.x = 32;
+    s[n].u.tile.y = 16;
+    s[n].u.tile.w = 1;
+    s[n].u.tile.h = 1;
+    s[n].u.tile.image_w = 33;
+    s[n].u.tile.image_h = 17;
+    s[n++].u.tile.flags = 0;
+
+    s[n].type = MSG_FETCH;
+    s_fill_hash(s[n++].u.fetch.hash, 3);
+
+    s[n].type = MSG_BLOB;
+    s_fill_hash(s[n].u.blob.hash, 4);
+    s[n].u.blob.size = sizeof s_blob_bytes;
+    s[n++].u.blob.data = s_blob_bytes;
+    s[n].type = MSG_BLOB;
+    s_fill_hash(s[n].u.blob.hash, 5);
+    s[n].u.blob.size = 0;
+    s[n++].u.blob.data = s_blob_bytes;
+
+    /* RESULT: a 5x3 tile at the far corner of the largest image, pixels of known floats */
+    s[n].type = MSG_RESULT;
+    s[n].u.result.lease = 0x8000000100000002u;
+    s[n].u.result.x = PROTO_MAX_IMAGE_SIDE - 5;
+    s[n].u.result.y = PROTO_MAX_IMAGE_SIDE - 3;
+    s[n].u.result.w = 5;
+    s[n].u.result.h = 3;
+    s[n].u.result.rays = UINT64_MAX;
+    s[n].u.result.render_us = 123456789;
+    s[n++].u.result.pixels = s_pixels;
+    s[n].type = MSG_RESULT;
+    s[n].u.result.lease = 1;
+    s[n].u.result.w = 1;
+    s[n].u.result.h = 1;
+    s[n].u.result.rays = 3;
+    s[n].u.result.render_us = 0;
+    s[n++].u.result.pixels = s_pixel1;
+
+    s[n++].type = MSG_HEARTBEAT;
+
+    s[n].type = MSG_GOODBYE;
+    s[n++].u.goodbye.reason = s_str("job done");
+    s[n].type = MSG_GOODBYE;
+    s[n++].u.goodbye.reason = s_strn(s_long, PROTO_MAX_STRING);
+    s[n].type = MSG_GOODBYE;
+    s[n++].u.goodbye.reason = s_str("");
+
+    s[n].type = MSG_ERROR;
+    s[n].u.error.lease = 0;
+    s[n].u.error.code = (uint32_t)-DIAG_ENOENT;
+    s[n++].u.error.text = s_str("unknown blob");
+    s[n].type = MSG_ERROR;
+    s[n].u.error.lease = UINT64_MAX;
+    s[n].u.error.code = 0xdeadbeefu; /* unknown codes are allowed */
+    s[n++].u.error.text = s_strn(s_long, PROTO_MAX_STRING);
+
+    /* MANIFEST: names are lookup keys, so "../x/mesh_1.ply" is as good as any */
+    static const char *const names[] = {"ply/dragon.ply", "../x/mesh_1.ply",
+                                        "../windmill/mesh_1.ply", "a", "A",
+                                        "mesh \xc3\xa9t\xc3\xa9.ply"};
+    for (int i = 0; i < 6; i++) {
+        s_files[i].path = s_str(names[i]);
+        s_fill_hash(s_files[i].hash, 10 + (unsigned)i);
+    }
+    s_files[6].path = s_strn(s_long, PROTO_MAX_STRING);
+    s_fill_hash(s_files[6].hash, 16);
+    s[n].type = MSG_MANIFEST;
+    s_fill_hash(s[n].u.manifest.scene, 6);
+    s_fill_hash(s[n].u.manifest.xml, 7);
+    s[n].u.manifest.name = s_str("scenes/dragon/dragon.xml");
+    s[n].u.manifest.count = 7;
+    s[n++].u.manifest.files = s_files;
+    s[n].type = MSG_MANIFEST;
+    s_fill_hash(s[n].u.manifest.scene, 8);
+    s_fill_hash(s[n].u.manifest.xml, 9);
+    s[n].u.manifest.name = s_str("");
+    s[n].u.manifest.count = 0;
+    s[n++].u.manifest.files = NULL;
+
+    s[n].type = MSG_LOADED;
+    s_fill_hash(s[n].u.loaded.scene, 20);
+    s[n].u.loaded.build_us = UINT32_MAX;
+    s[n++].u.loaded.triangles = 0x0000123456789abcu;
+    s[n].type = MSG_LOADED;
+    s_fill_hash(s[n].u.loaded.scene, 21);
+    s[n].u.loaded.build_us = 0;
+    s[n++].u.loaded.triangles = 0;
+
+    if (n > NSAMPLES_MAX)
+        abort();
+    return n;
+}
+
+static void s_check_str(struct msg_str want, struct msg_str got)
+{
+    CHECK_INT(got.len, want.len);
+    if (got.len == want.len && want.len)
+        CHECK(got.p && memcmp(got.p, want.p, want.len) == 0);
+}
+
+#define CHECK_HASH(a, b) CHECK(memcmp((a), (b), PROTO_HASH_SIZE) == 0)
+
+/* Every field of a decoded message equals the one that was encoded. */
+static void s_check_same(const struct msg *want, const struct msg *got)
+{
+    CHECK_INT(got->type, want->type);
+    if (got->type != want->type)
+        return;
+    switch (want->type) {
+    case MSG_HELLO:
+        CHECK_INT(got->u.hello.version_min, want->u.hello.version_min);
+        CHECK_INT(got->u.hello.version_max, want->u.hello.version_max);
+        CHECK_INT(got->u.hello.threads, want->u.hello.threads);
+        s_check_str(want->u.hello.name, got->u.hello.name);
+        break;
+    case MSG_WELCOME:
+        CHECK_INT(got->u.welcome.version, want->u.welcome.version);
+        CHECK_INT(got->u.welcome.heartbeat_ms, want->u.welcome.heartbeat_ms);
+        CHECK_INT(got->u.welcome.timeout_ms, want->u.welcome.timeout_ms);
+        CHECK(got->u.welcome.session == want->u.welcome.session);
+        break;
+    case MSG_CREDIT:
+        CHECK_INT(got->u.credit.tiles, want->u.credit.tiles);
+        break;
+    case MSG_TILE:
+        CHECK(got->u.tile.lease == want->u.tile.lease);
+        CHECK_HASH(got->u.tile.scene, want->u.tile.scene);
+        CHECK_INT(got->u.tile.camera, want->u.tile.camera);
+        CHECK_INT(got->u.tile.x, want->u.tile.x);
+        CHECK_INT(got->u.tile.y, want->u.tile.y);
+        CHECK_INT(got->u.tile.w, want->u.tile.w);
+        CHECK_INT(got->u.tile.h, want->u.tile.h);
+        CHECK_INT(got->u.tile.image_w, want->u.tile.image_w);
+        CHECK_INT(got->u.tile.image_h, want->u.tile.image_h);
+        CHECK_INT(got->u.tile.flags, want->u.tile.flags);
+        break;
+    case MSG_FETCH:
+        CHECK_HASH(got->u.fetch.hash, want->u.fetch.hash);
+        break;
+    case MSG_BLOB:
+        CHECK_HASH(got->u.blob.hash, want->u.blob.hash);
+        CHECK_INT(got->u.blob.size, want->u.blob.size);
+        if (got->u.blob.size == want->u.blob.size && want->u.blob.size)
+            CHECK(got->u.blob.data &&
+                  memcmp(got->u.blob.data, want->u.blob.data, want->u.blob.size) == 0);
+        break;
+    case MSG_RESULT: {
+        CHECK(got->u.result.lease == want->u.result.lease);
+        CHECK_INT(got->u.result.x, want->u.result.x);
+        CHECK_INT(got->u.result.y, want->u.result.y);
+        CHECK_INT(got->u.result.w, want->u.result.w);
+        CHECK_INT(got->u.result.h, want->u.result.h);
+        CHECK(got->u.result.rays == want->u.result.rays);
+        CHECK_INT(got->u.result.render_us, want->u.result.render_us);
+        if (got->u.result.w != want->u.result.w || got->u.result.h != want->u.result.h)
+            break;
+        size_t n = (size_t)3 * want->u.result.w * want->u.result.h;
+        float *px = xmallocarray(n, sizeof *px);
+        msg_result_pixels(got, px);
+        for (size_t i = 0; i < n; i++)
+            if (s_f32_bits(px[i]) != s_f32_bits(want->u.result.pixels[i])) {
+                fprintf(stderr, "  pixel float %zu: %.9g, sent %.9g\n", i, (double)px[i],
+                        (double)want->u.result.pixels[i]);
+                CHECK(!"pixels differ");
+                break;
+            }
+        free(px);
+        break;
+    }
+    case MSG_HEARTBEAT:
+        break;
+    case MSG_GOODBYE:
+        s_check_str(want->u.goodbye.reason, got->u.goodbye.reason);
+        break;
+    case MSG_ERROR:
+        CHECK(got->u.error.lease == want->u.error.lease);
+        CHECK_INT(got->u.error.code, want->u.error.code);
+        s_check_str(want->u.error.text, got->u.error.text);
+        break;
+    case MSG_MANIFEST:
+        CHECK_HASH(got->u.manifest.scene, want->u.manifest.scene);
+        CHECK_HASH(got->u.manifest.xml, want->u.manifest.xml);
+        s_check_str(want->u.manifest.name, got->u.manifest.name);
+        CHECK_INT(got->u.manifest.count, want->u.manifest.count);
+        if (got->u.manifest.count != want->u.manifest.count)
+            break;
+        for (uint32_t i = 0; i < want->u.manifest.count; i++) {
+            s_check_str(want->u.manifest.files[i].path, got->u.manifest.files[i].path);
+            CHECK_HASH(got->u.manifest.files[i].hash, want->u.manifest.files[i].hash);
+        }
+        break;
+    case MSG_LOADED:
+        CHECK_HASH(got->u.loaded.scene, want->u.loaded.scene);
+        CHECK_INT(got->u.loaded.build_us, want->u.loaded.build_us);
+        CHECK(got->u.loaded.triangles == want->u.loaded.triangles);
+        break;
+    default:
+        CHECK(!"unexpected type");
+    }
+}
+
+/* encode -> decode (from an exact-size copy and from an odd address) -> every field equal,
+ * header bytes as the spec says, and the decoded message re-encodes to the same bytes. */
+static void s_round_trip(const struct msg *s, const char *what)
+{
+    int before = test_failures_in_this_test;
+    struct wire_w w;
+    s_encode(s, &w);
+    REQUIRE(w.len >= 8);
+    CHECK_INT(w.buf[0], 0x54);
+    CHECK_INT(w.buf[1], 0x53);
+    CHECK_INT(w.buf[2], 1);
+    CHECK_INT(w.buf[3], s->type);
+    CHECK_INT((uint32_t)w.buf[4] | (uint32_t)w.buf[5] << 8 | (uint32_t)w.buf[6] << 16 |
+                  (uint32_t)w.buf[7] << 24,
+              w.len - 8);
+    for (int odd = 0; odd < 2; odd++) {
+        uint8_t *block = xmalloc(w.len + (size_t)odd);
+        uint8_t *f = block + odd;
+        memcpy(f, w.buf, w.len);
+        struct msg m;
+        struct diag d;
+        diag_clear(&d);
+        int rc = msg_decode(f, w.len, &m, &d);
+        if (rc)
+            fprintf(stderr, "  rejected: %s\n", d.msg);
+        CHECK_INT(rc, 0);
+        if (rc == 0) {
+            s_check_same(s, &m);
+            if (m.type == MSG_BLOB) /* zero-copy: the bytes stay in the frame */
+                CHECK(m.u.blob.data == f + 8 + PROTO_HASH_SIZE + 4);
+            struct wire_w w2;
+            s_reencode(&m, &w2);
+            CHECK(w2.len == w.len && memcmp(w2.buf, w.buf, w.len) == 0);
+            wire_w_free(&w2);
+            msg_release(&m);
+        }
+        free(block);
+    }
+    wire_w_free(&w);
+    if (test_failures_in_this_test != before)
+        fprintf(stderr, "  ... in the round trip of %s\n", what);
+}
+
+TEST(msg_round_trips_every_type_with_every_field_set)
+{
+    struct msg s[NSAMPLES_MAX];
+    int n = s_samples(s), seen[256] = {0};
+    for (int i = 0; i < n; i++) {
+        char what[64];
+        snprintf(what, sizeof what, "sample %d (%s)", i, msg_type_name(s[i].type));
+        s_round_trip(&s[i], what);
+        seen[s[i].type] = 1;
+    }
+#define S_X_SEEN(name, value, text) CHECK(seen[value]);
+    MSG_TYPES(S_X_SEEN)
+#undef S_X_SEEN
+}
+
+TEST(msg_round_trips_manifest_with_the_most_files)
+{
+    struct msg_file *f = xcalloc(PROTO_MAX_FILES, sizeof *f);
+    char *names = xmalloc((size_t)PROTO_MAX_FILES * 32);
+    for (uint32_t i = 0; i < PROTO_MAX_FILES; i++) {
+        char *p = names + (size_t)i * 32;
+        /* same length for all, so the duplicate check really compares bytes */
+        int len = snprintf(p, 32, "../m/%05u.ply", i);
+        f[i].path = s_strn(p, (size_t)len);
+        s_fill_hash(f[i].hash, i);
+    }
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_MANIFEST;
+    s_fill_hash(m.u.manifest.scene, 1);
+    s_fill_hash(m.u.manifest.xml, 2);
+    m.u.manifest.name = s_str("big.xml");
+    m.u.manifest.count = PROTO_MAX_FILES;
+    m.u.manifest.files = f;
+    s_round_trip(&m, "MANIFEST of 65536 files");
+
+    /* the same with the last name equal to the first: a duplicate far apart */
+    f[PROTO_MAX_FILES - 1].path = f[0].path;
+    struct wire_w w;
+    s_encode(&m, &w);
+    CHECK(s_rejects_w(&w, "twice", "65536 files, first and last the same"));
+    wire_w_free(&w);
+    free(names);
+    free(f);
+}
+
+TEST(msg_tile_has_the_exact_byte_layout)
+{
+    static const uint8_t want[] = {
+        0x54, 0x53, 0x01, 0x04, 0x48, 0x00, 0x00, 0x00,             /* header: TILE, 72 */
+        0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11,             /* lease */
+        0xa0, 0xa1, 0xa2, 0xa3, 0xa4, 0xa5, 0xa6, 0xa7, 0xa8, 0xa9, /* scene hash */
+        0xaa, 0xab, 0xac, 0xad, 0xae, 0xaf, 0xb0, 0xb1, 0xb2, 0xb3, /* */
+        0xb4, 0xb5, 0xb6, 0xb7, 0xb8, 0xb9, 0xba, 0xbb, 0xbc, 0xbd, /* */
+        0xbe, 0xbf,                                                 /* */
+        0x03, 0x00, 0x00, 0x00,                                     /* camera 3 */
+        0x00, 0x01, 0x00, 0x00,                                     /* x 256 */
+        0x20, 0x00, 0x00, 0x00,                                     /* y 32 */
+        0x40, 0x00, 0x00, 0x00,                                     /* w 64 */
+        0x30, 0x00, 0x00, 0x00,                                     /* h 48 */
+        0x80, 0x07, 0x00, 0x00,                                     /* image_w 1920 */
+        0x38, 0x04, 0x00, 0x00,                                     /* image_h 1080 */
+        0x01, 0x00, 0x00, 0x00,                                     /* flags CULL */
+    };
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_TILE;
+    m.u.tile.lease = 0x1122334455667788u;
+    for (int i = 0; i < PROTO_HASH_SIZE; i++)
+        m.u.tile.scene[i] = (uint8_t)(0xa0 + i);
+    m.u.tile.camera = 3;
+    m.u.tile.x = 256;
+    m.u.tile.y = 32;
+    m.u.tile.w = 64;
+    m.u.tile.h = 48;
+    m.u.tile.image_w = 1920;
+    m.u.tile.image_h = 1080;
+    m.u.tile.flags = PROTO_TILE_CULL;
+    struct wire_w w;
+    s_encode(&m, &w);
+    CHECK_INT(w.len, sizeof want);
+    CHECK(w.len == sizeof want && memcmp(w.buf, want, sizeof want) == 0);
+    wire_w_free(&w);
+
+    /* and the hand-written bytes decode to those fields */
+    struct msg got;
+    struct diag d;
+    diag_clear(&d);
+    REQUIRE(msg_decode(want, sizeof want, &got, &d) == 0);
+    s_check_same(&m, &got);
+    msg_release(&got);
+}
+
+TEST(msg_result_has_the_exact_byte_layout)
+{
+    static const uint8_t want[] = {
+        0x54, 0x53, 0x01, 0x07, 0x3c, 0x00, 0x00, 0x00, /* header: RESULT, 60 */
+        0x03, 0x00, 0x00, 0x00, 0x05, 0x00, 0x00, 0x00, /* lease 5 << 32 | 3 */
+        0x0a, 0x00, 0x00, 0x00,                         /* x 10 */
+        0x14, 0x00, 0x00, 0x00,                         /* y 20 */
+        0x02, 0x00, 0x00, 0x00,                         /* w 2 */
+        0x01, 0x00, 0x00, 0x00,                         /* h 1 */
+        0x08, 0x07, 0x06, 0x05, 0x04, 0x03, 0x02, 0x01, /* rays */
+        0xe8, 0x03, 0x00, 0x00,                         /* render_us 1000 */
+        0x00, 0x00, 0x00, 0x00,                         /* 0.0 */
+        0x00, 0x00, 0x80, 0x3f,                         /* 1.0 */
+        0x00, 0x00, 0x00, 0x3f,                         /* 0.5 */
+        0x00, 0x00, 0x00, 0x40,                         /* 2.0 */
+        0x00, 0x00, 0x80, 0x3e,                         /* 0.25 */
+        0x00, 0x00, 0xc8, 0x42,                         /* 100.0 */
+    };
+    static const float px[6] = {0.0f, 1.0f, 0.5f, 2.0f, 0.25f, 100.0f};
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_RESULT;
+    m.u.result.lease = (uint64_t)5 << 32 | 3;
+    m.u.result.x = 10;
+    m.u.result.y = 20;
+    m.u.result.w = 2;
+    m.u.result.h = 1;
+    m.u.result.rays = 0x0102030405060708u;
+    m.u.result.render_us = 1000;
+    m.u.result.pixels = px;
+    struct wire_w w;
+    s_encode(&m, &w);
+    CHECK_INT(w.len, sizeof want);
+    CHECK(w.len == sizeof want && memcmp(w.buf, want, sizeof want) == 0);
+    wire_w_free(&w);
+
+    struct msg got;
+    struct diag d;
+    diag_clear(&d);
+    REQUIRE(msg_decode(want, sizeof want, &got, &d) == 0);
+    s_check_same(&m, &got);
+    msg_release(&got);
+}
+
+TEST(msg_hello_has_the_exact_byte_layout)
+{
+    static const uint8_t want[] = {
+        0x54, 0x53, 0x01, 0x01, 0x0c, 0x00, 0x00, 0x00, /* header: HELLO, 12 */
+        0x01, 0x00, 0x02, 0x00,                         /* versions 1..2 */
+        0x08, 0x00, 0x00, 0x00,                         /* threads 8 */
+        0x02, 0x00, 0x61, 0x62,                         /* name "ab" */
+    };
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_HELLO;
+    m.u.hello.version_min = 1;
+    m.u.hello.version_max = 2;
+    m.u.hello.threads = 8;
+    m.u.hello.name = s_str("ab");
+    struct wire_w w;
+    s_encode(&m, &w);
+    CHECK(w.len == sizeof want && memcmp(w.buf, want, sizeof want) == 0);
+    wire_w_free(&w);
+}
+
+/* ---- hostile frames ------------------------------------------------------------------ */
+
+TEST(msg_truncated_at_every_offset_is_rejected)
+{
+    struct msg s[NSAMPLES_MAX];
+    int n = s_samples(s);
+    for (int i = 0; i < n; i++) {
+        struct wire_w w;
+        s_encode(&s[i], &w);
+        char what[80];
+        for (size_t len = 0; len < w.len; len++) {
+            /* the bare prefix: the header's length no longer matches */
+            snprintf(what, sizeof what, "sample %d (%s) cut to %zu", i,
+                     msg_type_name(s[i].type), len);
+            CHECK(s_rejects(w.buf, len, len < 8 ? "header" : "length", what));
+            if (len < 8)
+                continue;
+            /* the prefix with its length field fixed: the body decoder meets the end */
+            uint8_t *p = s_copy(w.buf, len);
+            s_put32(p + OFF_LENGTH, (uint32_t)(len - 8));
+            char word[32];
+            snprintf(word, sizeof word, "malformed %s", msg_type_name(s[i].type));
+            snprintf(what, sizeof what, "sample %d (%s) cut to %zu, length fixed", i,
+                     msg_type_name(s[i].type), len);
+            CHECK(s_rejects(p, len, word, what));
+            free(p);
+        }
+        wire_w_free(&w);
+    }
+}
+
+TEST(msg_length_field_not_matching_the_frame_is_rejected)
+{
+    struct msg s[NSAMPLES_MAX];
+    int n = s_samples(s);
+    for (int i = 0; i < n; i++) {
+        struct wire_w w;
+        s_encode(&s[i], &w);
+        uint32_t body = (uint32_t)(w.len - 8);
+        const uint32_t bad[] = {body + 1, body - 1, 0, UINT32_MAX, body + 4096,
+                                (uint32_t)PROTO_MAX_MESSAGE};
+        for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+            if (bad[k] == body)
+                continue;
+            s_put32(w.buf + OFF_LENGTH, bad[k]);
+            char what[80];
+            snprintf(what, sizeof what, "sample %d (%s), length %u for %u", i,
+                     msg_type_name(s[i].type), bad[k], body);
+            CHECK(s_rejects_w(&w, "length", what));
+        }
+        wire_w_free(&w);
+    }
+}
+
+TEST(msg_trailing_bytes_are_rejected)
+{
+    struct msg s[NSAMPLES_MAX];
+    int n = s_samples(s);
+    for (int i = 0; i < n; i++) {
+        for (size_t extra = 1; extra <= 12; extra += 3) {
+            struct wire_w w;
+            s_encode(&s[i], &w);
+            for (size_t k = 0; k < extra; k++)
+                wire_put_u8(&w, (uint8_t)(0x41 + k));
+            s_end(&w);
+            /* a BLOB's or RESULT's extra bytes disagree with its size; others trail */
+            const char *word = s[i].type == MSG_BLOB     ? "blob size"
+                               : s[i].type == MSG_RESULT ? "pixel"
+                                                         : "trailing";
+            char what[80];
+            snprintf(what, sizeof what, "sample %d (%s) + %zu bytes", i,
+                     msg_type_name(s[i].type), extra);
+            CHECK(s_rejects_w(&w, word, what));
+            wire_w_free(&w);
+        }
+    }
+}
+
+TEST(msg_bad_magic_is_rejected)
+{
+    struct msg s[NSAMPLES_MAX];
+    int n = s_samples(s);
+    static const uint8_t magic[][2] = {{0x53, 0x54}, {0, 0}, {0x54, 0x54}, {0xff, 0xff},
+                                       {0x54, 0x52}};
+    for (int i = 0; i < n; i++)
+        for (size_t k = 0; k < sizeof magic / sizeof magic[0]; k++) {
+            struct wire_w w;
+            s_encode(&s[i], &w);
+            w.buf[0] = magic[k][0];
+            w.buf[1] = magic[k][1];
+            CHECK(s_rejects_w(&w, "magic", msg_type_name(s[i].type)));
+            wire_w_free(&w);
+        }
+}
+
+TEST(msg_other_protocol_version_is_rejected)
+{
+    struct msg s[NSAMPLES_MAX];
+    int n = s_samples(s);
+    static const uint8_t versions[] = {0, 2, 3, 0x81, 255};
+    for (int i = 0; i < n; i++)
+        for (size_t k = 0; k < sizeof versions; k++) {
+            struct wire_w w;
+            s_encode(&s[i], &w);
+            w.buf[2] = versions[k];
+            CHECK(s_rejects_w(&w, "version", msg_type_name(s[i].type)));
+            wire_w_free(&w);
+        }
+}
+
+TEST(msg_unknown_type_is_rejected)
+{
+    static const uint8_t types[] = {0, 13, 14, 100, 200, 255};
+    for (size_t k = 0; k < sizeof types; k++)
+        for (size_t body = 0; body <= 64; body += 16) {
+            struct wire_w w;
+            wire_w_init(&w);
+            s_begin(&w, types[k]);
+            for (size_t b = 0; b < body; b++)
+                wire_put_u8(&w, (uint8_t)b);
+            s_end(&w);
+            char what[64];
+            snprintf(what, sizeof what, "type %u, %zu body bytes", types[k], body);
+            CHECK(s_rejects_w(&w, "unknown", what));
+            wire_w_free(&w);
+        }
+}
+
+TEST(msg_frame_shorter_than_the_header_is_rejected)
+{
+    static const uint8_t hb[8] = {0x54, 0x53, 0x01, 0x08, 0, 0, 0, 0};
+    CHECK(s_accepts(hb, sizeof hb, "HEARTBEAT"));
+    for (size_t len = 0; len < 8; len++)
+        CHECK(s_rejects(hb, len, "header", "HEARTBEAT prefix"));
+}
+
+static struct msg s_tile(uint32_t x, uint32_t y, uint32_t w, uint32_t h, uint32_t iw,
+                         uint32_t ih)
+{
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_TILE;
+    m.u.tile.lease = (uint64_t)3 << 32 | 9;
+    s_fill_hash(m.u.tile.scene, 1);
+    m.u.tile.camera = 1;
+    m.u.tile.x = x;
+    m.u.tile.y = y;
+    m.u.tile.w = w;
+    m.u.tile.h = h;
+    m.u.tile.image_w = iw;
+    m.u.tile.image_h = ih;
+    return m;
+}
+
+static int s_tile_rejects(struct msg m, const char *word, const char *what)
+{
+    struct wire_w w;
+    s_encode(&m, &w);
+    int ok = s_rejects_w(&w, word, what);
+    wire_w_free(&w);
+    return ok;
+}
+
+static int s_tile_accepts(struct msg m, const char *what)
+{
+    struct wire_w w;
+    s_encode(&m, &w);
+    int ok = s_accepts(w.buf, w.len, what);
+    wire_w_free(&w);
+    return ok;
+}
+
+TEST(msg_tile_outside_the_image_is_rejected)
+{
+    /* exactly fitting is fine */
+    CHECK(s_tile_accepts(s_tile(84, 34, 16, 16, 100, 50), "tile touching the corner"));
+    CHECK(s_tile_rejects(s_tile(85, 10, 16, 16, 100, 50), "outside", "x + w = image_w + 1"));
+    CHECK(s_tile_rejects(s_tile(10, 35, 16, 16, 100, 50), "outside", "y + h = image_h + 1"));
+    CHECK(s_tile_rejects(s_tile(100, 0, 1, 1, 100, 50), "outside", "x = image_w"));
+    CHECK(s_tile_rejects(s_tile(0, 50, 1, 1, 100, 50), "outside", "y = image_h"));
+    /* x + w wraps to a small number in 32 bits */
+    CHECK(s_tile_rejects(s_tile(UINT32_MAX - 9, 0, 16, 16, 100, 50), "outside", "x wraps"));
+    CHECK(s_tile_rejects(s_tile(0, UINT32_MAX - 9, 16, 16, 100, 50), "outside", "y wraps"));
+    CHECK(s_tile_rejects(s_tile(UINT32_MAX, 0, 1, 1, 100, 50), "outside", "x = UINT32_MAX"));
+    CHECK(s_tile_rejects(s_tile(0, UINT32_MAX, 1, 1, 100, 50), "outside", "y = UINT32_MAX"));
+    CHECK(s_tile_rejects(s_tile(UINT32_MAX - 4095, UINT32_MAX - 4095, 4096, 4096, 32768, 32768),
+                         "outside", "x + w and y + h wrap to exactly 0"));
+}
+
+TEST(msg_tile_of_bad_size_is_rejected)
+{
+    CHECK(s_tile_rejects(s_tile(0, 0, 0, 16, 100, 50), "rectangle", "w = 0"));
+    CHECK(s_tile_rejects(s_tile(0, 0, 16, 0, 100, 50), "rectangle", "h = 0"));
+    CHECK(s_tile_accepts(s_tile(0, 0, PROTO_MAX_TILE, PROTO_MAX_TILE, 5000, 5000),
+                         "the largest tile"));
+    CHECK(s_tile_rejects(s_tile(0, 0, PROTO_MAX_TILE + 1, 16, 5000, 5000), "rectangle",
+                         "w = PROTO_MAX_TILE + 1"));
+    CHECK(s_tile_rejects(s_tile(0, 0, 16, PROTO_MAX_TILE + 1, 5000, 5000), "rectangle",
+                         "h = PROTO_MAX_TILE + 1"));
+    CHECK(s_tile_rejects(s_tile(0, 0, UINT32_MAX, 1, 100, 50), "rectangle", "w = UINT32_MAX"));
+}
+
+TEST(msg_tile_image_size_out_of_range_is_rejected)
+{
+    CHECK(s_tile_accepts(s_tile(0, 0, 1, 1, 1, 1), "1x1 image"));
+    CHECK(s_tile_accepts(s_tile(0, 0, 1, 1, PROTO_MAX_IMAGE_SIDE, PROTO_MAX_IMAGE_SIDE),
+                         "the largest image"));
+    CHECK(s_tile_rejects(s_tile(0, 0, 1, 1, 0, 50), "image size", "image_w = 0"));
+    CHECK(s_tile_rejects(s_tile(0, 0, 1, 1, 100, 0), "image size", "image_h = 0"));
+    CHECK(s_tile_rejects(s_tile(0, 0, 1, 1, PROTO_MAX_IMAGE_SIDE + 1, 50), "image size",
+                         "image_w = PROTO_MAX_IMAGE_SIDE + 1"));
+    CHECK(s_tile_rejects(s_tile(0, 0, 1, 1, 100, PROTO_MAX_IMAGE_SIDE + 1), "image size",
+                         "image_h = PROTO_MAX_IMAGE_SIDE + 1"));
+    CHECK(s_tile_rejects(s_tile(0, 0, 1, 1, UINT32_MAX, UINT32_MAX), "image size",
+                         "image UINT32_MAX"));
+}
+
+TEST(msg_tile_unknown_flags_are_rejected)
+{
+    struct msg m = s_tile(0, 0, 8, 8, 100, 50);
+    m.u.tile.flags = PROTO_TILE_CULL;
+    CHECK(s_tile_accepts(m, "CULL"));
+    static const uint32_t bad[] = {2, 3, 0x100, 0x80000000u, UINT32_MAX};
+    for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+        m.u.tile.flags = bad[k];
+        CHECK(s_tile_rejects(m, "flags", "undefined flag bits"));
+    }
+}
+
+/* A RESULT frame built by hand: nfloat floats of value v (whatever w * h says). */
+static void s_result(struct wire_w *w, uint32_t x, uint32_t y, uint32_t rw, uint32_t rh,
+                     size_t nfloat, float v)
+{
+    s_begin(w, MSG_RESULT);
+    wire_put_u64(w, (uint64_t)2 << 32 | 5);
+    wire_put_u32(w, x);
+    wire_put_u32(w, y);
+    wire_put_u32(w, rw);
+    wire_put_u32(w, rh);
+    wire_put_u64(w, 1000);
+    wire_put_u32(w, 77);
+    for (size_t i = 0; i < nfloat; i++)
+        wire_put_f32(w, v + (float)i);
+    s_end(w);
+}
+
+TEST(msg_result_pixel_bytes_must_match_the_tile)
+{
+    struct wire_w w;
+    wire_w_init(&w);
+    s_result(&w, 0, 0, 4, 2, 24, 0.5f);
+    CHECK(s_accepts(w.buf, w.len, "4x2 with 24 floats"));
+    s_result(&w, 0, 0, 4, 2, 23, 0.5f);
+    CHECK(s_rejects_w(&w, "pixel", "one float short"));
+    s_result(&w, 0, 0, 4, 2, 25, 0.5f);
+    CHECK(s_rejects_w(&w, "pixel", "one float extra"));
+    s_result(&w, 0, 0, 4, 2, 0, 0.5f);
+    CHECK(s_rejects_w(&w, "pixel", "no pixels"));
+    s_result(&w, 0, 0, 4, 2, 24, 0.5f);
+    wire_put_u8(&w, 0);
+    s_end(&w);
+    CHECK(s_rejects_w(&w, "pixel", "one byte extra"));
+    s_result(&w, 0, 0, 4, 2, 24, 0.5f);
+    w.len--;
+    s_end(&w);
+    CHECK(s_rejects_w(&w, "pixel", "one byte short"));
+    /* w * h * 12 would wrap 32 bits for the largest tile, if computed so */
+    s_result(&w, 0, 0, PROTO_MAX_TILE, PROTO_MAX_TILE, 24, 0.5f);
+    CHECK(s_rejects_w(&w, "pixel", "4096x4096 claimed, 24 floats present"));
+    /* the pixel count is 3 per pixel, not 1 or 4 */
+    s_result(&w, 0, 0, 4, 2, 8, 0.5f);
+    CHECK(s_rejects_w(&w, "pixel", "one float per pixel"));
+    s_result(&w, 0, 0, 4, 2, 32, 0.5f);
+    CHECK(s_rejects_w(&w, "pixel", "four floats per pixel"));
+    wire_w_free(&w);
+}
+
+TEST(msg_result_non_finite_or_negative_pixel_is_rejected)
+{
+    static const uint32_t bad[] = {
+        0x7fc00000u, /* quiet NaN */
+        0x7f800001u, /* signalling NaN */
+        0xffc00000u, /* negative NaN */
+        0x7f800000u, /* +inf */
+        0xff800000u, /* -inf */
+        0xbf800000u, /* -1 */
+        0x80000001u, /* the smallest negative subnormal */
+        0xff7fffffu, /* -FLT_MAX */
+    };
+    const size_t nf = 3 * 3 * 2;
+    struct wire_w w;
+    wire_w_init(&w);
+    for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+        const size_t at[] = {0, nf / 2, nf - 1};
+        for (size_t a = 0; a < 3; a++) {
+            s_result(&w, 7, 7, 3, 2, nf, 1.0f);
+            s_put32(w.buf + OFF_RESULT_PIXELS + 4 * at[a], bad[k]);
+            char what[64];
+            snprintf(what, sizeof what, "pixel float %zu = 0x%08x", at[a], bad[k]);
+            CHECK(s_rejects_w(&w, "pixel", what));
+        }
+    }
+    /* their neighbours are fine: +0, -0 (which is >= 0), subnormals, FLT_MAX */
+    static const uint32_t good[] = {0x00000000u, 0x80000000u, 0x00000001u, 0x007fffffu,
+                                    0x7f7fffffu, 0x3f800000u};
+    for (size_t k = 0; k < sizeof good / sizeof good[0]; k++) {
+        s_result(&w, 7, 7, 3, 2, nf, 1.0f);
+        s_put32(w.buf + OFF_RESULT_PIXELS + 4 * (nf - 1), good[k]);
+        char what[64];
+        snprintf(what, sizeof what, "last pixel float = 0x%08x", good[k]);
+        CHECK(s_accepts(w.buf, w.len, what));
+        int accepted;
+        CHECK(s_canonical(w.buf, w.len, &accepted) && accepted); /* the bits survive */
+    }
+    wire_w_free(&w);
+}
+
+TEST(msg_result_rectangle_out_of_range_is_rejected)
+{
+    struct wire_w w;
+    wire_w_init(&w);
+    s_result(&w, PROTO_MAX_IMAGE_SIDE - 1, PROTO_MAX_IMAGE_SIDE - 1, 1, 1, 3, 0.0f);
+    CHECK(s_accepts(w.buf, w.len, "the last pixel of the largest image"));
+    s_result(&w, 0, 0, 0, 1, 0, 0.0f);
+    CHECK(s_rejects_w(&w, "rectangle", "w = 0"));
+    s_result(&w, 0, 0, 1, 0, 0, 0.0f);
+    CHECK(s_rejects_w(&w, "rectangle", "h = 0"));
+    s_result(&w, 0, 0, PROTO_MAX_TILE + 1, 1, 3 * (PROTO_MAX_TILE + 1), 0.0f);
+    CHECK(s_rejects_w(&w, "rectangle", "w = PROTO_MAX_TILE + 1, pixels present"));
+    s_result(&w, 0, 0, 1, PROTO_MAX_TILE + 1, 3 * (PROTO_MAX_TILE + 1), 0.0f);
+    CHECK(s_rejects_w(&w, "rectangle", "h = PROTO_MAX_TILE + 1, pixels present"));
+    s_result(&w, PROTO_MAX_IMAGE_SIDE, 0, 1, 1, 3, 0.0f);
+    CHECK(s_rejects_w(&w, "rectangle", "x past the largest image"));
+    s_result(&w, 0, PROTO_MAX_IMAGE_SIDE - 1, 1, 2, 6, 0.0f);
+    CHECK(s_rejects_w(&w, "rectangle", "y + h past the largest image"));
+    s_result(&w, UINT32_MAX - 1, 0, 4, 1, 12, 0.0f);
+    CHECK(s_rejects_w(&w, "rectangle", "x + w wraps"));
+    s_result(&w, 0, UINT32_MAX, 1, 1, 3, 0.0f);
+    CHECK(s_rejects_w(&w, "rectangle", "y = UINT32_MAX"));
+    wire_w_free(&w);
+}
+
+static void s_blob(struct wire_w *w, uint32_t size_field, size_t present)
+{
+    s_begin(w, MSG_BLOB);
+    uint8_t h[PROTO_HASH_SIZE];
+    s_fill_hash(h, 3);
+    wire_put_bytes(w, h, sizeof h);
+    wire_put_u32(w, size_field);
+    for (size_t i = 0; i < present; i++)
+        wire_put_u8(w, (uint8_t)i);
+    s_end(w);
+}
+
+TEST(msg_blob_size_must_match_the_bytes)
+{
+    struct wire_w w;
+    wire_w_init(&w);
+    s_blob(&w, 100, 100);
+    CHECK(s_accepts(w.buf, w.len, "100 of 100"));
+    const uint32_t sizes[] = {99, 101, 0, 200, UINT32_MAX, PROTO_MAX_BLOB, PROTO_MAX_BLOB + 1};
+    for (size_t k = 0; k < sizeof sizes / sizeof sizes[0]; k++) {
+        s_blob(&w, sizes[k], 100);
+        char what[64];
+        snprintf(what, sizeof what, "size field %u, 100 bytes", sizes[k]);
+        CHECK(s_rejects_w(&w, "blob size", what));
+    }
+    s_blob(&w, 1, 0);
+    CHECK(s_rejects_w(&w, "blob size", "size 1, no bytes"));
+    wire_w_free(&w);
+}
+
+/* A frame of len bytes, all zero but what the caller writes (untouched pages stay unbacked). */
+static uint8_t *s_map(size_t len)
+{
+    void *p = mmap(NULL, len, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE,
+                   -1, 0);
+    return p == MAP_FAILED ? NULL : p;
+}
+
+static void s_blob_header(uint8_t *f, size_t len, uint32_t size_field)
+{
+    f[0] = 0x54;
+    f[1] = 0x53;
+    f[2] = PROTO_VERSION;
+    f[3] = MSG_BLOB;
+    s_put32(f + OFF_LENGTH, (uint32_t)(len - 8));
+    s_put32(f + OFF_BLOB_SIZE, size_field);
+}
+
+TEST(msg_blob_of_the_largest_size_is_accepted_one_more_rejected)
+{
+    const size_t head = 8 + PROTO_HASH_SIZE + 4, len = head + PROTO_MAX_BLOB + 1;
+    uint8_t *f = s_map(len);
+    REQUIRE(f != NULL);
+    s_blob_header(f, len, PROTO_MAX_BLOB + 1);
+    CHECK(s_rejects_in_place(f, len, "blob size",
+                             "a blob of PROTO_MAX_BLOB + 1 bytes, all present"));
+    /* the same mapping, one byte shorter: exactly the limit */
+    s_blob_header(f, len - 1, PROTO_MAX_BLOB);
+    struct msg m;
+    struct diag d;
+    diag_clear(&d);
+    int rc = msg_decode(f, len - 1, &m, &d);
+    if (rc)
+        fprintf(stderr, "  rejected: %s\n", d.msg);
+    CHECK_INT(rc, 0);
+    if (rc == 0) {
+        CHECK_INT(m.u.blob.size, PROTO_MAX_BLOB);
+        CHECK(m.u.blob.data == f + head);
+        msg_release(&m);
+    }
+    munmap(f, len);
+}
+
+TEST(msg_frame_larger_than_the_largest_message_is_rejected)
+{
+    const size_t len = PROTO_MAX_MESSAGE + 1;
+    uint8_t *f = s_map(len);
+    REQUIRE(f != NULL);
+    s_blob_header(f, len, (uint32_t)(len - 8 - PROTO_HASH_SIZE - 4));
+    CHECK(s_rejects_in_place(f, len, "larger", "a frame of PROTO_MAX_MESSAGE + 1 bytes"));
+    munmap(f, len);
+}
+
+/* A MANIFEST built by hand: `count` in the count field, then the n entries given. */
+static void s_manifest(struct wire_w *w, const char *name, size_t name_len, uint32_t count,
+                       const char *const *paths, const size_t *lens, size_t n)
+{
+    uint8_t h[PROTO_HASH_SIZE];
+    s_begin(w, MSG_MANIFEST);
+    s_fill_hash(h, 1);
+    wire_put_bytes(w, h, sizeof h);
+    s_fill_hash(h, 2);
+    wire_put_bytes(w, h, sizeof h);
+    wire_put_str(w, name, name_len);
+    wire_put_u32(w, count);
+    for (size_t i = 0; i < n; i++) {
+        wire_put_str(w, paths[i], lens ? lens[i] : strlen(paths[i]));
+        s_fill_hash(h, 100 + (unsigned)i);
+        wire_put_bytes(w, h, sizeof h);
+    }
+    s_end(w);
+}
+
+TEST(msg_manifest_count_beyond_the_bytes_is_rejected)
+{
+    static const char *const two[] = {"a.ply", "b.ply"};
+    struct wire_w w;
+    wire_w_init(&w);
+    s_manifest(&w, "s.xml", 5, 2, two, NULL, 2);
+    CHECK(s_accepts(w.buf, w.len, "count 2 with 2 files"));
+    const uint32_t counts[] = {3, 1000, PROTO_MAX_FILES, 4000000000u, UINT32_MAX};
+    for (size_t k = 0; k < sizeof counts / sizeof counts[0]; k++) {
+        s_manifest(&w, "s.xml", 5, counts[k], two, NULL, 2);
+        char what[64];
+        snprintf(what, sizeof what, "count %u with 2 files", counts[k]);
+        CHECK(s_rejects_w(&w, "count", what));
+    }
+    s_manifest(&w, "s.xml", 5, 1, two, NULL, 2);
+    CHECK(s_rejects_w(&w, "trailing", "count 1 with 2 files"));
+    s_manifest(&w, "s.xml", 5, 0, two, NULL, 2);
+    CHECK(s_rejects_w(&w, "trailing", "count 0 with 2 files"));
+    wire_w_free(&w);
+}
+
+/* The decoder must bound count by the bytes present before it allocates: with the address
+ * space limited, a count of 4e9 in a tiny frame allocating would abort the process. */
+TEST(msg_manifest_huge_count_is_rejected_before_allocating)
+{
+#if TEST_ASAN
+    fprintf(stderr, "  (address-space limit skipped under AddressSanitizer)\n");
+#else
+    long pages = 0;
+    FILE *fp = fopen("/proc/self/statm", "r");
+    REQUIRE(fp != NULL);
+    REQUIRE(fscanf(fp, "%ld", &pages) == 1);
+    fclose(fp);
+    struct rlimit rl;
+    REQUIRE(getrlimit(RLIMIT_AS, &rl) == 0);
+    rl.rlim_cur = (rlim_t)pages * (rlim_t)sysconf(_SC_PAGESIZE) + ((rlim_t)64 << 20);
+    REQUIRE(setrlimit(RLIMIT_AS, &rl) == 0);
+    void *big = malloc((size_t)1 << 30); /* the limit bites */
+    CHECK(big == NULL);
+    free(big);
+#endif
+    static const char *const one[] = {"a.ply"};
+    const uint32_t counts[] = {4000000000u, UINT32_MAX, 0x80000000u, PROTO_MAX_FILES,
+                               PROTO_MAX_FILES + 1};
+    struct wire_w w;
+    wire_w_init(&w);
+    for (size_t k = 0; k < sizeof counts / sizeof counts[0]; k++) {
+        for (size_t n = 0; n <= 1; n++) {
+            s_manifest(&w, "s.xml", 5, counts[k], one, NULL, n);
+            char what[64];
+            snprintf(what, sizeof what, "count %u, %zu files present", counts[k], n);
+            CHECK(s_rejects_w(&w, "count", what));
+        }
+    }
+    wire_w_free(&w);
+}
+
+TEST(msg_manifest_more_than_the_most_files_is_rejected)
+{
+    const size_t n = PROTO_MAX_FILES + 1;
+    const char **paths = xmallocarray(n, sizeof *paths);
+    char *names = xmalloc(n * 32);
+    for (size_t i = 0; i < n; i++) {
+        snprintf(names + i * 32, 32, "m%06zu.ply", i);
+        paths[i] = names + i * 32;
+    }
+    struct wire_w w;
+    wire_w_init(&w);
+    s_manifest(&w, "s.xml", 5, (uint32_t)n, paths, NULL, n);
+    CHECK(s_rejects_w(&w, "count", "65537 files, all present"));
+    s_manifest(&w, "s.xml", 5, (uint32_t)n - 1, paths, NULL, n - 1);
+    CHECK(s_accepts(w.buf, w.len, "65536 files, all present"));
+    wire_w_free(&w);
+    free(names);
+    free(paths);
+}
+
+TEST(msg_manifest_bad_names_are_rejected)
+{
+    struct wire_w w;
+    wire_w_init(&w);
+    static const char *const empty[] = {"a.ply", ""};
+    s_manifest(&w, "s.xml", 5, 2, empty, NULL, 2);
+    CHECK(s_rejects_w(&w, "empty", "an empty name"));
+    static const char *const nul[] = {"a.ply", "b\0c.ply"};
+    static const size_t nul_len[] = {5, 7};
+    s_manifest(&w, "s.xml", 5, 2, nul, nul_len, 2);
+    CHECK(s_rejects_w(&w, "NUL", "a NUL inside a name"));
+    static const char *const nul0[] = {"\0bc.ply"};
+    static const size_t nul0_len[] = {7};
+    s_manifest(&w, "s.xml", 5, 1, nul0, nul0_len, 1);
+    CHECK(s_rejects_w(&w, "NUL", "a NUL first in a name"));
+    static const char *const nul1[] = {"abc.ply"};
+    static const size_t nul1_len[] = {8}; /* the terminator is sent */
+    s_manifest(&w, "s.xml", 5, 1, nul1, nul1_len, 1);
+    CHECK(s_rejects_w(&w, "NUL", "a NUL last in a name"));
+    wire_w_free(&w);
+}
+
+TEST(msg_manifest_duplicate_names_are_rejected)
+{
+    struct wire_w w;
+    wire_w_init(&w);
+    static const char *const dup[] = {"x.ply", "y.ply", "x.ply"};
+    s_manifest(&w, "s.xml", 5, 3, dup, NULL, 3);
+    CHECK(s_rejects_w(&w, "twice", "x.ply twice"));
+    static const char *const dup2[] = {"../x/mesh_1.ply", "../x/mesh_1.ply"};
+    s_manifest(&w, "s.xml", 5, 2, dup2, NULL, 2);
+    CHECK(s_rejects_w(&w, "twice", "adjacent duplicates"));
+    /* names equal but in their first or last byte, in case, or in a prefix are different */
+    static const char *const distinct[] = {"x.ply", "x.ply2", "X.ply", "y.ply", "x.pl",
+                                           "x.ply1", "../x/mesh_1.ply", "../y/mesh_1.ply"};
+    s_manifest(&w, "s.xml", 5, 8, distinct, NULL, 8);
+    CHECK(s_accepts(w.buf, w.len, "distinct names"));
+    wire_w_free(&w);
+}
+
+TEST(msg_hello_field_rules_are_checked)
+{
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_HELLO;
+    m.u.hello.name = s_str("w");
+    struct {
+        uint16_t vmin, vmax;
+        uint32_t threads;
+        const char *word; /* NULL: accepted */
+    } cases[] = {
+        {1, 1, 1, NULL},
+        {1, 0xffff, PROTO_MAX_THREADS, NULL},
+        {0xffff, 0xffff, 8, NULL},
+        {2, 1, 8, "version"},
+        {0xffff, 1, 8, "version"},
+        {0, 1, 8, "version"},
+        {0, 0, 8, "version"},
+        {1, 1, 0, "thread"},
+        {1, 1, PROTO_MAX_THREADS + 1, "thread"},
+        {1, 1, UINT32_MAX, "thread"},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        m.u.hello.version_min = cases[k].vmin;
+        m.u.hello.version_max = cases[k].vmax;
+        m.u.hello.threads = cases[k].threads;
+        struct wire_w w;
+        s_encode(&m, &w);
+        char what[64];
+        snprintf(what, sizeof what, "HELLO %u..%u, %u threads", cases[k].vmin, cases[k].vmax,
+                 cases[k].threads);
+        if (cases[k].word)
+            CHECK(s_rejects_w(&w, cases[k].word, what));
+        else
+            CHECK(s_accepts(w.buf, w.len, what));
+        wire_w_free(&w);
+    }
+}
+
+TEST(msg_welcome_timeout_must_exceed_heartbeat)
+{
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_WELCOME;
+    m.u.welcome.version = 1;
+    m.u.welcome.session = 42;
+    struct {
+        uint32_t hb, to;
+        int ok;
+    } cases[] = {
+        {2000, 2001, 1},      {2000, 10000, 1},       {2000, 2000, 0},
+        {2000, 1999, 0},      {10000, 2000, 0},       {UINT32_MAX, UINT32_MAX, 0},
+        {UINT32_MAX, 0, 0},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        m.u.welcome.heartbeat_ms = cases[k].hb;
+        m.u.welcome.timeout_ms = cases[k].to;
+        struct wire_w w;
+        s_encode(&m, &w);
+        char what[64];
+        snprintf(what, sizeof what, "heartbeat %u, timeout %u", cases[k].hb, cases[k].to);
+        if (cases[k].ok)
+            CHECK(s_accepts(w.buf, w.len, what));
+        else
+            CHECK(s_rejects_w(&w, "heartbeat", what));
+        wire_w_free(&w);
+    }
+}
+
+/* Frames whose one string is `len` bytes long (all present): HELLO name, GOODBYE reason,
+ * ERROR text, MANIFEST name, MANIFEST file name. */
+static void s_string_frame(struct wire_w *w, int which, const char *s, size_t len)
+{
+    uint8_t h[PROTO_HASH_SIZE];
+    s_fill_hash(h, 9);
+    switch (which) {
+    case 0:
+        s_begin(w, MSG_HELLO);
+        wire_put_u16(w, 1);
+        wire_put_u16(w, 1);
+        wire_put_u32(w, 4);
+        wire_put_str(w, s, len);
+        break;
+    case 1:
+        s_begin(w, MSG_GOODBYE);
+        wire_put_str(w, s, len);
+        break;
+    case 2:
+        s_begin(w, MSG_ERROR);
+        wire_put_u64(w, 9);
+        wire_put_u32(w, 1);
+        wire_put_str(w, s, len);
+        break;
+    case 3:
+        s_begin(w, MSG_MANIFEST);
+        wire_put_bytes(w, h, sizeof h);
+        wire_put_bytes(w, h, sizeof h);
+        wire_put_str(w, s, len);
+        wire_put_u32(w, 0);
+        break;
+    default:
+        s_begin(w, MSG_MANIFEST);
+        wire_put_bytes(w, h, sizeof h);
+        wire_put_bytes(w, h, sizeof h);
+        wire_put_str(w, "n", 1);
+        wire_put_u32(w, 1);
+        wire_put_str(w, s, len);
+        wire_put_bytes(w, h, sizeof h);
+        break;
+    }
+    s_end(w);
+}
+
+static const char *const s_string_frame_names[] = {"HELLO name", "GOODBYE reason", "ERROR text",
+                                                   "MANIFEST name", "MANIFEST file name"};
+
+/* Bytes after the string in an s_string_frame (a MANIFEST's count, a file's hash). */
+static size_t s_string_frame_tail(int which)
+{
+    return which == 3 ? 4 : which == 4 ? PROTO_HASH_SIZE : 0;
+}
+
+TEST(msg_strings_longer_than_the_limit_are_rejected)
+{
+    static char s[PROTO_MAX_STRING + 2];
+    memset(s, 'q', sizeof s);
+    struct wire_w w;
+    wire_w_init(&w);
+    for (int which = 0; which < 5; which++) {
+        s_string_frame(&w, which, s, PROTO_MAX_STRING);
+        CHECK(s_accepts(w.buf, w.len, s_string_frame_names[which]));
+        s_string_frame(&w, which, s, PROTO_MAX_STRING + 1);
+        CHECK(s_rejects_w(&w, NULL, s_string_frame_names[which]));
+        /* a length that runs past the frame */
+        s_string_frame(&w, which, s, 10);
+        w.len -= 10 + s_string_frame_tail(which);
+        s_end(&w);
+        CHECK(s_rejects_w(&w, NULL, s_string_frame_names[which]));
+        /* length 0xffff (past the limit and the frame) with no bytes */
+        s_string_frame(&w, which, s, 0);
+        w.buf[w.len - 2 - s_string_frame_tail(which)] = 0xff;
+        w.buf[w.len - 1 - s_string_frame_tail(which)] = 0xff;
+        CHECK(s_rejects_w(&w, NULL, s_string_frame_names[which]));
+    }
+    wire_w_free(&w);
+}
+
+/* A complete frame with a 4097-byte string is not truncated: the message must say what is
+ * wrong (the string is too long), so the operator reading the log is not misled. */
+TEST(msg_overlong_string_message_names_the_string)
+{
+    static char s[PROTO_MAX_STRING + 1];
+    memset(s, 'q', sizeof s);
+    struct wire_w w;
+    wire_w_init(&w);
+    for (int which = 0; which < 5; which++) {
+        s_string_frame(&w, which, s, PROTO_MAX_STRING + 1);
+        CHECK(s_rejects_w(&w, "string", s_string_frame_names[which]));
+    }
+    wire_w_free(&w);
+}
+
+/* PROTOCOL.md, "Message layout": strings are UTF-8 with no NUL, and a message that does not
+ * follow the spec is rejected. The same rule as for MANIFEST file names, for every string. */
+TEST(msg_strings_with_a_nul_byte_are_rejected)
+{
+    static const char s[] = "job\0done";
+    struct wire_w w;
+    wire_w_init(&w);
+    for (int which = 0; which < 5; which++) {
+        s_string_frame(&w, which, s, sizeof s - 1);
+        CHECK(s_rejects_w(&w, "NUL", s_string_frame_names[which]));
+    }
+    wire_w_free(&w);
+}
+
+/* ---- random input ---------------------------------------------------------------------- */
+
+TEST(msg_random_bytes_never_crash_and_accepted_ones_are_canonical)
+{
+    uint8_t buf[300];
+    int accepted;
+    s_seed(1);
+    for (int i = 0; i < 100000; i++) {
+        size_t len = s_below(301);
+        for (size_t k = 0; k < len; k++)
+            buf[k] = (uint8_t)s_rand();
+        if (!s_canonical(buf, len, &accepted)) {
+            CHECK(!"random bytes");
+            break;
+        }
+    }
+}
+
+/* Random bodies behind a valid header reach every body decoder. */
+TEST(msg_random_bodies_never_crash_and_accepted_ones_are_canonical)
+{
+    static const size_t typical[] = {0, 4, 18, 20, 32, 36, 44, 48, 60, 72, 84, 110};
+    uint8_t buf[8 + 300];
+    int accepted, n_accepted = 0;
+    s_seed(2);
+    for (int i = 0; i < 100000; i++) {
+        size_t body = s_below(2) ? typical[s_below(12)] : s_below(301);
+        buf[0] = 0x54;
+        buf[1] = 0x53;
+        buf[2] = 1;
+        buf[3] = (uint8_t)s_below(14);
+        s_put32(buf + 4, (uint32_t)body);
+        for (size_t k = 0; k < body; k++) /* small values make plausible lengths and counts */
+            buf[8 + k] = (uint8_t)(s_below(3) ? s_below(4) : s_rand());
+        if (!s_canonical(buf, 8 + body, &accepted)) {
+            CHECK(!"random body");
+            break;
+        }
+        n_accepted += accepted;
+    }
+    if (n_accepted <= 500)
+        fprintf(stderr, "  only %d accepted\n", n_accepted);
+    CHECK(n_accepted > 500); /* the canonical check was exercised */
+}
+
+TEST(msg_mutations_of_valid_frames_never_crash_and_accepted_ones_are_canonical)
+{
+    struct msg s[NSAMPLES_MAX];
+    int n = s_samples(s), n_accepted = 0, accepted;
+    struct wire_w w;
+    s_seed(3);
+    for (int i = 0; i < 10000; i++) {
+        s_encode(&s[s_below((uint32_t)n)], &w);
+        int muts = 1 + (int)s_below(4);
+        for (int k = 0; k < muts; k++) {
+            switch (s_below(5)) {
+            case 0: /* a random byte */
+                w.buf[s_below((uint32_t)w.len)] = (uint8_t)s_rand();
+                break;
+            case 1: /* one bit */
+                w.buf[s_below((uint32_t)w.len)] ^= (uint8_t)(1u << s_below(8));
+                break;
+            case 2: /* truncate */
+                w.len = s_below((uint32_t)w.len + 1);
+                break;
+            case 3: { /* extend */
+                uint32_t more = 1 + s_below(64);
+                for (uint32_t b = 0; b < more; b++)
+                    wire_put_u8(&w, (uint8_t)s_rand());
+                break;
+            }
+            default: /* a small value into a field-sized slot */
+                if (w.len >= 4) {
+                    uint32_t at = s_below((uint32_t)w.len - 3);
+                    s_put32(w.buf + at, s_below(3) ? s_below(8) : 0xffffffffu - s_below(8));
+                }
+                break;
+            }
+            if (w.len < 8)
+                break;
+        }
+        if (w.len >= 8 && s_below(4)) /* mostly keep the length consistent, to go deeper */
+            s_end(&w);
+        if (!s_canonical(w.buf, w.len, &accepted)) {
+            CHECK(!"mutated frame");
+            wire_w_free(&w);
+            break;
+        }
+        n_accepted += accepted;
+        wire_w_free(&w);
+    }
+    if (n_accepted <= 500)
+        fprintf(stderr, "  only %d accepted\n", n_accepted);
+    CHECK(n_accepted > 500);
+}
+
+/* ---- the manifest hash ----------------------------------------------------------------- */
+
+static struct msg s_manifest_msg(struct msg_file *files, uint32_t n)
+{
+    static const char *const names[] = {"ply/dragon.ply", "../x/mesh_1.ply", "bunny.ply",
+                                        "../windmill/mesh_1.ply"};
+    for (uint32_t i = 0; i < n; i++) {
+        files[i].path = s_str(names[i % 4]);
+        s_fill_hash(files[i].hash, 50 + i);
+    }
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_MANIFEST;
+    s_fill_hash(m.u.manifest.scene, 1);
+    s_fill_hash(m.u.manifest.xml, 2);
+    m.u.manifest.name = s_str("dragon.xml");
+    m.u.manifest.count = n;
+    m.u.manifest.files = files;
+    return m;
+}
+
+TEST(msg_manifest_hash_is_stable)
+{
+    struct msg_file f[4], g[4];
+    struct msg a = s_manifest_msg(f, 4), b = s_manifest_msg(g, 4);
+    /* b's strings live elsewhere: the hash is of content, not of pointers */
+    char copy[4][32];
+    for (int i = 0; i < 4; i++) {
+        memcpy(copy[i], g[i].path.p, g[i].path.len);
+        g[i].path.p = copy[i];
+    }
+    uint8_t h1[PROTO_HASH_SIZE], h2[PROTO_HASH_SIZE], h3[PROTO_HASH_SIZE];
+    msg_manifest_hash(&a, h1);
+    msg_manifest_hash(&a, h2);
+    msg_manifest_hash(&b, h3);
+    CHECK_HASH(h1, h2);
+    CHECK_HASH(h1, h3);
+    /* and a decoded copy hashes the same */
+    struct wire_w w;
+    s_encode(&a, &w);
+    struct msg d;
+    struct diag dg;
+    diag_clear(&dg);
+    REQUIRE(msg_decode(w.buf, w.len, &d, &dg) == 0);
+    msg_manifest_hash(&d, h3);
+    CHECK_HASH(h1, h3);
+    msg_release(&d);
+    wire_w_free(&w);
+}
+
+TEST(msg_manifest_hash_changes_with_any_file_hash_or_name)
+{
+    struct msg_file f[4];
+    struct msg m = s_manifest_msg(f, 4);
+    uint8_t base[PROTO_HASH_SIZE], h[PROTO_HASH_SIZE];
+    msg_manifest_hash(&m, base);
+    for (int i = 0; i < 4; i++) {
+        for (int byte = 0; byte < PROTO_HASH_SIZE; byte += 31) {
+            f[i].hash[byte] ^= 0x01;
+            msg_manifest_hash(&m, h);
+            CHECK(memcmp(h, base, sizeof h) != 0);
+            f[i].hash[byte] ^= 0x01;
+        }
+        char name[32];
+        struct msg_str old = f[i].path;
+        memcpy(name, old.p, old.len);
+        name[old.len - 1] ^= 0x20; /* one character */
+        f[i].path = s_strn(name, old.len);
+        msg_manifest_hash(&m, h);
+        CHECK(memcmp(h, base, sizeof h) != 0);
+        name[old.len - 1] ^= 0x20;
+        f[i].path = s_strn(name, old.len - 1); /* one character shorter */
+        msg_manifest_hash(&m, h);
+        CHECK(memcmp(h, base, sizeof h) != 0);
+        f[i].path = old;
+    }
+    m.u.manifest.xml[5] ^= 0x80;
+    msg_manifest_hash(&m, h);
+    CHECK(memcmp(h, base, sizeof h) != 0);
+    m.u.manifest.xml[5] ^= 0x80;
+    m.u.manifest.name = s_str("dragon2.xml");
+    msg_manifest_hash(&m, h);
+    CHECK(memcmp(h, base, sizeof h) != 0);
+    m.u.manifest.name = s_str("dragon.xml");
+    m.u.manifest.count = 3; /* a file fewer */
+    msg_manifest_hash(&m, h);
+    CHECK(memcmp(h, base, sizeof h) != 0);
+    m.u.manifest.count = 4;
+    msg_manifest_hash(&m, h);
+    CHECK_HASH(h, base);
+}
+
+TEST(msg_manifest_hash_ignores_the_scene_field)
+{
+    struct msg_file f[4];
+    struct msg m = s_manifest_msg(f, 4);
+    uint8_t base[PROTO_HASH_SIZE], h[PROTO_HASH_SIZE];
+    msg_manifest_hash(&m, base);
+    memset(m.u.manifest.scene, 0, PROTO_HASH_SIZE);
+    msg_manifest_hash(&m, h);
+    CHECK_HASH(h, base);
+    memcpy(m.u.manifest.scene, base, PROTO_HASH_SIZE); /* a manifest naming its own hash */
+    msg_manifest_hash(&m, h);
+    CHECK_HASH(h, base);
+}
+
+/* PROTOCOL.md: the scene hash is BLAKE2b-256 of the manifest body after the scene field.
+ * Assembled here byte by byte, independent of the encoder. */
+TEST(msg_manifest_hash_is_blake2b_of_the_body_after_scene)
+{
+    struct msg_file f[2];
+    struct msg m = s_manifest_msg(f, 2);
+    uint8_t body[512];
+    size_t n = 0;
+    memcpy(body + n, m.u.manifest.xml, PROTO_HASH_SIZE);
+    n += PROTO_HASH_SIZE;
+    body[n++] = (uint8_t)m.u.manifest.name.len;
+    body[n++] = 0;
+    memcpy(body + n, m.u.manifest.name.p, m.u.manifest.name.len);
+    n += m.u.manifest.name.len;
+    s_put32(body + n, 2);
+    n += 4;
+    for (int i = 0; i < 2; i++) {
+        body[n++] = (uint8_t)f[i].path.len;
+        body[n++] = 0;
+        memcpy(body + n, f[i].path.p, f[i].path.len);
+        n += f[i].path.len;
+        memcpy(body + n, f[i].hash, PROTO_HASH_SIZE);
+        n += PROTO_HASH_SIZE;
+    }
+    uint8_t want[PROTO_HASH_SIZE], got[PROTO_HASH_SIZE];
+    REQUIRE(sodium_init() >= 0);
+    crypto_generichash(want, sizeof want, body, n, NULL, 0);
+    msg_manifest_hash(&m, got);
+    CHECK_HASH(got, want);
+    msg_hash(body, n, got);
+    CHECK_HASH(got, want);
+}
+
+TEST(msg_type_names_follow_the_table)
+{
+    CHECK(strcmp(msg_type_name(MSG_HELLO), "HELLO") == 0);
+    CHECK(strcmp(msg_type_name(MSG_RESULT), "RESULT") == 0);
+    CHECK(strcmp(msg_type_name(MSG_LOADED), "LOADED") == 0);
+    CHECK(strcmp(msg_type_name(0), "UNKNOWN") == 0);
+    CHECK(strcmp(msg_type_name(13), "UNKNOWN") == 0);
+    CHECK(strcmp(msg_type_name(-1), "UNKNOWN") == 0);
+}
+
+TEST_MAIN(RUN(msg_round_trips_every_type_with_every_field_set);
+          RUN(msg_round_trips_manifest_with_the_most_files);
+          RUN(msg_tile_has_the_exact_byte_layout);
+          RUN(msg_result_has_the_exact_byte_layout);
+          RUN(msg_hello_has_the_exact_byte_layout);
+          RUN(msg_truncated_at_every_offset_is_rejected);
+          RUN(msg_length_field_not_matching_the_frame_is_rejected);
+          RUN(msg_trailing_bytes_are_rejected);
+          RUN(msg_bad_magic_is_rejected);
+          RUN(msg_other_protocol_version_is_rejected);
+          RUN(msg_unknown_type_is_rejected);
+          RUN(msg_frame_shorter_than_the_header_is_rejected);
+          RUN(msg_tile_outside_the_image_is_rejected);
+          RUN(msg_tile_of_bad_size_is_rejected);
+          RUN(msg_tile_image_size_out_of_range_is_rejected);
+          RUN(msg_tile_unknown_flags_are_rejected);
+          RUN(msg_result_pixel_bytes_must_match_the_tile);
+          RUN(msg_result_non_finite_or_negative_pixel_is_rejected);
+          RUN(msg_result_rectangle_out_of_range_is_rejected);
+          RUN(msg_blob_size_must_match_the_bytes);
+          RUN(msg_blob_of_the_largest_size_is_accepted_one_more_rejected);
+          RUN(msg_frame_larger_than_the_largest_message_is_rejected);
+          RUN(msg_manifest_count_beyond_the_bytes_is_rejected);
+          RUN(msg_manifest_huge_count_is_rejected_before_allocating);
+          RUN(msg_manifest_more_than_the_most_files_is_rejected);
+          RUN(msg_manifest_bad_names_are_rejected);
+          RUN(msg_manifest_duplicate_names_are_rejected);
+          RUN(msg_hello_field_rules_are_checked);
+          RUN(msg_welcome_timeout_must_exceed_heartbeat);
+          RUN(msg_strings_longer_than_the_limit_are_rejected);
+          RUN(msg_overlong_string_message_names_the_string);
+          RUN(msg_strings_with_a_nul_byte_are_rejected);
+          RUN(msg_random_bytes_never_crash_and_accepted_ones_are_canonical);
+          RUN(msg_random_bodies_never_crash_and_accepted_ones_are_canonical);
+          RUN(msg_mutations_of_valid_frames_never_crash_and_accepted_ones_are_canonical);
+          RUN(msg_manifest_hash_is_stable);
+          RUN(msg_manifest_hash_changes_with_any_file_hash_or_name);
+          RUN(msg_manifest_hash_ignores_the_scene_field);
+          RUN(msg_manifest_hash_is_blake2b_of_the_body_after_scene);
+          RUN(msg_type_names_follow_the_table))
