@@ -515,11 +515,26 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     C.sock = link_socket(zctx, LINK_ROUTER, d);
     if (!C.sock)
         return d->code;
-    for (int i = 0; i < o->nbinds; i++)
+    for (int i = 0; i < o->nbinds; i++) {
         if (link_bind(C.sock, o->binds[i], d) != 0) {
             link_close(&C.sock);
             return d->code;
         }
+        const char *port = strrchr(o->binds[i], ':');
+        char ep[256];
+        if (port && (!strcmp(port, ":*") || !strcmp(port, ":0")) &&
+            link_last_endpoint(C.sock, ep, sizeof ep) == 0)
+            fprintf(stderr, "tessera: listening on %s\n", ep);
+    }
+    if (o->status_path) {
+        /* an unwritable status file is found now, not silently every second */
+        struct fileio_tmp t;
+        if (fileio_tmp_open(&t, o->status_path, d) != 0) {
+            link_close(&C.sock);
+            return d->code;
+        }
+        fileio_tmp_abort(&t);
+    }
     C.assets = assets_new();
     C.jobs = jobs_new();
     C.scene_first_tile_ms = xcalloc((size_t)nscenes + 1, sizeof *C.scene_first_tile_ms);

@@ -44,16 +44,49 @@ void *link_socket(void *zctx, int kind, struct diag *d)
     return s;
 }
 
+/* tcp:// endpoints: libzmq takes port 99999 as 99999 - 65536 without a word,
+ * so the port is checked here: 1..65535, or (bind only) '*' or 0 for any. */
+static int s_endpoint_ok(const char *ep, int bind)
+{
+    if (strncmp(ep, "tcp://", 6) != 0)
+        return 1;
+    const char *colon = strrchr(ep + 6, ':');
+    if (!colon || !colon[1])
+        return 0;
+    const char *port = colon + 1;
+    if (!strcmp(port, "*"))
+        return bind;
+    char *e;
+    long v = strtol(port, &e, 10);
+    if (*e || e == port)
+        return 0;
+    return v >= 1 && v <= 65535 ? 1 : v == 0 && bind;
+}
+
 int link_bind(void *sock, const char *endpoint, struct diag *d)
 {
+    if (!s_endpoint_ok(endpoint, 1))
+        return diag_set(d, DIAG_EUSAGE, NULL, 0, "bad endpoint %s (the port must be 1..65535)",
+                        endpoint);
     if (zmq_bind(sock, endpoint) != 0)
         return diag_set(d, DIAG_EUSAGE, NULL, 0, "cannot bind %s: %s", endpoint,
                         zmq_strerror(errno));
     return 0;
 }
 
+int link_last_endpoint(void *sock, char *out, size_t n)
+{
+    size_t len = n;
+    if (zmq_getsockopt(sock, ZMQ_LAST_ENDPOINT, out, &len) != 0)
+        return -1;
+    return 0;
+}
+
 int link_connect(void *sock, const char *endpoint, struct diag *d)
 {
+    if (!s_endpoint_ok(endpoint, 0))
+        return diag_set(d, DIAG_EUSAGE, NULL, 0, "bad endpoint %s (the port must be 1..65535)",
+                        endpoint);
     if (zmq_connect(sock, endpoint) != 0)
         return diag_set(d, DIAG_EUSAGE, NULL, 0, "cannot connect to %s: %s", endpoint,
                         zmq_strerror(errno));

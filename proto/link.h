@@ -39,6 +39,8 @@ enum link_kind { LINK_ROUTER, LINK_DEALER };
 /* A new socket of that kind with the protocol's options, or NULL (*d set). */
 void *link_socket(void *zctx, int kind, struct diag *d);
 int link_bind(void *sock, const char *endpoint, struct diag *d);
+/* The endpoint the socket bound last, as text (to report a "*" port). */
+int link_last_endpoint(void *sock, char *out, size_t n);
 int link_connect(void *sock, const char *endpoint, struct diag *d);
 void link_close(void **sock);
 
