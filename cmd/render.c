@@ -11,10 +11,12 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <zmq.h>
 
 #include "cmd/cmd.h"
+#include "cmd/inputs.h"
 #include "coordinator/coordinator.h"
 #include "core/accel.h"
 #include "core/diag.h"
@@ -54,7 +56,9 @@ static void s_catch_signals(void)
 
 /* Options shared by render and coordinator. */
 struct s_job_opts {
-    const char *outdir, *stats_path, *status_path;
+    const char *outdir, *stats_path, *status_path, *video_path;
+    long fps;
+    int resume;
     const char *binds[RENDER_MAX_BINDS];
     int nbinds;
     long threads, tile;
@@ -69,7 +73,11 @@ static int s_usage_error(const char *cmd, const char *fmt, const char *arg)
     return 2;
 }
 
-enum { O_TILE = 256, O_STATS, O_ROUND, O_BACKFACES, O_BIND, O_STATUS, O_CONNECT, O_NAME, O_CACHE };
+enum {
+    O_TILE = 256, O_STATS, O_ROUND, O_BACKFACES, O_BIND, O_STATUS, O_CONNECT, O_NAME, O_CACHE,
+    O_RESUME, O_VIDEO, O_FPS
+};
+#define RENDER_MAX_FPS 240
 
 /* Parses the options of render/coordinator; returns -1 to go on, else an
  * exit status (help printed, or a usage error). */
@@ -82,7 +90,9 @@ static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job
         {"round", required_argument, NULL, O_ROUND}, {"backfaces", required_argument, NULL, O_BACKFACES},
         {"bind", required_argument, NULL, O_BIND},   {"status", required_argument, NULL, O_STATUS},
         {"quiet", no_argument, NULL, 'q'},           {"verbose", no_argument, NULL, 'v'},
-        {"help", no_argument, NULL, 'h'},            {NULL, 0, NULL, 0},
+        {"resume", no_argument, NULL, O_RESUME},     {"video", required_argument, NULL, O_VIDEO},
+        {"fps", required_argument, NULL, O_FPS},     {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
     };
     int c;
     opterr = 0;
@@ -126,6 +136,16 @@ static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job
             if (jo->nbinds >= RENDER_MAX_BINDS)
                 return s_usage_error(cmd, "at most 16 --bind endpoints%s", "");
             jo->binds[jo->nbinds++] = optarg;
+            break;
+        case O_RESUME:
+            jo->resume = 1;
+            break;
+        case O_VIDEO:
+            jo->video_path = optarg;
+            break;
+        case O_FPS:
+            if (cmd_parse_int(optarg, 1, RENDER_MAX_FPS, &jo->fps))
+                return s_usage_error(cmd, "--fps takes a frame rate 1..240, not '%s'", optarg);
             break;
         case 'q':
             jo->quiet = 1;
@@ -223,9 +243,18 @@ static void s_render_help(FILE *f)
             "                     or 'keep' (every triangle is two-sided)\n"
             "      --bind EP      also accept remote workers on EP (e.g. tcp://0.0.0.0:5555)\n"
             "      --status FILE  rewrite a JSON progress status every second\n"
+            "      --resume       skip images whose output already exists and is complete (an\n"
+            "                     interrupted sequence restarts where it stopped)\n"
+            "      --video FILE   when every frame is done, assemble them in order into FILE\n"
+            "                     (H.264 .mp4) with ffmpeg\n"
+            "      --fps N        frame rate of the video (default 30)\n"
             "  -q, --quiet        no progress bar\n"
             "  -v, --verbose      log workers joining and leaving\n"
             "  -h, --help         this text\n"
+            "\n"
+            "SCENE may be a scene file, a directory (its *.xml files) or a quoted glob\n"
+            "pattern; an animation is one scene file per frame, rendered in natural order of\n"
+            "the file names (frame_2 before frame_10), each frame written when complete.\n"
             "\n"
             "exit status: 0 all scenes rendered, 2 bad input or usage, 1 other failure\n",
             cmd_cpu_count(), RENDER_MAX_TILE, RENDER_DEFAULT_TILE);
@@ -254,10 +283,85 @@ static void s_job_defaults(struct s_job_opts *jo)
     jo->tile = RENDER_DEFAULT_TILE;
     jo->rounding = FILM_TRUNCATE;
     jo->cull = 1;
+    jo->fps = 30;
+}
+
+/* The path of program `name` on PATH into out, or 0 if it is not there. */
+static int s_find_program(const char *name, char *out, size_t n)
+{
+    const char *path = getenv("PATH");
+    if (!path || !*path)
+        path = "/usr/local/bin:/usr/bin:/bin";
+    while (*path) {
+        const char *colon = strchr(path, ':');
+        size_t len = colon ? (size_t)(colon - path) : strlen(path);
+        snprintf(out, n, "%.*s/%s", (int)len, len ? path : ".", name);
+        if (access(out, X_OK) == 0)
+            return 1;
+        path += len + (colon ? 1 : 0);
+    }
+    return 0;
+}
+
+/* Assembles the job's images, in order, into a video with ffmpeg: the frames
+ * are linked under numbered names in a temporary folder (whatever their own
+ * names), encoded with H.264 (yuv420p, sides padded to even), written to a
+ * temporary name and renamed when ffmpeg succeeded. */
+static int s_make_video(const char *ffmpeg, const struct coord_report *rep, const char *video,
+                        long fps, struct diag *d)
+{
+    if (rep->nimages == 0)
+        return diag_set(d, DIAG_EUSAGE, NULL, 0, "no frames to make %s from", video);
+    char dir[] = "/tmp/tessera-video.XXXXXX";
+    if (!mkdtemp(dir))
+        return diag_set(d, DIAG_EIO, NULL, 0, "cannot create a temporary folder for the video");
+    int rc = 0;
+    for (int i = 0; i < rep->nimages && !rc; i++) {
+        char link[4096], target[4096];
+        snprintf(link, sizeof link, "%s/frame_%06d.png", dir, i);
+        if (!realpath(rep->images[i], target) || symlink(target, link) != 0)
+            rc = diag_set(d, DIAG_EIO, NULL, 0, "cannot link frame %s", rep->images[i]);
+    }
+    char tmp[4096], pattern[4096], rate[32];
+    snprintf(tmp, sizeof tmp, "%s.tmp.%ld.mp4", video, (long)getpid());
+    snprintf(pattern, sizeof pattern, "%s/frame_%%06d.png", dir);
+    snprintf(rate, sizeof rate, "%ld", fps);
+    if (!rc) {
+        pid_t pid = fork();
+        if (pid == 0) {
+            execl(ffmpeg, "ffmpeg", "-hide_banner", "-loglevel", "error", "-y", "-framerate", rate,
+                  "-i", pattern, "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264",
+                  "-pix_fmt", "yuv420p", "-crf", "18", tmp, (char *)NULL);
+            _exit(127);
+        }
+        int st = 0;
+        if (pid < 0 || waitpid(pid, &st, 0) < 0 || !WIFEXITED(st) || WEXITSTATUS(st) != 0)
+            rc = diag_set(d, DIAG_EIO, NULL, 0, "ffmpeg could not make %s (exit status %d)", video,
+                          WIFEXITED(st) ? WEXITSTATUS(st) : -1);
+        else if (rename(tmp, video) != 0)
+            rc = diag_set(d, DIAG_EIO, NULL, 0, "cannot rename the video onto %s", video);
+        if (rc)
+            unlink(tmp);
+    }
+    for (int i = 0; i < rep->nimages; i++) {
+        char link[4096];
+        snprintf(link, sizeof link, "%s/frame_%06d.png", dir, i);
+        unlink(link);
+    }
+    rmdir(dir);
+    return rc;
 }
 
 static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **argv, int local)
 {
+    char ffmpeg[4096];
+    if (jo->video_path && !s_find_program("ffmpeg", ffmpeg, sizeof ffmpeg)) {
+        fprintf(stderr,
+                "tessera %s: --video needs ffmpeg, which is not installed (apt-get install "
+                "ffmpeg); without --video the frames are rendered all the same\n",
+                cmd);
+        return 2;
+    }
     s_catch_signals();
     void *zctx = zmq_ctx_new();
     if (!zctx) {
@@ -293,13 +397,20 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
     co.verbose = jo->verbose;
     co.heartbeat_ms = COORD_HEARTBEAT_MS;
     co.timeout_ms = COORD_TIMEOUT_MS;
+    co.resume = jo->resume;
     co.stop = &s_stop;
-    int nscenes = argc - optind;
+    struct diag d;
+    diag_clear(&d);
+    char **scenes = NULL;
+    int nscenes = 0;
+    if (inputs_expand(argv + optind, argc - optind, &scenes, &nscenes, &d) != 0) {
+        s_print_diag(cmd, &d);
+        zmq_ctx_term(zctx);
+        return 2;
+    }
     struct coord_report rep;
     memset(&rep, 0, sizeof rep);
     rep.scenes = xcalloc((size_t)nscenes, sizeof *rep.scenes);
-    struct diag d;
-    diag_clear(&d);
     int status;
     if (local) {
         wt.zctx = zctx;
@@ -313,11 +424,12 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
         if (!started) {
             fprintf(stderr, "tessera %s: cannot start the worker thread\n", cmd);
             free(rep.scenes);
+            inputs_free(scenes, nscenes);
             zmq_ctx_term(zctx);
             return 1;
         }
     }
-    if (coord_run(zctx, &co, argv + optind, nscenes, &rep, &d) != 0) {
+    if (coord_run(zctx, &co, scenes, nscenes, &rep, &d) != 0) {
         s_print_diag(cmd, &d);
         status = diag_exit_status(d.code);
     } else {
@@ -332,6 +444,13 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
                 status = 1;
         }
     }
+    if (jo->video_path && status == 0 && !s_stop) {
+        diag_clear(&d);
+        if (s_make_video(ffmpeg, &rep, jo->video_path, jo->fps, &d) != 0) {
+            s_print_diag(cmd, &d);
+            status = 1;
+        }
+    }
     if (jo->stats_path) {
         diag_clear(&d);
         if (s_write_stats(jo->stats_path, &rep, (int)jo->threads, &d) != 0) {
@@ -341,6 +460,8 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
         }
     }
     free(rep.scenes);
+    coord_report_release(&rep);
+    inputs_free(scenes, nscenes);
     zmq_ctx_term(zctx);
     if (s_stop && !status)
         status = 1;
@@ -375,7 +496,8 @@ static void s_coord_help(FILE *f)
             "      --bind EP      endpoint to listen on, repeatable (default %s)\n"
             "  -o, --output DIR   output folder (default: the current folder)\n"
             "      --tile N       tile side in pixels (default %d)\n"
-            "      --round, --backfaces, --stats, -q, -v: as for tessera render\n"
+            "      --round, --backfaces, --stats, --resume, --video, --fps, -q, -v:\n"
+            "                     as for tessera render\n"
             "      --status FILE  rewrite a JSON progress status every second\n"
             "  -h, --help         this text\n",
             COORD_DEFAULT_BIND, RENDER_DEFAULT_TILE);

@@ -13,6 +13,7 @@
 #include "coordinator/progress.h"
 #include "core/fileio.h"
 #include "core/film.h"
+#include "core/image_png.h"
 #include "core/xmalloc.h"
 #include "proto/link.h"
 #include "proto/msg.h"
@@ -441,6 +442,30 @@ static void s_status(struct s_coord *C, double now, int final)
     fileio_tmp_commit(&t, &d);
 }
 
+/* An output that a previous run finished: a PNG that decodes entirely, at the
+ * camera's size. (Outputs appear by rename only when complete, so anything
+ * else under the name was damaged by something else, and is redone.) */
+static int s_output_complete(const char *path, uint32_t w, uint32_t h)
+{
+    uint8_t *rgb;
+    int pw, ph;
+    struct diag d;
+    diag_clear(&d);
+    if (image_png_read(path, &rgb, &pw, &ph, &d) != 0)
+        return 0;
+    free(rgb);
+    return (uint32_t)pw == w && (uint32_t)ph == h;
+}
+
+void coord_report_release(struct coord_report *rep)
+{
+    for (int i = 0; i < rep->nimages; i++)
+        free(rep->images[i]);
+    free(rep->images);
+    rep->images = NULL;
+    rep->nimages = 0;
+}
+
 /* Loads every scene and lays out its images; a bad scene is reported and
  * left out. */
 static void s_plan(struct s_coord *C, char *const *scenes, int nscenes)
@@ -482,14 +507,24 @@ static void s_plan(struct s_coord *C, char *const *scenes, int nscenes)
         C->scene_of_assets[si] = i;
         r->ok = 1;
         for (int c = 0; c < sc->ncameras; c++) {
+            char out[4096];
+            snprintf(out, sizeof out, "%s/%s", C->o->outdir, sc->cameras[c].image_name);
+            C->rep->images = xreallocarray(C->rep->images, (size_t)C->rep->nimages + 1,
+                                           sizeof *C->rep->images);
+            C->rep->images[C->rep->nimages++] = xstrdup(out);
+            paths = xreallocarray(paths, (size_t)npaths + 1, sizeof *paths);
+            paths[npaths++] = xstrdup(out);
+            if (C->o->resume &&
+                s_output_complete(out, sc->cameras[c].width, sc->cameras[c].height)) {
+                C->rep->skipped++;
+                r->images++;
+                continue;
+            }
             uint32_t im = jobs_add_image(C->jobs, (uint32_t)si, (uint32_t)c, sc->cameras[c].width,
                                          sc->cameras[c].height, (uint32_t)C->o->tile);
             C->images = xreallocarray(C->images, (size_t)im + 1, sizeof *C->images);
             memset(&C->images[im], 0, sizeof C->images[im]);
-            snprintf(C->images[im].path, sizeof C->images[im].path, "%s/%s", C->o->outdir,
-                     sc->cameras[c].image_name);
-            paths = xreallocarray(paths, (size_t)npaths + 1, sizeof *paths);
-            paths[npaths++] = xstrdup(C->images[im].path);
+            snprintf(C->images[im].path, sizeof C->images[im].path, "%s", out);
             C->scene_images_left[i]++;
         }
     }

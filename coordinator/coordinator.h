@@ -40,6 +40,7 @@ struct coord_opts {
     int progress;        /* draw the progress bar (on a terminal) */
     int verbose;         /* log worker events on stderr */
     uint32_t heartbeat_ms, timeout_ms;
+    int resume;          /* skip images whose output exists and is complete */
     volatile sig_atomic_t *stop; /* set to abandon the job; may be NULL */
 };
 
@@ -59,7 +60,14 @@ struct coord_report {
     struct coord_scene_report *scenes; /* nscenes entries, owned by the caller */
     int nscenes;
     int status; /* process exit status: 0, 2 (bad input), 1 (other failures) */
+    /* every output image of the job in order (rendered now or skipped by
+     * resume), for assembling a video; freed by coord_report_release */
+    char **images;
+    int nimages;
+    int skipped; /* images resume found complete */
 };
+
+void coord_report_release(struct coord_report *rep);
 
 /* Runs the job over `nscenes` scene files. Returns once every image is
  * written or failed (or *stop is set). Errors of single scenes are reported

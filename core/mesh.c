@@ -97,3 +97,22 @@ size_t mesh_bytes(const struct mesh *m)
         b += (size_t)m->ntris * sizeof(uint32_t);
     return b;
 }
+
+const uint8_t *mesh_content_key(struct mesh *m,
+                                void (*hash)(void *ctx, const void *p, size_t n, uint8_t out[32]),
+                                void *ctx)
+{
+    if (!m->has_key) {
+        /* positions then triangles, as one byte string */
+        size_t np = (size_t)m->nverts * sizeof *m->pos, nt = (size_t)m->ntris * 3 * sizeof *m->tris;
+        uint8_t *buf = xmalloc(np + nt + 8);
+        memcpy(buf, &m->nverts, 4);
+        memcpy(buf + 4, &m->ntris, 4);
+        memcpy(buf + 8, m->pos, np);
+        memcpy(buf + 8 + np, m->tris, nt);
+        hash(ctx, buf, np + nt + 8, m->key);
+        free(buf);
+        m->has_key = 1;
+    }
+    return m->key;
+}

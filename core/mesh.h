@@ -27,6 +27,8 @@ struct mesh {
     vec3 *normals;       /* per vertex; NULL until mesh_compute_normals */
     uint32_t *tri_owner; /* optional per-triangle owner ids (merged meshes) */
     struct bvh *bvh;     /* NULL until mesh_commit */
+    uint8_t key[32];     /* content hash, valid when has_key (see mesh_content_key) */
+    int has_key;
     struct accel_mesh view; /* what accel reads; valid after mesh_commit */
 };
 
@@ -46,6 +48,12 @@ void mesh_compute_normals(struct mesh *m);
 /* Builds the BVH (if not built yet) and fills m->view. Not thread-safe for
  * one mesh: callers sharing a mesh commit it under their own lock. */
 void mesh_commit(struct mesh *m, int nthreads);
+
+/* The mesh's content hash (positions and triangles) with the caller's hash
+ * function, computed once and remembered (meshes are immutable). */
+const uint8_t *mesh_content_key(struct mesh *m,
+                                void (*hash)(void *ctx, const void *p, size_t n, uint8_t out[32]),
+                                void *ctx);
 
 /* Bytes of positions, indices, normals and owners (not the BVH). */
 size_t mesh_bytes(const struct mesh *m);

@@ -175,6 +175,42 @@ static struct mesh *s_bake(struct scene *s, const uint8_t *baked)
     return b;
 }
 
+/* The bake cache key: every input of s_bake, in s_bake's order. */
+static void s_bake_key(struct scene *s, const uint8_t *baked, const struct scene_bake_cache *bc,
+                       uint8_t key[32])
+{
+    uint8_t *buf = NULL;
+    size_t n = 0, cap = 0;
+#define S_ADD(p, len)                                                      \
+    do {                                                                   \
+        if (n + (len) > cap) {                                             \
+            cap = 2 * (n + (len)) + 256;                                   \
+            buf = xreallocarray(buf, cap, 1);                              \
+        }                                                                  \
+        memcpy(buf + n, (p), (len));                                       \
+        n += (len);                                                        \
+    } while (0)
+    const char tag[] = "tessera-bake-1";
+    S_ADD(tag, sizeof tag);
+    for (int i = 0; i < s->nobjects; i++) {
+        const struct scene_object *o = &s->objects[i];
+        int mesh = o->shape == SCENE_MESH && baked[o->mesh];
+        if (o->shape != SCENE_TRIANGLE && !mesh)
+            continue;
+        uint32_t owner = s_owner(o, i);
+        S_ADD(&owner, sizeof owner);
+        S_ADD(&o->shape, sizeof o->shape);
+        S_ADD(&o->world_from_object, sizeof o->world_from_object);
+        if (mesh)
+            S_ADD(mesh_content_key(s->meshes[o->mesh], bc->hash, bc->ctx), 32);
+        else
+            S_ADD(o->p, sizeof o->p);
+    }
+#undef S_ADD
+    bc->hash(bc->ctx, buf, n, key);
+    free(buf);
+}
+
 int scene_commit(struct scene *s, int nthreads, struct diag *d)
 {
     if (s->committed)
@@ -204,7 +240,20 @@ int scene_commit(struct scene *s, int nthreads, struct diag *d)
     memset(&s->stats, 0, sizeof s->stats);
     uint8_t *baked = xcalloc((size_t)s->nmeshes + 1, 1);
     s_choose_baked(s, placements, baked);
-    s->baked = s_bake(s, baked);
+    uint8_t key[32];
+    const struct scene_bake_cache *bc = s->bake_cache;
+    if (bc) {
+        s_bake_key(s, baked, bc, key);
+        s->baked = bc->get(bc->ctx, key);
+    }
+    if (!s->baked) {
+        s->baked = s_bake(s, baked);
+        if (s->baked) {
+            mesh_commit(s->baked, nthreads);
+            if (bc)
+                bc->put(bc->ctx, key, s->baked);
+        }
+    }
     uint32_t ninst = 0, nplanes = 0;
     for (int i = 0; i < s->nobjects; i++) {
         int sh = s->objects[i].shape;
@@ -217,7 +266,6 @@ int scene_commit(struct scene *s, int nthreads, struct diag *d)
     struct accel_plane *planes = xmallocarray((size_t)nplanes + 1, sizeof *planes);
     uint32_t ni = 0, np = 0;
     if (s->baked) {
-        mesh_commit(s->baked, nthreads);
         insts[ni].kind = ACCEL_MESH;
         insts[ni].owner = 0;
         insts[ni].mesh = &s->baked->view;

@@ -59,6 +59,22 @@ struct scene_stats {
     uint64_t mesh_bytes;       /* positions, indices, normals */
 };
 
+/* A cache of baked world-space meshes (with their BVHs) by content, so that
+ * consecutive frames of an animation whose geometry does not move (camera and
+ * light animations) build their baked BVH once. Provided by the caller (a
+ * worker), borrowed by scene_commit. The key is a 32-byte hash, computed with
+ * the caller's function over everything the baked mesh is made of (each
+ * mesh's content, transforms, owners, shading), so equal keys mean equal
+ * geometry and the images stay byte-identical with or without the cache. */
+struct scene_bake_cache {
+    void *ctx;
+    void (*hash)(void *ctx, const void *p, size_t n, uint8_t out[32]);
+    /* a new reference to the cached mesh of that key, or NULL */
+    struct mesh *(*get)(void *ctx, const uint8_t key[32]);
+    /* stores m under key (the cache takes its own reference) */
+    void (*put)(void *ctx, const uint8_t key[32], struct mesh *m);
+};
+
 struct scene {
     vec3 background;  /* primary rays that miss */
     vec3 ambient;     /* AmbientLight */
@@ -69,6 +85,8 @@ struct scene {
      * placement counted; meshes placed once are always baked). Default
      * SCENE_BAKE_MAX_TRIANGLES; 0 keeps every multiply-placed mesh instanced. */
     uint64_t bake_budget;
+    /* optional: where scene_commit looks for (and leaves) the baked mesh */
+    const struct scene_bake_cache *bake_cache;
 
     struct camera *cameras;
     int ncameras;

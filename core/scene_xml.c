@@ -804,6 +804,234 @@ static int s_read_camera(struct s_parse *P, const xmlNode *n)
     return 0;
 }
 
+/* ---- extension: camera paths (docs/CAMERA-PATH.md) -------------------------- */
+
+/* Catmull-Rom through p1 (t = 0) and p2 (t = 1); p0 and p3 shape the tangents.
+ * At t = 0 the result is exactly p1, so key frames land on their key. */
+static vec3 s_catmull_rom(vec3 p0, vec3 p1, vec3 p2, vec3 p3, double t)
+{
+    double t2 = t * t, t3 = t2 * t;
+    double a = -0.5 * t3 + t2 - 0.5 * t, b = 1.5 * t3 - 2.5 * t2 + 1.0,
+           c = -1.5 * t3 + 2.0 * t2 + 0.5 * t, e = 0.5 * t3 - 0.5 * t2;
+    return vec3_make((float)(a * p0.x + b * p1.x + c * p2.x + e * p3.x),
+                     (float)(a * p0.y + b * p1.y + c * p2.y + e * p3.y),
+                     (float)(a * p0.z + b * p1.z + c * p2.z + e * p3.z));
+}
+
+static vec3 s_lerp(vec3 a, vec3 b, double t)
+{
+    return vec3_make((float)(a.x + (b.x - a.x) * t), (float)(a.y + (b.y - a.y) * t),
+                     (float)(a.z + (b.z - a.z) * t));
+}
+
+struct s_key {
+    long frame;
+    vec3 v[3]; /* Position, GazePoint, Up */
+};
+
+/* A printf pattern with exactly one %d conversion (optionally %0Nd / %Nd, N
+ * at most 9), and %% for a literal percent sign. */
+static int s_frame_pattern_ok(const char *p)
+{
+    int conv = 0;
+    for (; *p; p++) {
+        if (*p != '%')
+            continue;
+        p++;
+        if (*p == '%')
+            continue;
+        if (*p == '0')
+            p++;
+        if (*p >= '1' && *p <= '9')
+            p++;
+        if (*p != 'd')
+            return 0;
+        conv++;
+    }
+    return conv == 1;
+}
+
+static int s_read_camera_path(struct s_parse *P, const xmlNode *n)
+{
+    int id;
+    if (s_id(P, n, "CameraPath", &id))
+        return -1;
+    char owner[48];
+    snprintf(owner, sizeof owner, "CameraPath %d", id);
+    long frames = 0;
+    char *fa = s_attr(n, "frames");
+    if (!fa)
+        return s_err(P, s_line(n), "%s has no frames attribute", owner);
+    {
+        struct s_tok t = {fa, s_line(n)};
+        const char *s;
+        size_t len;
+        int bad = !s_tok_next(&t, &s, &len) ||
+                  s_tok_long(P, &t, s, len, "frames", 1, SCENE_XML_MAX_PATH_FRAMES, &frames);
+        xmlFree(fa);
+        if (bad)
+            return P->d->code ? -1 : s_err(P, s_line(n), "%s has an empty frames attribute", owner);
+    }
+    int catmull = 1;
+    char *ia = s_attr(n, "interpolation");
+    if (ia) {
+        int ok = !strcmp(ia, "catmull-rom") || !strcmp(ia, "linear");
+        catmull = !strcmp(ia, "catmull-rom");
+        if (!ok)
+            s_err(P, s_line(n), "%s has unknown interpolation '%.40s' (catmull-rom or linear)",
+                  owner, ia);
+        xmlFree(ia);
+        if (!ok)
+            return -1;
+    }
+    /* the lens: FovY (look-at style) or a NearPlane; resolution, name pattern */
+    float dist, fovy = 0, np[5] = {0};
+    int have_fov = s_child(n, "FovY") != NULL;
+    if (s_req_floats(P, n, "NearDistance", owner, &dist, 1))
+        return -1;
+    if (!(dist > 0.0f))
+        return s_err(P, s_line(n), "NearDistance of %s must be positive", owner);
+    if (have_fov) {
+        if (s_req_floats(P, n, "FovY", owner, &fovy, 1))
+            return -1;
+        if (!(fovy > 0.0f && fovy < 180.0f))
+            return s_err(P, s_line(s_child(n, "FovY")),
+                         "FovY of %s must be between 0 and 180 degrees", owner);
+    } else {
+        const xmlNode *c = s_child(n, "NearPlane");
+        if (!c)
+            return s_err(P, s_line(n), "%s has neither FovY nor NearPlane", owner);
+        char what[96];
+        snprintf(what, sizeof what, "NearPlane of %s", owner);
+        if (s_floats_of(P, c, what, np, 4, 5) < 0)
+            return -1;
+    }
+    const xmlNode *res = s_child(n, "ImageResolution");
+    float whf[2];
+    if (!res)
+        return s_err(P, s_line(n), "%s has no ImageResolution", owner);
+    if (s_req_floats(P, n, "ImageResolution", owner, whf, 2))
+        return -1;
+    long W = (long)whf[0], H = (long)whf[1];
+    if ((float)W != whf[0] || (float)H != whf[1] || W < 1 || H < 1 || W > CAMERA_MAX_SIDE ||
+        H > CAMERA_MAX_SIDE || (long long)W * H > CAMERA_MAX_PIXELS)
+        return s_err(P, s_line(res), "ImageResolution of %s must be two whole numbers 1..%d", owner,
+                     CAMERA_MAX_SIDE);
+    const xmlNode *in = s_child(n, "ImageName");
+    if (!in)
+        return s_err(P, s_line(n), "%s has no ImageName", owner);
+    char *pat_raw = s_text(in);
+    char pattern[CAMERA_NAME_MAX];
+    {
+        const char *a = pat_raw;
+        while (*a && isspace((unsigned char)*a))
+            a++;
+        size_t l = strlen(a);
+        while (l && isspace((unsigned char)a[l - 1]))
+            l--;
+        snprintf(pattern, sizeof pattern, "%.*s", (int)(l < sizeof pattern - 16 ? l : 0), a);
+    }
+    free(pat_raw);
+    if (!s_frame_pattern_ok(pattern))
+        return s_err(P, s_line(in),
+                     "ImageName of %s must hold exactly one frame number conversion such as %%d "
+                     "or %%04d", owner);
+    mat4 xf;
+    if (s_transform_of(P, n, owner, &xf))
+        return -1;
+    /* keys */
+    struct s_key *keys = NULL;
+    int nkeys = 0, rc = 0;
+    for (const xmlNode *k = n->children; k && !rc; k = k->next) {
+        if (!s_is(k, "Key"))
+            continue;
+        struct s_key key;
+        char *fr = s_attr(k, "frame");
+        if (!fr) {
+            rc = s_err(P, s_line(k), "a Key of %s has no frame attribute", owner);
+            break;
+        }
+        struct s_tok t = {fr, s_line(k)};
+        const char *ts;
+        size_t tl;
+        int bad = !s_tok_next(&t, &ts, &tl) ||
+                  s_tok_long(P, &t, ts, tl, "frame of a Key", 0, frames - 1, &key.frame);
+        xmlFree(fr);
+        if (bad) {
+            rc = P->d->code ? -1 : s_err(P, s_line(k), "a Key of %s has an empty frame", owner);
+            break;
+        }
+        if (nkeys && key.frame <= keys[nkeys - 1].frame) {
+            rc = s_err(P, s_line(k), "Key frames of %s must increase (%ld after %ld)", owner,
+                       key.frame, keys[nkeys - 1].frame);
+            break;
+        }
+        char kowner[80];
+        snprintf(kowner, sizeof kowner, "the Key at frame %ld of %s", key.frame, owner);
+        float f[3];
+        static const char *const names[3] = {"Position", "GazePoint", "Up"};
+        for (int c = 0; c < 3 && !rc; c++) {
+            if (s_req_floats(P, k, names[c], kowner, f, 3))
+                rc = -1;
+            else
+                key.v[c] = s_v3(f);
+        }
+        if (rc)
+            break;
+        keys = xreallocarray(keys, (size_t)nkeys + 1, sizeof *keys);
+        keys[nkeys++] = key;
+    }
+    if (!rc && nkeys == 0)
+        rc = s_err(P, s_line(n), "%s has no Key", owner);
+    for (long fr = 0; fr < frames && !rc; fr++) {
+        /* the segment holding this frame, and where in it */
+        int i = 0;
+        while (i + 1 < nkeys && keys[i + 1].frame <= fr)
+            i++;
+        vec3 v[3];
+        if (i + 1 >= nkeys || fr <= keys[i].frame) {
+            for (int c = 0; c < 3; c++)
+                v[c] = keys[i].v[c];
+        } else {
+            double t = (double)(fr - keys[i].frame) / (double)(keys[i + 1].frame - keys[i].frame);
+            const struct s_key *k0 = &keys[i > 0 ? i - 1 : i], *k1 = &keys[i], *k2 = &keys[i + 1],
+                               *k3 = &keys[i + 2 < nkeys ? i + 2 : i + 1];
+            for (int c = 0; c < 3; c++)
+                v[c] = catmull ? s_catmull_rom(k0->v[c], k1->v[c], k2->v[c], k3->v[c], t)
+                               : s_lerp(k1->v[c], k2->v[c], t);
+        }
+        struct camera cam;
+        int bad = have_fov ? camera_init_lookat(&cam, v[0], v[1], v[2], fovy, dist, (int)W,
+                                                (int)H, xf)
+                           : camera_init(&cam, v[0], vec3_sub(v[1], v[0]), v[2], np, dist,
+                                         (int)W, (int)H, xf);
+        if (bad) {
+            rc = s_err(P, s_line(n),
+                       "%s: at frame %ld the gaze is zero or parallel to Up", owner, fr);
+            break;
+        }
+        cam.id = id;
+        cam.line = (int)s_line(in);
+        /* the pattern was checked to hold exactly one %d */
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wformat-nonliteral"
+        snprintf(cam.image_name, sizeof cam.image_name, pattern, (int)fr);
+#pragma GCC diagnostic pop
+        if (!s_valid_image_name(cam.image_name)) {
+            rc = s_err(P, s_line(in), "ImageName '%s' of %s must be a plain file name", cam.image_name,
+                       owner);
+            break;
+        }
+        if (s_check_point(P, s_line(n), owner, cam.pos)) {
+            rc = -1;
+            break;
+        }
+        scene_add_camera(P->s, &cam);
+    }
+    free(keys);
+    return rc ? -1 : 0;
+}
+
 /* ---- §4 lights -------------------------------------------------------------------- */
 
 static int s_read_lights(struct s_parse *P, const xmlNode *block)
@@ -1303,6 +1531,32 @@ static xmlDoc *s_read_doc(const char *xml, size_t len, const char *name, struct 
     return doc;
 }
 
+static int s_cmp_cam_name(const void *a, const void *b)
+{
+    const struct camera *x = *(const struct camera *const *)a, *y = *(const struct camera *const *)b;
+    int c = strcmp(x->image_name, y->image_name);
+    return c ? c : (x->line > y->line) - (x->line < y->line);
+}
+
+/* Two cameras (a CameraPath's frames included) writing one file: sorted, so
+ * a path of 100,000 frames costs n log n, not n^2. */
+static int s_duplicate_image_names(struct s_parse *P)
+{
+    int n = P->s->ncameras;
+    if (n < 2)
+        return 0;
+    const struct camera **v = xmallocarray((size_t)n, sizeof *v);
+    for (int i = 0; i < n; i++)
+        v[i] = &P->s->cameras[i];
+    qsort(v, (size_t)n, sizeof *v, s_cmp_cam_name);
+    int rc = 0;
+    for (int i = 1; i < n && !rc; i++)
+        if (!strcmp(v[i - 1]->image_name, v[i]->image_name))
+            rc = s_err(P, v[i]->line, "ImageName '%s' is used by two cameras", v[i]->image_name);
+    free(v);
+    return rc;
+}
+
 static int s_parse_scene(struct s_parse *P, const xmlNode *root)
 {
     struct scene *s = P->s;
@@ -1342,7 +1596,8 @@ static int s_parse_scene(struct s_parse *P, const xmlNode *root)
             s->max_depth = (int)v;
         } else if (s_is(c, "Cameras")) {
             for (const xmlNode *k = c->children; k; k = k->next)
-                if (s_is(k, "Camera") && s_read_camera(P, k))
+                if ((s_is(k, "Camera") && s_read_camera(P, k)) ||
+                    (s_is(k, "CameraPath") && s_read_camera_path(P, k)))
                     return -1;
         } else if (s_is(c, "Lights")) {
             if (s_read_lights(P, c))
@@ -1354,6 +1609,8 @@ static int s_parse_scene(struct s_parse *P, const xmlNode *root)
     }
     if (s->ncameras == 0)
         return s_err(P, s_line(root), "the scene has no Camera");
+    if (s_duplicate_image_names(P))
+        return -1;
     /* place every Mesh and MeshInstance (§6) */
     for (int i = 0; i < P->nbases; i++)
         if (s_resolve(P, i))

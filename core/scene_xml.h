@@ -6,7 +6,9 @@
  * trimmed, duplicate <Transformations> blocks merged, 1-based vertex ids,
  * 5-value NearPlane, missing PhongExponent, untyped materials whose
  * MirrorReflectance is ignored, look-at cameras with FovY, several cameras,
- * Plane, MeshInstance chains with resetTransform and inherited materials.
+ * Plane, MeshInstance chains with resetTransform and inherited materials;
+ * plus one extension of the project's, <CameraPath> (docs/CAMERA-PATH.md),
+ * which expands into one camera per frame of a keyframed camera animation.
  * Every error names the file and line: "x.xml:42: Material 7 referenced by
  * Mesh 3 is not defined". Documents with a DOCTYPE are refused: the format
  * never uses one, and entity declarations are how XML bombs and external
@@ -35,6 +37,8 @@
  * 1e13; 1e12 keeps every product finite and is far beyond anything float
  * precision renders meaningfully. */
 #define SCENE_XML_MAX_COORD 1e12
+/* Most frames one CameraPath (docs/CAMERA-PATH.md) may expand into. */
+#define SCENE_XML_MAX_PATH_FRAMES 100000
 /* Largest vertex or face count in one element. */
 #define SCENE_XML_MAX_ITEMS (1u << 28)
 

@@ -4,10 +4,12 @@
  *
  * Prints one line: "within=<% of pixels whose every channel differs by at
  * most tol (default 2)> mae=<mean absolute error over all channels, in 8-bit
- * levels> max=<largest channel difference> pixels=<count>". Exit status 0 when
+ * levels> max=<largest channel difference> psnr=<peak signal-to-noise ratio
+ * in dB over all channels, 'inf' for identical images> pixels=<count>". Exit status 0 when
  * the images have the same size, 2 for bad usage or unreadable images, 3 for
  * different sizes. The reference-image tests use these figures. --diff writes
  * an image of the differences (x8, clamped) to look at. */
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -52,7 +54,7 @@ int main(int argc, char **argv)
         return 3;
     }
     size_t n = (size_t)wa * ha, within = 0;
-    double sum = 0;
+    double sum = 0, sq = 0;
     int maxd = 0;
     uint8_t *out = diff ? xcalloc(n, 3) : NULL;
     for (size_t i = 0; i < n; i++) {
@@ -60,6 +62,7 @@ int main(int argc, char **argv)
         for (int c = 0; c < 3; c++) {
             int dd = abs((int)pa[3 * i + c] - (int)pb[3 * i + c]);
             sum += dd;
+            sq += (double)dd * dd;
             if (dd > worst)
                 worst = dd;
             if (out)
@@ -70,8 +73,14 @@ int main(int argc, char **argv)
         if (worst > maxd)
             maxd = worst;
     }
-    printf("within=%.4f mae=%.4f max=%d pixels=%zu\n", 100.0 * (double)within / (double)n,
-           sum / (3.0 * (double)n), maxd, n);
+    double mse = sq / (3.0 * (double)n);
+    char psnr[32];
+    if (mse > 0)
+        snprintf(psnr, sizeof psnr, "%.2f", 10.0 * log10(255.0 * 255.0 / mse));
+    else
+        snprintf(psnr, sizeof psnr, "inf");
+    printf("within=%.4f mae=%.4f max=%d psnr=%s pixels=%zu\n", 100.0 * (double)within / (double)n,
+           sum / (3.0 * (double)n), maxd, psnr, n);
     if (out && image_png_write(diff, out, wa, ha, &d)) {
         diag_format(&d, msg, sizeof msg);
         fprintf(stderr, "tessera-imgdiff: %s\n", msg);

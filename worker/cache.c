@@ -27,8 +27,17 @@ struct s_scene {
     uint64_t last_use;
 };
 
+struct s_baked {
+    uint8_t key[32];
+    struct mesh *mesh;
+    uint64_t last_use;
+};
+
 struct cache {
     pthread_mutex_t mu;
+    struct s_baked baked[CACHE_MAX_BAKED];
+    int nbaked;
+    struct scene_bake_cache bake_iface;
     char *dir;
     struct s_blob *blobs;
     size_t cap, n;
@@ -38,6 +47,46 @@ struct cache {
     uint64_t bytes;
 };
 
+static void s_hash(void *ctx, const void *p, size_t n, uint8_t out[32])
+{
+    (void)ctx;
+    msg_hash(p, n, out);
+}
+
+static struct mesh *s_baked_get(void *ctx, const uint8_t key[32])
+{
+    struct cache *c = ctx;
+    struct mesh *m = NULL;
+    pthread_mutex_lock(&c->mu);
+    for (int i = 0; i < c->nbaked; i++)
+        if (!memcmp(c->baked[i].key, key, 32)) {
+            m = mesh_retain(c->baked[i].mesh);
+            c->baked[i].last_use = ++c->clock;
+        }
+    pthread_mutex_unlock(&c->mu);
+    return m;
+}
+
+static void s_baked_put(void *ctx, const uint8_t key[32], struct mesh *m)
+{
+    struct cache *c = ctx;
+    pthread_mutex_lock(&c->mu);
+    int slot = c->nbaked;
+    if (c->nbaked == CACHE_MAX_BAKED) {
+        slot = 0;
+        for (int i = 1; i < c->nbaked; i++)
+            if (c->baked[i].last_use < c->baked[slot].last_use)
+                slot = i;
+        mesh_destroy(&c->baked[slot].mesh);
+    } else {
+        c->nbaked++;
+    }
+    memcpy(c->baked[slot].key, key, 32);
+    c->baked[slot].mesh = mesh_retain(m);
+    c->baked[slot].last_use = ++c->clock;
+    pthread_mutex_unlock(&c->mu);
+}
+
 struct cache *cache_new(const char *dir, struct diag *d)
 {
     if (dir && fileio_mkdirs(dir, d) != 0)
@@ -45,6 +94,10 @@ struct cache *cache_new(const char *dir, struct diag *d)
     struct cache *c = xcalloc(1, sizeof *c);
     pthread_mutex_init(&c->mu, NULL);
     c->dir = dir ? xstrdup(dir) : NULL;
+    c->bake_iface.ctx = c;
+    c->bake_iface.hash = s_hash;
+    c->bake_iface.get = s_baked_get;
+    c->bake_iface.put = s_baked_put;
     return c;
 }
 
@@ -61,6 +114,8 @@ void cache_destroy(struct cache **cp)
     for (int i = 0; i < c->nscenes; i++)
         scene_destroy(&c->scenes[i].scene);
     free(c->scenes);
+    for (int i = 0; i < c->nbaked; i++)
+        mesh_destroy(&c->baked[i].mesh);
     free(c->dir);
     pthread_mutex_destroy(&c->mu);
     free(c);
@@ -302,6 +357,7 @@ int cache_build_scene(struct cache *c, const struct msg *manifest, int nthreads,
     free(owned);
     if (!s)
         return d->code;
+    s->bake_cache = &c->bake_iface;
     if (scene_commit(s, nthreads, d) != 0) {
         scene_destroy(&s);
         return d->code;

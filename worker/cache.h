@@ -4,7 +4,9 @@
  * parsed from PLY blobs (shared by every scene that uses them: the frames of
  * an animation parse and build their meshes once), and committed scenes
  * (named by their manifest hash, so a scene is parsed and committed once per
- * worker, whatever the number of its tiles). With a cache directory, blobs
+ * worker, whatever the number of its tiles), and baked world-space meshes with
+ * their BVHs by content (scene.h's bake cache: a frame whose geometry did not
+ * move reuses the previous frame's BVH). With a cache directory, blobs
  * are also kept on disk under their hex hash, the only files a worker ever
  * writes; it never opens a path that comes from a scene.
  *
@@ -29,6 +31,9 @@
 /* Committed scenes kept when no job uses them (the frames of an animation
  * need only the current few). */
 #define CACHE_MAX_SCENES 4
+/* Baked world-space meshes kept by content (consecutive frames of a camera or
+ * light animation share one). */
+#define CACHE_MAX_BAKED 4
 
 struct cache;
 
