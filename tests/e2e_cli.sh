@@ -389,14 +389,17 @@ echo "== two scenes writing the same ImageName"
 # The second scene would overwrite the first one's images: it is refused in
 # one line naming its file, the line of the ImageName and the name, and the
 # first scene's images stay as they were.
-cp "$SCENE" "$TMP/copy.xml"
-sed -i 's|plyFile="ok_tetra.ply"|plyFile="'"$PWD"'/tests/data/ok_tetra.ply"|' "$TMP/copy.xml"
-line=$(grep -n '<ImageName>ok_front.png' "$TMP/copy.xml" | cut -d: -f1)
+# scenes render in natural order of their paths: a_first.xml, then b_copy.xml
+mkdir -p "$TMP/order"
+for n in a_first b_copy; do
+    sed 's|plyFile="ok_tetra.ply"|plyFile="'"$PWD"'/tests/data/ok_tetra.ply"|' "$SCENE" >"$TMP/order/$n.xml"
+done
+line=$(grep -n '<ImageName>ok_front.png' "$TMP/order/b_copy.xml" | cut -d: -f1)
 WHY=""
 rm -rf "$TMP/dup"
-tess render -q -o "$TMP/dup" "$SCENE" "$TMP/copy.xml"
+tess render -q -o "$TMP/dup" "$TMP/order/b_copy.xml" "$TMP/order/a_first.xml"
 check_status 2
-check_one_line "copy.xml:$line: ImageName 'ok_front.png' of Camera 1"
+check_one_line "b_copy.xml:$line: ImageName 'ok_front.png' of Camera 1"
 check_pngs "$TMP/dup" $IMAGES
 check_no_tmp "$TMP/dup"
 for f in $IMAGES; do

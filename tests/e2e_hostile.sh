@@ -109,7 +109,8 @@ check_message() {
     if ! grep -Fq -- "$msg" "$TMP/stderr"; then
         WHY+="message lacks '$msg'; "
     fi
-    if [ "$n" -ge 1 ] && ! head -n1 "$TMP/stderr" | grep -q '^tessera: '; then
+    # scene errors start "tessera: ", errors in the arguments "tessera render: "
+    if [ "$n" -ge 1 ] && ! head -n1 "$TMP/stderr" | grep -Eq '^tessera( render)?: '; then
         WHY+="message does not start with 'tessera: '; "
     fi
 }
@@ -166,7 +167,7 @@ fi
 # every fixture is in the manifest, and every manifest file exists
 for f in tests/data/*.xml; do
     b=$(basename "$f")
-    case "$b" in ok_*) continue ;; esac
+    case "$b" in ok_* | anim_* | farm_*) continue ;; esac # valid scenes of other tests
     if ! cut -f1 tests/data/hostile.tsv | grep -qxF "$b"; then
         WHY+="$b is not in hostile.tsv; "
     fi
