@@ -243,7 +243,7 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
     if (w->outstanding)
         w->outstanding--;
     const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
-    if (t->failures < COORD_MAX_TILE_FAILURES)
+    if (t->nfailed < COORD_MAX_TILE_FAILURES)
         return;
     const struct jobs_image *ji = jobs_image(C->jobs, t->image);
     struct s_image *im = &C->images[t->image];

@@ -67,9 +67,10 @@ uint32_t jobs_add_image(struct jobs *j, uint32_t scene, uint32_t camera, uint32_
             t->w = width - t->x < tile ? width - t->x : tile;
             t->h = height - t->y < tile ? height - t->y : tile;
             t->state = JOBS_PENDING;
+            t->nfailed = 0;
             t->epoch = 0;
             t->worker = 0;
-            t->failures = 0;
+            t->checksum = 0;
         }
     return idx;
 }
@@ -114,8 +115,23 @@ static uint64_t s_lease_of(const struct jobs_tile *t, uint64_t index)
     return (uint64_t)t->epoch << 32 | index;
 }
 
+static int s_failed_by(const struct jobs_tile *t, uint32_t worker)
+{
+    for (uint8_t i = 0; i < t->nfailed; i++)
+        if (t->failed_by[i] == worker)
+            return 1;
+    return 0;
+}
+
+/* Requeued tiles a worker may not take are set aside while looking, at most
+ * this many per call (then the worker gets nothing this time). */
+#define JOBS_MAX_PASSED_OVER 64
+
 int64_t jobs_lease(struct jobs *j, uint32_t worker, uint64_t *lease)
 {
+    uint32_t passed[JOBS_MAX_PASSED_OVER];
+    int npassed = 0;
+    int64_t got = -1;
     for (;;) {
         uint64_t idx;
         if (j->nheap)
@@ -123,17 +139,27 @@ int64_t jobs_lease(struct jobs *j, uint32_t worker, uint64_t *lease)
         else if (j->next_new < j->ntiles)
             idx = j->next_new++;
         else
-            return -1;
+            break;
         struct jobs_tile *t = &j->tiles[idx];
         if (t->state != JOBS_PENDING)
             continue; /* its image failed meanwhile */
+        if (s_failed_by(t, worker)) {
+            passed[npassed++] = (uint32_t)idx;
+            if (npassed == JOBS_MAX_PASSED_OVER)
+                break;
+            continue;
+        }
         t->state = JOBS_LEASED;
         t->epoch++;
         t->worker = worker;
         j->leased++;
         *lease = s_lease_of(t, idx);
-        return (int64_t)idx;
+        got = (int64_t)idx;
+        break;
     }
+    for (int i = 0; i < npassed; i++)
+        s_heap_push(j, passed[i]);
+    return got;
 }
 
 /* The tile of an outstanding lease, or NULL. */
@@ -176,8 +202,8 @@ int64_t jobs_release(struct jobs *j, uint64_t lease, int failed)
     if (!t)
         return -1;
     j->leased--;
-    if (failed)
-        t->failures++;
+    if (failed && !s_failed_by(t, t->worker) && t->nfailed < JOBS_MAX_FAILED_WORKERS)
+        t->failed_by[t->nfailed++] = t->worker;
     t->state = JOBS_PENDING;
     s_heap_push(j, (uint32_t)idx);
     return (int64_t)idx;
@@ -214,6 +240,33 @@ void jobs_fail_image(struct jobs *j, uint32_t image)
             t->state = JOBS_FAILED;
     }
     s_image_settled(j, im);
+}
+
+int64_t jobs_tile_of_lease(const struct jobs *j, uint64_t lease)
+{
+    uint64_t idx = lease & 0xffffffffu;
+    uint32_t epoch = (uint32_t)(lease >> 32);
+    if (idx >= j->ntiles || epoch == 0 || epoch > j->tiles[idx].epoch)
+        return -1;
+    return (int64_t)idx;
+}
+
+void jobs_set_checksum(struct jobs *j, uint32_t tile, uint64_t checksum)
+{
+    j->tiles[tile].checksum = checksum;
+}
+
+int jobs_mark_done(struct jobs *j, uint32_t tile)
+{
+    if (tile >= j->ntiles || j->tiles[tile].state != JOBS_PENDING)
+        return -1;
+    struct jobs_tile *t = &j->tiles[tile];
+    t->state = JOBS_DONE;
+    j->done++;
+    struct jobs_image *im = &j->images[t->image];
+    if (++im->tiles_done == im->ntiles && !im->failed)
+        s_image_settled(j, im);
+    return 0;
 }
 
 const struct jobs_tile *jobs_tile(const struct jobs *j, uint32_t tile) { return &j->tiles[tile]; }

@@ -18,13 +18,18 @@
 
 enum jobs_state { JOBS_PENDING, JOBS_LEASED, JOBS_DONE, JOBS_FAILED };
 
+/* Distinct workers a tile may fail on before its image fails. */
+#define JOBS_MAX_FAILED_WORKERS 3
+
 struct jobs_tile {
     uint32_t image;
     uint32_t x, y, w, h;
     uint8_t state;     /* enum jobs_state */
+    uint8_t nfailed;   /* distinct workers that failed it */
     uint32_t epoch;    /* issues so far */
     uint32_t worker;   /* holder while leased */
-    uint32_t failures; /* error reports on it */
+    uint32_t failed_by[JOBS_MAX_FAILED_WORKERS];
+    uint64_t checksum; /* of the accepted pixels (a later duplicate is compared) */
 };
 
 struct jobs_image {
@@ -46,8 +51,9 @@ uint32_t jobs_add_image(struct jobs *j, uint32_t scene, uint32_t camera, uint32_
                         uint32_t height, uint32_t tile);
 
 /* Leases the next tile to `worker`: the lowest-index requeued tile, else the
- * next never-issued one. Returns its index and sets *lease, or -1 when nothing
- * is pending. */
+ * next never-issued one, passing over tiles this worker has already failed
+ * (they wait for another worker). Returns its index and sets *lease, or -1
+ * when nothing is pending for this worker. */
 int64_t jobs_lease(struct jobs *j, uint32_t worker, uint64_t *lease);
 
 /* Accepts a result for `lease`: returns the tile index if the lease is the
@@ -57,8 +63,16 @@ int64_t jobs_complete(struct jobs *j, uint64_t lease);
 
 /* Puts an outstanding lease's tile back in the queue (a worker failed it, or
  * went away). Returns the tile index, or -1 if the lease was not
- * outstanding. `failed` counts the attempt as a failure of the tile. */
+ * outstanding. `failed` records its holder among the tile's failed workers. */
 int64_t jobs_release(struct jobs *j, uint64_t lease, int failed);
+
+/* The tile a lease names (any epoch), or -1 if it names none: for checking a
+ * late duplicate against the accepted result. */
+int64_t jobs_tile_of_lease(const struct jobs *j, uint64_t lease);
+void jobs_set_checksum(struct jobs *j, uint32_t tile, uint64_t checksum);
+
+/* Marks a pending tile done without a lease (restored from a journal). */
+int jobs_mark_done(struct jobs *j, uint32_t tile);
 
 /* Releases every lease held by `worker`; returns how many. */
 uint32_t jobs_release_worker(struct jobs *j, uint32_t worker);

@@ -57,7 +57,7 @@ static void s_check_cover(const struct jobs *j, uint32_t image, uint32_t width, 
         uint32_t ew = cx == tx - 1 ? width - cx * tile : tile;
         uint32_t eh = cy == ty - 1 ? height - cy * tile : tile;
         if (t->image != image || t->x != cx * tile || t->y != cy * tile || t->w != ew ||
-            t->h != eh || t->state != JOBS_PENDING || t->epoch != 0 || t->failures != 0) {
+            t->h != eh || t->state != JOBS_PENDING || t->epoch != 0 || t->nfailed != 0) {
             fprintf(stderr, "  image %ux%u tile %u: (%u, %u) %ux%u of image %u, expected (%u, %u)"
                             " %ux%u\n",
                     width, height, k, t->x, t->y, t->w, t->h, t->image, cx * tile, cy * tile, ew,
@@ -156,7 +156,7 @@ TEST(jobs_lease_completes_exactly_once)
     s_check_counts(j, 1, 1, 0);
     CHECK_INT(jobs_complete(j, a), -1); /* duplicate */
     CHECK_INT(jobs_release(j, a, 1), -1);
-    CHECK_INT(jobs_tile(j, 0)->failures, 0);
+    CHECK_INT(jobs_tile(j, 0)->nfailed, 0);
     s_check_counts(j, 1, 1, 0);
     CHECK_INT(jobs_image(j, 0)->tiles_done, 1);
     CHECK_INT(jobs_complete(j, b), 1);
@@ -187,7 +187,7 @@ TEST(jobs_stale_lease_after_reissue_is_refused_and_new_one_accepted)
     CHECK_INT(jobs_complete(j, old), -1);
     CHECK_INT(jobs_release(j, old, 1), -1);
     CHECK_INT(jobs_tile(j, 0)->state, JOBS_LEASED);
-    CHECK_INT(jobs_tile(j, 0)->failures, 0);
+    CHECK_INT(jobs_tile(j, 0)->nfailed, 0);
     s_check_counts(j, 0, 1, 0);
     CHECK_INT(jobs_complete(j, cur), 0);
     s_check_counts(j, 1, 0, 1);
@@ -210,11 +210,15 @@ TEST(jobs_every_reissue_gets_a_new_lease)
             CHECK(seen[k] != seen[i]);
         CHECK_INT(jobs_release(j, seen[i], i % 2), 0);
     }
-    CHECK_INT(jobs_tile(j, 0)->failures, 50);
+    /* 50 distinct workers failed it; the first JOBS_MAX_FAILED_WORKERS are recorded */
+    CHECK_INT(jobs_tile(j, 0)->nfailed, JOBS_MAX_FAILED_WORKERS);
+    CHECK_INT(jobs_tile(j, 0)->failed_by[0], 1);
+    CHECK_INT(jobs_tile(j, 0)->failed_by[1], 3);
     for (int i = 0; i < 100; i++)
         CHECK_INT(jobs_complete(j, seen[i]), -1);
     uint64_t last;
-    CHECK_INT(jobs_lease(j, 5, &last), 0);
+    CHECK_INT(jobs_lease(j, 5, &last), -1); /* worker 5 failed it */
+    CHECK_INT(jobs_lease(j, 200, &last), 0);
     CHECK_INT(jobs_complete(j, last), 0);
     s_check_counts(j, 1, 0, 1);
     jobs_destroy(&j);
@@ -264,7 +268,7 @@ TEST(jobs_forged_leases_are_refused)
     }
     s_check_counts(j, 1, 9, 0);
     for (int i = 0; i < 64; i++)
-        CHECK_INT(jobs_tile(j, (uint32_t)i)->failures, 0);
+        CHECK_INT(jobs_tile(j, (uint32_t)i)->nfailed, 0);
     /* the genuine leases still work */
     for (int i = 0; i < 9; i++)
         CHECK_INT(jobs_complete(j, held[i]), i);
@@ -283,8 +287,9 @@ TEST(jobs_released_tiles_go_first_lowest_index_first)
     CHECK_INT(jobs_release(j, l[2], 1), 2);
     CHECK_INT(jobs_release(j, l[9], 0), 9);
     CHECK_INT(jobs_release(j, l[4], 0), 4);
-    CHECK_INT(jobs_tile(j, 2)->failures, 1);
-    CHECK_INT(jobs_tile(j, 7)->failures, 0);
+    CHECK_INT(jobs_tile(j, 2)->nfailed, 1);
+    CHECK_INT(jobs_tile(j, 2)->failed_by[0], 1);
+    CHECK_INT(jobs_tile(j, 7)->nfailed, 0);
     s_check_counts(j, 0, 6, 0);
     static const int64_t want[] = {2, 4, 7, 9, 10, 11};
     for (int i = 0; i < 6; i++)
@@ -484,6 +489,8 @@ struct sim {
     uint8_t *state;     /* enum jobs_state per tile */
     uint8_t *requeued;  /* pending after a release */
     uint32_t *epoch;    /* issues so far */
+    uint8_t *nfailed;   /* workers recorded as having failed it */
+    uint32_t (*failed_by)[JOBS_MAX_FAILED_WORKERS];
     uint32_t *completions;
     uint32_t *img_left; /* tiles not yet done */
     uint8_t *img_failed;
@@ -501,15 +508,31 @@ static void s_sim_stale(struct sim *s, uint64_t lease)
     s->stale[s->nstale++ % SIM_STALE] = lease;
 }
 
-/* The tile the table must hand out next: the lowest requeued one, else the next new one
- * whose image has not failed. */
-static int64_t s_sim_expected(struct sim *s)
+static int s_sim_failed_by(const struct sim *s, uint32_t t, uint32_t w)
+{
+    for (uint8_t i = 0; i < s->nfailed[t]; i++)
+        if (s->failed_by[t][i] == w)
+            return 1;
+    return 0;
+}
+
+/* The tile the table must hand out next to worker w: the lowest requeued one that w has not
+ * failed (after passing over at most 64 it has), else the next new one whose image has not
+ * failed. */
+static int64_t s_sim_expected(struct sim *s, uint32_t w)
 {
     while (s->req_low < s->next_new &&
            !(s->requeued[s->req_low] && s->state[s->req_low] == JOBS_PENDING))
         s->req_low++;
-    if (s->req_low < s->next_new)
-        return s->req_low;
+    int passed = 0;
+    for (uint32_t t = s->req_low; t < s->next_new; t++) {
+        if (!(s->requeued[t] && s->state[t] == JOBS_PENDING))
+            continue;
+        if (!s_sim_failed_by(s, t, w))
+            return t;
+        if (++passed == 64)
+            return -1;
+    }
     for (uint32_t t = s->next_new; t < s->ntiles; t++)
         if (s->state[t] == JOBS_PENDING)
             return t;
@@ -550,7 +573,7 @@ static int s_sim_step(struct sim *s)
     if (op < 45) { /* a worker asks for a tile */
         uint32_t w = s_below(SIM_WORKERS);
         uint64_t lease = 0;
-        int64_t want = s_sim_expected(s), got = jobs_lease(s->j, w, &lease);
+        int64_t want = s_sim_expected(s, w), got = jobs_lease(s->j, w, &lease);
         CHECK_INT(got, want);
         if (got >= 0 && got == want) {
             uint32_t t = (uint32_t)got;
@@ -583,7 +606,11 @@ static int s_sim_step(struct sim *s)
     } else if (op < 90 && s->nout) { /* a worker fails a tile, or it is taken back */
         uint32_t k = s_below(s->nout);
         struct sim_lease l = s->out[k];
-        CHECK_INT(jobs_release(s->j, l.lease, (int)s_below(2)), l.tile);
+        int failed = (int)s_below(2);
+        CHECK_INT(jobs_release(s->j, l.lease, failed), l.tile);
+        if (failed && !s_sim_failed_by(s, l.tile, l.worker) &&
+            s->nfailed[l.tile] < JOBS_MAX_FAILED_WORKERS)
+            s->failed_by[l.tile][s->nfailed[l.tile]++] = l.worker;
         s_sim_requeue(s, l.tile);
         s_sim_drop(s, k);
         s_sim_stale(s, l.lease);
@@ -649,6 +676,97 @@ static int s_sim_check_tiles(const struct sim *s)
     return bad == 0;
 }
 
+TEST(jobs_a_tile_is_not_given_back_to_a_worker_that_failed_it)
+{
+    struct jobs *j = jobs_new();
+    jobs_add_image(j, 0, 0, 24, 8, 8); /* 3 tiles */
+    uint64_t a, b, c;
+    CHECK_INT(jobs_lease(j, 1, &a), 0);
+    CHECK_INT(jobs_release(j, a, 1), 0);
+    /* worker 1 passes over tile 0 (it failed it) and gets the next new one */
+    CHECK_INT(jobs_lease(j, 1, &b), 1);
+    CHECK_INT(jobs_lease(j, 1, &c), 2);
+    CHECK_INT(jobs_lease(j, 1, &c), -1); /* only tile 0 is left, and not for it */
+    /* another worker gets it, first */
+    CHECK_INT(jobs_lease(j, 2, &c), 0);
+    CHECK_INT(jobs_release(j, c, 1), 0);
+    CHECK_INT(jobs_tile(j, 0)->nfailed, 2);
+    CHECK_INT(jobs_lease(j, 2, &c), -1);
+    /* a release without failure (the worker went away) records nobody */
+    CHECK_INT(jobs_lease(j, 3, &c), 0);
+    CHECK_INT(jobs_release(j, c, 0), 0);
+    CHECK_INT(jobs_tile(j, 0)->nfailed, 2);
+    /* failing twice on the same worker counts once */
+    CHECK_INT(jobs_lease(j, 3, &c), 0);
+    CHECK_INT(jobs_release(j, c, 1), 0);
+    CHECK_INT(jobs_lease(j, 4, &c), 0);
+    uint64_t stale = c;
+    CHECK_INT(jobs_release(j, c, 1), 0);
+    CHECK_INT(jobs_tile(j, 0)->nfailed, 3);
+    CHECK_INT(jobs_release(j, stale, 1), -1);
+    /* the record is full: later workers may still take it */
+    CHECK_INT(jobs_lease(j, 4, &c), 0);
+    CHECK_INT(jobs_complete(j, c), 0);
+    CHECK_INT(jobs_complete(j, b), 1);
+    s_check_counts(j, 2, 1, 0);
+    jobs_destroy(&j);
+}
+
+TEST(jobs_passing_over_many_failed_tiles_keeps_them_queued)
+{
+    struct jobs *j = jobs_new();
+    jobs_add_image(j, 0, 0, 8 * 200, 8, 8); /* 200 tiles */
+    uint64_t l[200], x;
+    for (int i = 0; i < 100; i++)
+        CHECK_INT(jobs_lease(j, 1, &l[i]), i);
+    for (int i = 0; i < 100; i++)
+        CHECK_INT(jobs_release(j, l[i], 1), i);
+    /* worker 1 looks at a bounded number of them per call, then gets nothing */
+    CHECK_INT(jobs_lease(j, 1, &x), -1);
+    s_check_counts(j, 0, 0, 0);
+    /* none was lost: worker 2 gets all hundred, lowest first, then the new ones */
+    for (int i = 0; i < 100; i++)
+        CHECK_INT(jobs_lease(j, 2, &x), i);
+    CHECK_INT(jobs_lease(j, 1, &x), 100);
+    jobs_destroy(&j);
+}
+
+TEST(jobs_tile_of_lease_names_any_issued_epoch)
+{
+    struct jobs *j = jobs_new();
+    jobs_add_image(j, 0, 0, 16, 8, 8);
+    uint64_t a, b;
+    CHECK_INT(jobs_lease(j, 1, &a), 0);
+    CHECK_INT(jobs_release(j, a, 0), 0);
+    CHECK_INT(jobs_lease(j, 2, &b), 0);
+    CHECK_INT(jobs_complete(j, b), 0);
+    CHECK_INT(jobs_tile_of_lease(j, a), 0); /* an old epoch: a late duplicate */
+    CHECK_INT(jobs_tile_of_lease(j, b), 0);
+    CHECK_INT(jobs_tile_of_lease(j, b + ((uint64_t)1 << 32)), -1); /* not issued yet */
+    CHECK_INT(jobs_tile_of_lease(j, a & 0xffffffffu), -1);          /* epoch 0 */
+    CHECK_INT(jobs_tile_of_lease(j, (uint64_t)1 << 32 | 2), -1);    /* no such tile */
+    CHECK_INT(jobs_tile_of_lease(j, (uint64_t)1 << 32 | 1), -1);    /* never issued */
+    jobs_destroy(&j);
+}
+
+TEST(jobs_mark_done_restores_tiles_without_leases)
+{
+    struct jobs *j = jobs_new();
+    jobs_add_image(j, 0, 0, 16, 8, 8); /* tiles 0, 1 */
+    jobs_add_image(j, 0, 1, 8, 8, 8);  /* tile 2 */
+    CHECK_INT(jobs_mark_done(j, 1), 0);
+    CHECK_INT(jobs_mark_done(j, 1), -1); /* once */
+    CHECK_INT(jobs_mark_done(j, 3), -1); /* no such tile */
+    s_check_counts(j, 1, 0, 0);
+    uint64_t x;
+    CHECK_INT(jobs_lease(j, 1, &x), 0); /* tile 1 is not handed out */
+    CHECK_INT(jobs_lease(j, 1, &x), 2);
+    CHECK_INT(jobs_mark_done(j, 2), -1); /* leased: not pending */
+    CHECK_INT(jobs_complete(j, x), 2);
+    s_check_counts(j, 2, 1, 1);
+    jobs_destroy(&j);
+}
+
 TEST(jobs_random_simulation_keeps_counters_consistent_and_every_tile_done_once)
 {
     uint32_t dims[SIM_IMAGES][3];
@@ -667,6 +785,8 @@ TEST(jobs_random_simulation_keeps_counters_consistent_and_every_tile_done_once)
     s.state = xcalloc(max_tiles, 1);
     s.requeued = xcalloc(max_tiles, 1);
     s.epoch = xcalloc(max_tiles, sizeof *s.epoch);
+    s.nfailed = xcalloc(max_tiles, 1);
+    s.failed_by = xcalloc(max_tiles, sizeof *s.failed_by);
     s.completions = xcalloc(max_tiles, sizeof *s.completions);
     s.img_left = xcalloc(SIM_IMAGES, sizeof *s.img_left);
     s.img_failed = xcalloc(SIM_IMAGES, 1);
@@ -697,7 +817,7 @@ TEST(jobs_random_simulation_keeps_counters_consistent_and_every_tile_done_once)
     }
     uint64_t lease;
     int64_t t;
-    while ((t = jobs_lease(s.j, 0, &lease)) >= 0) {
+    while ((t = jobs_lease(s.j, SIM_WORKERS, &lease)) >= 0) { /* a worker that failed nothing */
         CHECK_INT(jobs_complete(s.j, lease), t);
         s.completions[t]++;
     }
@@ -724,6 +844,8 @@ TEST(jobs_random_simulation_keeps_counters_consistent_and_every_tile_done_once)
     free(s.state);
     free(s.requeued);
     free(s.epoch);
+    free(s.nfailed);
+    free(s.failed_by);
     free(s.completions);
     free(s.img_left);
     free(s.img_failed);
@@ -732,6 +854,10 @@ TEST(jobs_random_simulation_keeps_counters_consistent_and_every_tile_done_once)
 }
 
 TEST_MAIN(RUN(jobs_tiles_cover_each_image_exactly_once);
+          RUN(jobs_a_tile_is_not_given_back_to_a_worker_that_failed_it);
+          RUN(jobs_passing_over_many_failed_tiles_keeps_them_queued);
+          RUN(jobs_tile_of_lease_names_any_issued_epoch);
+          RUN(jobs_mark_done_restores_tiles_without_leases);
           RUN(jobs_tiles_are_handed_out_in_image_order);
           RUN(jobs_lease_completes_exactly_once);
           RUN(jobs_stale_lease_after_reissue_is_refused_and_new_one_accepted);
