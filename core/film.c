@@ -3,6 +3,7 @@
 
 #include <assert.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "core/image_png.h"
 #include "core/xmalloc.h"
@@ -29,6 +30,18 @@ void film_destroy(struct film **f)
     *f = NULL;
 }
 
+static void s_mark_row(struct film *f, int x, int y, int w)
+{
+    for (int i = 0; i < w; i++) {
+        size_t px = (size_t)y * f->width + (size_t)(x + i);
+        uint8_t bit = (uint8_t)(1u << (px & 7));
+        if (!(f->seen[px >> 3] & bit)) {
+            f->seen[px >> 3] |= bit;
+            f->pixels_done++;
+        }
+    }
+}
+
 void film_put_tile(struct film *f, int x, int y, int w, int h, const float *rgb)
 {
     assert(x >= 0 && y >= 0 && w > 0 && h > 0 && x + w <= f->width && y + h <= f->height);
@@ -37,15 +50,26 @@ void film_put_tile(struct film *f, int x, int y, int w, int h, const float *rgb)
         const float *src = &rgb[3 * (size_t)j * w];
         for (int i = 0; i < 3 * w; i++)
             dst[i] = film_quantize(src[i], f->rounding);
-        for (int i = 0; i < w; i++) {
-            size_t px = (size_t)(y + j) * f->width + (size_t)(x + i);
-            uint8_t bit = (uint8_t)(1u << (px & 7));
-            if (!(f->seen[px >> 3] & bit)) {
-                f->seen[px >> 3] |= bit;
-                f->pixels_done++;
-            }
-        }
+        s_mark_row(f, x, y + j, w);
     }
+}
+
+void film_put_tile_rgb8(struct film *f, int x, int y, int w, int h, const uint8_t *rgb)
+{
+    assert(x >= 0 && y >= 0 && w > 0 && h > 0 && x + w <= f->width && y + h <= f->height);
+    for (int j = 0; j < h; j++) {
+        memcpy(&f->rgb[3 * ((size_t)(y + j) * f->width + x)], &rgb[3 * (size_t)j * w],
+               (size_t)3 * w);
+        s_mark_row(f, x, y + j, w);
+    }
+}
+
+void film_get_tile_rgb8(const struct film *f, int x, int y, int w, int h, uint8_t *rgb)
+{
+    assert(x >= 0 && y >= 0 && w > 0 && h > 0 && x + w <= f->width && y + h <= f->height);
+    for (int j = 0; j < h; j++)
+        memcpy(&rgb[3 * (size_t)j * w], &f->rgb[3 * ((size_t)(y + j) * f->width + x)],
+               (size_t)3 * w);
 }
 
 int film_complete(const struct film *f)

@@ -53,6 +53,10 @@ static inline uint8_t film_quantize(float v, int rounding)
 /* Stores a tile of w x h pixels (3 floats each, rows of w) at (x, y). The
  * rectangle must lie inside the film. */
 void film_put_tile(struct film *f, int x, int y, int w, int h, const float *rgb);
+/* The same with pixels already converted (restored from the coordinator's
+ * journal), and the converted pixels of a rectangle back out. */
+void film_put_tile_rgb8(struct film *f, int x, int y, int w, int h, const uint8_t *rgb);
+void film_get_tile_rgb8(const struct film *f, int x, int y, int w, int h, uint8_t *rgb);
 
 /* 1 when every pixel has been stored at least once (a tile stored twice
  * counts once). */

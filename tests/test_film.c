@@ -314,6 +314,31 @@ TEST(film_complete_not_fooled_by_a_tile_stored_twice)
     film_destroy(&f);
 }
 
+/* The journal's path: 8-bit pixels out of one film and into another give the same bytes and
+ * the same completeness as the float tiles did. */
+TEST(film_rgb8_tiles_round_trip)
+{
+    const int W = 37, H = 23;
+    float *img = s_synthetic_image(W, H);
+    struct film *a = s_film_from_tiles(img, W, H, 8, 8, FILM_TRUNCATE);
+    struct film *b = film_new(W, H, FILM_TRUNCATE);
+    uint8_t tile[8 * 8 * 3];
+    for (int y = 0; y < H; y += 8)
+        for (int x = 0; x < W; x += 8) {
+            int w = W - x < 8 ? W - x : 8, h = H - y < 8 ? H - y : 8;
+            CHECK(!film_complete(b));
+            film_get_tile_rgb8(a, x, y, w, h, tile);
+            for (int j = 0; j < h; j++)
+                CHECK(memcmp(&tile[3 * j * w], &a->rgb[3 * ((y + j) * W + x)], (size_t)3 * w) == 0);
+            film_put_tile_rgb8(b, x, y, w, h, tile);
+        }
+    CHECK(film_complete(b));
+    CHECK(memcmp(a->rgb, b->rgb, (size_t)W * H * 3) == 0);
+    film_destroy(&a);
+    film_destroy(&b);
+    free(img);
+}
+
 /* ------------------------------------------------------------------ PNG output */
 
 TEST(film_png_round_trip_is_byte_identical)
@@ -449,6 +474,7 @@ TEST_MAIN(RUN(film_quantize_truncate_floors_and_clamps);
           RUN(film_tiles_of_any_size_and_order_give_same_bytes);
           RUN(film_complete_only_after_every_pixel);
           RUN(film_complete_not_fooled_by_a_tile_stored_twice);
+          RUN(film_rgb8_tiles_round_trip);
           RUN(film_png_round_trip_is_byte_identical);
           RUN(film_successful_write_leaves_no_temporary);
           RUN(film_write_into_missing_directory_fails_and_leaves_nothing);

@@ -1,0 +1,97 @@
+/* coordinator/journal.h: the coordinator's crash journal.
+ *
+ * Owns: one append-only file in the output folder recording the work a job
+ * has finished: every accepted tile of an image not yet written (its
+ * rectangle and its 8-bit pixels, which are all the image needs) and every
+ * image written. Each record is written to the kernel as it happens, so a
+ * killed coordinator (kill -9) loses nothing it accepted; the file is
+ * fdatasync'ed at most JOURNAL_SYNC_MS apart, so a power cut loses at most
+ * that much. Records carry a length and a BLAKE2b checksum: a torn last
+ * record is detected and dropped on replay.
+ *
+ * The header holds the job's fingerprint (the scenes' content hashes, tile
+ * size, rounding, tile flags): a journal is only replayed by the same job.
+ * It is compacted by rewriting it (temporary name, fsync, rename) with the
+ * live records only: at resume, and when records of written images make up
+ * most of it.
+ *
+ * Layout (little endian):
+ *   header: "TSRJ" u32 version(1) u8 fingerprint[32]
+ *   record: u32 payload_len u32 type payload[payload_len] u8 checksum[16]
+ *     type 1 TILE:  u32 scene u32 camera u32 x y w h  u8 rgb[w*h*3]
+ *     type 2 IMAGE: u32 scene u32 camera
+ *   checksum: BLAKE2b-128 of the 8 bytes before the payload and the payload.
+ * `scene` is the scene's position among the job's scene arguments, `camera`
+ * the camera's position in its scene.
+ *
+ * Not here: which tiles an image has (jobs.c), the images (film.c). */
+#ifndef TESSERA_COORDINATOR_JOURNAL_H
+#define TESSERA_COORDINATOR_JOURNAL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "core/diag.h"
+
+#define JOURNAL_NAME ".tessera-journal"
+#define JOURNAL_FINGERPRINT_SIZE 32
+/* Longest time between fdatasync calls while records are being written (ms). */
+#define JOURNAL_SYNC_MS 1000
+/* Rewrite the journal when it is larger than this and less than a quarter of
+ * it is live. */
+#define JOURNAL_COMPACT_BYTES ((uint64_t)64 << 20)
+/* Largest tile a record may hold (pixels): the protocol's own limit. */
+#define JOURNAL_MAX_TILE_PIXELS (1u << 20)
+
+enum journal_record { JOURNAL_TILE = 1, JOURNAL_IMAGE = 2 };
+
+struct journal_entry {
+    int type; /* enum journal_record */
+    uint32_t scene, camera;
+    uint32_t x, y, w, h;  /* TILE */
+    const uint8_t *rgb;   /* TILE: w * h * 3 bytes, valid during the callback */
+};
+
+/* Called for each intact record of a replayed journal; return 0 to go on. */
+typedef int (*journal_visit_fn)(void *ctx, const struct journal_entry *e);
+
+struct journal_replay {
+    uint64_t records;   /* intact records replayed */
+    uint64_t dropped;   /* bytes after the last intact record (a torn write) */
+    int found;          /* a journal was there */
+    int mismatch;       /* it was for another job (different fingerprint) */
+};
+
+struct journal;
+
+/* Reads the journal at `path` if it exists and its fingerprint is `fp`,
+ * calling `visit` for every intact record in order. A missing file, or one
+ * for another job, replays nothing (r says which). An unreadable file is an
+ * error. Nothing is written. */
+int journal_replay(const char *path, const uint8_t fp[JOURNAL_FINGERPRINT_SIZE],
+                   journal_visit_fn visit, void *ctx, struct journal_replay *r, struct diag *d);
+
+/* Starts a fresh journal (under a temporary name until journal_commit): the
+ * caller appends the live records, then commits, after which it replaces any
+ * old journal at `path` and appends go to it. */
+struct journal *journal_create(const char *path, const uint8_t fp[JOURNAL_FINGERPRINT_SIZE],
+                               struct diag *d);
+int journal_commit(struct journal *j, struct diag *d);
+
+int journal_append(struct journal *j, const struct journal_entry *e, struct diag *d);
+
+/* fdatasync if records were written and JOURNAL_SYNC_MS passed (or `force`). */
+int journal_sync(struct journal *j, double now_ms, int force, struct diag *d);
+
+/* Bytes in the file, and bytes of records the caller still counts as live
+ * (journal_append counts each record live; journal_forget subtracts). */
+uint64_t journal_bytes(const struct journal *j);
+uint64_t journal_live_bytes(const struct journal *j);
+void journal_forget(struct journal *j, uint64_t record_bytes);
+/* The size of a record for `e` in the file. */
+uint64_t journal_record_bytes(const struct journal_entry *e);
+
+/* Closes; with `remove` the file is deleted (the job finished). */
+void journal_close(struct journal **j, int remove);
+
+#endif
