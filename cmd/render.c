@@ -13,6 +13,7 @@
 #include <string.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <sodium.h>
 #include <zmq.h>
 
 #include "cmd/cmd.h"
@@ -58,11 +59,15 @@ static void s_catch_signals(void)
 struct s_job_opts {
     const char *outdir, *stats_path, *status_path, *video_path;
     long fps;
+    int fps_given;
     int resume;
     const char *binds[RENDER_MAX_BINDS];
     int nbinds;
     long threads, tile;
     int quiet, verbose, rounding, cull;
+    const char *key_path, *allow_path;
+    int insecure;
+    long heartbeat_ms, timeout_ms;
 };
 
 static int s_usage_error(const char *cmd, const char *fmt, const char *arg)
@@ -75,8 +80,9 @@ static int s_usage_error(const char *cmd, const char *fmt, const char *arg)
 
 enum {
     O_TILE = 256, O_STATS, O_ROUND, O_BACKFACES, O_BIND, O_STATUS, O_CONNECT, O_NAME, O_CACHE,
-    O_RESUME, O_VIDEO, O_FPS
+    O_RESUME, O_VIDEO, O_FPS, O_KEY, O_ALLOW, O_INSECURE, O_HEARTBEAT, O_TIMEOUT, O_SERVER_KEY
 };
+#define RENDER_MAX_INTERVAL_MS 3600000
 #define RENDER_MAX_FPS 240
 
 /* Parses the options of render/coordinator; returns -1 to go on, else an
@@ -92,6 +98,10 @@ static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job
         {"quiet", no_argument, NULL, 'q'},           {"verbose", no_argument, NULL, 'v'},
         {"resume", no_argument, NULL, O_RESUME},     {"video", required_argument, NULL, O_VIDEO},
         {"fps", required_argument, NULL, O_FPS},     {"help", no_argument, NULL, 'h'},
+        {"key", required_argument, NULL, O_KEY},     {"allow", required_argument, NULL, O_ALLOW},
+        {"insecure", no_argument, NULL, O_INSECURE},
+        {"heartbeat-ms", required_argument, NULL, O_HEARTBEAT},
+        {"timeout-ms", required_argument, NULL, O_TIMEOUT},
         {NULL, 0, NULL, 0},
     };
     int c;
@@ -146,6 +156,24 @@ static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job
         case O_FPS:
             if (cmd_parse_int(optarg, 1, RENDER_MAX_FPS, &jo->fps))
                 return s_usage_error(cmd, "--fps takes a frame rate 1..240, not '%s'", optarg);
+            jo->fps_given = 1;
+            break;
+        case O_KEY:
+            jo->key_path = optarg;
+            break;
+        case O_ALLOW:
+            jo->allow_path = optarg;
+            break;
+        case O_INSECURE:
+            jo->insecure = 1;
+            break;
+        case O_HEARTBEAT:
+            if (cmd_parse_int(optarg, 10, RENDER_MAX_INTERVAL_MS, &jo->heartbeat_ms))
+                return s_usage_error(cmd, "--heartbeat-ms takes 10..3600000, not '%s'", optarg);
+            break;
+        case O_TIMEOUT:
+            if (cmd_parse_int(optarg, 10, RENDER_MAX_INTERVAL_MS, &jo->timeout_ms))
+                return s_usage_error(cmd, "--timeout-ms takes 10..3600000, not '%s'", optarg);
             break;
         case 'q':
             jo->quiet = 1;
@@ -164,6 +192,13 @@ static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job
     }
     if (optind >= argc)
         return s_usage_error(cmd, "no scene given%s", "");
+    if (jo->timeout_ms <= jo->heartbeat_ms)
+        return s_usage_error(cmd, "--timeout-ms must be longer than --heartbeat-ms%s", "");
+    if (!jo->key_path != !jo->allow_path)
+        return s_usage_error(cmd, "--key and --allow go together%s",
+                             "");
+    if (jo->fps_given && !jo->video_path)
+        return s_usage_error(cmd, "--fps is the frame rate of --video, which is not given%s", "");
     return -1;
 }
 
@@ -203,7 +238,19 @@ static int s_write_stats(const char *path, const struct coord_report *rep, int t
                 (unsigned long long)s->triangles, (unsigned long long)s->rays,
                 i + 1 < rep->nscenes ? "," : "");
     }
-    fprintf(f, "  ]\n}\n");
+    fprintf(f,
+            "  ],\n  \"farm\": {\"tiles_total\": %llu, \"tiles_restored\": %llu, "
+            "\"tiles_rendered\": %llu, \"tiles_requeued\": %llu, \"results_dropped\": %llu, "
+            "\"duplicates_differing\": %llu, \"tile_errors\": %llu, \"worker_faults\": %llu, "
+            "\"violations\": %llu, \"sessions\": %u, \"workers_blocklisted\": %u, "
+            "\"images_failed\": %u, \"images_skipped\": %d, \"auth_refused\": %lu}\n}\n",
+            (unsigned long long)rep->tiles_total, (unsigned long long)rep->tiles_restored,
+            (unsigned long long)rep->tiles_rendered, (unsigned long long)rep->tiles_requeued,
+            (unsigned long long)rep->results_dropped,
+            (unsigned long long)rep->duplicates_differing, (unsigned long long)rep->tile_errors,
+            (unsigned long long)rep->worker_faults, (unsigned long long)rep->violations,
+            rep->sessions, rep->workers_blocklisted, rep->images_failed, rep->skipped,
+            rep->auth_refused);
     return fileio_tmp_commit(&t, d);
 }
 
@@ -242,11 +289,19 @@ static void s_render_help(FILE *f)
             "                     from behind, except inside a dielectric; shadow rays never)\n"
             "                     or 'keep' (every triangle is two-sided)\n"
             "      --bind EP      also accept remote workers on EP (e.g. tcp://0.0.0.0:5555)\n"
+            "      --key FILE     CURVE key pair of this coordinator (tessera keygen): --bind\n"
+            "                     endpoints are encrypted and need --allow\n"
+            "      --allow FILE   public keys of the workers let in, one per line\n"
+            "      --insecure     allow plain text on a --bind endpoint other machines can\n"
+            "                     reach (127.0.0.1, inproc:// and ipc:// need no keys)\n"
+            "      --heartbeat-ms N  heartbeat interval told to workers (default %d)\n"
+            "      --timeout-ms N    a worker silent this long loses its tiles (default %d)\n"
             "      --status FILE  rewrite a JSON progress status every second\n"
-            "      --resume       skip images whose output already exists and is complete (an\n"
-            "                     interrupted sequence restarts where it stopped)\n"
+            "      --resume       skip images whose output already exists and is complete, and\n"
+            "                     take back the tiles of unfinished images from the journal\n"
+            "                     (OUTDIR/.tessera-journal) of an interrupted run\n"
             "      --video FILE   when every frame is done, assemble them in order into FILE\n"
-            "                     (H.264 .mp4) with ffmpeg\n"
+            "                     with ffmpeg (H.264; the container follows the extension)\n"
             "      --fps N        frame rate of the video (default 30)\n"
             "  -q, --quiet        no progress bar\n"
             "  -v, --verbose      log workers joining and leaving\n"
@@ -257,7 +312,8 @@ static void s_render_help(FILE *f)
             "the file names (frame_2 before frame_10), each frame written when complete.\n"
             "\n"
             "exit status: 0 all scenes rendered, 2 bad input or usage, 1 other failure\n",
-            cmd_cpu_count(), RENDER_MAX_TILE, RENDER_DEFAULT_TILE);
+            cmd_cpu_count(), RENDER_MAX_TILE, RENDER_DEFAULT_TILE, COORD_HEARTBEAT_MS,
+            COORD_TIMEOUT_MS);
 }
 
 struct s_worker_thread {
@@ -284,6 +340,8 @@ static void s_job_defaults(struct s_job_opts *jo)
     jo->rounding = FILM_TRUNCATE;
     jo->cull = 1;
     jo->fps = 30;
+    jo->heartbeat_ms = COORD_HEARTBEAT_MS;
+    jo->timeout_ms = COORD_TIMEOUT_MS;
 }
 
 /* The path of program `name` on PATH into out, or 0 if it is not there. */
@@ -352,6 +410,37 @@ static int s_make_video(const char *ffmpeg, const struct coord_report *rep, cons
     return rc;
 }
 
+/* Keys and the plain-text rule for the endpoints a job binds: -1 to go on,
+ * else an exit status. */
+static int s_job_security(const char *cmd, const struct s_job_opts *jo, int local,
+                          struct security_keypair *key, struct security_allow *allow)
+{
+    int nb = jo->nbinds;
+    for (int i = 0; i < nb; i++)
+        if (!jo->key_path && !jo->insecure && !security_endpoint_is_local(jo->binds[i])) {
+            fprintf(stderr,
+                    "tessera %s: %s can be reached from other machines: give --key and --allow "
+                    "(see tessera keygen --help) so only your workers get in, encrypted, or "
+                    "--insecure to accept anyone in plain text\n",
+                    cmd, jo->binds[i]);
+            return 2;
+        }
+    if (!jo->key_path)
+        return -1;
+    if (local && nb == 0) {
+        fprintf(stderr, "tessera %s: --key is for endpoints given with --bind%s\n", cmd, "");
+        return 2;
+    }
+    struct diag d;
+    diag_clear(&d);
+    if (security_read_keypair(jo->key_path, key, &d) != 0 ||
+        security_read_allow(jo->allow_path, allow, &d) != 0) {
+        s_print_diag(cmd, &d);
+        return diag_exit_status(d.code);
+    }
+    return -1;
+}
+
 static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **argv, int local)
 {
     char ffmpeg[4096];
@@ -362,10 +451,28 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
                 cmd);
         return 2;
     }
+    if (jo->video_path) {
+        /* the video's folder is made now, not found missing after the frames */
+        char vdir[4096];
+        struct diag vd;
+        diag_clear(&vd);
+        fileio_dirname(jo->video_path, vdir, sizeof vdir);
+        if (fileio_mkdirs(vdir, &vd) != 0) {
+            s_print_diag(cmd, &vd);
+            return 2;
+        }
+    }
+    struct security_keypair key;
+    struct security_allow allow;
+    memset(&allow, 0, sizeof allow);
+    int rc = s_job_security(cmd, jo, local, &key, &allow);
+    if (rc >= 0)
+        return rc;
     s_catch_signals();
     void *zctx = zmq_ctx_new();
     if (!zctx) {
         fprintf(stderr, "tessera %s: cannot create a ZeroMQ context\n", cmd);
+        security_allow_free(&allow);
         return 1;
     }
     char inproc[64];
@@ -395,10 +502,12 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
     co.status_path = jo->status_path;
     co.progress = !jo->quiet;
     co.verbose = jo->verbose;
-    co.heartbeat_ms = COORD_HEARTBEAT_MS;
-    co.timeout_ms = COORD_TIMEOUT_MS;
+    co.heartbeat_ms = (uint32_t)jo->heartbeat_ms;
+    co.timeout_ms = (uint32_t)jo->timeout_ms;
     co.resume = jo->resume;
     co.stop = &s_stop;
+    co.server_key = jo->key_path ? &key : NULL;
+    co.allow = jo->key_path ? &allow : NULL;
     struct diag d;
     diag_clear(&d);
     char **scenes = NULL;
@@ -463,6 +572,8 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
     coord_report_release(&rep);
     inputs_free(scenes, nscenes);
     zmq_ctx_term(zctx);
+    security_allow_free(&allow);
+    sodium_memzero(&key, sizeof key);
     if (s_stop && !status)
         status = 1;
     return status;
@@ -496,11 +607,22 @@ static void s_coord_help(FILE *f)
             "      --bind EP      endpoint to listen on, repeatable (default %s)\n"
             "  -o, --output DIR   output folder (default: the current folder)\n"
             "      --tile N       tile side in pixels (default %d)\n"
-            "      --round, --backfaces, --stats, --resume, --video, --fps, -q, -v:\n"
+            "      --key FILE     CURVE key pair of this coordinator (tessera keygen); all TCP\n"
+            "                     traffic is encrypted and only --allow'ed workers get in\n"
+            "      --allow FILE   public keys of the workers let in, one per line\n"
+            "      --insecure     plain text on an endpoint other machines can reach\n"
+            "                     (without --key, only 127.0.0.1, ipc:// and inproc:// may be\n"
+            "                     bound)\n"
+            "      --heartbeat-ms N  heartbeat interval told to workers (default %d)\n"
+            "      --timeout-ms N    a worker silent this long loses its tiles (default %d)\n"
+            "      --resume       skip complete outputs and take back the tiles the journal\n"
+            "                     (OUTDIR/.tessera-journal) holds: after a crash, run the same\n"
+            "                     command with --resume; workers reconnect by themselves\n"
+            "      --round, --backfaces, --stats, --video, --fps, -q, -v:\n"
             "                     as for tessera render\n"
             "      --status FILE  rewrite a JSON progress status every second\n"
             "  -h, --help         this text\n",
-            COORD_DEFAULT_BIND, RENDER_DEFAULT_TILE);
+            COORD_DEFAULT_BIND, RENDER_DEFAULT_TILE, COORD_HEARTBEAT_MS, COORD_TIMEOUT_MS);
 }
 
 int cmd_coordinator(int argc, char **argv)
@@ -519,11 +641,12 @@ static void s_worker_help(FILE *f)
 {
     fprintf(f,
             "usage: tessera worker --connect ENDPOINT [-j THREADS] [--name NAME]\n"
-            "                      [--cache DIR] [-v]\n"
+            "                      [--cache DIR] [--key FILE --server-key KEY] [--insecure] [-v]\n"
             "\n"
             "Renders tiles for a coordinator on all cores. Waits for the coordinator if it is\n"
             "not there yet, reconnects if it goes away, and serves one job after another\n"
-            "until stopped with SIGINT or SIGTERM.\n"
+            "until stopped with SIGINT or SIGTERM. Exits 1 when the coordinator refuses its\n"
+            "key (or --server-key is wrong) three times in a row.\n"
             "\n"
             "options:\n"
             "      --connect EP   the coordinator's endpoint (e.g. tcp://host:5555)\n"
@@ -531,6 +654,12 @@ static void s_worker_help(FILE *f)
             "      --name NAME    shown by the coordinator (default: host:pid)\n"
             "      --cache DIR    keep received scene files under DIR (by content hash) so a\n"
             "                     restarted worker need not fetch them again\n"
+            "      --key FILE     this worker's CURVE key pair (tessera keygen); its .pub goes\n"
+            "                     on the coordinator's --allow list\n"
+            "      --server-key K the coordinator's public key (a .pub file or the key): the\n"
+            "                     worker talks to nobody else; all traffic is encrypted\n"
+            "      --insecure     plain text to a coordinator on another machine (not needed\n"
+            "                     for 127.0.0.1, ipc:// and inproc://)\n"
             "  -v, --verbose      log session events\n"
             "  -h, --help         this text\n",
             cmd_cpu_count());
@@ -542,8 +671,13 @@ int cmd_worker(int argc, char **argv)
         {"connect", required_argument, NULL, O_CONNECT}, {"threads", required_argument, NULL, 'j'},
         {"name", required_argument, NULL, O_NAME},       {"cache", required_argument, NULL, O_CACHE},
         {"verbose", no_argument, NULL, 'v'},             {"help", no_argument, NULL, 'h'},
+        {"key", required_argument, NULL, O_KEY},
+        {"server-key", required_argument, NULL, O_SERVER_KEY},
+        {"insecure", no_argument, NULL, O_INSECURE},
         {NULL, 0, NULL, 0},
     };
+    const char *key_path = NULL, *server_key = NULL;
+    int insecure = 0;
     struct worker_opts wo;
     memset(&wo, 0, sizeof wo);
     long threads = cmd_cpu_count();
@@ -565,6 +699,15 @@ int cmd_worker(int argc, char **argv)
         case O_CACHE:
             wo.cache_dir = optarg;
             break;
+        case O_KEY:
+            key_path = optarg;
+            break;
+        case O_SERVER_KEY:
+            server_key = optarg;
+            break;
+        case O_INSECURE:
+            insecure = 1;
+            break;
         case 'v':
             wo.verbose = 1;
             break;
@@ -581,6 +724,29 @@ int cmd_worker(int argc, char **argv)
         return s_usage_error("worker", "unexpected argument '%s'", argv[optind]);
     if (!wo.endpoint)
         return s_usage_error("worker", "--connect ENDPOINT is required%s", "");
+    if (!key_path != !server_key)
+        return s_usage_error("worker", "--key and --server-key go together%s", "");
+    if (!key_path && !insecure && !security_endpoint_is_local(wo.endpoint)) {
+        fprintf(stderr,
+                "tessera worker: %s is another machine: give --key and --server-key (see "
+                "tessera keygen --help) so the traffic is encrypted and the coordinator "
+                "verified, or --insecure for plain text\n",
+                wo.endpoint);
+        return 2;
+    }
+    struct security_keypair key;
+    char spub[SECURITY_Z85_LEN + 1];
+    if (key_path) {
+        struct diag kd;
+        diag_clear(&kd);
+        if (security_read_keypair(key_path, &key, &kd) != 0 ||
+            security_read_public(server_key, spub, &kd) != 0) {
+            s_print_diag("worker", &kd);
+            return diag_exit_status(kd.code);
+        }
+        wo.key = &key;
+        wo.server_key = spub;
+    }
     wo.threads = (int)threads;
     wo.stop = &s_stop;
     s_catch_signals();

@@ -19,6 +19,7 @@ static void s_usage(FILE *f)
             "  render SCENE.xml...   render every camera of every scene to PNG, in this process\n"
             "  coordinator SCENE...  hand the tiles of the scenes to workers over the network\n"
             "  worker --connect EP   render tiles for a coordinator\n"
+            "  keygen NAME           make a CURVE key pair for a secure farm\n"
             "  help                  this text\n"
             "\n"
             "Run 'tessera COMMAND --help' for the options of a command.\n");
@@ -62,6 +63,8 @@ int main(int argc, char **argv)
         return cmd_coordinator(argc - 1, argv + 1);
     if (!strcmp(cmd, "worker"))
         return cmd_worker(argc - 1, argv + 1);
+    if (!strcmp(cmd, "keygen"))
+        return cmd_keygen(argc - 1, argv + 1);
     if (!strcmp(cmd, "help") || !strcmp(cmd, "--help") || !strcmp(cmd, "-h")) {
         s_usage(stdout);
         return 0;

@@ -4,12 +4,14 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sodium.h>
 #include <sys/random.h>
 #include <time.h>
 #include <zmq.h>
 
 #include "coordinator/assets.h"
 #include "coordinator/jobs.h"
+#include "coordinator/journal.h"
 #include "coordinator/progress.h"
 #include "core/fileio.h"
 #include "core/film.h"
@@ -27,6 +29,10 @@ struct s_worker {
     uint32_t window, outstanding;
     double last_recv, last_send;
     int alive;
+    /* who it is, for faults and the blocklist: its CURVE key when the
+     * connection has one, else the name it gave */
+    char ident[COORD_IDENT_MAX];
+    uint32_t faults; /* proven faults (carried over from its earlier sessions) */
 };
 
 /* One output image: its file and, while tiles arrive, its film. */
@@ -35,6 +41,7 @@ struct s_image {
     struct film *film;
     int written;
     int reported;
+    uint64_t journal_bytes; /* its tile records in the journal */
 };
 
 struct s_coord {
@@ -53,7 +60,16 @@ struct s_coord {
     uint64_t rays;
     double t0, last_status;
     struct progress pg;
-    int failures;
+    /* scene argument i, camera c -> image index (or -1): img_of[img_base[i] + c] */
+    int *img_base, *img_of, *assets_of_arg;
+    struct journal *journal;
+    uint8_t fingerprint[JOURNAL_FINGERPRINT_SIZE];
+    uint32_t *suspects; /* tiles some worker failed, not yet settled */
+    size_t nsuspects, cap_suspects;
+    char (*blocked)[COORD_IDENT_MAX];
+    int nblocked;
+    uint8_t *scratch; /* one tile of 8-bit pixels */
+    size_t scratch_cap;
 };
 
 static double s_now_ms(void)
@@ -118,10 +134,15 @@ static void s_text(struct msg_str *s, const char *t)
     s->len = (uint16_t)strlen(t);
 }
 
+static void s_check_suspects(struct s_coord *C);
+
 /* A worker is gone (timeout, goodbye, violation): its tiles return. */
 static void s_drop_worker(struct s_coord *C, struct s_worker *w, const char *why)
 {
+    if (!w->alive)
+        return;
     uint32_t n = jobs_release_worker(C->jobs, w->key);
+    C->rep->tiles_requeued += n;
     char tail[96];
     snprintf(tail, sizeof tail, " (%u tiles back in the queue)", n);
     if (C->o->verbose) {
@@ -130,49 +151,156 @@ static void s_drop_worker(struct s_coord *C, struct s_worker *w, const char *why
     }
     w->alive = 0;
     w->outstanding = 0;
+    w->window = 0;
+    /* a tile failed by every worker still here can no longer be rendered */
+    s_check_suspects(C);
 }
 
-static void s_violation(struct s_coord *C, struct s_worker *w, const char *why)
+static void s_say_goodbye(struct s_coord *C, struct s_worker *w, const char *reason)
 {
     struct msg m;
     memset(&m, 0, sizeof m);
     m.type = MSG_GOODBYE;
-    s_text(&m.u.goodbye.reason, "protocol violation");
+    s_text(&m.u.goodbye.reason, reason);
     s_send(C, w, &m);
-    s_drop_worker(C, w, why);
+}
+
+static int s_is_blocked(const struct s_coord *C, const char *ident)
+{
+    for (int i = 0; i < C->nblocked; i++)
+        if (!strcmp(C->blocked[i], ident))
+            return 1;
+    return 0;
+}
+
+/* A worker did something only a faulty or hostile worker does. At
+ * COORD_MAX_WORKER_FAULTS it is blocklisted for the rest of the job. */
+static void s_fault(struct s_coord *C, struct s_worker *w, const char *why)
+{
+    w->faults++;
+    C->rep->worker_faults++;
+    progress_clear(&C->pg);
+    fprintf(stderr, "tessera: worker %s: fault %u of %d: %s\n", w->name, w->faults,
+            COORD_MAX_WORKER_FAULTS, why);
+    if (w->faults < COORD_MAX_WORKER_FAULTS || s_is_blocked(C, w->ident))
+        return;
+    if (C->nblocked < COORD_MAX_BLOCKED) {
+        C->blocked = xreallocarray(C->blocked, (size_t)C->nblocked + 1, sizeof *C->blocked);
+        snprintf(C->blocked[C->nblocked++], COORD_IDENT_MAX, "%s", w->ident);
+        C->rep->workers_blocklisted++;
+    }
+    fprintf(stderr, "tessera: worker %s is blocklisted for this job\n", w->name);
+    if (w->alive) {
+        s_say_goodbye(C, w, "blocklisted for this job");
+        s_drop_worker(C, w, "blocklisted");
+    }
+}
+
+static void s_violation(struct s_coord *C, struct s_worker *w, const char *why)
+{
+    C->rep->violations++;
+    char text[DIAG_MSG_MAX + 32];
+    snprintf(text, sizeof text, "protocol violation: %s", why);
+    if (w->alive) {
+        s_say_goodbye(C, w, "protocol violation");
+        s_drop_worker(C, w, why);
+    }
+    s_fault(C, w, text);
+}
+
+/* A slot for a new session: a fresh one while under COORD_MAX_SESSIONS,
+ * else the oldest gone one (so a flood of connections cannot grow memory). */
+static struct s_worker *s_new_slot(struct s_coord *C)
+{
+    if (C->nworkers < COORD_MAX_SESSIONS) {
+        if (C->nworkers == C->cap_workers) {
+            C->cap_workers = C->cap_workers ? 2 * C->cap_workers : 16;
+            C->workers = xreallocarray(C->workers, C->cap_workers, sizeof *C->workers);
+        }
+        struct s_worker *w = &C->workers[C->nworkers];
+        memset(w, 0, sizeof *w);
+        w->key = C->nworkers++;
+        return w;
+    }
+    for (uint32_t i = 0; i < C->nworkers; i++) {
+        struct s_worker *w = &C->workers[i];
+        if (!w->alive && w->faults == 0) {
+            uint32_t key = w->key;
+            memset(w, 0, sizeof *w);
+            w->key = key;
+            return w;
+        }
+    }
+    return NULL;
+}
+
+static void s_refuse(struct s_coord *C, const struct link_in *in, int code, const char *text)
+{
+    struct msg e;
+    memset(&e, 0, sizeof e);
+    e.type = MSG_ERROR;
+    e.u.error.code = (uint32_t)(-code);
+    s_text(&e.u.error.text, text);
+    s_send_to(C, in->peer, in->peer_len, &e);
 }
 
 static void s_on_hello(struct s_coord *C, const struct link_in *in)
 {
     const struct msg *m = &in->m;
-    struct s_worker *w = s_find_worker(C, in->peer, in->peer_len);
-    if (w)
-        s_drop_worker(C, w, "said HELLO again");
     if (m->u.hello.version_min > PROTO_VERSION || m->u.hello.version_max < PROTO_VERSION) {
-        struct msg e;
-        memset(&e, 0, sizeof e);
-        e.type = MSG_ERROR;
-        e.u.error.code = (uint32_t)(-DIAG_EUSAGE);
-        s_text(&e.u.error.text, "no common protocol version");
-        s_send_to(C, in->peer, in->peer_len, &e);
+        s_refuse(C, in, DIAG_EUSAGE, "no common protocol version");
         return;
     }
-    if (C->nworkers == C->cap_workers) {
-        C->cap_workers = C->cap_workers ? 2 * C->cap_workers : 16;
-        C->workers = xreallocarray(C->workers, C->cap_workers, sizeof *C->workers);
+    char name[128], ident[COORD_IDENT_MAX], key[64];
+    snprintf(name, sizeof name, "%.*s", (int)m->u.hello.name.len, m->u.hello.name.p);
+    for (char *p = name; *p; p++)
+        if ((unsigned char)*p < 0x20 || (unsigned char)*p == 0x7f)
+            *p = '?';
+    if (link_in_property(in, "User-Id", key, sizeof key) == 0)
+        snprintf(ident, sizeof ident, "key:%s", key);
+    else
+        snprintf(ident, sizeof ident, "name:%s", name);
+    if (s_is_blocked(C, ident)) {
+        struct msg g;
+        memset(&g, 0, sizeof g);
+        g.type = MSG_GOODBYE;
+        s_text(&g.u.goodbye.reason, "blocklisted for this job");
+        s_send_to(C, in->peer, in->peer_len, &g);
+        return;
     }
-    w = &C->workers[C->nworkers];
-    memset(w, 0, sizeof *w);
-    w->key = C->nworkers++;
+    /* a repeated HELLO on a connection is a reconnect: same slot, leases back */
+    struct s_worker *w = s_find_worker(C, in->peer, in->peer_len);
+    uint32_t faults = 0;
+    if (w) {
+        faults = w->faults;
+        s_drop_worker(C, w, "said HELLO again");
+        uint32_t k = w->key;
+        memset(w, 0, sizeof *w);
+        w->key = k;
+    } else {
+        w = s_new_slot(C);
+        if (!w) {
+            s_refuse(C, in, DIAG_ELIMIT, "too many workers");
+            return;
+        }
+    }
+    /* faults follow a worker across its sessions */
+    for (uint32_t i = 0; i < C->nworkers; i++) {
+        struct s_worker *o = &C->workers[i];
+        if (o != w && !o->alive && o->faults && !strcmp(o->ident, ident)) {
+            faults += o->faults;
+            o->faults = 0;
+        }
+    }
     memcpy(w->id, in->peer, in->peer_len);
     w->idlen = in->peer_len;
-    snprintf(w->name, sizeof w->name, "%.*s", (int)m->u.hello.name.len, m->u.hello.name.p);
-    for (char *p = w->name; *p; p++)
-        if ((unsigned char)*p < 0x20)
-            *p = '?';
+    snprintf(w->name, sizeof w->name, "%s", name);
+    snprintf(w->ident, sizeof w->ident, "%s", ident);
+    w->faults = faults;
     w->threads = m->u.hello.threads;
     w->alive = 1;
     w->last_recv = s_now_ms();
+    C->rep->sessions++;
     struct msg r;
     memset(&r, 0, sizeof r);
     r.type = MSG_WELCOME;
@@ -182,6 +310,210 @@ static void s_on_hello(struct s_coord *C, const struct link_in *in)
     r.u.welcome.session = C->session;
     s_send(C, w, &r);
     s_log(C, "tessera: worker %s joined%s\n", w->name, NULL);
+}
+
+/* ---- the journal --------------------------------------------------------------- */
+
+static void s_journal_lost(struct s_coord *C, const struct diag *d)
+{
+    s_report_line(C, d);
+    fprintf(stderr, "tessera: continuing without a journal: a restarted coordinator would "
+                    "render this job's unfinished images again\n");
+    journal_close(&C->journal, 0);
+}
+
+static void s_journal_append(struct s_coord *C, const struct journal_entry *e, struct s_image *im)
+{
+    if (!C->journal)
+        return;
+    struct diag d;
+    diag_clear(&d);
+    if (journal_append(C->journal, e, &d) != 0) {
+        s_journal_lost(C, &d);
+        return;
+    }
+    if (im)
+        im->journal_bytes += journal_record_bytes(e);
+}
+
+static uint8_t *s_scratch(struct s_coord *C, size_t n)
+{
+    if (n > C->scratch_cap) {
+        free(C->scratch);
+        C->scratch = xmalloc(n);
+        C->scratch_cap = n;
+    }
+    return C->scratch;
+}
+
+/* The TILE record of an accepted tile, from the film. */
+static void s_journal_tile(struct s_coord *C, uint32_t tile, struct journal *to)
+{
+    const struct jobs_tile *t = jobs_tile(C->jobs, tile);
+    const struct jobs_image *ji = jobs_image(C->jobs, t->image);
+    struct s_image *im = &C->images[t->image];
+    uint8_t *rgb = s_scratch(C, (size_t)t->w * t->h * 3);
+    film_get_tile_rgb8(im->film, (int)t->x, (int)t->y, (int)t->w, (int)t->h, rgb);
+    struct journal_entry e = {
+        .type = JOURNAL_TILE,
+        .scene = (uint32_t)C->scene_of_assets[ji->scene],
+        .camera = ji->camera,
+        .x = t->x, .y = t->y, .w = t->w, .h = t->h,
+        .rgb = rgb,
+    };
+    if (to == C->journal) {
+        s_journal_append(C, &e, im);
+        return;
+    }
+    struct diag d;
+    diag_clear(&d);
+    if (journal_append(to, &e, &d) == 0)
+        im->journal_bytes += journal_record_bytes(&e);
+}
+
+/* Writes a new journal holding only what is live (the accepted tiles of
+ * images not yet written) and puts it in place of the old one. */
+static int s_journal_rewrite(struct s_coord *C, struct diag *d)
+{
+    char path[4096];
+    snprintf(path, sizeof path, "%s/%s", C->o->outdir, JOURNAL_NAME);
+    struct journal *nj = journal_create(path, C->fingerprint, d);
+    if (!nj)
+        return d->code;
+    for (uint32_t i = 0; i < jobs_image_count(C->jobs); i++) {
+        struct s_image *im = &C->images[i];
+        im->journal_bytes = 0;
+        const struct jobs_image *ji = jobs_image(C->jobs, i);
+        if (!im->film || im->written || ji->failed)
+            continue;
+        for (uint32_t k = 0; k < ji->ntiles; k++)
+            if (jobs_tile(C->jobs, ji->first_tile + k)->state == JOBS_DONE)
+                s_journal_tile(C, ji->first_tile + k, nj);
+    }
+    if (journal_commit(nj, d) != 0) {
+        journal_close(&nj, 0);
+        return d->code;
+    }
+    journal_close(&C->journal, 0);
+    C->journal = nj;
+    return 0;
+}
+
+static void s_journal_maybe_compact(struct s_coord *C)
+{
+    if (!C->journal)
+        return;
+    uint64_t all = journal_bytes(C->journal), live = journal_live_bytes(C->journal);
+    if (all < JOURNAL_COMPACT_BYTES || live * 4 > all)
+        return;
+    struct diag d;
+    diag_clear(&d);
+    if (s_journal_rewrite(C, &d) != 0)
+        s_journal_lost(C, &d);
+}
+
+/* The job's identity for its journal: the scenes' content, in order, and
+ * everything else that decides the pixels. */
+static void s_fingerprint(struct s_coord *C, int nscenes)
+{
+    crypto_generichash_state st;
+    crypto_generichash_init(&st, NULL, 0, JOURNAL_FINGERPRINT_SIZE);
+    uint32_t head[5] = {1, (uint32_t)C->o->tile, (uint32_t)C->o->rounding, C->o->tile_flags,
+                        (uint32_t)nscenes};
+    crypto_generichash_update(&st, (const unsigned char *)"tessera job", 11);
+    crypto_generichash_update(&st, (const unsigned char *)head, sizeof head);
+    for (int i = 0; i < nscenes; i++) {
+        uint8_t h[PROTO_HASH_SIZE] = {0};
+        if (C->assets_of_arg[i] >= 0)
+            memcpy(h, assets_scene(C->assets, C->assets_of_arg[i])->hash, PROTO_HASH_SIZE);
+        crypto_generichash_update(&st, h, sizeof h);
+    }
+    crypto_generichash_final(&st, C->fingerprint, JOURNAL_FINGERPRINT_SIZE);
+}
+
+struct s_restore {
+    struct s_coord *C;
+    int nscenes;
+    uint64_t tiles, images_before;
+};
+
+static int s_restore_one(void *ctx, const struct journal_entry *e)
+{
+    struct s_restore *R = ctx;
+    struct s_coord *C = R->C;
+    if (e->scene >= (uint32_t)R->nscenes || C->assets_of_arg[e->scene] < 0)
+        return 0;
+    const struct assets_scene *sc = assets_scene(C->assets, C->assets_of_arg[e->scene]);
+    if (e->camera >= (uint32_t)sc->ncameras)
+        return 0;
+    if (e->type == JOURNAL_IMAGE) {
+        R->images_before++;
+        return 0;
+    }
+    int im = C->img_of[C->img_base[e->scene] + (int)e->camera];
+    if (im < 0)
+        return 0; /* that image is complete on disk */
+    const struct jobs_image *ji = jobs_image(C->jobs, (uint32_t)im);
+    uint32_t tile = (uint32_t)C->o->tile;
+    if (e->x % tile || e->y % tile || e->x >= ji->width || e->y >= ji->height)
+        return 0;
+    uint32_t tx = (ji->width + tile - 1) / tile;
+    uint32_t idx = ji->first_tile + (e->y / tile) * tx + e->x / tile;
+    const struct jobs_tile *t = jobs_tile(C->jobs, idx);
+    if (t->x != e->x || t->y != e->y || t->w != e->w || t->h != e->h)
+        return 0;
+    if (jobs_mark_done(C->jobs, idx) != 0)
+        return 0; /* restored already */
+    struct s_image *si = &C->images[im];
+    if (!si->film)
+        si->film = film_new((int)ji->width, (int)ji->height, C->o->rounding);
+    film_put_tile_rgb8(si->film, (int)e->x, (int)e->y, (int)e->w, (int)e->h, e->rgb);
+    R->tiles++;
+    return 0;
+}
+
+static void s_write_image(struct s_coord *C, uint32_t image);
+
+/* Starts the job's journal: with --resume, first takes back what the last
+ * run's journal holds. */
+static void s_journal_start(struct s_coord *C, int nscenes, int complete_before)
+{
+    char path[4096];
+    snprintf(path, sizeof path, "%s/%s", C->o->outdir, JOURNAL_NAME);
+    s_fingerprint(C, nscenes);
+    struct diag d;
+    diag_clear(&d);
+    if (C->o->resume) {
+        struct s_restore R = {C, nscenes, 0, 0};
+        struct journal_replay r;
+        if (journal_replay(path, C->fingerprint, s_restore_one, &R, &r, &d) != 0) {
+            s_report_line(C, &d);
+            diag_clear(&d);
+        } else if (r.mismatch) {
+            fprintf(stderr, "tessera: %s is the journal of another job (other scenes or "
+                            "settings): not used\n", path);
+        }
+        uint32_t restored_images = 0;
+        for (uint32_t i = 0; i < jobs_image_count(C->jobs); i++)
+            restored_images += C->images[i].film != NULL;
+        C->rep->tiles_restored = R.tiles;
+        fprintf(stderr,
+                "tessera: resuming: %d image%s complete on disk, %llu tile%s of %u image%s "
+                "restored from the journal: not rendered again%s\n",
+                complete_before, complete_before == 1 ? "" : "s", (unsigned long long)R.tiles,
+                R.tiles == 1 ? "" : "s", restored_images, restored_images == 1 ? "" : "s",
+                r.dropped ? " (a torn last record was dropped)" : "");
+        for (uint32_t i = 0; i < jobs_image_count(C->jobs); i++) {
+            const struct jobs_image *ji = jobs_image(C->jobs, i);
+            if (C->images[i].film && ji->tiles_done == ji->ntiles)
+                s_write_image(C, i);
+        }
+    }
+    if (s_journal_rewrite(C, &d) != 0) {
+        s_report_line(C, &d);
+        fprintf(stderr, "tessera: continuing without a journal: a restarted coordinator would "
+                        "render this job's unfinished images again\n");
+    }
 }
 
 static void s_write_image(struct s_coord *C, uint32_t image)
@@ -198,37 +530,175 @@ static void s_write_image(struct s_coord *C, uint32_t image)
     } else {
         im->written = 1;
         C->rep->scenes[ri].images++;
+        struct journal_entry e = {.type = JOURNAL_IMAGE, .scene = (uint32_t)ri,
+                                  .camera = ji->camera};
+        s_journal_append(C, &e, NULL);
+        if (C->journal)
+            journal_forget(C->journal, im->journal_bytes);
+        im->journal_bytes = 0;
+        s_journal_maybe_compact(C);
     }
     film_destroy(&im->film);
     if (--C->scene_images_left[ri] == 0)
         C->rep->scenes[ri].render_ms = s_now_ms() - C->scene_first_tile_ms[ri];
 }
 
-static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg *m)
+/* 8 bytes of BLAKE2b of a tile's radiance: what a duplicate is compared by. */
+static uint64_t s_pixels_sum(const float *px, size_t n)
 {
-    int64_t ti = jobs_complete(C->jobs, m->u.result.lease);
-    if (ti < 0)
-        return; /* stale, duplicate or never issued: every tile is taken once */
+    uint8_t h[16];
+    crypto_generichash(h, sizeof h, (const unsigned char *)px, n * sizeof(float), NULL, 0);
+    uint64_t v;
+    memcpy(&v, h, sizeof v);
+    return v;
+}
+
+static void s_fail_image(struct s_coord *C, uint32_t image, int code, const char *why)
+{
+    const struct jobs_image *ji = jobs_image(C->jobs, image);
+    struct s_image *im = &C->images[image];
+    if (ji->failed || im->written)
+        return;
+    if (!im->reported) {
+        const struct assets_scene *sc = assets_scene(C->assets, (int)ji->scene);
+        struct diag d;
+        diag_clear(&d);
+        diag_set(&d, DIAG_EINTERNAL, sc->file, 0, "image %s failed: %s",
+                 sc->cameras[ji->camera].image_name, why);
+        s_report_line(C, &d);
+        im->reported = 1;
+    }
+    s_fail(C, diag_exit_status(code) == 2 ? 2 : 1);
+    int ri = C->scene_of_assets[ji->scene];
+    C->rep->scenes[ri].ok = 0;
+    C->rep->images_failed++;
+    jobs_fail_image(C->jobs, image);
+    film_destroy(&im->film);
+    if (C->journal)
+        journal_forget(C->journal, im->journal_bytes);
+    im->journal_bytes = 0;
+    if (--C->scene_images_left[ri] == 0)
+        C->rep->scenes[ri].render_ms = s_now_ms() - C->scene_first_tile_ms[ri];
+}
+
+/* Every worker connected now has failed the tile (and at least one is). */
+static int s_failed_everywhere(const struct s_coord *C, const struct jobs_tile *t)
+{
+    int alive = 0;
+    for (uint32_t i = 0; i < C->nworkers; i++) {
+        const struct s_worker *w = &C->workers[i];
+        if (!w->alive)
+            continue;
+        alive = 1;
+        int failed = 0;
+        for (uint8_t k = 0; k < t->nfailed; k++)
+            failed |= t->failed_by[k] == w->key;
+        if (!failed)
+            return 0;
+    }
+    return alive;
+}
+
+/* A tile that failed on COORD_MAX_TILE_FAILURES workers, or on every worker
+ * there is, fails its image; the rest of the job goes on. */
+static void s_check_tile(struct s_coord *C, uint32_t tile, int code, const char *why)
+{
+    const struct jobs_tile *t = jobs_tile(C->jobs, tile);
+    if (t->state != JOBS_PENDING || t->nfailed == 0)
+        return;
+    if (t->nfailed < COORD_MAX_TILE_FAILURES && !s_failed_everywhere(C, t))
+        return;
+    char text[DIAG_MSG_MAX];
+    snprintf(text, sizeof text, "a tile failed on %u worker%s: %s", t->nfailed,
+             t->nfailed == 1 ? "" : "s", why);
+    s_fail_image(C, t->image, code, text);
+}
+
+static void s_check_suspects(struct s_coord *C)
+{
+    size_t k = 0;
+    for (size_t i = 0; i < C->nsuspects; i++) {
+        uint32_t tile = C->suspects[i];
+        s_check_tile(C, tile, DIAG_EINTERNAL, "and no other worker is connected");
+        uint8_t st = jobs_tile(C->jobs, tile)->state;
+        if (st == JOBS_PENDING || st == JOBS_LEASED)
+            C->suspects[k++] = tile;
+    }
+    C->nsuspects = k;
+}
+
+/* A result for a lease that is not outstanding: a late or duplicate result
+ * (dropped; compared with the accepted pixels when there are some) or one
+ * for a tile never handed out (a violation). */
+static void s_on_late_result(struct s_coord *C, struct s_worker *w, const struct msg *m)
+{
+    int64_t ti = jobs_tile_of_lease(C->jobs, m->u.result.lease);
+    if (ti < 0) {
+        s_violation(C, w, "a result for a tile it was never given");
+        return;
+    }
     const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
-    if (w->outstanding)
-        w->outstanding--;
     if (t->x != m->u.result.x || t->y != m->u.result.y || t->w != m->u.result.w ||
         t->h != m->u.result.h) {
-        /* the pixels are not for this tile: undo and treat as a fault */
-        jobs_release(C->jobs, m->u.result.lease, 1);
         s_violation(C, w, "a result's rectangle does not match its lease");
         return;
     }
+    C->rep->results_dropped++;
+    if (t->state != JOBS_DONE)
+        return;
+    size_t n = (size_t)3 * t->w * t->h;
+    float *px = xmallocarray(n, sizeof(float));
+    msg_result_pixels(m, px);
+    uint64_t sum = s_pixels_sum(px, n);
+    free(px);
+    if (sum != t->checksum) {
+        C->rep->duplicates_differing++;
+        s_fault(C, w, "a duplicate result whose pixels differ from the accepted ones");
+    }
+}
+
+static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg *m)
+{
+    int64_t ti = jobs_outstanding(C->jobs, m->u.result.lease);
+    if (ti < 0) {
+        s_on_late_result(C, w, m);
+        return;
+    }
+    const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
+    if (t->worker != w->key) {
+        /* someone else's lease: a worker only returns tiles it was given */
+        s_violation(C, w, "a result for a tile leased to another worker");
+        return;
+    }
+    if (t->x != m->u.result.x || t->y != m->u.result.y || t->w != m->u.result.w ||
+        t->h != m->u.result.h) {
+        /* the pixels are not for this tile: it goes back, the worker goes */
+        jobs_release(C->jobs, m->u.result.lease, 1);
+        C->rep->tiles_requeued++;
+        s_violation(C, w, "a result's rectangle does not match its lease");
+        return;
+    }
+    jobs_complete(C->jobs, m->u.result.lease);
+    if (w->outstanding)
+        w->outstanding--;
+    C->rep->tiles_rendered++;
     const struct jobs_image *ji = jobs_image(C->jobs, t->image);
     struct s_image *im = &C->images[t->image];
     if (!im->film)
         im->film = film_new((int)ji->width, (int)ji->height, C->o->rounding);
-    float *px = xmallocarray((size_t)3 * t->w * t->h, sizeof(float));
+    size_t n = (size_t)3 * t->w * t->h;
+    float *px = xmallocarray(n, sizeof(float));
     msg_result_pixels(m, px);
     film_put_tile(im->film, (int)t->x, (int)t->y, (int)t->w, (int)t->h, px);
+    jobs_set_checksum(C->jobs, (uint32_t)ti, s_pixels_sum(px, n));
     free(px);
+    s_journal_tile(C, (uint32_t)ti, C->journal);
     C->rays += m->u.result.rays;
     C->rep->scenes[C->scene_of_assets[ji->scene]].rays += m->u.result.rays;
+    /* the workers that failed this tile failed where another succeeded */
+    for (uint8_t k = 0; k < t->nfailed; k++)
+        if (t->failed_by[k] < C->nworkers && t->failed_by[k] != w->key)
+            s_fault(C, &C->workers[t->failed_by[k]], "failed a tile that another worker rendered");
     if (ji->tiles_done == ji->ntiles)
         s_write_image(C, t->image);
 }
@@ -237,34 +707,34 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
 {
     if (m->u.error.lease == 0)
         return;
-    int64_t ti = jobs_release(C->jobs, m->u.error.lease, 1);
-    if (ti < 0)
-        return;
+    int64_t ti = jobs_outstanding(C->jobs, m->u.error.lease);
+    if (ti < 0 || jobs_tile(C->jobs, (uint32_t)ti)->worker != w->key)
+        return; /* stale, or not its tile */
+    jobs_release(C->jobs, m->u.error.lease, 1);
     if (w->outstanding)
         w->outstanding--;
-    const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
-    if (t->nfailed < COORD_MAX_TILE_FAILURES)
-        return;
-    const struct jobs_image *ji = jobs_image(C->jobs, t->image);
-    struct s_image *im = &C->images[t->image];
-    if (!im->reported) {
-        const struct assets_scene *sc = assets_scene(C->assets, (int)ji->scene);
-        struct diag d;
-        diag_clear(&d);
-        diag_set(&d, DIAG_EINTERNAL, sc->file, 0, "image %s failed on the workers: %.*s",
-                 sc->cameras[ji->camera].image_name, (int)m->u.error.text.len,
-                 m->u.error.text.p);
-        s_report_line(C, &d);
-        im->reported = 1;
+    C->rep->tile_errors++;
+    C->rep->tiles_requeued++;
+    char why[PROTO_MAX_STRING + 64];
+    snprintf(why, sizeof why, "%.*s", (int)m->u.error.text.len, m->u.error.text.p);
+    for (char *p = why; *p; p++)
+        if ((unsigned char)*p < 0x20)
+            *p = '?';
+    if (C->o->verbose) {
+        progress_clear(&C->pg);
+        fprintf(stderr, "tessera: worker %s failed a tile: %s\n", w->name, why);
     }
+    if (C->nsuspects == C->cap_suspects) {
+        C->cap_suspects = C->cap_suspects ? 2 * C->cap_suspects : 64;
+        C->suspects = xreallocarray(C->suspects, C->cap_suspects, sizeof *C->suspects);
+    }
+    C->suspects[C->nsuspects++] = (uint32_t)ti;
     int code = -(int)m->u.error.code;
-    s_fail(C, diag_exit_status(code) == 2 ? 2 : 1);
-    int ri = C->scene_of_assets[ji->scene];
-    C->rep->scenes[ri].ok = 0;
-    jobs_fail_image(C->jobs, t->image);
-    film_destroy(&im->film);
-    if (--C->scene_images_left[ri] == 0)
-        C->rep->scenes[ri].render_ms = s_now_ms() - C->scene_first_tile_ms[ri];
+    if (code >= 0 || code < -200)
+        code = DIAG_EINTERNAL;
+    s_check_tile(C, (uint32_t)ti, code, why);
+    if (C->nsuspects > 4 * jobs_leased(C->jobs) + 1024)
+        s_check_suspects(C); /* prune settled ones */
 }
 
 static void s_on_fetch(struct s_coord *C, struct s_worker *w, const struct msg *m)
@@ -467,15 +937,21 @@ void coord_report_release(struct coord_report *rep)
 }
 
 /* Loads every scene and lays out its images; a bad scene is reported and
- * left out. */
-static void s_plan(struct s_coord *C, char *const *scenes, int nscenes)
+ * left out. Returns how many images --resume found complete on disk. */
+static int s_plan(struct s_coord *C, char *const *scenes, int nscenes)
 {
     char **paths = NULL;
     int npaths = 0;
+    int complete = 0;
     C->scene_of_assets = xcalloc((size_t)nscenes + 1, sizeof *C->scene_of_assets);
+    C->assets_of_arg = xmallocarray((size_t)nscenes + 1, sizeof *C->assets_of_arg);
+    C->img_base = xcalloc((size_t)nscenes + 1, sizeof *C->img_base);
+    int ncams = 0;
     for (int i = 0; i < nscenes; i++) {
         struct coord_scene_report *r = &C->rep->scenes[i];
         r->file = scenes[i];
+        C->assets_of_arg[i] = -1;
+        C->img_base[i] = ncams;
         struct diag d;
         diag_clear(&d);
         int si = assets_add_scene(C->assets, scenes[i], &d);
@@ -505,8 +981,12 @@ static void s_plan(struct s_coord *C, char *const *scenes, int nscenes)
         if (clash)
             continue;
         C->scene_of_assets[si] = i;
+        C->assets_of_arg[i] = si;
         r->ok = 1;
+        C->img_of = xreallocarray(C->img_of, (size_t)ncams + sc->ncameras, sizeof *C->img_of);
+        ncams += sc->ncameras;
         for (int c = 0; c < sc->ncameras; c++) {
+            C->img_of[C->img_base[i] + c] = -1;
             char out[4096];
             snprintf(out, sizeof out, "%s/%s", C->o->outdir, sc->cameras[c].image_name);
             C->rep->images = xreallocarray(C->rep->images, (size_t)C->rep->nimages + 1,
@@ -518,6 +998,7 @@ static void s_plan(struct s_coord *C, char *const *scenes, int nscenes)
                 s_output_complete(out, sc->cameras[c].width, sc->cameras[c].height)) {
                 C->rep->skipped++;
                 r->images++;
+                complete++;
                 continue;
             }
             uint32_t im = jobs_add_image(C->jobs, (uint32_t)si, (uint32_t)c, sc->cameras[c].width,
@@ -525,12 +1006,14 @@ static void s_plan(struct s_coord *C, char *const *scenes, int nscenes)
             C->images = xreallocarray(C->images, (size_t)im + 1, sizeof *C->images);
             memset(&C->images[im], 0, sizeof C->images[im]);
             snprintf(C->images[im].path, sizeof C->images[im].path, "%s", out);
+            C->img_of[C->img_base[i] + c] = (int)im;
             C->scene_images_left[i]++;
         }
     }
     for (int k = 0; k < npaths; k++)
         free(paths[k]);
     free(paths);
+    return complete;
 }
 
 int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int nscenes,
@@ -547,12 +1030,29 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
         return d->code;
     if (getrandom(&C.session, sizeof C.session, 0) != (ssize_t)sizeof C.session)
         C.session = (uint64_t)time(NULL);
-    C.sock = link_socket(zctx, LINK_ROUTER, d);
-    if (!C.sock)
+    struct security_zap *zap = NULL;
+    if (o->server_key && !(zap = security_zap_start(zctx, o->allow, d)))
         return d->code;
+    C.sock = link_socket(zctx, LINK_ROUTER, d);
+    if (!C.sock) {
+        security_zap_stop(&zap);
+        return d->code;
+    }
+    int curve = 0;
     for (int i = 0; i < o->nbinds; i++) {
+        /* options apply to the endpoints bound after them: the in-process
+         * worker's inproc:// endpoint (bound first) stays plain */
+        if (o->server_key && !curve && strncmp(o->binds[i], "inproc://", 9) != 0) {
+            if (security_server(C.sock, o->server_key, d) != 0) {
+                link_close(&C.sock);
+                security_zap_stop(&zap);
+                return d->code;
+            }
+            curve = 1;
+        }
         if (link_bind(C.sock, o->binds[i], d) != 0) {
             link_close(&C.sock);
+            security_zap_stop(&zap);
             return d->code;
         }
         const char *port = strrchr(o->binds[i], ':');
@@ -566,6 +1066,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
         struct fileio_tmp t;
         if (fileio_tmp_open(&t, o->status_path, d) != 0) {
             link_close(&C.sock);
+            security_zap_stop(&zap);
             return d->code;
         }
         fileio_tmp_abort(&t);
@@ -575,7 +1076,9 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     C.scene_first_tile_ms = xcalloc((size_t)nscenes + 1, sizeof *C.scene_first_tile_ms);
     C.scene_images_left = xcalloc((size_t)nscenes + 1, sizeof *C.scene_images_left);
     C.t0 = s_now_ms();
-    s_plan(&C, scenes, nscenes);
+    int complete = s_plan(&C, scenes, nscenes);
+    C.rep->tiles_total = jobs_tile_count(C.jobs);
+    s_journal_start(&C, nscenes, complete);
     while (!jobs_finished(C.jobs) && !(o->stop && *o->stop)) {
         zmq_pollitem_t it = {C.sock, 0, ZMQ_POLLIN, 0};
         zmq_poll(&it, 1, 100);
@@ -599,6 +1102,21 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
         double now = s_now_ms();
         s_timers(&C, now);
         s_status(&C, now, 0);
+        if (C.journal) {
+            struct diag jd;
+            diag_clear(&jd);
+            if (journal_sync(C.journal, now, 0, &jd) != 0)
+                s_journal_lost(&C, &jd);
+        }
+    }
+    if (C.journal) {
+        /* a finished job needs no journal; an abandoned one keeps it for --resume */
+        int finished = jobs_finished(C.jobs);
+        struct diag jd;
+        diag_clear(&jd);
+        if (!finished)
+            journal_sync(C.journal, s_now_ms(), 1, &jd);
+        journal_close(&C.journal, finished);
     }
     s_status(&C, s_now_ms(), 1);
     progress_clear(&C.pg);
@@ -620,8 +1138,17 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     free(C.scene_of_assets);
     free(C.scene_first_tile_ms);
     free(C.scene_images_left);
+    free(C.assets_of_arg);
+    free(C.img_base);
+    free(C.img_of);
+    free(C.suspects);
+    free(C.blocked);
+    free(C.scratch);
     jobs_destroy(&C.jobs);
     assets_destroy(&C.assets);
     link_close(&C.sock);
+    if (zap)
+        rep->auth_refused = security_zap_refused(zap);
+    security_zap_stop(&zap);
     return 0;
 }

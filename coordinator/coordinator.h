@@ -17,15 +17,29 @@
 #include <signal.h>
 #include <stdint.h>
 
+#include "coordinator/jobs.h"
 #include "core/diag.h"
+#include "proto/security.h"
 
 /* Liveness defaults: a side that sent nothing for HEARTBEAT_MS sends a
  * HEARTBEAT; a worker silent for TIMEOUT_MS loses its tiles. */
 #define COORD_HEARTBEAT_MS 1000
 #define COORD_TIMEOUT_MS 10000
-/* Error reports on one tile after which its image fails (the rest of the
- * job continues). */
-#define COORD_MAX_TILE_FAILURES 3
+/* Distinct workers a tile may fail on (an ERROR for it) before its image
+ * fails; the rest of the job continues. A tile that every connected worker
+ * has failed fails its image at once. */
+#define COORD_MAX_TILE_FAILURES JOBS_MAX_FAILED_WORKERS
+/* Proven faults after which a worker is blocklisted for the job: protocol
+ * violations (a malformed message, a result for a tile it was not given or
+ * for the wrong rectangle), a duplicate result whose pixels differ from the
+ * accepted ones, a failed tile that another worker then rendered. A worker
+ * is known by its CURVE key, or without CURVE by its name. */
+#define COORD_MAX_WORKER_FAULTS 3
+/* Worker sessions remembered per job; beyond it the slots of departed
+ * workers are reused (bounds memory under a flood of connections). */
+#define COORD_MAX_SESSIONS 4096
+#define COORD_MAX_BLOCKED 1024
+#define COORD_IDENT_MAX 160
 /* How often the status file is rewritten (ms). */
 #define COORD_STATUS_MS 1000
 
@@ -40,7 +54,11 @@ struct coord_opts {
     int progress;        /* draw the progress bar (on a terminal) */
     int verbose;         /* log worker events on stderr */
     uint32_t heartbeat_ms, timeout_ms;
-    int resume;          /* skip images whose output exists and is complete */
+    int resume;          /* skip complete outputs; take back the journal's tiles */
+    /* CURVE on every endpoint but inproc://: the coordinator's key pair and
+     * the workers allowed in; NULL for plain text */
+    const struct security_keypair *server_key;
+    const struct security_allow *allow;
     volatile sig_atomic_t *stop; /* set to abandon the job; may be NULL */
 };
 
@@ -65,6 +83,19 @@ struct coord_report {
     char **images;
     int nimages;
     int skipped; /* images resume found complete */
+    /* what happened to the tiles and the workers (docs/RELIABILITY.md) */
+    uint64_t tiles_total;      /* of the images this run had to make */
+    uint64_t tiles_restored;   /* taken from the journal (--resume) */
+    uint64_t tiles_rendered;   /* results accepted */
+    uint64_t tiles_requeued;   /* leases taken back (worker gone, error, bad result) */
+    uint64_t results_dropped;  /* late or duplicate results */
+    uint64_t duplicates_differing;
+    uint64_t tile_errors;      /* ERROR reports on tiles */
+    uint64_t worker_faults, violations;
+    uint32_t sessions;         /* worker sessions welcomed */
+    uint32_t workers_blocklisted;
+    uint32_t images_failed;
+    unsigned long auth_refused; /* connections the allow-list refused */
 };
 
 void coord_report_release(struct coord_report *rep);

@@ -242,6 +242,12 @@ void jobs_fail_image(struct jobs *j, uint32_t image)
     s_image_settled(j, im);
 }
 
+int64_t jobs_outstanding(struct jobs *j, uint64_t lease)
+{
+    uint64_t idx;
+    return s_outstanding(j, lease, &idx) ? (int64_t)idx : -1;
+}
+
 int64_t jobs_tile_of_lease(const struct jobs *j, uint64_t lease)
 {
     uint64_t idx = lease & 0xffffffffu;

@@ -66,6 +66,10 @@ int64_t jobs_complete(struct jobs *j, uint64_t lease);
  * outstanding. `failed` records its holder among the tile's failed workers. */
 int64_t jobs_release(struct jobs *j, uint64_t lease, int failed);
 
+/* The tile of `lease` if it is outstanding (the current lease of a leased
+ * tile), else -1: to check a result before accepting it. */
+int64_t jobs_outstanding(struct jobs *j, uint64_t lease);
+
 /* The tile a lease names (any epoch), or -1 if it names none: for checking a
  * late duplicate against the accepted result. */
 int64_t jobs_tile_of_lease(const struct jobs *j, uint64_t lease);

@@ -20,7 +20,8 @@
     X(DIAG_ELIMIT, -3, "input exceeds a limit", 2)                     \
     X(DIAG_EUSAGE, -4, "bad usage", 2)                                 \
     X(DIAG_EIO, -5, "input/output error", 1)                           \
-    X(DIAG_EINTERNAL, -6, "internal error", 1)
+    X(DIAG_EINTERNAL, -6, "internal error", 1)                        \
+    X(DIAG_EAUTH, -7, "not authorised", 1)
 
 enum diag_code {
 #define DIAG_X_ENUM(name, value, text, status) name = value,

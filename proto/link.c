@@ -2,6 +2,7 @@
 #include "proto/link.h"
 
 #include <errno.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <zmq.h>
@@ -157,6 +158,19 @@ int link_recv(void *sock, int kind, struct link_in *in, struct diag *d)
         return rc;
     in->decoded = 1;
     return 1;
+}
+
+int link_in_property(const struct link_in *in, const char *name, char *out, size_t n)
+{
+    if (n)
+        out[0] = '\0';
+    if (!in->frame_)
+        return -1;
+    const char *v = zmq_msg_gets(in->frame_, name);
+    if (!v || !*v)
+        return -1;
+    snprintf(out, n, "%s", v);
+    return 0;
 }
 
 void link_in_release(struct link_in *in)

@@ -60,6 +60,10 @@ struct link_in {
  * non-zero return. Other errors return DIAG_EIO. */
 int link_recv(void *sock, int kind, struct link_in *in, struct diag *d);
 void link_in_release(struct link_in *in);
+/* A property of the connection a message came on (ZeroMQ metadata):
+ * "User-Id" (the CURVE key the ZAP handler accepted), "Peer-Address". 0 and
+ * the value in out, or -1 when there is none. */
+int link_in_property(const struct link_in *in, const char *name, char *out, size_t n);
 
 /* Encodes and sends m (to `peer` on a ROUTER). Returns 0, DIAG_EIO when the
  * peer is gone or the send queue is full (EAGAIN, EHOSTUNREACH), or another

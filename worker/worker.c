@@ -16,6 +16,7 @@
 #include "core/xmalloc.h"
 #include "proto/link.h"
 #include "proto/msg.h"
+#include "proto/security.h"
 #include "worker/cache.h"
 #include "worker/pool.h"
 
@@ -111,6 +112,16 @@ struct s_worker {
     struct s_wait *waits;
     int nwaits;
     int in_flight; /* jobs in the pool */
+    uint32_t credit; /* tiles granted to the coordinator this session */
+    double hello_after; /* no HELLO before this time (after a GOODBYE) */
+    /* the connection's handshake, watched to tell a refused worker */
+    void *monitor;
+    int connecting; /* connected, handshake not yet done */
+    int hs_counted; /* this connection's failure is counted */
+    double hs_last_failure;
+    int hs_failures; /* in a row */
+    int failed; /* stop: the coordinator will not let us in (fail set) */
+    struct diag fail;
 };
 
 static double s_now_ms(void)
@@ -182,6 +193,7 @@ static void s_reset_session(struct s_worker *W, const char *why)
     W->nrequested = 0;
     W->bad_in_row = 0;
     W->last_hello = 0;
+    W->credit = 0;
 }
 
 static struct s_pscene *s_pscene(struct s_worker *W, const uint8_t *hash)
@@ -190,6 +202,30 @@ static struct s_pscene *s_pscene(struct s_worker *W, const uint8_t *hash)
         if (!memcmp(W->pscenes[i]->hash, hash, PROTO_HASH_SIZE))
             return W->pscenes[i];
     return NULL;
+}
+
+/* Drops the record of one settled scene (built or failed, no tile waiting
+ * for it) to make room; 0 if every record is in use. */
+static int s_forget_a_scene(struct s_worker *W)
+{
+    for (int i = 0; i < W->npscenes; i++) {
+        struct s_pscene *p = W->pscenes[i];
+        if (p->state != S_READY && p->state != S_FAILED)
+            continue;
+        int waited = 0;
+        for (int k = 0; k < W->nwaits && !waited; k++)
+            waited = !memcmp(W->waits[k].tile.u.tile.scene, p->hash, PROTO_HASH_SIZE);
+        if (waited)
+            continue;
+        if (p->have_manifest)
+            msg_release(&p->manifest);
+        free(p->manifest_bytes);
+        free(p);
+        memmove(&W->pscenes[i], &W->pscenes[i + 1], (size_t)(W->npscenes - i - 1) * sizeof *W->pscenes);
+        W->npscenes--;
+        return 1;
+    }
+    return 0;
 }
 
 static void s_submit(struct s_worker *W, const struct msg *t, struct scene *s)
@@ -227,6 +263,11 @@ static int s_tile_fits(const struct msg *t, const struct scene *s)
 static void s_start_tile(struct s_worker *W, const struct msg *t)
 {
     struct scene *s = cache_scene_get(W->cache, t->u.tile.scene);
+    if (!s && !s_pscene(W, t->u.tile.scene) && W->npscenes >= WORKER_MAX_SCENE_RECORDS &&
+        !s_forget_a_scene(W)) {
+        s_send_error(W, t->u.tile.lease, DIAG_ELIMIT, "too many scenes at once");
+        return;
+    }
     if (s) {
         if (!s_tile_fits(t, s)) {
             cache_scene_release(W->cache, t->u.tile.scene);
@@ -426,12 +467,20 @@ static void s_on_message(struct s_worker *W, const struct link_in *in)
             memset(&c, 0, sizeof c);
             c.type = MSG_CREDIT;
             c.u.credit.tiles = (uint32_t)(WORKER_CREDIT_PER_THREAD * pool_threads(W->pool));
+            W->credit = c.u.credit.tiles;
             s_send(W, &c);
         }
         break;
     case MSG_TILE:
-        if (W->welcomed)
-            s_start_tile(W, m);
+        if (!W->welcomed)
+            break;
+        if ((uint32_t)(W->in_flight + W->nwaits) >= W->credit) {
+            /* more work than it asked for: refused, so memory stays bounded */
+            s_log(W, "worker %s: refused a tile beyond its credit%s%s\n", NULL, NULL);
+            s_send_error(W, m->u.tile.lease, DIAG_ELIMIT, "a tile beyond the credit granted");
+            break;
+        }
+        s_start_tile(W, m);
         break;
     case MSG_MANIFEST:
         if (W->welcomed)
@@ -449,11 +498,20 @@ static void s_on_message(struct s_worker *W, const struct link_in *in)
             s_reset_session(W, "the coordinator does not know this worker");
         }
         break;
-    case MSG_GOODBYE:
-        s_reset_session(W, "the coordinator said goodbye");
+    case MSG_GOODBYE: {
+        char why[PROTO_MAX_STRING + 64];
+        snprintf(why, sizeof why, "the coordinator said goodbye: %.*s",
+                 (int)m->u.goodbye.reason.len, m->u.goodbye.reason.p);
+        for (char *p = why; *p; p++)
+            if ((unsigned char)*p < 0x20)
+                *p = '?';
+        s_reset_session(W, why);
+        /* the next job (or a coordinator that changed its mind) in a while */
+        W->hello_after = s_now_ms() + WORKER_RETRY_MS;
         if (W->o->once)
             W->done = 1;
         break;
+    }
     default:
         s_log(W, "worker %s: ignored an unexpected %s message%s\n", msg_type_name(m->type), NULL);
         break;
@@ -494,6 +552,101 @@ static void s_on_results(struct s_worker *W)
     }
 }
 
+/* ---- the handshake watch ------------------------------------------------------ */
+
+/* One monitor event: counts failed handshakes; the worker gives up after
+ * WORKER_MAX_HANDSHAKE_FAILURES in a row (the coordinator will never let it in). */
+static void s_on_monitor(struct s_worker *W)
+{
+    for (;;) {
+        zmq_msg_t ev, addr;
+        zmq_msg_init(&ev);
+        if (zmq_msg_recv(&ev, W->monitor, ZMQ_DONTWAIT) < 0) {
+            zmq_msg_close(&ev);
+            return;
+        }
+        uint16_t event = 0;
+        uint32_t value = 0;
+        if (zmq_msg_size(&ev) >= 6) {
+            memcpy(&event, zmq_msg_data(&ev), 2);
+            memcpy(&value, (const char *)zmq_msg_data(&ev) + 2, 4);
+        }
+        int more = zmq_msg_more(&ev);
+        zmq_msg_close(&ev);
+        if (more) {
+            zmq_msg_init(&addr);
+            zmq_msg_recv(&addr, W->monitor, 0);
+            zmq_msg_close(&addr);
+        }
+        const char *why = NULL;
+        const char *keyless = "the coordinator requires keys (give --key and --server-key), or "
+                              "is not a Tessera coordinator";
+        switch (event) {
+        case ZMQ_EVENT_CONNECTED:
+            W->connecting = 1;
+            W->hs_counted = 0;
+            break;
+        case ZMQ_EVENT_HANDSHAKE_SUCCEEDED:
+            W->connecting = 0;
+            W->hs_failures = 0;
+            break;
+        case ZMQ_EVENT_HANDSHAKE_FAILED_AUTH:
+            why = "the coordinator refused this worker's key (it is not on the coordinator's "
+                  "--allow list)";
+            break;
+        case ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL:
+        case ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL:
+            if (value == ZMQ_PROTOCOL_ERROR_ZMTP_MECHANISM_MISMATCH)
+                why = W->o->key ? "this worker uses keys and the coordinator does not" : keyless;
+            else
+                why = W->o->key ? "the secure handshake failed: is --server-key the "
+                                  "coordinator's public key?"
+                                : keyless;
+            break;
+        case ZMQ_EVENT_DISCONNECTED:
+            if (W->connecting)
+                why = W->o->key ? "the coordinator closed the connection during the secure "
+                                  "handshake: is --server-key the coordinator's public key?"
+                                : keyless;
+            W->connecting = 0;
+            break;
+        default:
+            break;
+        }
+        if (!why || W->hs_counted)
+            continue; /* one failure per connection attempt */
+        W->hs_counted = 1;
+        W->hs_last_failure = s_now_ms();
+        /* a refused key or a mechanism mismatch is the coordinator's final
+         * answer (ZeroMQ does not even retry those) */
+        int final = event == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH ||
+                    value == ZMQ_PROTOCOL_ERROR_ZMTP_MECHANISM_MISMATCH;
+        if (++W->hs_failures == 1 || W->o->verbose)
+            fprintf(stderr, "tessera worker %s: %s\n", W->name, why);
+        if ((final || W->hs_failures >= WORKER_MAX_HANDSHAKE_FAILURES) && !W->failed) {
+            W->failed = 1;
+            diag_set(&W->fail, DIAG_EAUTH, NULL, 0, "%s: giving up", why);
+        }
+    }
+}
+
+static void *s_monitor_open(void *zctx, void *sock)
+{
+    char ep[96];
+    snprintf(ep, sizeof ep, "inproc://tessera-worker-monitor-%p", sock);
+    int events = ZMQ_EVENT_CONNECTED | ZMQ_EVENT_DISCONNECTED | ZMQ_EVENT_HANDSHAKE_SUCCEEDED |
+                 ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL | ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL |
+                 ZMQ_EVENT_HANDSHAKE_FAILED_AUTH;
+    if (zmq_socket_monitor(sock, ep, events) != 0)
+        return NULL;
+    void *pair = zmq_socket(zctx, ZMQ_PAIR);
+    if (pair && zmq_connect(pair, ep) != 0) {
+        zmq_close(pair);
+        pair = NULL;
+    }
+    return pair;
+}
+
 static void s_default_name(char *out, size_t n)
 {
     char host[128] = "worker";
@@ -521,7 +674,13 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
         return diag_set(d, DIAG_EINTERNAL, NULL, 0, "cannot start render threads");
     }
     W.sock = link_socket(zctx, LINK_DEALER, d);
-    if (!W.sock || link_connect(W.sock, o->endpoint, d) != 0) {
+    if (!W.sock || (o->key && security_client(W.sock, o->key, o->server_key, d) != 0)) {
+        rc = d->code;
+        goto out;
+    }
+    if (strncmp(o->endpoint, "inproc://", 9) != 0)
+        W.monitor = s_monitor_open(zctx, W.sock);
+    if (link_connect(W.sock, o->endpoint, d) != 0) {
         rc = d->code;
         goto out;
     }
@@ -534,9 +693,9 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
         rc = diag_set(d, DIAG_EINTERNAL, NULL, 0, "cannot start the scene loader thread");
         goto out_loader;
     }
-    while (!W.done && !(o->stop && *o->stop)) {
+    while (!W.done && !W.failed && !(o->stop && *o->stop)) {
         double now = s_now_ms();
-        if (!W.welcomed && now - W.last_hello >= WORKER_HELLO_MS)
+        if (!W.welcomed && now - W.last_hello >= WORKER_HELLO_MS && now >= W.hello_after)
             s_send_hello(&W);
         if (W.welcomed && now - W.last_send >= W.heartbeat_ms) {
             struct msg hb;
@@ -546,15 +705,26 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
         }
         if (W.welcomed && now - W.last_recv > W.timeout_ms)
             s_reset_session(&W, "the coordinator went silent");
-        zmq_pollitem_t items[3] = {
+        zmq_pollitem_t items[4] = {
             {W.sock, 0, ZMQ_POLLIN, 0},
             {NULL, pool_fd(W.pool), ZMQ_POLLIN, 0},
             {NULL, W.L.efd, ZMQ_POLLIN, 0},
+            {W.monitor, 0, ZMQ_POLLIN, 0},
         };
         long timeout = W.welcomed ? (long)(W.heartbeat_ms / 2) : WORKER_HELLO_MS / 2;
         if (timeout > 100)
             timeout = 100; /* bounds the delay before noticing *stop */
-        zmq_poll(items, 3, timeout);
+        zmq_poll(items, W.monitor ? 4 : 3, timeout);
+        if (W.monitor && (items[3].revents & ZMQ_POLLIN))
+            s_on_monitor(&W);
+        if (W.hs_failures && !W.connecting && !W.failed &&
+            s_now_ms() - W.hs_last_failure > WORKER_HANDSHAKE_RETRY_MS) {
+            /* a failed handshake that ZeroMQ does not retry */
+            W.failed = 1;
+            diag_set(&W.fail, DIAG_EAUTH, NULL, 0,
+                     "the coordinator at %s does not accept this worker's handshake: giving up",
+                     o->endpoint);
+        }
         for (int k = 0; k < 1000; k++) {
             struct link_in in;
             struct diag md;
@@ -593,7 +763,15 @@ out_loader:
     pthread_mutex_destroy(&W.L.mu);
     pthread_cond_destroy(&W.L.cv);
 out:
+    if (W.monitor) {
+        zmq_socket_monitor(W.sock, NULL, 0);
+        zmq_close(W.monitor);
+    }
     link_close(&W.sock);
+    if (W.failed && rc == 0) {
+        *d = W.fail;
+        rc = d->code;
+    }
     /* the jobs still in the pool finish (a tile each) and are freed */
     while (W.in_flight > 0) {
         struct pool_job *pj = pool_pop(W.pool, -1);

@@ -17,6 +17,7 @@
 #include <signal.h>
 
 #include "core/diag.h"
+#include "proto/security.h"
 
 /* Tiles a worker asks for per render thread: enough that no thread waits for
  * the network round trip, few enough that a slow worker holds little work. */
@@ -28,12 +29,27 @@
 #define WORKER_HELLO_MS 50
 /* Consecutive undecodable messages before the worker resets its session. */
 #define WORKER_MAX_BAD 16
+/* After a GOODBYE, wait this long before saying HELLO again (ms). */
+#define WORKER_RETRY_MS 1000
+/* Scenes the worker keeps records of (fetching, building, built); settled
+ * ones are forgotten first. A tile for one more is refused (ERROR). */
+#define WORKER_MAX_SCENE_RECORDS 256
+/* Failed secure handshakes in a row after which the worker gives up: the
+ * coordinator refuses its key, or --server-key is not the coordinator's. */
+#define WORKER_MAX_HANDSHAKE_FAILURES 3
+/* After a failed handshake, ZeroMQ normally tries again within
+ * LINK_RECONNECT_MS; no new attempt for this long means it will not (ms). */
+#define WORKER_HANDSHAKE_RETRY_MS 3000
 
 struct worker_opts {
     const char *endpoint; /* e.g. tcp://host:5555 or inproc://name */
     int threads;          /* render threads, >= 1 */
     const char *name;     /* shown by the coordinator; NULL: host name and pid */
     const char *cache_dir; /* NULL: memory only */
+    /* CURVE: this worker's key pair and the coordinator's public key, or
+     * NULL for plain text */
+    const struct security_keypair *key;
+    const char *server_key;
     int once;             /* return after the coordinator's GOODBYE (in-process use) */
     int verbose;          /* one line per session event on stderr */
     volatile sig_atomic_t *stop; /* set (by a signal handler) to stop; may be NULL */
