@@ -29,6 +29,11 @@ struct s_worker {
     uint32_t window, outstanding;
     double last_recv, last_send;
     int alive;
+    /* silent past its deadline: its leases went back to the queue, but a
+     * frozen worker that wakes up keeps its session (its late results are
+     * checked and dropped); forgotten after COORD_FORGET_MS */
+    int silent;
+    uint32_t stale; /* tiles it held when it went silent, still on their way */
     /* who it is, for faults and the blocklist: its CURVE key when the
      * connection has one, else the name it gave */
     char ident[COORD_IDENT_MAX];
@@ -63,6 +68,7 @@ struct s_coord {
     /* scene argument i, camera c -> image index (or -1): img_of[img_base[i] + c] */
     int *img_base, *img_of, *assets_of_arg;
     struct journal *journal;
+    int journal_pending; /* to be created with the first record */
     uint8_t fingerprint[JOURNAL_FINGERPRINT_SIZE];
     uint32_t *suspects; /* tiles some worker failed, not yet settled */
     size_t nsuspects, cap_suspects;
@@ -150,7 +156,9 @@ static void s_drop_worker(struct s_coord *C, struct s_worker *w, const char *why
         fprintf(stderr, "tessera: worker %s left: %s%s\n", w->name, why, n ? tail : "");
     }
     w->alive = 0;
+    w->silent = 0;
     w->outstanding = 0;
+    w->stale = 0;
     w->window = 0;
     /* a tile failed by every worker still here can no longer be rendered */
     s_check_suspects(C);
@@ -322,12 +330,28 @@ static void s_journal_lost(struct s_coord *C, const struct diag *d)
     journal_close(&C->journal, 0);
 }
 
+static int s_journal_rewrite(struct s_coord *C, struct diag *d);
+
 static void s_journal_append(struct s_coord *C, const struct journal_entry *e, struct s_image *im)
 {
-    if (!C->journal)
-        return;
     struct diag d;
     diag_clear(&d);
+    if (C->journal_pending) {
+        /* made with the first record: a job that never starts leaves no file */
+        C->journal_pending = 0;
+        if (s_journal_rewrite(C, &d) != 0) {
+            s_report_line(C, &d);
+            fprintf(stderr, "tessera: continuing without a journal: a restarted coordinator "
+                            "would render this job's unfinished images again\n");
+            return;
+        }
+        /* the new journal holds every accepted tile, this one included (its
+         * pixels, in the scratch buffer, were overwritten meanwhile) */
+        if (e->type == JOURNAL_TILE)
+            return;
+    }
+    if (!C->journal)
+        return;
     if (journal_append(C->journal, e, &d) != 0) {
         s_journal_lost(C, &d);
         return;
@@ -509,6 +533,10 @@ static void s_journal_start(struct s_coord *C, int nscenes, int complete_before)
                 s_write_image(C, i);
         }
     }
+    if (C->rep->tiles_restored == 0) {
+        C->journal_pending = 1;
+        return;
+    }
     if (s_journal_rewrite(C, &d) != 0) {
         s_report_line(C, &d);
         fprintf(stderr, "tessera: continuing without a journal: a restarted coordinator would "
@@ -587,7 +615,7 @@ static int s_failed_everywhere(const struct s_coord *C, const struct jobs_tile *
     int alive = 0;
     for (uint32_t i = 0; i < C->nworkers; i++) {
         const struct s_worker *w = &C->workers[i];
-        if (!w->alive)
+        if (!w->alive || w->silent)
             continue;
         alive = 1;
         int failed = 0;
@@ -644,6 +672,8 @@ static void s_on_late_result(struct s_coord *C, struct s_worker *w, const struct
         return;
     }
     C->rep->results_dropped++;
+    if (w->stale)
+        w->stale--;
     if (t->state != JOBS_DONE)
         return;
     size_t n = (size_t)3 * t->w * t->h;
@@ -708,8 +738,25 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
     if (m->u.error.lease == 0)
         return;
     int64_t ti = jobs_outstanding(C->jobs, m->u.error.lease);
-    if (ti < 0 || jobs_tile(C->jobs, (uint32_t)ti)->worker != w->key)
+    if (ti < 0 || jobs_tile(C->jobs, (uint32_t)ti)->worker != w->key) {
+        if (w->stale && jobs_tile_of_lease(C->jobs, m->u.error.lease) >= 0)
+            w->stale--;
         return; /* stale, or not its tile */
+    }
+    int code = -(int)m->u.error.code;
+    if (code >= 0 || code < -200)
+        code = DIAG_EINTERNAL;
+    if (code == DIAG_ELIMIT) {
+        /* the worker is full (more tiles than its credit, too many scenes):
+         * not the tile's fault; it goes to whoever has room */
+        jobs_release(C->jobs, m->u.error.lease, 0);
+        C->rep->tiles_requeued++;
+        if (w->outstanding)
+            w->outstanding--;
+        if (w->window > 1)
+            w->window--; /* believe it: fewer tiles at once */
+        return;
+    }
     jobs_release(C->jobs, m->u.error.lease, 1);
     if (w->outstanding)
         w->outstanding--;
@@ -729,9 +776,6 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
         C->suspects = xreallocarray(C->suspects, C->cap_suspects, sizeof *C->suspects);
     }
     C->suspects[C->nsuspects++] = (uint32_t)ti;
-    int code = -(int)m->u.error.code;
-    if (code >= 0 || code < -200)
-        code = DIAG_EINTERNAL;
     s_check_tile(C, (uint32_t)ti, code, why);
     if (C->nsuspects > 4 * jobs_leased(C->jobs) + 1024)
         s_check_suspects(C); /* prune settled ones */
@@ -795,6 +839,13 @@ static void s_on_message(struct s_coord *C, const struct link_in *in)
         return;
     }
     w->last_recv = s_now_ms();
+    if (w->silent) {
+        w->silent = 0;
+        if (C->o->verbose) {
+            progress_clear(&C->pg);
+            fprintf(stderr, "tessera: worker %s is back\n", w->name);
+        }
+    }
     switch (m->type) {
     case MSG_CREDIT:
         w->window += m->u.credit.tiles;
@@ -828,7 +879,7 @@ static void s_dispatch(struct s_coord *C)
 {
     for (uint32_t i = 0; i < C->nworkers; i++) {
         struct s_worker *w = &C->workers[i];
-        while (w->alive && w->outstanding < w->window) {
+        while (w->alive && !w->silent && w->outstanding + w->stale < w->window) {
             uint64_t lease;
             int64_t ti = jobs_lease(C->jobs, w->key, &lease);
             if (ti < 0)
@@ -864,8 +915,22 @@ static void s_timers(struct s_coord *C, double now)
         struct s_worker *w = &C->workers[i];
         if (!w->alive)
             continue;
+        if (w->silent) {
+            if (now - w->last_recv > COORD_FORGET_MS)
+                s_drop_worker(C, w, "stayed silent");
+            continue;
+        }
         if (now - w->last_recv > C->o->timeout_ms) {
-            s_drop_worker(C, w, "went silent");
+            uint32_t n = jobs_release_worker(C->jobs, w->key);
+            C->rep->tiles_requeued += n;
+            w->stale = w->outstanding;
+            w->outstanding = 0;
+            w->silent = 1;
+            progress_clear(&C->pg);
+            if (C->o->verbose)
+                fprintf(stderr, "tessera: worker %s went silent (%u tiles back in the queue)\n",
+                        w->name, n);
+            s_check_suspects(C);
             continue;
         }
         if (now - w->last_send >= C->o->heartbeat_ms) {
@@ -881,7 +946,7 @@ static uint32_t s_alive(const struct s_coord *C)
 {
     uint32_t n = 0;
     for (uint32_t i = 0; i < C->nworkers; i++)
-        n += (uint32_t)C->workers[i].alive;
+        n += (uint32_t)(C->workers[i].alive && !C->workers[i].silent);
     return n;
 }
 

@@ -25,6 +25,9 @@
  * HEARTBEAT; a worker silent for TIMEOUT_MS loses its tiles. */
 #define COORD_HEARTBEAT_MS 1000
 #define COORD_TIMEOUT_MS 10000
+/* A silent worker's session is kept this long (a frozen worker that wakes
+ * up carries on), then forgotten (ms). */
+#define COORD_FORGET_MS 600000
 /* Distinct workers a tile may fail on (an ERROR for it) before its image
  * fails; the rest of the job continues. A tile that every connected worker
  * has failed fails its image at once. */

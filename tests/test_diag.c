@@ -152,7 +152,8 @@ TEST(diag_strerror_known_and_unknown_codes)
     CHECK(strcmp(diag_strerror(DIAG_EINTERNAL), "internal error") == 0);
     CHECK(strcmp(diag_strerror(-99), "unknown error") == 0);
     CHECK(strcmp(diag_strerror(1), "unknown error") == 0);
-    CHECK(strcmp(diag_strerror(-7), "unknown error") == 0);
+    CHECK(strcmp(diag_strerror(DIAG_EAUTH), "not authorised") == 0);
+    CHECK(strcmp(diag_strerror(-8), "unknown error") == 0);
 }
 
 TEST_MAIN(RUN(diag_clear_resets_to_no_error);

@@ -112,7 +112,9 @@ struct s_worker {
     struct s_wait *waits;
     int nwaits;
     int in_flight; /* jobs in the pool */
+    int in_flight_session; /* of them, this session's (what its credit covers) */
     uint32_t credit; /* tiles granted to the coordinator this session */
+    uint64_t sessions_begun;
     double hello_after; /* no HELLO before this time (after a GOODBYE) */
     /* the connection's handshake, watched to tell a refused worker */
     void *monitor;
@@ -194,6 +196,7 @@ static void s_reset_session(struct s_worker *W, const char *why)
     W->bad_in_row = 0;
     W->last_hello = 0;
     W->credit = 0;
+    W->in_flight_session = 0; /* the old session's tiles finish and are dropped */
 }
 
 static struct s_pscene *s_pscene(struct s_worker *W, const uint8_t *hash)
@@ -247,6 +250,7 @@ static void s_submit(struct s_worker *W, const struct msg *t, struct scene *s)
     memcpy(j->scene, t->u.tile.scene, PROTO_HASH_SIZE);
     j->x = t->u.tile.x, j->y = t->u.tile.y, j->w = t->u.tile.w, j->h = t->u.tile.h;
     W->in_flight++;
+    W->in_flight_session++;
     pool_push(W->pool, &j->pj);
 }
 
@@ -458,7 +462,10 @@ static void s_on_message(struct s_worker *W, const struct link_in *in)
         if (W->welcomed)
             break;
         W->welcomed = 1;
-        W->session = m->u.welcome.session;
+        /* a number of our own per session: a coordinator's session id is the
+         * same across our reconnects to it */
+        W->session = ++W->sessions_begun;
+        (void)m->u.welcome.session;
         W->heartbeat_ms = m->u.welcome.heartbeat_ms;
         W->timeout_ms = m->u.welcome.timeout_ms;
         s_log(W, "worker %s: connected%s%s\n", NULL, NULL);
@@ -474,7 +481,7 @@ static void s_on_message(struct s_worker *W, const struct link_in *in)
     case MSG_TILE:
         if (!W->welcomed)
             break;
-        if ((uint32_t)(W->in_flight + W->nwaits) >= W->credit) {
+        if ((uint32_t)(W->in_flight_session + W->nwaits) >= W->credit) {
             /* more work than it asked for: refused, so memory stays bounded */
             s_log(W, "worker %s: refused a tile beyond its credit%s%s\n", NULL, NULL);
             s_send_error(W, m->u.tile.lease, DIAG_ELIMIT, "a tile beyond the credit granted");
@@ -524,6 +531,8 @@ static void s_on_results(struct s_worker *W)
     while ((pj = pool_pop(W->pool, 0)) != NULL) {
         struct s_job *j = pj->user;
         W->in_flight--;
+        if (j->session == W->session && W->in_flight_session > 0)
+            W->in_flight_session--;
         if (W->welcomed && j->session == W->session) {
             size_t n = (size_t)3 * j->w * j->h;
             /* the protocol carries finite, non-negative radiance; these map
