@@ -101,7 +101,9 @@ scenes/meshes/%.ply: bin/tessera-meshgen
 	@mkdir -p $(dir $@)
 	bin/tessera-meshgen $* $@
 
-tests: $(TEST_BIN) $(BINDIR)/tessera $(TOOL_BIN)
+# a hostile peer for tests/e2e_faults.sh
+PEER_BIN := $(OUT)/tests/evil_peer
+tests: $(TEST_BIN) $(PEER_BIN) $(BINDIR)/tessera $(TOOL_BIN)
 
 bench: $(BENCH_BIN) $(BINDIR)/tessera
 

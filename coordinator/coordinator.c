@@ -505,6 +505,10 @@ static void s_journal_start(struct s_coord *C, int nscenes, int complete_before)
     char path[4096];
     snprintf(path, sizeof path, "%s/%s", C->o->outdir, JOURNAL_NAME);
     s_fingerprint(C, nscenes);
+    C->rep->stale_removed += fileio_remove_stale(C->o->outdir, JOURNAL_NAME ".tmp.");
+    if (C->rep->stale_removed)
+        fprintf(stderr, "tessera: removed %d temporary file%s left by an interrupted run\n",
+                C->rep->stale_removed, C->rep->stale_removed == 1 ? "" : "s");
     struct diag d;
     diag_clear(&d);
     if (C->o->resume) {
@@ -702,8 +706,9 @@ static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg 
     }
     if (t->x != m->u.result.x || t->y != m->u.result.y || t->w != m->u.result.w ||
         t->h != m->u.result.h) {
-        /* the pixels are not for this tile: it goes back, the worker goes */
-        jobs_release(C->jobs, m->u.result.lease, 1);
+        /* the pixels are not for this tile: it goes back, the worker goes
+         * (counted once, as the violation) */
+        jobs_release(C->jobs, m->u.result.lease, 0);
         C->rep->tiles_requeued++;
         s_violation(C, w, "a result's rectangle does not match its lease");
         return;
@@ -1059,6 +1064,8 @@ static int s_plan(struct s_coord *C, char *const *scenes, int nscenes)
             C->rep->images[C->rep->nimages++] = xstrdup(out);
             paths = xreallocarray(paths, (size_t)npaths + 1, sizeof *paths);
             paths[npaths++] = xstrdup(out);
+            if (C->o->resume)
+                C->rep->stale_removed += fileio_remove_stale_tmp(out);
             if (C->o->resume &&
                 s_output_complete(out, sc->cameras[c].width, sc->cameras[c].height)) {
                 C->rep->skipped++;
@@ -1103,6 +1110,8 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
         security_zap_stop(&zap);
         return d->code;
     }
+    /* nothing a worker sends is larger than a RESULT of one tile */
+    link_set_max_message(C.sock, COORD_MAX_IN_MESSAGE(o->tile));
     int curve = 0;
     for (int i = 0; i < o->nbinds; i++) {
         /* options apply to the endpoints bound after them: the in-process

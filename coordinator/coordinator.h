@@ -43,6 +43,11 @@
 #define COORD_MAX_SESSIONS 4096
 #define COORD_MAX_BLOCKED 1024
 #define COORD_IDENT_MAX 160
+/* The largest message the coordinator reads (ZMQ_MAXMSGSIZE): a RESULT of
+ * one tile of the job's tile size. With the ROUTER's per-connection
+ * high-water mark (LINK_ROUTER_HWM messages) this bounds what one connection
+ * can make the coordinator hold. */
+#define COORD_MAX_IN_MESSAGE(tile) ((size_t)12 * (size_t)(tile) * (size_t)(tile) + 65536)
 /* How often the status file is rewritten (ms). */
 #define COORD_STATUS_MS 1000
 
@@ -99,6 +104,7 @@ struct coord_report {
     uint32_t workers_blocklisted;
     uint32_t images_failed;
     unsigned long auth_refused; /* connections the allow-list refused */
+    int stale_removed;          /* temporaries of killed runs removed (--resume) */
 };
 
 void coord_report_release(struct coord_report *rep);

@@ -1,7 +1,10 @@
 /* core/fileio.c: see fileio.h. */
 #include "core/fileio.h"
 
+#include <dirent.h>
 #include <errno.h>
+#include <signal.h>
+#include <stdio.h>
 #include <fcntl.h>
 #include <stdatomic.h>
 #include <stdlib.h>
@@ -120,6 +123,44 @@ int fileio_mkdirs(const char *dir, struct diag *d)
 }
 
 static atomic_uint s_tmp_counter;
+
+int fileio_remove_stale(const char *dir, const char *prefix)
+{
+    DIR *dp = opendir(dir);
+    if (!dp)
+        return 0;
+    size_t pl = strlen(prefix);
+    int removed = 0;
+    struct dirent *e;
+    while ((e = readdir(dp)) != NULL) {
+        if (strncmp(e->d_name, prefix, pl) != 0)
+            continue;
+        const char *p = e->d_name + pl;
+        char *end;
+        errno = 0;
+        long pid = strtol(p, &end, 10);
+        if (end == p || errno || pid <= 0 || (*end && *end != '.'))
+            continue;
+        if (pid == (long)getpid() || kill((pid_t)pid, 0) == 0 || errno != ESRCH)
+            continue; /* its writer may still be at work */
+        char path[4096];
+        if (snprintf(path, sizeof path, "%s/%s", dir, e->d_name) < (int)sizeof path &&
+            unlink(path) == 0)
+            removed++;
+    }
+    closedir(dp);
+    return removed;
+}
+
+int fileio_remove_stale_tmp(const char *final_path)
+{
+    char dir[4096], prefix[256];
+    fileio_dirname(final_path, dir, sizeof dir);
+    const char *slash = strrchr(final_path, '/');
+    const char *base = slash ? slash + 1 : final_path;
+    snprintf(prefix, sizeof prefix, ".%.200s.tmp.", base);
+    return fileio_remove_stale(dir, prefix);
+}
 
 int fileio_tmp_open(struct fileio_tmp *t, const char *final_path, struct diag *d)
 {

@@ -40,6 +40,11 @@ int fileio_tmp_open(struct fileio_tmp *t, const char *final_path, struct diag *d
 int fileio_tmp_commit(struct fileio_tmp *t, struct diag *d);
 /* Closes and removes the temporary (after an error while writing). */
 void fileio_tmp_abort(struct fileio_tmp *t);
+/* Removes the temporaries of `final_path` that a process no longer running
+ * left behind (killed while writing). Returns how many. */
+int fileio_remove_stale_tmp(const char *final_path);
+/* The same for the files "<dir>/<prefix><pid>[.<anything>]". */
+int fileio_remove_stale(const char *dir, const char *prefix);
 
 /* Directory part of `path` ("." when it has none) into out. */
 void fileio_dirname(const char *path, char *out, size_t n);

@@ -160,6 +160,12 @@ int link_recv(void *sock, int kind, struct link_in *in, struct diag *d)
     return 1;
 }
 
+int link_set_max_message(void *sock, size_t bytes)
+{
+    int64_t v = (int64_t)bytes;
+    return zmq_setsockopt(sock, ZMQ_MAXMSGSIZE, &v, sizeof v);
+}
+
 int link_in_property(const struct link_in *in, const char *name, char *out, size_t n)
 {
     if (n)

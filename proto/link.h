@@ -22,7 +22,7 @@
 
 /* Socket queue limits (ZMQ_SNDHWM / ZMQ_RCVHWM), messages. Credit keeps real
  * use far below them; they bound memory when a peer misbehaves. */
-#define LINK_ROUTER_HWM 10000
+#define LINK_ROUTER_HWM 1000
 #define LINK_DEALER_HWM 1000
 /* ZeroMQ's own heartbeats (transport hygiene; liveness is the protocol's). */
 #define LINK_ZMQ_HEARTBEAT_MS 2000
@@ -39,6 +39,10 @@ enum link_kind { LINK_ROUTER, LINK_DEALER };
 /* A new socket of that kind with the protocol's options, or NULL (*d set). */
 void *link_socket(void *zctx, int kind, struct diag *d);
 int link_bind(void *sock, const char *endpoint, struct diag *d);
+/* Lowers the largest message the socket accepts (ZMQ_MAXMSGSIZE; a peer
+ * that sends a larger one is disconnected by ZeroMQ before it is read). For
+ * the endpoints bound or connected after the call. */
+int link_set_max_message(void *sock, size_t bytes);
 /* The endpoint the socket bound last, as text (to report a "*" port). */
 int link_last_endpoint(void *sock, char *out, size_t n);
 int link_connect(void *sock, const char *endpoint, struct diag *d);

@@ -9,12 +9,12 @@ set -u
 OUT=${1:?usage: tests/run.sh OUT BINDIR}
 BINDIR=${2:?usage: tests/run.sh OUT BINDIR}
 TIMEOUT=${TESSERA_TEST_TIMEOUT:-600}
-export TESSERA_BIN="$BINDIR/tessera" TESSERA_BINDIR="$BINDIR"
+export TESSERA_BIN="$BINDIR/tessera" TESSERA_BINDIR="$BINDIR" TESSERA_OUT="$OUT"
 failed=()
 echo "== unit tests ($OUT)"
 for t in "$OUT"/tests/test_*; do
     [ -x "$t" ] || continue
-    case "$t" in *.o|*.d) continue;; esac
+    case "$t" in *.o|*.d|*/evil_peer) continue;; esac
     if ! timeout "$TIMEOUT" "$t"; then failed+=("$(basename "$t")"); fi
 done
 echo "== end-to-end tests"

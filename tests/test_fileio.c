@@ -10,6 +10,7 @@
 #include <stdint.h>
 #include <sys/stat.h>
 #include <sys/types.h>
+#include <sys/wait.h>
 
 #include "core/fileio.h"
 #include "tests/test.h"
@@ -416,6 +417,40 @@ TEST(fileio_tmp_abort_leaves_nothing)
     s_rmtree(&dir);
 }
 
+/* A temporary whose writer was killed is removed by a resumed run; one whose writer still
+ * runs, and every other file, is left alone. */
+TEST(fileio_remove_stale_tmp_removes_only_dead_writers_temporaries)
+{
+    char *dir = s_tmpdir();
+    REQUIRE(dir);
+    pid_t dead = fork();
+    if (dead == 0)
+        _exit(0);
+    REQUIRE(dead > 0);
+    waitpid(dead, NULL, 0);
+    char final[4096], p[4096], name[256];
+    s_join(final, sizeof final, dir, "frame.png");
+    snprintf(name, sizeof name, ".frame.png.tmp.%ld.0", (long)dead);
+    s_join(p, sizeof p, dir, name);
+    CHECK_INT(s_write_bytes(p, "x", 1), 0);
+    snprintf(name, sizeof name, ".frame.png.tmp.%ld.7", (long)getppid()); /* alive */
+    s_join(p, sizeof p, dir, name);
+    CHECK_INT(s_write_bytes(p, "x", 1), 0);
+    s_join(p, sizeof p, dir, ".frame.png.tmp.notapid");
+    CHECK_INT(s_write_bytes(p, "x", 1), 0);
+    snprintf(name, sizeof name, ".other.png.tmp.%ld.0", (long)dead); /* another output's */
+    s_join(p, sizeof p, dir, name);
+    CHECK_INT(s_write_bytes(p, "x", 1), 0);
+    CHECK_INT(s_write_bytes(final, "png", 3), 0);
+    CHECK_INT(fileio_remove_stale_tmp(final), 1);
+    CHECK_INT(fileio_remove_stale_tmp(final), 0);
+    int dots = -1;
+    CHECK_INT(s_count_entries(dir, &dots), 4);
+    CHECK_INT(dots, 3);
+    CHECK(s_file_is(final, "png"));
+    s_rmtree(&dir);
+}
+
 TEST(fileio_tmp_names_are_unique_per_open)
 {
     char *dir = s_tmpdir();
@@ -571,6 +606,7 @@ TEST(fileio_dirname_strips_last_component)
 }
 
 TEST_MAIN(RUN(fileio_read_all_reads_exact_bytes_and_terminates);
+          RUN(fileio_remove_stale_tmp_removes_only_dead_writers_temporaries);
           RUN(fileio_read_all_missing_file_is_enoent_naming_path);
           RUN(fileio_read_all_directory_is_einput);
           RUN(fileio_read_all_regular_file_over_limit_is_elimit);

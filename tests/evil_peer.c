@@ -1,0 +1,613 @@
+/* tests/evil_peer.c: a hostile peer for the fault-injection tests (tests/e2e_faults.sh).
+ *
+ *   evil_peer ENDPOINT MODE...        against a coordinator (connects)
+ *   evil_peer --coordinator ENDPOINT SCENE_XML   a hostile coordinator (binds) for a worker
+ *
+ * Coordinator modes, run in order, each on fresh connections:
+ *   garbage     frames of random bytes and lengths (seeded: reproducible)
+ *   truncated   every prefix of a valid HELLO and of a valid RESULT
+ *   giant       headers whose length fields claim huge sizes, a frame over the
+ *               coordinator's size cap, a message of two frames
+ *   wrongtype   coordinator-only messages (WELCOME, TILE, BLOB, MANIFEST) sent to it
+ *   forged      HELLO, take a tile, then RESULTs for leases never issued (later epochs,
+ *               other tiles, out of range) and for the wrong rectangle
+ *   flood       thousands of HELLOs on one connection, then HELLOs from a hundred
+ *               connections
+ *   fail=W      a worker that reports an ERROR for every tile of an image W pixels wide
+ *               and holds the others, says GOODBYE after 3 s (its held tiles go back)
+ *   duplicate   take a tile, stay silent past the coordinator's deadline (its tile
+ *               goes to an honest worker), then return it with pixels that differ
+ *               (needs --timeout-ms well under EVIL_SILENT_MS on the coordinator)
+ * Each mode prints one line of what it sent. The peer judges nothing: the test checks
+ * that the coordinator stayed up, finished the honest workers' job and logged the faults.
+ *
+ * As a coordinator it waits for one worker's HELLO, asks it for a tile of a scene whose
+ * XML is SCENE_XML and whose manifest lists no files, and serves only that XML: a plyFile
+ * in it must not be opened by the worker (it refuses the scene). It prints the worker's
+ * answer, "ERROR: ..." or "RESULT", and exits 0 when it got one. */
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+#include <zmq.h>
+
+#include "core/fileio.h"
+#include "proto/msg.h"
+#include "proto/wire.h"
+
+#define EVIL_SILENT_MS 2500
+
+static uint64_t s_rng = 0x243f6a8885a308d3u;
+
+static uint64_t s_rand(void)
+{
+    uint64_t z = (s_rng += 0x9e3779b97f4a7c15u);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9u;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebu;
+    return z ^ (z >> 31);
+}
+
+static void *s_dealer(void *ctx, const char *ep, const char *id)
+{
+    void *s = zmq_socket(ctx, ZMQ_DEALER);
+    int linger = 2000, hwm = 100000; /* what was sent is delivered before close */
+    zmq_setsockopt(s, ZMQ_LINGER, &linger, sizeof linger);
+    zmq_setsockopt(s, ZMQ_SNDHWM, &hwm, sizeof hwm);
+    if (id)
+        zmq_setsockopt(s, ZMQ_ROUTING_ID, id, strlen(id));
+    if (zmq_connect(s, ep) != 0) {
+        fprintf(stderr, "evil_peer: cannot connect to %s\n", ep);
+        exit(1);
+    }
+    return s;
+}
+
+static void s_send_msg(void *s, const struct msg *m)
+{
+    struct wire_w w;
+    wire_w_init(&w);
+    msg_encode(m, &w);
+    zmq_send(s, w.buf, w.len, 0);
+    wire_w_free(&w);
+}
+
+static void s_hello(void *s, const char *name)
+{
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_HELLO;
+    m.u.hello.version_min = m.u.hello.version_max = PROTO_VERSION;
+    m.u.hello.threads = 1;
+    m.u.hello.name.p = name;
+    m.u.hello.name.len = (uint16_t)strlen(name);
+    s_send_msg(s, &m);
+}
+
+static void s_credit(void *s, uint32_t n)
+{
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_CREDIT;
+    m.u.credit.tiles = n;
+    s_send_msg(s, &m);
+}
+
+/* Waits up to ms for a message of `type`; 1 and *out (decoded from *frame,
+ * which the caller frees) when it came. */
+static int s_wait_for(void *s, int type, int ms, struct msg *out, void **frame)
+{
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (;;) {
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        long el = (t1.tv_sec - t0.tv_sec) * 1000 + (t1.tv_nsec - t0.tv_nsec) / 1000000;
+        if (el >= ms)
+            return 0;
+        zmq_pollitem_t it = {s, 0, ZMQ_POLLIN, 0};
+        if (zmq_poll(&it, 1, ms - el) <= 0)
+            continue;
+        zmq_msg_t f;
+        zmq_msg_init(&f);
+        if (zmq_msg_recv(&f, s, 0) < 0) {
+            zmq_msg_close(&f);
+            continue;
+        }
+        size_t n = zmq_msg_size(&f);
+        void *copy = malloc(n ? n : 1);
+        memcpy(copy, zmq_msg_data(&f), n);
+        zmq_msg_close(&f);
+        struct diag d;
+        diag_clear(&d);
+        if (msg_decode(copy, n, out, &d) == 0) {
+            if (out->type == type) {
+                *frame = copy;
+                return 1;
+            }
+            msg_release(out);
+        }
+        free(copy);
+    }
+}
+
+static void s_result(void *s, uint64_t lease, uint32_t x, uint32_t y, uint32_t w, uint32_t h,
+                     float value)
+{
+    float *px = malloc((size_t)3 * w * h * sizeof(float));
+    for (size_t i = 0; i < (size_t)3 * w * h; i++)
+        px[i] = value;
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_RESULT;
+    m.u.result.lease = lease;
+    m.u.result.x = x, m.u.result.y = y, m.u.result.w = w, m.u.result.h = h;
+    m.u.result.pixels = px;
+    s_send_msg(s, &m);
+    free(px);
+}
+
+static void s_settle(void) { usleep(200 * 1000); }
+
+static void s_garbage(void *ctx, const char *ep)
+{
+    void *s = s_dealer(ctx, ep, NULL);
+    uint8_t buf[4096];
+    int n = 0;
+    for (; n < 2000; n++) {
+        size_t len = (size_t)(s_rand() % sizeof buf);
+        for (size_t i = 0; i < len; i++)
+            buf[i] = (uint8_t)s_rand();
+        if (n % 3 == 0 && len >= 8) { /* a plausible header over random bodies */
+            buf[0] = 0x54, buf[1] = 0x53, buf[2] = PROTO_VERSION;
+            buf[3] = (uint8_t)(1 + s_rand() % 12);
+            uint32_t body = (uint32_t)(len - 8);
+            memcpy(buf + 4, &body, 4);
+        }
+        zmq_send(s, buf, len, 0);
+    }
+    s_settle();
+    zmq_close(s);
+    printf("evil_peer: garbage: sent %d random frames\n", n);
+}
+
+static void s_truncated(void *ctx, const char *ep)
+{
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_HELLO;
+    m.u.hello.version_min = m.u.hello.version_max = PROTO_VERSION;
+    m.u.hello.threads = 1;
+    m.u.hello.name.p = "evil-truncated";
+    m.u.hello.name.len = 14;
+    struct wire_w hello, result;
+    wire_w_init(&hello);
+    wire_w_init(&result);
+    msg_encode(&m, &hello);
+    float px[3 * 4 * 4] = {0};
+    memset(&m, 0, sizeof m);
+    m.type = MSG_RESULT;
+    m.u.result.lease = (uint64_t)1 << 32;
+    m.u.result.w = m.u.result.h = 4;
+    m.u.result.pixels = px;
+    msg_encode(&m, &result);
+    int n = 0;
+    void *s = s_dealer(ctx, ep, NULL);
+    for (size_t k = 0; k < hello.len; k++, n++)
+        zmq_send(s, hello.buf, k, 0);
+    for (size_t k = 0; k < result.len; k++, n++)
+        zmq_send(s, result.buf, k, 0);
+    s_settle();
+    zmq_close(s);
+    wire_w_free(&hello);
+    wire_w_free(&result);
+    printf("evil_peer: truncated: sent %d truncated frames\n", n);
+}
+
+static void s_giant(void *ctx, const char *ep)
+{
+    void *s = s_dealer(ctx, ep, NULL);
+    int n = 0;
+    /* headers claiming 4 GiB, 1 GiB, 64 MiB bodies on short frames */
+    static const uint32_t lens[] = {0xffffffffu, 1u << 30, 1u << 26, 0x7fffffffu};
+    for (int t = 1; t <= 12; t++)
+        for (size_t k = 0; k < sizeof lens / sizeof lens[0]; k++, n++) {
+            uint8_t b[64] = {0x54, 0x53, PROTO_VERSION, (uint8_t)t};
+            memcpy(b + 4, &lens[k], 4);
+            zmq_send(s, b, sizeof b, 0);
+        }
+    /* a HELLO whose name length says 65535 */
+    uint8_t h[24] = {0x54, 0x53, PROTO_VERSION, MSG_HELLO, 16, 0, 0, 0, 1, 0, 1, 0, 1, 0, 0, 0,
+                     0xff, 0xff, 'x', 'y'};
+    zmq_send(s, h, sizeof h, 0);
+    n++;
+    /* a frame larger than any message a worker may send */
+    size_t big = (size_t)64 << 20;
+    uint8_t *g = calloc(big, 1);
+    g[0] = 0x54, g[1] = 0x53, g[2] = PROTO_VERSION, g[3] = MSG_RESULT;
+    uint32_t body = (uint32_t)(big - 8);
+    memcpy(g + 4, &body, 4);
+    zmq_send(s, g, big, 0);
+    free(g);
+    n++;
+    s_settle();
+    zmq_close(s);
+    /* two frames in one message, on a fresh connection */
+    s = s_dealer(ctx, ep, NULL);
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_HEARTBEAT;
+    struct wire_w w;
+    wire_w_init(&w);
+    msg_encode(&m, &w);
+    zmq_send(s, w.buf, w.len, ZMQ_SNDMORE);
+    zmq_send(s, w.buf, w.len, 0);
+    wire_w_free(&w);
+    n++;
+    s_settle();
+    zmq_close(s);
+    printf("evil_peer: giant: sent %d frames with huge length fields or sizes\n", n);
+}
+
+static void s_wrongtype(void *ctx, const char *ep)
+{
+    int n = 0;
+    for (int t = 0; t < 4; t++) {
+        void *s = s_dealer(ctx, ep, NULL);
+        char name[32];
+        snprintf(name, sizeof name, "evil-wrongtype-%d", t);
+        s_hello(s, name);
+        struct msg w;
+        void *f;
+        if (s_wait_for(s, MSG_WELCOME, 3000, &w, &f)) {
+            msg_release(&w);
+            free(f);
+        }
+        struct msg m;
+        memset(&m, 0, sizeof m);
+        static const uint8_t blob[4] = {1, 2, 3, 4};
+        switch (t) {
+        case 0:
+            m.type = MSG_WELCOME;
+            m.u.welcome.version = PROTO_VERSION;
+            m.u.welcome.heartbeat_ms = 1000;
+            m.u.welcome.timeout_ms = 2000;
+            break;
+        case 1:
+            m.type = MSG_TILE;
+            m.u.tile.lease = 1;
+            m.u.tile.w = m.u.tile.h = m.u.tile.image_w = m.u.tile.image_h = 8;
+            break;
+        case 2:
+            m.type = MSG_BLOB;
+            m.u.blob.size = 4;
+            m.u.blob.data = blob;
+            msg_hash(blob, 4, m.u.blob.hash);
+            break;
+        default:
+            m.type = MSG_MANIFEST;
+            m.u.manifest.name.p = "x.xml";
+            m.u.manifest.name.len = 5;
+            break;
+        }
+        s_send_msg(s, &m);
+        n++;
+        s_settle();
+        zmq_close(s);
+    }
+    printf("evil_peer: wrongtype: sent %d coordinator-only messages\n", n);
+}
+
+static void s_forged(void *ctx, const char *ep)
+{
+    int n = 0, got = 0;
+    for (int round = 0; round < 6; round++) {
+        void *s = s_dealer(ctx, ep, NULL);
+        s_hello(s, "evil-forged");
+        struct msg w, t;
+        void *f;
+        if (!s_wait_for(s, MSG_WELCOME, 3000, &w, &f)) {
+            zmq_close(s);
+            continue; /* blocklisted by now: it says GOODBYE instead */
+        }
+        msg_release(&w);
+        free(f);
+        s_credit(s, 1);
+        if (!s_wait_for(s, MSG_TILE, 5000, &t, &f)) {
+            zmq_close(s);
+            continue;
+        }
+        got++;
+        uint64_t l = t.u.tile.lease;
+        uint32_t x = t.u.tile.x, y = t.u.tile.y, tw = t.u.tile.w, th = t.u.tile.h;
+        msg_release(&t);
+        free(f);
+        switch (round % 3) {
+        case 0: /* a lease of the next epoch, and of tiles never issued */
+            s_result(s, l + ((uint64_t)1 << 32), x, y, tw, th, 7.0f);
+            s_result(s, (l & ~(uint64_t)0xffffffffu) | 0xfffffff0u, 0, 0, 1, 1, 7.0f);
+            n += 2;
+            break;
+        case 1: /* the right lease, the wrong rectangle */
+            s_result(s, l, x, y, tw > 1 ? tw - 1 : 1, th, 7.0f);
+            n++;
+            break;
+        default: /* epoch 0 */
+            s_result(s, l & 0xffffffffu, x, y, tw, th, 7.0f);
+            n++;
+            break;
+        }
+        s_settle();
+        zmq_close(s);
+    }
+    printf("evil_peer: forged: took %d tiles, sent %d forged results\n", got, n);
+}
+
+static void s_flood(void *ctx, const char *ep)
+{
+    void *s = s_dealer(ctx, ep, NULL);
+    int n = 0;
+    for (; n < 5000; n++)
+        s_hello(s, "evil-flood");
+    s_settle();
+    zmq_close(s);
+    void *many[100];
+    for (int i = 0; i < 100; i++) {
+        char id[32];
+        snprintf(id, sizeof id, "evil-%d", i);
+        many[i] = s_dealer(ctx, ep, id);
+        for (int k = 0; k < 10; k++, n++)
+            s_hello(many[i], id);
+    }
+    s_settle();
+    for (int i = 0; i < 100; i++)
+        zmq_close(many[i]);
+    printf("evil_peer: flood: sent %d HELLOs from 101 connections\n", n);
+}
+
+static void s_duplicate(void *ctx, const char *ep)
+{
+    void *s = s_dealer(ctx, ep, NULL);
+    s_hello(s, "evil-duplicate");
+    struct msg w, t;
+    void *f;
+    int sent = 0;
+    if (s_wait_for(s, MSG_WELCOME, 3000, &w, &f)) {
+        msg_release(&w);
+        free(f);
+        s_credit(s, 1);
+        if (s_wait_for(s, MSG_TILE, 5000, &t, &f)) {
+            uint64_t l = t.u.tile.lease;
+            uint32_t x = t.u.tile.x, y = t.u.tile.y, tw = t.u.tile.w, th = t.u.tile.h;
+            msg_release(&t);
+            free(f);
+            /* silent (no heartbeat) past the deadline: the tile goes to another worker */
+            usleep(EVIL_SILENT_MS * 1000);
+            s_result(s, l, x, y, tw, th, 123.0f);
+            sent = 1;
+            s_settle();
+        }
+    }
+    zmq_close(s);
+    printf("evil_peer: duplicate: %s\n", sent ? "returned a re-issued tile with other pixels"
+                                              : "got no tile");
+}
+
+static void s_error(void *s, uint64_t lease, const char *text)
+{
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_ERROR;
+    m.u.error.lease = lease;
+    m.u.error.code = 6; /* -DIAG_EINTERNAL */
+    m.u.error.text.p = text;
+    m.u.error.text.len = (uint16_t)strlen(text);
+    s_send_msg(s, &m);
+}
+
+static void s_fail_width(void *ctx, const char *ep, uint32_t width)
+{
+    char name[64];
+    snprintf(name, sizeof name, "evil-fail-%ld", (long)getpid());
+    void *s = s_dealer(ctx, ep, NULL);
+    s_hello(s, name);
+    struct msg w;
+    void *f;
+    int failed = 0, held = 0;
+    if (s_wait_for(s, MSG_WELCOME, 3000, &w, &f)) {
+        msg_release(&w);
+        free(f);
+        usleep(300 * 1000); /* the other failers are welcomed too */
+        s_credit(s, 256);
+        struct timespec t0, t1;
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        for (;;) {
+            clock_gettime(CLOCK_MONOTONIC, &t1);
+            if (t1.tv_sec - t0.tv_sec >= 3)
+                break;
+            struct msg t;
+            if (!s_wait_for(s, MSG_TILE, 100, &t, &f))
+                continue;
+            if (t.u.tile.image_w == width) {
+                s_error(s, t.u.tile.lease, "injected failure (tests/evil_peer fail=W)");
+                failed++;
+            } else {
+                held++;
+            }
+            msg_release(&t);
+            free(f);
+        }
+        struct msg g;
+        memset(&g, 0, sizeof g);
+        g.type = MSG_GOODBYE;
+        g.u.goodbye.reason.p = "done failing";
+        g.u.goodbye.reason.len = 12;
+        s_send_msg(s, &g);
+        s_settle();
+    }
+    zmq_close(s);
+    printf("evil_peer: fail=%u: failed %d tiles, held %d\n", width, failed, held);
+}
+
+/* ---- as a coordinator ----------------------------------------------------------- */
+
+static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path)
+{
+    char *xml;
+    size_t xlen;
+    struct diag d;
+    diag_clear(&d);
+    if (fileio_read_all(xml_path, 1 << 20, &xml, &xlen, &d) != 0) {
+        fprintf(stderr, "evil_peer: cannot read %s\n", xml_path);
+        return 1;
+    }
+    void *r = zmq_socket(ctx, ZMQ_ROUTER);
+    int linger = 0;
+    zmq_setsockopt(r, ZMQ_LINGER, &linger, sizeof linger);
+    if (zmq_bind(r, ep) != 0) {
+        fprintf(stderr, "evil_peer: cannot bind %s\n", ep);
+        return 1;
+    }
+    /* the manifest: the XML, no files */
+    struct msg man;
+    memset(&man, 0, sizeof man);
+    man.type = MSG_MANIFEST;
+    msg_hash(xml, xlen, man.u.manifest.xml);
+    man.u.manifest.name.p = "evil.xml";
+    man.u.manifest.name.len = 8;
+    man.u.manifest.count = 0;
+    msg_manifest_hash(&man, man.u.manifest.scene);
+    int rc = 1;
+    uint8_t id[256];
+    int idlen = -1;
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (;;) {
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        if (t1.tv_sec - t0.tv_sec > 20) {
+            printf("evil_peer: no answer from the worker\n");
+            break;
+        }
+        zmq_pollitem_t it = {r, 0, ZMQ_POLLIN, 0};
+        if (zmq_poll(&it, 1, 200) <= 0)
+            continue;
+        uint8_t pid[256];
+        int pl = zmq_recv(r, pid, sizeof pid, 0);
+        zmq_msg_t f;
+        zmq_msg_init(&f);
+        zmq_msg_recv(&f, r, 0);
+        struct msg m;
+        diag_clear(&d);
+        int ok = msg_decode(zmq_msg_data(&f), zmq_msg_size(&f), &m, &d) == 0;
+        if (!ok || pl <= 0) {
+            zmq_msg_close(&f);
+            continue;
+        }
+        idlen = pl;
+        memcpy(id, pid, (size_t)pl);
+        struct msg out;
+        memset(&out, 0, sizeof out);
+        int send = 1;
+        if (m.type == MSG_HELLO) {
+            out.type = MSG_WELCOME;
+            out.u.welcome.version = PROTO_VERSION;
+            out.u.welcome.heartbeat_ms = 1000;
+            out.u.welcome.timeout_ms = 10000;
+            out.u.welcome.session = 42;
+        } else if (m.type == MSG_CREDIT) {
+            out.type = MSG_TILE;
+            out.u.tile.lease = (uint64_t)1 << 32;
+            memcpy(out.u.tile.scene, man.u.manifest.scene, PROTO_HASH_SIZE);
+            out.u.tile.w = out.u.tile.h = 8;
+            out.u.tile.image_w = out.u.tile.image_h = 8;
+        } else if (m.type == MSG_FETCH) {
+            if (!memcmp(m.u.fetch.hash, man.u.manifest.scene, PROTO_HASH_SIZE)) {
+                out = man;
+            } else {
+                out.type = MSG_BLOB;
+                memcpy(out.u.blob.hash, man.u.manifest.xml, PROTO_HASH_SIZE);
+                out.u.blob.size = (uint32_t)xlen;
+                out.u.blob.data = (const uint8_t *)xml;
+            }
+        } else if (m.type == MSG_ERROR && m.u.error.lease) {
+            printf("ERROR: %.*s\n", (int)m.u.error.text.len, m.u.error.text.p);
+            rc = 0;
+            send = 0;
+        } else if (m.type == MSG_RESULT) {
+            printf("RESULT\n");
+            rc = 0;
+            send = 0;
+        } else {
+            send = 0;
+        }
+        if (send) {
+            struct wire_w w;
+            wire_w_init(&w);
+            msg_encode(&out, &w);
+            zmq_send(r, id, (size_t)idlen, ZMQ_SNDMORE);
+            zmq_send(r, w.buf, w.len, 0);
+            wire_w_free(&w);
+        }
+        msg_release(&m);
+        zmq_msg_close(&f);
+        if (!rc)
+            break;
+    }
+    if (idlen > 0) { /* let the worker go */
+        struct msg g;
+        memset(&g, 0, sizeof g);
+        g.type = MSG_GOODBYE;
+        g.u.goodbye.reason.p = "done";
+        g.u.goodbye.reason.len = 4;
+        struct wire_w w;
+        wire_w_init(&w);
+        msg_encode(&g, &w);
+        zmq_send(r, id, (size_t)idlen, ZMQ_SNDMORE);
+        zmq_send(r, w.buf, w.len, 0);
+        wire_w_free(&w);
+        s_settle();
+    }
+    zmq_close(r);
+    free(xml);
+    return rc;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 3) {
+        fprintf(stderr, "usage: evil_peer ENDPOINT MODE... | evil_peer --coordinator EP XML\n");
+        return 2;
+    }
+    void *ctx = zmq_ctx_new();
+    int rc = 0;
+    if (!strcmp(argv[1], "--coordinator")) {
+        rc = argc == 4 ? s_as_coordinator(ctx, argv[2], argv[3]) : 2;
+    } else {
+        for (int i = 2; i < argc; i++) {
+            const char *m = argv[i];
+            if (!strcmp(m, "garbage"))
+                s_garbage(ctx, argv[1]);
+            else if (!strcmp(m, "truncated"))
+                s_truncated(ctx, argv[1]);
+            else if (!strcmp(m, "giant"))
+                s_giant(ctx, argv[1]);
+            else if (!strcmp(m, "wrongtype"))
+                s_wrongtype(ctx, argv[1]);
+            else if (!strcmp(m, "forged"))
+                s_forged(ctx, argv[1]);
+            else if (!strcmp(m, "flood"))
+                s_flood(ctx, argv[1]);
+            else if (!strcmp(m, "duplicate"))
+                s_duplicate(ctx, argv[1]);
+            else if (!strncmp(m, "fail=", 5))
+                s_fail_width(ctx, argv[1], (uint32_t)strtoul(m + 5, NULL, 10));
+            else {
+                fprintf(stderr, "evil_peer: unknown mode %s\n", m);
+                rc = 2;
+            }
+            fflush(stdout);
+        }
+    }
+    zmq_ctx_term(ctx);
+    return rc;
+}
