@@ -157,7 +157,8 @@ int security_read_keypair(const char *path, struct security_keypair *kp, struct 
 
 int security_read_public(const char *arg, char out[SECURITY_Z85_LEN + 1], struct diag *d)
 {
-    if (s_is_z85_key(arg, strlen(arg))) {
+    /* a file first: a 40-character path can look like a Z85 key */
+    if (access(arg, F_OK) != 0 && s_is_z85_key(arg, strlen(arg))) {
         memcpy(out, arg, SECURITY_Z85_LEN + 1);
         return 0;
     }

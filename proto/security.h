@@ -37,8 +37,9 @@ struct security_keypair {
 /* Writes BASE.key (mode 0600) and BASE.pub; refuses to overwrite either. */
 int security_keygen(const char *base, struct security_keypair *kp, struct diag *d);
 int security_read_keypair(const char *path, struct security_keypair *kp, struct diag *d);
-/* A public key: `arg` is a 40-character Z85 key, or a file holding one (a
- * .pub file, or a .key file whose public half is used). */
+/* A public key: `arg` is a file holding one (a .pub file, or a .key file
+ * whose public half is used) or, when no such file exists, a 40-character
+ * Z85 key. */
 int security_read_public(const char *arg, char out[SECURITY_Z85_LEN + 1], struct diag *d);
 
 struct security_allow {
