@@ -185,12 +185,14 @@ static int s_is_blocked(const struct s_coord *C, const char *ident)
  * COORD_MAX_WORKER_FAULTS it is blocklisted for the rest of the job. */
 static void s_fault(struct s_coord *C, struct s_worker *w, const char *why)
 {
+    if (s_is_blocked(C, w->ident))
+        return; /* judged already: its failed tiles rendered later say nothing new */
     w->faults++;
     C->rep->worker_faults++;
     progress_clear(&C->pg);
     fprintf(stderr, "tessera: worker %s: fault %u of %d: %s\n", w->name, w->faults,
             COORD_MAX_WORKER_FAULTS, why);
-    if (w->faults < COORD_MAX_WORKER_FAULTS || s_is_blocked(C, w->ident))
+    if (w->faults < COORD_MAX_WORKER_FAULTS)
         return;
     if (C->nblocked < COORD_MAX_BLOCKED) {
         C->blocked = xreallocarray(C->blocked, (size_t)C->nblocked + 1, sizeof *C->blocked);
@@ -888,7 +890,7 @@ static void s_dispatch(struct s_coord *C)
             uint64_t lease;
             int64_t ti = jobs_lease(C->jobs, w->key, &lease);
             if (ti < 0)
-                return;
+                break; /* none left, or none this worker may take: the next may */
             const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
             const struct jobs_image *ji = jobs_image(C->jobs, t->image);
             const struct assets_scene *sc = assets_scene(C->assets, (int)ji->scene);
@@ -1153,9 +1155,17 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     int complete = s_plan(&C, scenes, nscenes);
     C.rep->tiles_total = jobs_tile_count(C.jobs);
     s_journal_start(&C, nscenes, complete);
+    double last_turn = s_now_ms();
     while (!jobs_finished(C.jobs) && !(o->stop && *o->stop)) {
         zmq_pollitem_t it = {C.sock, 0, ZMQ_POLLIN, 0};
         zmq_poll(&it, 1, 100);
+        double gap = s_now_ms() - last_turn;
+        if (gap > COORD_STALL_MS) {
+            /* the coordinator was not running (SIGSTOP, a suspended machine):
+             * a worker's deadline counts only time it could be heard */
+            for (uint32_t i = 0; i < C.nworkers; i++)
+                C.workers[i].last_recv += gap;
+        }
         for (int k = 0; k < 4096; k++) {
             struct link_in in;
             struct diag md;
@@ -1174,6 +1184,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
         }
         s_dispatch(&C);
         double now = s_now_ms();
+        last_turn = now;
         s_timers(&C, now);
         s_status(&C, now, 0);
         if (C.journal) {

@@ -28,6 +28,10 @@
 /* A silent worker's session is kept this long (a frozen worker that wakes
  * up carries on), then forgotten (ms). */
 #define COORD_FORGET_MS 600000
+/* A turn of the coordinator's loop takes ~100 ms at most; a longer gap means
+ * it was not running (SIGSTOP, a suspended machine), and every worker's
+ * deadline is moved on by the gap (ms). */
+#define COORD_STALL_MS 1000
 /* Distinct workers a tile may fail on (an ERROR for it) before its image
  * fails; the rest of the job continues. A tile that every connected worker
  * has failed fails its image at once. */

@@ -630,9 +630,13 @@ static void s_on_monitor(struct s_worker *W)
          * answer (ZeroMQ does not even retry those) */
         int final = event == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH ||
                     value == ZMQ_PROTOCOL_ERROR_ZMTP_MECHANISM_MISMATCH;
-        if (++W->hs_failures == 1 || W->o->verbose)
+        W->hs_failures++;
+        int last = final || W->hs_failures >= WORKER_MAX_HANDSHAKE_FAILURES;
+        /* the last failure is said once, by the error the worker exits with;
+         * the ones before it (ZeroMQ tries again) only with -v */
+        if (!last && W->o->verbose)
             fprintf(stderr, "tessera worker %s: %s\n", W->name, why);
-        if ((final || W->hs_failures >= WORKER_MAX_HANDSHAKE_FAILURES) && !W->failed) {
+        if (last && !W->failed) {
             W->failed = 1;
             diag_set(&W->fail, DIAG_EAUTH, NULL, 0, "%s: giving up", why);
         }
@@ -702,8 +706,15 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
         rc = diag_set(d, DIAG_EINTERNAL, NULL, 0, "cannot start the scene loader thread");
         goto out_loader;
     }
+    double last_turn = s_now_ms();
     while (!W.done && !W.failed && !(o->stop && *o->stop)) {
         double now = s_now_ms();
+        if (now - last_turn > WORKER_STALL_MS) {
+            /* this process was not running (SIGSTOP, a suspended machine):
+             * the coordinator's deadline counts only time it could be heard */
+            W.last_recv += now - last_turn;
+        }
+        last_turn = now;
         if (!W.welcomed && now - W.last_hello >= WORKER_HELLO_MS && now >= W.hello_after)
             s_send_hello(&W);
         if (W.welcomed && now - W.last_send >= W.heartbeat_ms) {

@@ -40,6 +40,10 @@
 /* After a failed handshake, ZeroMQ normally tries again within
  * LINK_RECONNECT_MS; no new attempt for this long means it will not (ms). */
 #define WORKER_HANDSHAKE_RETRY_MS 3000
+/* A turn of the worker's loop takes at most ~100 ms; a gap longer than this
+ * means the process was not running (SIGSTOP, a suspended machine), and the
+ * coordinator's deadline is moved on by the gap (ms). */
+#define WORKER_STALL_MS 500
 
 struct worker_opts {
     const char *endpoint; /* e.g. tcp://host:5555 or inproc://name */
