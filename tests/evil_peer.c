@@ -10,11 +10,16 @@
  *               coordinator's size cap, a message of two frames
  *   wrongtype   coordinator-only messages (WELCOME, TILE, BLOB, MANIFEST) sent to it
  *   forged      HELLO, take a tile, then RESULTs for leases never issued (later epochs,
- *               other tiles, out of range) and for the wrong rectangle
+ *               other tiles, out of range) and for the wrong rectangle, up to 6 rounds;
+ *               stops when the coordinator answers its HELLO with GOODBYE (blocklisted)
  *   flood       thousands of HELLOs on one connection, then HELLOs from a hundred
  *               connections
- *   fail=W      a worker that reports an ERROR for every tile of an image W pixels wide
- *               and holds the others, says GOODBYE after 3 s (its held tiles go back)
+ *   fail=W      a worker that asks for tiles 1 s after its WELCOME (other workers
+ *               started with it are welcomed first), reports an ERROR for every tile of
+ *               an image W pixels wide and holds the others, sends no heartbeat and says
+ *               GOODBYE after 3 s (its held tiles go back)
+ *   failstay=W  the same, but it sends heartbeats (it never goes silent) and stays until
+ *               the coordinator says GOODBYE (blocklisted, job done), at most 30 s
  *   duplicate   take a tile, stay silent past the coordinator's deadline (its tile
  *               goes to an honest worker), then return it with pixels that differ
  *               (needs --timeout-ms well under EVIL_SILENT_MS on the coordinator)
@@ -94,8 +99,8 @@ static void s_credit(void *s, uint32_t n)
     s_send_msg(s, &m);
 }
 
-/* Waits up to ms for a message of `type`; 1 and *out (decoded from *frame,
- * which the caller frees) when it came. */
+/* Waits up to ms for a message of `type` (0: any; -1: WELCOME or GOODBYE); 1 and
+ * *out (decoded from *frame, which the caller frees) when it came. */
 static int s_wait_for(void *s, int type, int ms, struct msg *out, void **frame)
 {
     struct timespec t0, t1;
@@ -121,7 +126,8 @@ static int s_wait_for(void *s, int type, int ms, struct msg *out, void **frame)
         struct diag d;
         diag_clear(&d);
         if (msg_decode(copy, n, out, &d) == 0) {
-            if (out->type == type) {
+            if (out->type == type || type == 0 ||
+                (type < 0 && (out->type == MSG_WELCOME || out->type == MSG_GOODBYE))) {
                 *frame = copy;
                 return 1;
             }
@@ -300,15 +306,28 @@ static void s_wrongtype(void *ctx, const char *ep)
 
 static void s_forged(void *ctx, const char *ep)
 {
-    int n = 0, got = 0;
-    for (int round = 0; round < 6; round++) {
+    int n = 0, got = 0, refused = 0;
+    for (int round = 0; round < 6 && !refused; round++) {
         void *s = s_dealer(ctx, ep, NULL);
         s_hello(s, "evil-forged");
         struct msg w, t;
         void *f;
-        if (!s_wait_for(s, MSG_WELCOME, 3000, &w, &f)) {
+        int any = s_wait_for(s, -1, 3000, &w, &f);
+        if (any && w.type == MSG_GOODBYE) {
+            refused = 1; /* blocklisted by now: it says GOODBYE instead of WELCOME */
+            msg_release(&w);
+            free(f);
             zmq_close(s);
-            continue; /* blocklisted by now: it says GOODBYE instead */
+            break;
+        }
+        if (any && w.type != MSG_WELCOME) {
+            msg_release(&w);
+            free(f);
+            any = s_wait_for(s, MSG_WELCOME, 3000, &w, &f);
+        }
+        if (!any) {
+            zmq_close(s);
+            continue;
         }
         msg_release(&w);
         free(f);
@@ -340,7 +359,8 @@ static void s_forged(void *ctx, const char *ep)
         s_settle();
         zmq_close(s);
     }
-    printf("evil_peer: forged: took %d tiles, sent %d forged results\n", got, n);
+    printf("evil_peer: forged: took %d tiles, sent %d forged results%s\n", got, n,
+           refused ? ", then was turned away (GOODBYE to its HELLO)" : "");
 }
 
 static void s_flood(void *ctx, const char *ep)
@@ -405,7 +425,13 @@ static void s_error(void *s, uint64_t lease, const char *text)
     s_send_msg(s, &m);
 }
 
-static void s_fail_width(void *ctx, const char *ep, uint32_t width)
+/* Both wait 1 s after WELCOME (so that the other failers, or an honest worker, started
+ * at the same time are welcomed too, even in a sanitizer build), credit 256, fail the
+ * tiles W wide and hold the others.
+ * fail=W (stay 0) sends nothing else (no heartbeat) and says GOODBYE after 3 s.
+ * failstay=W (stay 1) sends a HEARTBEAT every 100 ms (it never goes silent) and stays
+ * until the coordinator says GOODBYE (blocklisted, job done), at most 30 s. */
+static void s_fail_width(void *ctx, const char *ep, uint32_t width, int stay)
 {
     char name[64];
     snprintf(name, sizeof name, "evil-fail-%ld", (long)getpid());
@@ -414,39 +440,66 @@ static void s_fail_width(void *ctx, const char *ep, uint32_t width)
     struct msg w;
     void *f;
     int failed = 0, held = 0;
+    char left[PROTO_MAX_STRING + 64] = "said GOODBYE on its own";
+    struct timespec t0, t1, beat;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
     if (s_wait_for(s, MSG_WELCOME, 3000, &w, &f)) {
         msg_release(&w);
         free(f);
-        usleep(300 * 1000); /* the other failers are welcomed too */
+        usleep(1000 * 1000); /* the other workers are welcomed too */
         s_credit(s, 256);
-        struct timespec t0, t1;
         clock_gettime(CLOCK_MONOTONIC, &t0);
+        beat = t0;
         for (;;) {
             clock_gettime(CLOCK_MONOTONIC, &t1);
-            if (t1.tv_sec - t0.tv_sec >= 3)
+            if (t1.tv_sec - t0.tv_sec >= (stay ? 30 : 3))
                 break;
+            if (stay && (t1.tv_sec - beat.tv_sec) * 1000 + (t1.tv_nsec - beat.tv_nsec) / 1000000 >=
+                            100) {
+                struct msg hb;
+                memset(&hb, 0, sizeof hb);
+                hb.type = MSG_HEARTBEAT;
+                s_send_msg(s, &hb);
+                beat = t1;
+            }
             struct msg t;
-            if (!s_wait_for(s, MSG_TILE, 100, &t, &f))
+            if (!s_wait_for(s, stay ? 0 : MSG_TILE, 100, &t, &f))
                 continue;
-            if (t.u.tile.image_w == width) {
-                s_error(s, t.u.tile.lease, "injected failure (tests/evil_peer fail=W)");
-                failed++;
-            } else {
-                held++;
+            if (t.type == MSG_GOODBYE) {
+                snprintf(left, sizeof left, "was told GOODBYE (%.*s)", (int)t.u.goodbye.reason.len,
+                         t.u.goodbye.reason.p);
+                msg_release(&t);
+                free(f);
+                break;
+            }
+            if (t.type == MSG_TILE) {
+                if (t.u.tile.image_w == width) {
+                    s_error(s, t.u.tile.lease, "injected failure (tests/evil_peer fail=W)");
+                    failed++;
+                } else {
+                    held++;
+                }
             }
             msg_release(&t);
             free(f);
         }
-        struct msg g;
-        memset(&g, 0, sizeof g);
-        g.type = MSG_GOODBYE;
-        g.u.goodbye.reason.p = "done failing";
-        g.u.goodbye.reason.len = 12;
-        s_send_msg(s, &g);
+        if (!strncmp(left, "said", 4)) {
+            struct msg g;
+            memset(&g, 0, sizeof g);
+            g.type = MSG_GOODBYE;
+            g.u.goodbye.reason.p = "done failing";
+            g.u.goodbye.reason.len = 12;
+            s_send_msg(s, &g);
+        }
         s_settle();
+    } else {
+        snprintf(left, sizeof left, "got no WELCOME");
     }
     zmq_close(s);
-    printf("evil_peer: fail=%u: failed %d tiles, held %d\n", width, failed, held);
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    printf("evil_peer: %s=%u: failed %d tiles, held %d, %s after %.1f s\n",
+           stay ? "failstay" : "fail", width, failed, held, left,
+           (double)(t1.tv_sec - t0.tv_sec) + (t1.tv_nsec - t0.tv_nsec) / 1e9);
 }
 
 /* ---- as a coordinator ----------------------------------------------------------- */
@@ -600,7 +653,9 @@ int main(int argc, char **argv)
             else if (!strcmp(m, "duplicate"))
                 s_duplicate(ctx, argv[1]);
             else if (!strncmp(m, "fail=", 5))
-                s_fail_width(ctx, argv[1], (uint32_t)strtoul(m + 5, NULL, 10));
+                s_fail_width(ctx, argv[1], (uint32_t)strtoul(m + 5, NULL, 10), 0);
+            else if (!strncmp(m, "failstay=", 9))
+                s_fail_width(ctx, argv[1], (uint32_t)strtoul(m + 9, NULL, 10), 1);
             else {
                 fprintf(stderr, "evil_peer: unknown mode %s\n", m);
                 rc = 2;
