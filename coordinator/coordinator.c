@@ -577,14 +577,40 @@ static void s_write_image(struct s_coord *C, uint32_t image)
         C->rep->scenes[ri].render_ms = s_now_ms() - C->scene_first_tile_ms[ri];
 }
 
-/* 8 bytes of BLAKE2b of a tile's radiance: what a duplicate is compared by. */
+/* A 64-bit digest of a tile's radiance: what a duplicate is compared by.
+ * Four independent multiply-xorshift lanes (about 20 GB/s, against ~1 GB/s
+ * for BLAKE2b, which cost 2% of a render when every result was hashed). Not
+ * cryptographic: a worker that crafts a collision only hides a differing
+ * duplicate, which is dropped anyway; accepted pixels never depend on it. */
+static uint64_t s_mix64(uint64_t x)
+{
+    x ^= x >> 33;
+    x *= 0xff51afd7ed558ccdull;
+    x ^= x >> 33;
+    x *= 0xc4ceb9fe1a85ec53ull;
+    x ^= x >> 33;
+    return x;
+}
+
 static uint64_t s_pixels_sum(const float *px, size_t n)
 {
-    uint8_t h[16];
-    crypto_generichash(h, sizeof h, (const unsigned char *)px, n * sizeof(float), NULL, 0);
-    uint64_t v;
-    memcpy(&v, h, sizeof v);
-    return v;
+    const unsigned char *p = (const unsigned char *)px;
+    size_t len = n * sizeof(float), i = 0;
+    const uint64_t k = 0x9e3779b97f4a7c15ull;
+    uint64_t h[4] = {k, k ^ 0x243f6a8885a308d3ull, k ^ 0x13198a2e03707344ull,
+                     k ^ 0xa4093822299f31d0ull};
+    for (; i + 32 <= len; i += 32)
+        for (int l = 0; l < 4; l++) {
+            uint64_t v;
+            memcpy(&v, p + i + 8 * (size_t)l, 8);
+            h[l] = (h[l] ^ v) * k;
+            h[l] ^= h[l] >> 29;
+        }
+    uint64_t tail = 0;
+    memcpy(&tail, p + i, len - i);
+    uint64_t r = s_mix64(h[0]) ^ s_mix64(h[1] + 1) * 3 ^ s_mix64(h[2] + 2) * 5 ^
+                 s_mix64(h[3] + 3) * 7;
+    return s_mix64(r ^ s_mix64(tail ^ (uint64_t)len));
 }
 
 static void s_fail_image(struct s_coord *C, uint32_t image, int code, const char *why)

@@ -29,7 +29,14 @@ struct journal {
     uint64_t bytes, live;
     int dirty;
     double last_sync;
+    /* records not yet written: one writev per turn of the coordinator's loop
+     * instead of one per tile (130,000 system calls for a 4K frame of 8x8
+     * tiles); journal_sync, journal_commit and journal_close write them */
+    uint8_t *buf;
+    size_t nbuf;
 };
+
+#define J_BUFFER (1u << 20)
 
 static void s_put32(uint8_t *p, uint32_t v)
 {
@@ -184,8 +191,22 @@ struct journal *journal_create(const char *path, const uint8_t fp[JOURNAL_FINGER
     return j;
 }
 
+static int s_flush(struct journal *j, struct diag *d)
+{
+    if (!j->nbuf)
+        return 0;
+    struct iovec iov = {j->buf, j->nbuf};
+    j->nbuf = 0;
+    if (s_write_all(j->fd, &iov, 1) != 0)
+        return diag_set(d, DIAG_EIO, j->path, 0, "cannot write the journal: %s",
+                        strerror(errno));
+    return 0;
+}
+
 int journal_commit(struct journal *j, struct diag *d)
 {
+    if (s_flush(j, d) != 0)
+        return d->code;
     if (fdatasync(j->fd) != 0 || rename(j->tmp, j->path) != 0)
         return diag_set(d, DIAG_EIO, j->path, 0, "cannot commit the journal: %s",
                         strerror(errno));
@@ -219,13 +240,27 @@ int journal_append(struct journal *j, const struct journal_entry *e, struct diag
     s_put32(head, (uint32_t)(nfixed + nrgb));
     s_put32(head + 4, (uint32_t)e->type);
     s_sum(head, fixed, nfixed, e->rgb, nrgb, sum);
-    struct iovec iov[4] = {
-        {head, 8}, {fixed, nfixed}, {(void *)e->rgb, nrgb}, {sum, J_SUM},
-    };
-    if (s_write_all(j->fd, iov, 4) != 0)
-        return diag_set(d, DIAG_EIO, j->path, 0, "cannot write the journal: %s",
-                        strerror(errno));
     uint64_t n = 8 + nfixed + nrgb + J_SUM;
+    if (j->nbuf + n > J_BUFFER && s_flush(j, d) != 0)
+        return d->code;
+    if (n > J_BUFFER) {
+        struct iovec iov[4] = {
+            {head, 8}, {fixed, nfixed}, {(void *)e->rgb, nrgb}, {sum, J_SUM},
+        };
+        if (s_write_all(j->fd, iov, 4) != 0)
+            return diag_set(d, DIAG_EIO, j->path, 0, "cannot write the journal: %s",
+                            strerror(errno));
+    } else {
+        if (!j->buf)
+            j->buf = xmalloc(J_BUFFER);
+        uint8_t *p = j->buf + j->nbuf;
+        memcpy(p, head, 8);
+        memcpy(p + 8, fixed, nfixed);
+        if (nrgb)
+            memcpy(p + 8 + nfixed, e->rgb, nrgb);
+        memcpy(p + 8 + nfixed + nrgb, sum, J_SUM);
+        j->nbuf += n;
+    }
     j->bytes += n;
     j->live += n;
     j->dirty = 1;
@@ -234,6 +269,8 @@ int journal_append(struct journal *j, const struct journal_entry *e, struct diag
 
 int journal_sync(struct journal *j, double now_ms, int force, struct diag *d)
 {
+    if (s_flush(j, d) != 0)
+        return d->code;
     if (!j->dirty || (!force && now_ms - j->last_sync < JOURNAL_SYNC_MS))
         return 0;
     j->last_sync = now_ms;
@@ -257,8 +294,14 @@ void journal_close(struct journal **jp, int remove)
     struct journal *j = *jp;
     if (!j)
         return;
+    if (!remove && j->fd >= 0) {
+        struct diag d;
+        diag_clear(&d);
+        s_flush(j, &d); /* best effort: the caller synced if it cared */
+    }
     if (j->fd >= 0)
         close(j->fd);
+    free(j->buf);
     if (!j->committed)
         unlink(j->tmp);
     else if (remove)

@@ -3,10 +3,11 @@
  * Owns: one append-only file in the output folder recording the work a job
  * has finished: every accepted tile of an image not yet written (its
  * rectangle and its 8-bit pixels, which are all the image needs) and every
- * image written. Each record is written to the kernel as it happens, so a
- * killed coordinator (kill -9) loses nothing it accepted; the file is
- * fdatasync'ed at most JOURNAL_SYNC_MS apart, so a power cut loses at most
- * that much. Records carry a length and a BLAKE2b checksum: a torn last
+ * image written. Records reach the kernel at the end of every turn of the
+ * coordinator's loop (one write for all the turn's records), so a killed
+ * coordinator (kill -9) loses at most the tiles of that turn (they are
+ * rendered again); the file is fdatasync'ed at most JOURNAL_SYNC_MS apart,
+ * so a power cut loses at most that much. Records carry a length and a BLAKE2b checksum: a torn last
  * record is detected and dropped on replay.
  *
  * The header holds the job's fingerprint (the scenes' content hashes, tile
@@ -78,9 +79,14 @@ struct journal *journal_create(const char *path, const uint8_t fp[JOURNAL_FINGER
                                struct diag *d);
 int journal_commit(struct journal *j, struct diag *d);
 
+/* Adds a record to an in-memory buffer (written when it fills, and by
+ * journal_sync, journal_commit and journal_close): the coordinator calls
+ * journal_sync once per turn of its loop, so a kill -9 loses at most the
+ * records of that turn, whose tiles are rendered again. */
 int journal_append(struct journal *j, const struct journal_entry *e, struct diag *d);
 
-/* fdatasync if records were written and JOURNAL_SYNC_MS passed (or `force`). */
+/* Writes the buffered records; then fdatasync if records were written and
+ * JOURNAL_SYNC_MS passed (or `force`). */
 int journal_sync(struct journal *j, double now_ms, int force, struct diag *d);
 
 /* Bytes in the file, and bytes of records the caller still counts as live

@@ -45,11 +45,25 @@ static void s_mark_row(struct film *f, int x, int y, int w)
 void film_put_tile(struct film *f, int x, int y, int w, int h, const float *rgb)
 {
     assert(x >= 0 && y >= 0 && w > 0 && h > 0 && x + w <= f->width && y + h <= f->height);
+    /* film_quantize without branches, so the loops vectorise: the coordinator
+     * runs this for every tile while the render threads want the cores */
     for (int j = 0; j < h; j++) {
         uint8_t *dst = &f->rgb[3 * ((size_t)(y + j) * f->width + x)];
         const float *src = &rgb[3 * (size_t)j * w];
-        for (int i = 0; i < 3 * w; i++)
-            dst[i] = film_quantize(src[i], f->rounding);
+        if (f->rounding == FILM_NEAREST) {
+            for (int i = 0; i < 3 * w; i++) {
+                float c = src[i] > 0.0f ? src[i] : 0.0f; /* NaN too */
+                c = c < 255.0f ? c : 255.0f;
+                int q = (int)c;
+                dst[i] = (uint8_t)(q + (c - (float)q >= 0.5f));
+            }
+        } else {
+            for (int i = 0; i < 3 * w; i++) {
+                float c = src[i] > 0.0f ? src[i] : 0.0f;
+                c = c < 255.0f ? c : 255.0f;
+                dst[i] = (uint8_t)(int)c;
+            }
+        }
         s_mark_row(f, x, y + j, w);
     }
 }

@@ -169,15 +169,26 @@ void msg_manifest_hash(const struct msg *m, uint8_t out[PROTO_HASH_SIZE])
 /* Every little-endian f32 finite and >= 0 (+0 or -0): on the bit patterns,
  * sign clear (or the value -0) and exponent not all ones. A branch-free loop
  * over whole words, so a 32x32 tile costs about a microsecond. */
+static uint32_t s_pixel_bad(uint32_t u)
+{
+    uint32_t neg = (u >> 31) & (u != 0x80000000u);
+    uint32_t nonfinite = (u & 0x7f800000u) == 0x7f800000u;
+    return neg | nonfinite;
+}
+
 static int s_pixels_ok(const uint8_t *p, size_t n)
 {
     uint32_t bad = 0;
-    for (size_t i = 0; i < n; i++) {
-        uint32_t u = (uint32_t)p[4 * i] | (uint32_t)p[4 * i + 1] << 8 |
-                     (uint32_t)p[4 * i + 2] << 16 | (uint32_t)p[4 * i + 3] << 24;
-        uint32_t neg = (u >> 31) & (u != 0x80000000u);
-        uint32_t nonfinite = (u & 0x7f800000u) == 0x7f800000u;
-        bad |= neg | nonfinite;
+    if (s_little_endian()) {
+        for (size_t i = 0; i < n; i++) {
+            uint32_t u;
+            memcpy(&u, p + 4 * i, 4); /* one load: the loop vectorises */
+            bad |= s_pixel_bad(u);
+        }
+    } else {
+        for (size_t i = 0; i < n; i++)
+            bad |= s_pixel_bad((uint32_t)p[4 * i] | (uint32_t)p[4 * i + 1] << 8 |
+                               (uint32_t)p[4 * i + 2] << 16 | (uint32_t)p[4 * i + 3] << 24);
     }
     return !bad;
 }

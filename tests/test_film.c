@@ -223,6 +223,41 @@ TEST(film_quantize_nearest_around_every_half)
 
 /* ------------------------------------------------------------------ tiles */
 
+/* film_put_tile has its own (branch-free) conversion loop: it must give exactly
+ * film_quantize's byte for every level boundary, every half, and the special values. */
+TEST(film_put_tile_converts_like_film_quantize)
+{
+    enum { N = 3 * 1040 };
+    static float v[N];
+    int n = 0;
+    const float special[] = {0.0f, -0.0f, -1.0f, -INFINITY, INFINITY, NAN, -NAN, 1e30f,
+                             255.0f, nextafterf(255.0f, 0.0f), 254.5f, 0.49999997f, 1e-30f,
+                             256.0f};
+    for (size_t i = 0; i < sizeof special / sizeof special[0]; i++)
+        v[n++] = special[i];
+    for (int k = 0; k <= 255; k++) {
+        float at = (float)k, half = (float)k + 0.5f;
+        v[n++] = at;
+        v[n++] = nextafterf(at, 0.0f);
+        v[n++] = half;
+        v[n++] = nextafterf(half, 0.0f);
+    }
+    while (n < N)
+        v[n++] = (float)(s_rand01() * 300.0 - 20.0);
+    for (int mode = 0; mode < 2; mode++) {
+        int rounding = mode ? FILM_NEAREST : FILM_TRUNCATE;
+        struct film *f = film_new(N / 3, 1, rounding);
+        film_put_tile(f, 0, 0, N / 3, 1, v);
+        int bad = 0;
+        for (int i = 0; i < N; i++)
+            if (f->rgb[i] != film_quantize(v[i], rounding) && bad++ < 5)
+                fprintf(stderr, "  mode %d: %.9g -> %d, film_quantize %d\n", mode, v[i],
+                        f->rgb[i], film_quantize(v[i], rounding));
+        CHECK_INT(bad, 0);
+        film_destroy(&f);
+    }
+}
+
 TEST(film_put_tile_stores_each_value_at_its_pixel)
 {
     const int W = 9, H = 6;
@@ -471,6 +506,7 @@ TEST_MAIN(RUN(film_quantize_truncate_floors_and_clamps);
           RUN(film_quantize_truncate_around_every_level);
           RUN(film_quantize_nearest_around_every_half);
           RUN(film_put_tile_stores_each_value_at_its_pixel);
+          RUN(film_put_tile_converts_like_film_quantize);
           RUN(film_tiles_of_any_size_and_order_give_same_bytes);
           RUN(film_complete_only_after_every_pixel);
           RUN(film_complete_not_fooled_by_a_tile_stored_twice);

@@ -114,6 +114,7 @@ struct s_worker {
     int in_flight; /* jobs in the pool */
     int in_flight_session; /* of them, this session's (what its credit covers) */
     uint32_t credit; /* tiles granted to the coordinator this session */
+    double tile_ms;  /* running mean of this session's tile render times */
     uint64_t sessions_begun;
     double hello_after; /* no HELLO before this time (after a GOODBYE) */
     /* the connection's handshake, watched to tell a refused worker */
@@ -196,6 +197,7 @@ static void s_reset_session(struct s_worker *W, const char *why)
     W->bad_in_row = 0;
     W->last_hello = 0;
     W->credit = 0;
+    W->tile_ms = 0.0;
     W->in_flight_session = 0; /* the old session's tiles finish and are dropped */
 }
 
@@ -525,6 +527,31 @@ static void s_on_message(struct s_worker *W, const struct link_in *in)
     }
 }
 
+/* Credit follows tile time: tiny tiles (a sky, 8-pixel tiles) would leave the
+ * render threads waiting for the round trip, so while tiles take less than
+ * WORKER_QUEUE_MS / WORKER_CREDIT_PER_THREAD the worker grants more, up to
+ * WORKER_MAX_CREDIT_PER_THREAD per thread. It never takes credit back within
+ * a session (that would take refusals, and tiles bounced between workers):
+ * the cap bounds what a worker whose tiles turn slow can hold. */
+static void s_adapt_credit(struct s_worker *W, double ms)
+{
+    W->tile_ms = W->tile_ms > 0.0 ? 0.875 * W->tile_ms + 0.125 * ms : ms;
+    uint32_t threads = (uint32_t)pool_threads(W->pool);
+    double per_thread = WORKER_QUEUE_MS / (W->tile_ms > 1e-3 ? W->tile_ms : 1e-3);
+    uint32_t want = per_thread >= WORKER_MAX_CREDIT_PER_THREAD ? WORKER_MAX_CREDIT_PER_THREAD
+                    : per_thread <= WORKER_CREDIT_PER_THREAD  ? WORKER_CREDIT_PER_THREAD
+                                                              : (uint32_t)per_thread;
+    want *= threads;
+    if (want >= W->credit + threads) {
+        struct msg c;
+        memset(&c, 0, sizeof c);
+        c.type = MSG_CREDIT;
+        c.u.credit.tiles = want - W->credit;
+        W->credit = want;
+        s_send(W, &c);
+    }
+}
+
 static void s_on_results(struct s_worker *W)
 {
     struct pool_job *pj;
@@ -537,12 +564,10 @@ static void s_on_results(struct s_worker *W)
             size_t n = (size_t)3 * j->w * j->h;
             /* the protocol carries finite, non-negative radiance; these map
              * to the same 8-bit values the originals would */
-            for (size_t i = 0; i < n; i++) {
+            for (size_t i = 0; i < n; i++) { /* branch-free: it vectorises */
                 float f = pj->rgb[i];
-                if (!(f >= 0.0f))
-                    pj->rgb[i] = 0.0f;
-                else if (!isfinite(f))
-                    pj->rgb[i] = 3.0e38f;
+                f = f >= 0.0f ? f : 0.0f;     /* negative, -0 and NaN */
+                pj->rgb[i] = f <= 3.0e38f ? f : 3.0e38f; /* +inf */
             }
             struct msg m;
             memset(&m, 0, sizeof m);
@@ -554,6 +579,7 @@ static void s_on_results(struct s_worker *W)
             m.u.result.render_us = (uint32_t)(pj->render_ms * 1e3);
             m.u.result.pixels = pj->rgb;
             s_send(W, &m);
+            s_adapt_credit(W, pj->render_ms);
         }
         cache_scene_release(W->cache, j->scene);
         free(pj->rgb);

@@ -22,6 +22,12 @@
 /* Tiles a worker asks for per render thread: enough that no thread waits for
  * the network round trip, few enough that a slow worker holds little work. */
 #define WORKER_CREDIT_PER_THREAD 2
+/* A worker aims at WORKER_QUEUE_MS of queued work per render thread: tiles
+ * faster than WORKER_QUEUE_MS / WORKER_CREDIT_PER_THREAD earn more credit (up
+ * to WORKER_MAX_CREDIT_PER_THREAD per thread), so the round trip of tiny
+ * tiles is hidden (see s_adapt_credit). */
+#define WORKER_QUEUE_MS 2.0
+#define WORKER_MAX_CREDIT_PER_THREAD 8
 /* Resend HELLO this often until WELCOME (ms): a HELLO sent before the
  * connection exists is not queued (ZMQ_IMMEDIATE), so this bounds the delay
  * from "coordinator up" to "worker at work". Duplicates are harmless: the
