@@ -9,6 +9,7 @@
 #include <fcntl.h>
 #include <stdint.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "core/fileio.h"
@@ -129,6 +130,50 @@ TEST(journal_replay_gives_back_every_record_in_order)
     for (int i = 0; i < 5; i++)
         want += journal_record_bytes(&s_rec[i]);
     CHECK_INT((uint64_t)st.st_size, want);
+    s_got_free(&g);
+    unlink(path);
+    rmdir(dir);
+}
+
+/* What a kill -9 leaves: a process that appended and called journal_sync and then
+ * died (without journal_close) leaves every synced record; records appended after the
+ * last journal_sync (the coordinator's current loop turn) may be lost, never torn. */
+TEST(journal_records_synced_before_a_kill_survive_it)
+{
+    s_make_records();
+    char dir[64], path[128];
+    s_dir(dir, sizeof dir);
+    snprintf(path, sizeof path, "%s/%s", dir, JOURNAL_NAME);
+    uint8_t fp[JOURNAL_FINGERPRINT_SIZE];
+    s_fp(fp, 1);
+    pid_t pid = fork();
+    REQUIRE(pid >= 0);
+    if (pid == 0) {
+        struct diag d;
+        diag_clear(&d);
+        struct journal *j = journal_create(path, fp, &d);
+        if (!j || journal_commit(j, &d) != 0)
+            _exit(2);
+        for (int i = 0; i < 3; i++)
+            if (journal_append(j, &s_rec[i], &d) != 0)
+                _exit(3);
+        if (journal_sync(j, 0.0, 0, &d) != 0) /* not due for fdatasync: writes only */
+            _exit(4);
+        journal_append(j, &s_rec[3], &d); /* this turn's record: the kill may lose it */
+        _exit(0);                         /* no journal_close: as kill -9 */
+    }
+    int st = 0;
+    REQUIRE(waitpid(pid, &st, 0) == pid);
+    CHECK(WIFEXITED(st) && WEXITSTATUS(st) == 0);
+    struct got g = {0};
+    struct journal_replay r;
+    struct diag d;
+    diag_clear(&d);
+    CHECK_INT(journal_replay(path, fp, s_collect, &g, &r, &d), 0);
+    CHECK_INT(r.records, 3);
+    CHECK_INT(r.dropped, 0);
+    for (int i = 0; i < 3 && i < g.n; i++)
+        CHECK(s_same(&g.e[i], g.rgb[i], &s_rec[i]));
     s_got_free(&g);
     unlink(path);
     rmdir(dir);
@@ -311,6 +356,7 @@ TEST(journal_appears_only_when_committed_and_a_rewrite_replaces_it_on_commit)
 }
 
 TEST_MAIN(RUN(journal_replay_gives_back_every_record_in_order);
+          RUN(journal_records_synced_before_a_kill_survive_it);
           RUN(journal_cut_at_any_byte_replays_the_records_before_the_cut);
           RUN(journal_a_flipped_byte_ends_the_replay_at_its_record);
           RUN(journal_of_another_job_or_not_a_journal_replays_nothing);
