@@ -31,7 +31,7 @@ void *link_socket(void *zctx, int kind, struct diag *d)
         rc |= s_opt(s, ZMQ_ROUTER_MANDATORY, 1);
     } else {
         rc |= s_opt(s, ZMQ_RECONNECT_IVL, LINK_RECONNECT_MS);
-        rc |= s_opt(s, ZMQ_RECONNECT_IVL_MAX, 0); /* 0: no exponential back-off */
+        rc |= s_opt(s, ZMQ_RECONNECT_IVL_MAX, LINK_RECONNECT_MAX_MS);
         /* queue nothing for a peer that is not there yet: a HELLO sent before
          * the coordinator exists is resent by the worker's own timer */
         rc |= s_opt(s, ZMQ_IMMEDIATE, 1);

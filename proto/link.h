@@ -27,11 +27,14 @@
 /* ZeroMQ's own heartbeats (transport hygiene; liveness is the protocol's). */
 #define LINK_ZMQ_HEARTBEAT_MS 2000
 #define LINK_ZMQ_HEARTBEAT_TIMEOUT_MS 10000
-/* How often a DEALER whose peer is not there retries (ms). Fixed, not
- * exponential: a worker waiting for a coordinator should start within this
- * of its coming up (ZeroMQ's back-off had grown to ~0.4 s after a few
- * seconds), and ten connection attempts a second cost nothing. */
-#define LINK_RECONNECT_MS 100
+/* How often a DEALER whose peer is not there retries (ms): first after
+ * LINK_RECONNECT_MS, doubling up to LINK_RECONNECT_MAX_MS and staying there.
+ * A worker started with its coordinator joins within ~10-30 ms (the first
+ * tiles of a job go to every worker, not to the first one alone), and one
+ * waiting for long finds a coordinator within 0.1 s of its coming up, at ten
+ * connection attempts a second. */
+#define LINK_RECONNECT_MS 10
+#define LINK_RECONNECT_MAX_MS 100
 #define LINK_MAX_PEER_ID 255
 
 enum link_kind { LINK_ROUTER, LINK_DEALER };

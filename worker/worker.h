@@ -44,7 +44,7 @@
  * coordinator refuses its key, or --server-key is not the coordinator's. */
 #define WORKER_MAX_HANDSHAKE_FAILURES 3
 /* After a failed handshake, ZeroMQ normally tries again within
- * LINK_RECONNECT_MS; no new attempt for this long means it will not (ms). */
+ * LINK_RECONNECT_MAX_MS; no new attempt for this long means it will not (ms). */
 #define WORKER_HANDSHAKE_RETRY_MS 3000
 /* A turn of the worker's loop takes at most ~100 ms; a gap longer than this
  * means the process was not running (SIGSTOP, a suspended machine), and the
