@@ -606,8 +606,14 @@ static uint64_t s_pixels_sum(const float *px, size_t n)
             h[l] = (h[l] ^ v) * k;
             h[l] ^= h[l] >> 29;
         }
+    for (int l = 0; i + 8 <= len; i += 8, l++) { /* up to 3 words left */
+        uint64_t v;
+        memcpy(&v, p + i, 8);
+        h[l] = (h[l] ^ v) * k;
+        h[l] ^= h[l] >> 29;
+    }
     uint64_t tail = 0;
-    memcpy(&tail, p + i, len - i);
+    memcpy(&tail, p + i, len - i); /* under 8 bytes */
     uint64_t r = s_mix64(h[0]) ^ s_mix64(h[1] + 1) * 3 ^ s_mix64(h[2] + 2) * 5 ^
                  s_mix64(h[3] + 3) * 7;
     return s_mix64(r ^ s_mix64(tail ^ (uint64_t)len));
