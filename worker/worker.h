@@ -26,7 +26,7 @@
  * faster than WORKER_QUEUE_MS / WORKER_CREDIT_PER_THREAD earn more credit (up
  * to WORKER_MAX_CREDIT_PER_THREAD per thread), so the round trip of tiny
  * tiles is hidden (see s_adapt_credit). */
-#define WORKER_QUEUE_MS 2.0
+#define WORKER_QUEUE_MS 0.5
 #define WORKER_MAX_CREDIT_PER_THREAD 8
 /* Resend HELLO this often until WELCOME (ms): a HELLO sent before the
  * connection exists is not queued (ZMQ_IMMEDIATE), so this bounds the delay
