@@ -81,52 +81,9 @@ grep -qa '__asan_init' "$BIN" 2>/dev/null && SCALE=5
 T_RENDER=$((60 * SCALE)) # one `tessera render`
 T_TOOL=$((30 * SCALE))   # one ffmpeg, ffprobe or tessera-imgdiff
 
-now_ms() {
-    local t=${EPOCHREALTIME/[.,]/}
-    echo $((t / 1000))
-}
-secs_since() {
-    local d=$(($(now_ms) - $1))
-    printf '%d.%d' $((d / 1000)) $(((d % 1000) / 100))
-}
-T_BEGIN=$(now_ms)
-
-TMP=$(mktemp -d "${TMPDIR:-/tmp}/tessera_anim.XXXXXX") || exit 1
-
-# ---- processes ------------------------------------------------------------
-# Background processes are started by start_bg (a direct child of this shell
-# whose PID is the tessera process itself) and listed in PIDS until reaped.
-PIDS=()
-forget_pid() {
-    local p keep=()
-    for p in "${PIDS[@]}"; do
-        [ "$p" = "$1" ] || keep+=("$p")
-    done
-    PIDS=("${keep[@]}")
-}
-is_our_child() {
-    local st ppid
-    [ -r "/proc/$1/stat" ] || return 1
-    IFS= read -r st <"/proc/$1/stat" 2>/dev/null || return 1
-    st=${st##*) }
-    read -r _ ppid _ <<<"$st"
-    [ "$ppid" = "$$" ]
-}
-alive() {
-    kill -0 "$1" 2>/dev/null && [ "$(cut -d' ' -f3 "/proc/$1/stat" 2>/dev/null)" != Z ]
-}
-cleanup() {
-    local p
-    trap - EXIT INT TERM
-    for p in "${PIDS[@]}"; do
-        is_our_child "$p" && kill -KILL "$p" 2>/dev/null
-    done
-    wait 2>/dev/null
-    rm -rf "$TMP"
-}
-trap cleanup EXIT
-trap 'exit 130' INT
-trap 'exit 143' TERM
+PROCS_NAME=e2e_anim
+# shellcheck source=tests/procs.sh
+. "$(dirname "$0")/procs.sh"
 
 # start_bg OUT ERR ARGS...: runs ARGS in the background; sets SPID.
 start_bg() {
@@ -389,7 +346,7 @@ run_case() {
     local verdict=ok
     [ "$CASE_FAILS" -eq 0 ] || verdict="FAIL ($CASE_FAILS of $CASE_CHECKS checks)"
     [ "$CASE_CHECKS" -eq 0 ] && verdict="skipped"
-    CASE_SUMMARY+=("$(printf '%-3s %-44s %-24s %6s s' "$n." "$title" "$verdict" "$(secs_since "$t0")")")
+    CASE_SUMMARY+=("$(printf '%-3s %-44s %-24s %6s s' "$n." "$title" "$verdict" "$(since "$t0")")")
 }
 
 echo "e2e_anim: $BIN (imgdiff: $IMGDIFF)$([ "$SCALE" -gt 1 ] && echo ", sanitizer build: time bounds x$SCALE")"
@@ -613,7 +570,7 @@ case_resume() {
     tess render -q -j 2 -o "$d/ref" "$d/frames"
     check_status 0
     check_files "$d/ref" "${names[@]}"
-    report "4.1 uninterrupted run: $N frames of ${W}x${H} in $(secs_since "$t0") s (-j 2)"
+    report "4.1 uninterrupted run: $N frames of ${W}x${H} in $(since "$t0") s (-j 2)"
 
     # Interrupted run, -j 1: SIGKILL once 3..20 final images exist.
     local tries=0 count=0 rc_kill=""
@@ -724,7 +681,7 @@ case_video() {
         # as any successful render without a terminal: nothing on stderr (no ffmpeg chatter)
         [ -s "$ERR" ] && WHY+="wrote to stderr: $(oneline "$ERR"); "
         [ "$(png_size "$d/out/orbit_0000.png")" = 320x240 ] || WHY+="orbit_0000.png is $(png_size "$d/out/orbit_0000.png"); "
-        report "5.1 render scenes/orbit.xml --video orbit.mp4 --fps 24: 48 PNGs and the video, nothing else, silent ($(secs_since "$t0") s)"
+        report "5.1 render scenes/orbit.xml --video orbit.mp4 --fps 24: 48 PNGs and the video, nothing else, silent ($(since "$t0") s)"
 
         video_info "$d/out/orbit.mp4"
         [ "$V_FRAMES" = 48 ] || WHY+="$V_FRAMES frames, expected 48; "
@@ -763,7 +720,7 @@ case_video() {
         [ "$V_FRAMES" = 48 ] || WHY+="$V_FRAMES frames, expected 48; "
         awk -v t="$V_DUR" 'BEGIN { exit !(t >= 3.9 && t <= 4.1) }' || WHY+="duration '$V_DUR' s, expected 4; "
         check_no_tmp "$d/again"
-        report "5.4 --resume --video --fps 12 on a finished folder: no frame rewritten, a 48-frame 4 s video ($(secs_since "$t0") s)"
+        report "5.4 --resume --video --fps 12 on a finished folder: no frame rewritten, a 48-frame 4 s video ($(since "$t0") s)"
     else
         skip "5.1-5.4 --video with ffmpeg" "ffmpeg is not on PATH"
     fi
@@ -929,7 +886,7 @@ if [ ${#PSNR_TABLE[@]} -gt 0 ]; then
 fi
 echo "cases:"
 printf '  %s\n' "${CASE_SUMMARY[@]}"
-echo "e2e_anim: $npass passed, $nfail failed, $nskip skipped in $(secs_since "$T_BEGIN") s"
+echo "e2e_anim: $npass passed, $nfail failed, $nskip skipped in $(since "$T_BEGIN") s"
 if [ "$nfail" -ne 0 ]; then
     printf '  failed: %s\n' "${failed[@]}"
     exit 1

@@ -80,96 +80,15 @@ PROCS_NAME=e2e_farm
 # shellcheck source=tests/procs.sh
 . "$(dirname "$0")/procs.sh"
 
-# stop_worker PID SIGNAL: the worker must exit 0 within T_STOP seconds.
-stop_worker() {
-    local pid=$1 sig=$2 name=${PNAME[$1]:-?} t0
-    t0=$(now_ms)
-    if ! alive "$pid"; then
-        wait "$pid"
-        WHY+="worker $name had already exited (status $?) before SIG$sig; "
-        forget_pid "$pid"
-        return
-    fi
-    kill "-$sig" "$pid"
-    if ! wait_pid "$pid" "$T_STOP"; then
-        WHY+="worker $name did not exit within ${T_STOP} s of SIG$sig; "
-        kill_hard "$pid"
-    elif [ "$RC" -ne 0 ]; then
-        WHY+="worker $name exited $RC on SIG$sig, expected 0; "
-    fi
-    STOP_S=$(since "$t0")
-}
 
-# Stops whatever this case left running: workers by SIGTERM (exit 0 within
-# T_STOP), anything else by SIGKILL.
-stop_case_procs() {
-    local p
-    for p in "${PIDS[@]}"; do
-        case "${PNAME[$p]:-}" in
-        w*) stop_worker "$p" TERM ;;
-        *)
-            WHY+="${PNAME[$p]:-process $p} still running at the end of the case; "
-            kill_hard "$p"
-            ;;
-        esac
-    done
-}
-
-# ---- ports ----------------------------------------------------------------
-# A port below the ephemeral range (a worker's connect attempts to a port in
-# that range can, rarely, connect the socket to itself) where nothing listens.
-read -r EPH_LO _ </proc/sys/net/ipv4/ip_local_port_range 2>/dev/null || EPH_LO=32768
-PORT_LO=20000
-PORT_SPAN=$((EPH_LO - PORT_LO))
-[ "$PORT_SPAN" -ge 1000 ] || PORT_SPAN=20000
-port_listened() {
-    if command -v ss >/dev/null 2>&1; then
-        [ -n "$(ss -Htln "sport = :$1" 2>/dev/null)" ]
-    else
-        (exec 3<>"/dev/tcp/127.0.0.1/$1") 2>/dev/null
-    fi
-}
-pick_port() {
-    local _i p
-    for _i in $(seq 1 50); do
-        p=$((PORT_LO + RANDOM % PORT_SPAN))
-        port_listened "$p" || break
-    done
-    PORT=$p
-    EP="tcp://127.0.0.1:$PORT"
-}
 
 # ---- checks ---------------------------------------------------------------
 npass=0
 nfail=0
 failed=()
 
-oneline() {
-    head -c "${2:-300}" "$1" 2>/dev/null | tr '\n' '|'
-}
 
-# A sanitizer report on the stderr of any process of the case.
-check_sanitizers() {
-    local f
-    for f in "$1"/*.err; do
-        [ -f "$f" ] || continue
-        if grep -Eq 'ERROR: AddressSanitizer|runtime error:|LeakSanitizer|ThreadSanitizer|ERROR: .*Sanitizer' "$f"; then
-            WHY+="sanitizer report in $(basename "$f"): $(grep -Em1 'Sanitizer|runtime error:' "$f"); "
-        fi
-    done
-}
 
-# Worker logs (-v) hold only session events: anything dropped, failed,
-# malformed or ignored is a fault.
-check_worker_logs() {
-    local f
-    for f in "$1"/w*.err; do
-        [ -f "$f" ] || continue
-        if grep -Eiq 'dropped|failed|malformed|ignored|violation|error' "$f"; then
-            WHY+="$(basename "$f" .err) logged: $(grep -Eim1 'dropped|failed|malformed|ignored|violation|error' "$f"); "
-        fi
-    done
-}
 
 # images_of SCENE...: the ImageName of every camera, one a line.
 images_of() {
@@ -389,7 +308,7 @@ case_workers_first() {
     s1=$STOP_S
     stop_worker "$w2" INT
     s2=$STOP_S
-    check_worker_logs "$CD"
+    check_worker_logs "$CD"/w*.err
     INFO="job wall time ${CASE1_S} s; SIGTERM exit ${s1} s, SIGINT exit ${s2} s"
 }
 
@@ -418,7 +337,7 @@ case_workers_after() {
     check_same "$CD/out" $(images_of "${MULTI[@]}")
     read_status "$CD/status.json" && [ "$ST_FINISHED" = true ] && [ "$ST_DONE" -eq "$ST_TOTAL" ] ||
         WHY+="final status not finished: $(oneline "$CD/status.json"); "
-    check_worker_logs "$CD"
+    check_worker_logs "$CD"/w*.err
 }
 
 case_join_mid_render() {
@@ -459,7 +378,7 @@ case_join_mid_render() {
     [ "$maxw" -eq 2 ] || WHY+="the status never showed workers == 2 (at most $maxw); "
     # shellcheck disable=SC2046
     check_same "$CD/out" $(images_of "${SLOW[@]}")
-    check_worker_logs "$CD"
+    check_worker_logs "$CD"/w*.err
     INFO="second worker joined at $at_join tiles; status showed up to $maxw workers"
 }
 
@@ -500,7 +419,7 @@ case_modes() {
         # this job's workers go before the next coordinator takes the port
         stop_case_procs
     done
-    check_worker_logs "$CD"
+    check_worker_logs "$CD"/w*.err
     INFO="${#TILESET[@]} scenes, 6 renders, 2 farm jobs"
 }
 
@@ -535,7 +454,7 @@ case_kill_worker() {
     # shellcheck disable=SC2046
     check_same "$CD/out" $(images_of "${SLOW[@]}")
     alive "$w2" || WHY+="the surviving worker exited; "
-    check_worker_logs "$CD"
+    check_worker_logs "$CD"/w*.err
     local left
     left=$(grep -m1 'w1 left' "$CD/coord.err" | sed 's/^tessera: //')
     INFO="killed w1 at $at_kill tiles; finished ${after} s after the kill${left:+; $left}"
@@ -648,7 +567,7 @@ case_cache() {
         [ "$snap1" = "$snap2" ] || WHY+="the restarted worker rewrote its cache (fetched again?); "
     fi
     [ "$decoys" = "$(cd "$wd" && find . | sort)" ] || WHY+="files appeared in the worker's folder; "
-    check_worker_logs "$CD"
+    check_worker_logs "$CD"/w*.err
 }
 
 case_reconnect() {
@@ -665,7 +584,7 @@ case_reconnect() {
     coord_finish "$c" coord 0 "$T_RENDER" || return
     # shellcheck disable=SC2046
     check_same "$CD/out" $(images_of "${QUICKSET[@]}")
-    check_worker_logs "$CD"
+    check_worker_logs "$CD"/w*.err
     INFO="job done $(since "$t0") s after the coordinator started"
 }
 

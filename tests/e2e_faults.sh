@@ -117,69 +117,13 @@ PROCS_NAME=e2e_faults
 # shellcheck source=tests/procs.sh
 . "$(dirname "$0")/procs.sh"
 
-# stop_worker PID: SIGTERM; the worker must exit 0 within T_STOP seconds.
-stop_worker() {
-    local pid=$1 name=${PNAME[$1]:-?}
-    if ! alive "$pid"; then
-        wait "$pid"
-        WHY+="worker $name had already exited (status $?); "
-        forget_pid "$pid"
-        return
-    fi
-    kill -TERM "$pid"
-    kill -CONT "$pid" 2>/dev/null
-    if ! wait_pid "$pid" "$T_STOP"; then
-        WHY+="worker $name did not exit within ${T_STOP} s of SIGTERM; "
-        kill_hard "$pid"
-    elif [ "$RC" -ne 0 ]; then
-        WHY+="worker $name exited $RC on SIGTERM, expected 0; "
-    fi
-}
 
-# Stops whatever the case left running: workers (names w*) by SIGTERM (exit 0 within
-# T_STOP), anything else by SIGKILL, which is a failure.
-stop_case_procs() {
-    local p
-    for p in "${PIDS[@]}"; do
-        case "${PNAME[$p]:-}" in
-        w*) stop_worker "$p" ;;
-        *)
-            WHY+="${PNAME[$p]:-process $p} still running at the end of the case; "
-            kill_hard "$p"
-            ;;
-        esac
-    done
-}
 
 # start_worker NAME ARGS...: a worker on $EP at -v; sets SPID.
 start_worker() {
     local name=$1
     shift
     start_proc "$name" "$BIN" worker --connect "$EP" --name "$name" -v "$@"
-}
-
-# ---- ports ----------------------------------------------------------------
-# A port below the ephemeral range (a worker's connect attempts to a port in that range
-# can, rarely, connect the socket to itself) where nothing listens.
-read -r EPH_LO _ </proc/sys/net/ipv4/ip_local_port_range 2>/dev/null || EPH_LO=32768
-PORT_LO=20000
-PORT_SPAN=$((EPH_LO - PORT_LO))
-[ "$PORT_SPAN" -ge 1000 ] || PORT_SPAN=20000
-port_listened() {
-    if command -v ss >/dev/null 2>&1; then
-        [ -n "$(ss -Htln "sport = :$1" 2>/dev/null)" ]
-    else
-        (exec 3<>"/dev/tcp/127.0.0.1/$1") 2>/dev/null
-    fi
-}
-pick_port() {
-    local _i p
-    for _i in $(seq 1 50); do
-        p=$((PORT_LO + RANDOM % PORT_SPAN))
-        port_listened "$p" || break
-    done
-    PORT=$p
-    EP="tcp://127.0.0.1:$PORT"
 }
 
 # ---- checks ---------------------------------------------------------------
@@ -189,32 +133,8 @@ failed=()
 TIMES=()
 FIGURES=()
 
-oneline() {
-    head -c "${2:-300}" "$1" 2>/dev/null | tr '\n' '|'
-}
 
-# A sanitizer report on the stderr of any process of the case.
-check_sanitizers() {
-    local f
-    for f in "$1"/*.err; do
-        [ -f "$f" ] || continue
-        if grep -Eq 'ERROR: AddressSanitizer|runtime error:|LeakSanitizer|ThreadSanitizer|ERROR: .*Sanitizer' "$f"; then
-            WHY+="sanitizer report in $(basename "$f"): $(grep -Em1 'Sanitizer|runtime error:' "$f"); "
-        fi
-    done
-}
 
-# Honest workers' logs (-v) hold only session events: anything dropped, failed,
-# malformed or ignored is a fault. check_worker_logs FILE...
-check_worker_logs() {
-    local f
-    for f in "$@"; do
-        [ -f "$f" ] || continue
-        if grep -Eiq 'dropped|failed|malformed|ignored|violation|error|refused' "$f"; then
-            WHY+="$(basename "$f" .err) logged: $(grep -Eim1 'dropped|failed|malformed|ignored|violation|error|refused' "$f"); "
-        fi
-    done
-}
 
 # check_same DIR REFDIR [NAME...]: every NAME (default: every file of REFDIR) in DIR is
 # byte-identical to REFDIR/NAME, and DIR holds nothing else (no journal, no temporary,

@@ -7,6 +7,13 @@
 #   start_proc NAME ARGS...      a tracked background process (sets SPID; PNAME[SPID])
 #   alive PID, wait_pid PID S    running?; wait at most S seconds (sets RC)
 #   kill_hard PID                SIGKILL and reap (sets RC)
+#   stop_worker PID [SIG]        SIGTERM (or SIG): the worker must exit 0 within T_STOP
+#                                seconds (sets STOP_S); stop_case_procs: that for every
+#                                worker (names w*) still running, SIGKILL for the rest
+#   pick_port                    PORT and EP: a free port on 127.0.0.1 below the
+#                                ephemeral range
+#   oneline FILE [N], check_sanitizers DIR, check_worker_logs FILE...
+# Failures are appended to WHY (the caller's per-case verdict).
 # On exit every tracked process still running gets SIGTERM (and SIGCONT, in case it is
 # frozen), then SIGKILL after 3 s.
 : "${PROCS_NAME:?set PROCS_NAME before sourcing tests/procs.sh}"
@@ -126,4 +133,93 @@ kill_hard() {
     wait "$1" 2>/dev/null
     RC=$?
     forget_pid "$1"
+}
+
+# stop_worker PID [SIGNAL]: SIGTERM by default (then SIGCONT, should it be frozen); the
+# worker must exit 0 within T_STOP seconds. Sets STOP_S to the seconds it took.
+stop_worker() {
+    local pid=$1 sig=${2:-TERM} name=${PNAME[$1]:-?} t0
+    t0=$(now_ms)
+    if ! alive "$pid"; then
+        wait "$pid"
+        WHY+="worker $name had already exited (status $?) before SIG$sig; "
+        forget_pid "$pid"
+        return
+    fi
+    kill "-$sig" "$pid"
+    kill -CONT "$pid" 2>/dev/null
+    if ! wait_pid "$pid" "$T_STOP"; then
+        WHY+="worker $name did not exit within ${T_STOP} s of SIG$sig; "
+        kill_hard "$pid"
+    elif [ "$RC" -ne 0 ]; then
+        WHY+="worker $name exited $RC on SIG$sig, expected 0; "
+    fi
+    STOP_S=$(since "$t0")
+}
+
+# Stops whatever the case left running: workers (names w*) by stop_worker, anything
+# else by SIGKILL, which is a failure.
+stop_case_procs() {
+    local p
+    for p in "${PIDS[@]}"; do
+        case "${PNAME[$p]:-}" in
+        w*) stop_worker "$p" ;;
+        *)
+            WHY+="${PNAME[$p]:-process $p} still running at the end of the case; "
+            kill_hard "$p"
+            ;;
+        esac
+    done
+}
+
+# ---- ports ----------------------------------------------------------------
+# A port below the ephemeral range (a worker's connect attempts to a port in that range
+# can, rarely, connect the socket to itself) where nothing listens.
+read -r EPH_LO _ </proc/sys/net/ipv4/ip_local_port_range 2>/dev/null || EPH_LO=32768
+PORT_LO=20000
+PORT_SPAN=$((EPH_LO - PORT_LO))
+[ "$PORT_SPAN" -ge 1000 ] || PORT_SPAN=20000
+port_listened() {
+    if command -v ss >/dev/null 2>&1; then
+        [ -n "$(ss -Htln "sport = :$1" 2>/dev/null)" ]
+    else
+        (exec 3<>"/dev/tcp/127.0.0.1/$1") 2>/dev/null
+    fi
+}
+pick_port() {
+    local _i p
+    for _i in $(seq 1 50); do
+        p=$((PORT_LO + RANDOM % PORT_SPAN))
+        port_listened "$p" || break
+    done
+    PORT=$p
+    EP="tcp://127.0.0.1:$PORT"
+}
+
+# ---- checks ---------------------------------------------------------------
+oneline() {
+    head -c "${2:-300}" "$1" 2>/dev/null | tr '\n' '|'
+}
+
+# A sanitizer report on the stderr of any process of the case.
+check_sanitizers() {
+    local f
+    for f in "$1"/*.err; do
+        [ -f "$f" ] || continue
+        if grep -Eq 'ERROR: AddressSanitizer|runtime error:|LeakSanitizer|ThreadSanitizer|ERROR: .*Sanitizer' "$f"; then
+            WHY+="sanitizer report in $(basename "$f"): $(grep -Em1 'Sanitizer|runtime error:' "$f"); "
+        fi
+    done
+}
+
+# Honest workers' logs (-v) hold only session events: anything dropped, failed,
+# malformed or ignored is a fault. check_worker_logs FILE...
+check_worker_logs() {
+    local f
+    for f in "$@"; do
+        [ -f "$f" ] || continue
+        if grep -Eiq 'dropped|failed|malformed|ignored|violation|error|refused' "$f"; then
+            WHY+="$(basename "$f" .err) logged: $(grep -Eim1 'dropped|failed|malformed|ignored|violation|error|refused' "$f"); "
+        fi
+    done
 }
