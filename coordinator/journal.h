@@ -7,8 +7,8 @@
  * coordinator's loop (one write for all the turn's records), so a killed
  * coordinator (kill -9) loses at most the tiles of that turn (they are
  * rendered again); the file is fdatasync'ed at most JOURNAL_SYNC_MS apart,
- * so a power cut loses at most that much. Records carry a length and a BLAKE2b checksum: a torn last
- * record is detected and dropped on replay.
+ * so a power cut loses at most that much. Records carry a length and a
+ * BLAKE2b checksum: a torn last record is detected and dropped on replay.
  *
  * The header holds the job's fingerprint (the scenes' content hashes, tile
  * size, rounding, tile flags): a journal is only replayed by the same job.

@@ -567,7 +567,7 @@ static void s_on_results(struct s_worker *W)
             for (size_t i = 0; i < n; i++) { /* branch-free: it vectorises */
                 float f = pj->rgb[i];
                 f = f >= 0.0f ? f : 0.0f;     /* negative, -0 and NaN */
-                pj->rgb[i] = f <= 3.0e38f ? f : 3.0e38f; /* +inf */
+                pj->rgb[i] = f < INFINITY ? f : 3.0e38f; /* +inf */
             }
             struct msg m;
             memset(&m, 0, sizeof m);
