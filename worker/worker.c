@@ -117,6 +117,7 @@ struct s_worker {
     double tile_ms;  /* running mean of this session's tile render times */
     uint64_t sessions_begun;
     double hello_after; /* no HELLO before this time (after a GOODBYE) */
+    double hello_fast_until; /* retry HELLO every WORKER_HELLO_FAST_MS until then */
     /* the connection's handshake, watched to tell a refused worker */
     void *monitor;
     int connecting; /* connected, handshake not yet done */
@@ -160,8 +161,10 @@ static void s_send_hello(struct s_worker *W)
     m.u.hello.threads = (uint32_t)pool_threads(W->pool);
     m.u.hello.name.p = W->name;
     m.u.hello.name.len = (uint16_t)strlen(W->name);
-    s_send(W, &m);
-    W->last_hello = s_now_ms();
+    double now = s_now_ms();
+    if (s_send(W, &m) == 0)
+        W->hello_fast_until = 0; /* sent: WORKER_HELLO_MS paces any resend */
+    W->last_hello = now;
 }
 
 static void s_send_error(struct s_worker *W, uint64_t lease, int code, const char *text)
@@ -624,6 +627,8 @@ static void s_on_monitor(struct s_worker *W)
         case ZMQ_EVENT_HANDSHAKE_SUCCEEDED:
             W->connecting = 0;
             W->hs_failures = 0;
+            if (!W->welcomed) /* say HELLO now, not at the next tick */
+                W->hello_fast_until = s_now_ms() + WORKER_HELLO_FAST_WINDOW_MS;
             break;
         case ZMQ_EVENT_HANDSHAKE_FAILED_AUTH:
             why = "the coordinator refused this worker's key (it is not on the coordinator's "
@@ -741,7 +746,9 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
             W.last_recv += now - last_turn;
         }
         last_turn = now;
-        if (!W.welcomed && now - W.last_hello >= WORKER_HELLO_MS && now >= W.hello_after)
+        int hello_fast = !W.welcomed && now < W.hello_fast_until;
+        if (!W.welcomed && now >= W.hello_after &&
+            now - W.last_hello >= (hello_fast ? WORKER_HELLO_FAST_MS : WORKER_HELLO_MS))
             s_send_hello(&W);
         if (W.welcomed && now - W.last_send >= W.heartbeat_ms) {
             struct msg hb;
@@ -758,6 +765,8 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
             {W.monitor, 0, ZMQ_POLLIN, 0},
         };
         long timeout = W.welcomed ? (long)(W.heartbeat_ms / 2) : WORKER_HELLO_MS / 2;
+        if (!W.welcomed && s_now_ms() < W.hello_fast_until)
+            timeout = WORKER_HELLO_FAST_MS;
         if (timeout > 100)
             timeout = 100; /* bounds the delay before noticing *stop */
         zmq_poll(items, W.monitor ? 4 : 3, timeout);

@@ -33,6 +33,13 @@
  * from "coordinator up" to "worker at work". Duplicates are harmless: the
  * coordinator treats a repeated HELLO as a reconnect. */
 #define WORKER_HELLO_MS 50
+/* After the connection's handshake succeeds (the monitor says so), HELLO goes
+ * out at once, retried this often (ms) for up to WORKER_HELLO_FAST_WINDOW_MS
+ * while ZeroMQ has not yet attached the connection: a worker waiting for its
+ * coordinator starts working within a millisecond of the handshake instead
+ * of at the next WORKER_HELLO_MS tick. */
+#define WORKER_HELLO_FAST_MS 1
+#define WORKER_HELLO_FAST_WINDOW_MS 100
 /* Consecutive undecodable messages before the worker resets its session. */
 #define WORKER_MAX_BAD 16
 /* After a GOODBYE, wait this long before saying HELLO again (ms). */
