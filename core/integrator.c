@@ -34,6 +34,11 @@ static vec3 s_direct(const struct s_ctx *c, const struct material *m, vec3 p, ve
         if (!(dist > 0.0f))
             continue;
         vec3 wi = vec3_scale(to, 1.0f / dist);
+        float cos_i = vec3_dot(n, wi);
+        /* a light behind the surface gives neither diffuse nor specular, so
+         * its shadow ray could not change the result: it is not traced */
+        if (!(cos_i > 0.0f))
+            continue;
         /* the ray ends ShadowRayEpsilon beyond the light: a light lying on a
          * surface (mirror_room's ceiling light) is hidden by it consistently,
          * not by rounding, and the official image shows it hidden */
@@ -44,10 +49,6 @@ static vec3 s_direct(const struct s_ctx *c, const struct material *m, vec3 p, ve
         vec3 lp = vec3_sub(lt->pos, p);
         float d2 = vec3_dot(lp, lp);
         vec3 E = vec3_scale(lt->intensity, 1.0f / d2);
-        float cos_i = vec3_dot(n, wi);
-        /* a light behind the surface gives neither diffuse nor specular */
-        if (!(cos_i > 0.0f))
-            continue;
         L = vec3_add(L, vec3_scale(vec3_mul(m->kd, E), cos_i));
         vec3 h = vec3_normalize(vec3_add(wi, w0));
         float ch = vec3_dot(n, h);
