@@ -73,6 +73,13 @@ $(OUT)/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) -c -o $@ $<
 
+# The per-pixel loops of the coordinator's film, the decoder's pixel check and
+# the worker's clamp are written branch-free so they vectorise, but gcc 12's
+# -O2 cost model ("very cheap") vectorises no loop of unknown trip count: these
+# files get -O3's model (loops only; the results are the same bits).
+VEC_OBJ := $(OUT)/core/film.o $(OUT)/proto/msg.o $(OUT)/worker/worker.o
+$(VEC_OBJ): CFLAGS_ALL += -fvect-cost-model=dynamic
+
 $(LIB): $(LIB_OBJ)
 	@mkdir -p $(dir $@)
 	rm -f $@

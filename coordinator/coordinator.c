@@ -13,6 +13,7 @@
 #include "coordinator/jobs.h"
 #include "coordinator/journal.h"
 #include "coordinator/progress.h"
+#include "coordinator/writer.h"
 #include "core/fileio.h"
 #include "core/film.h"
 #include "core/image_png.h"
@@ -44,6 +45,7 @@ struct s_worker {
 struct s_image {
     char path[4096];
     struct film *film;
+    int writing; /* complete, with the image writer */
     int written;
     int reported;
     uint64_t journal_bytes; /* its tile records in the journal */
@@ -52,6 +54,7 @@ struct s_image {
 struct s_coord {
     const struct coord_opts *o;
     void *sock;
+    struct writer *writer;
     struct assets *assets;
     struct jobs *jobs;
     struct s_image *images;
@@ -550,14 +553,25 @@ static void s_journal_start(struct s_coord *C, int nscenes, int complete_before)
     }
 }
 
+/* A complete image goes to the writer thread; the loop carries on handing
+ * out tiles meanwhile, and s_image_written finishes the job's side. */
 static void s_write_image(struct s_coord *C, uint32_t image)
+{
+    struct s_image *im = &C->images[image];
+    im->writing = 1;
+    writer_submit(C->writer, im->film, im->path, image);
+}
+
+/* The writer's result for an image: the journal learns that it is on disk
+ * (its tile records are then dead) and the film goes. */
+static void s_image_written(struct s_coord *C, uint32_t image, int rc, const struct diag *wd)
 {
     const struct jobs_image *ji = jobs_image(C->jobs, image);
     struct s_image *im = &C->images[image];
-    struct diag d;
-    diag_clear(&d);
+    struct diag d = *wd;
     int ri = C->scene_of_assets[ji->scene];
-    if (film_write_png(im->film, im->path, &d) != 0) {
+    im->writing = 0;
+    if (rc != 0) {
         s_report_line(C, &d);
         s_fail(C, 1);
         C->rep->scenes[ri].ok = 0;
@@ -623,7 +637,7 @@ static void s_fail_image(struct s_coord *C, uint32_t image, int code, const char
 {
     const struct jobs_image *ji = jobs_image(C->jobs, image);
     struct s_image *im = &C->images[image];
-    if (ji->failed || im->written)
+    if (ji->failed || im->written || im->writing)
         return;
     if (!im->reported) {
         const struct assets_scene *sc = assets_scene(C->assets, (int)ji->scene);
@@ -1122,6 +1136,16 @@ static int s_plan(struct s_coord *C, char *const *scenes, int nscenes)
     return complete;
 }
 
+/* Takes the writer's results; with wait, all of them (the end of a job). */
+static void s_collect_writes(struct s_coord *C, int wait)
+{
+    uint32_t image;
+    int rc;
+    struct diag d;
+    while (writer_done(C->writer, wait, &image, &rc, &d))
+        s_image_written(C, image, rc, &d);
+}
+
 int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int nscenes,
               struct coord_report *rep, struct diag *d)
 {
@@ -1183,14 +1207,26 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     C.jobs = jobs_new();
     C.scene_first_tile_ms = xcalloc((size_t)nscenes + 1, sizeof *C.scene_first_tile_ms);
     C.scene_images_left = xcalloc((size_t)nscenes + 1, sizeof *C.scene_images_left);
+    C.writer = writer_new(d);
+    if (!C.writer) {
+        jobs_destroy(&C.jobs);
+        assets_destroy(&C.assets);
+        free(C.scene_first_tile_ms);
+        free(C.scene_images_left);
+        link_close(&C.sock);
+        security_zap_stop(&zap);
+        return d->code;
+    }
     C.t0 = s_now_ms();
     int complete = s_plan(&C, scenes, nscenes);
     C.rep->tiles_total = jobs_tile_count(C.jobs);
     s_journal_start(&C, nscenes, complete);
     double last_turn = s_now_ms();
-    while (!jobs_finished(C.jobs) && !(o->stop && *o->stop)) {
-        zmq_pollitem_t it = {C.sock, 0, ZMQ_POLLIN, 0};
-        zmq_poll(&it, 1, 100);
+    /* the loop ends when every tile is in and every image on disk */
+    while ((!jobs_finished(C.jobs) || writer_pending(C.writer)) && !(o->stop && *o->stop)) {
+        zmq_pollitem_t it[2] = {{C.sock, 0, ZMQ_POLLIN, 0},
+                                {NULL, writer_fd(C.writer), ZMQ_POLLIN, 0}};
+        zmq_poll(it, 2, 100);
         double gap = s_now_ms() - last_turn;
         if (gap > COORD_STALL_MS) {
             /* the coordinator was not running (SIGSTOP, a suspended machine):
@@ -1215,6 +1251,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
                 break;
         }
         s_dispatch(&C);
+        s_collect_writes(&C, 0);
         double now = s_now_ms();
         last_turn = now;
         s_timers(&C, now);
@@ -1226,6 +1263,9 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
                 s_journal_lost(&C, &jd);
         }
     }
+    /* stopped or not, the images already complete are written */
+    s_collect_writes(&C, 1);
+    writer_destroy(&C.writer);
     if (C.journal) {
         /* a finished job needs no journal; an abandoned one keeps it for --resume */
         int finished = jobs_finished(C.jobs);
