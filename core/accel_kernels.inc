@@ -203,6 +203,49 @@ s_node_test_x(const struct bvh_node *n, const struct s_pre *p, float tmax, float
     return s_v8_le(tn, tf);
 }
 
+/* The slab constants of a ray, broadcast once per traversal: built inside
+ * the loop, the compiler re-broadcast all seven at every node. */
+struct s_vray {
+    s_v8 rdx, rdy, rdz, ordx, ordy, ordz, tmin;
+};
+
+static inline __attribute__((always_inline)) void s_vray_init(struct s_vray *v,
+                                                              const struct s_pre *p)
+{
+    v->rdx = s_v8_set1(p->rdx), v->rdy = s_v8_set1(p->rdy), v->rdz = s_v8_set1(p->rdz);
+    v->ordx = s_v8_set1(p->ordx), v->ordy = s_v8_set1(p->ordy), v->ordz = s_v8_set1(p->ordz);
+    v->tmin = s_v8_set1(p->tmin);
+}
+
+/* s_node_test_x on broadcast constants: the same arithmetic, operand for
+ * operand, so the same boxes are hit. */
+static inline __attribute__((always_inline)) unsigned
+s_node_test_v(const struct bvh_node *n, const struct s_pre *p, const struct s_vray *v, s_v8 tmax,
+              float *dist, int exact)
+{
+    S_COUNT(accel_cnt_nodes++);
+    s_v8 tnx, tny, tnz, tfx, tfy, tfz;
+    if (exact) {
+        tnx = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->nx]), v->ordx), v->rdx);
+        tny = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->ny]), v->ordy), v->rdy);
+        tnz = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->nz]), v->ordz), v->rdz);
+        tfx = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fx]), v->ordx), v->rdx);
+        tfy = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fy]), v->ordy), v->rdy);
+        tfz = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fz]), v->ordz), v->rdz);
+    } else {
+        tnx = s_v8_msub(s_v8_load(n->box[p->nx]), v->rdx, v->ordx);
+        tny = s_v8_msub(s_v8_load(n->box[p->ny]), v->rdy, v->ordy);
+        tnz = s_v8_msub(s_v8_load(n->box[p->nz]), v->rdz, v->ordz);
+        tfx = s_v8_msub(s_v8_load(n->box[p->fx]), v->rdx, v->ordx);
+        tfy = s_v8_msub(s_v8_load(n->box[p->fy]), v->rdy, v->ordy);
+        tfz = s_v8_msub(s_v8_load(n->box[p->fz]), v->rdz, v->ordz);
+    }
+    s_v8 tn = s_v8_max(s_v8_max(tny, tnz), s_v8_max(tnx, v->tmin));
+    s_v8 tf = s_v8_min(s_v8_min(tfy, tfz), s_v8_min(tfx, tmax));
+    s_v8_store(dist, tn);
+    return s_v8_le(tn, tf);
+}
+
 /* The node test for callers that do not specialise on p->exact. */
 static inline unsigned s_node_test(const struct bvh_node *n, const struct s_pre *p, float tmax,
                                    float *dist)
@@ -323,6 +366,9 @@ s_blas_closest_x(const struct bvh *b, const struct s_pre *pp, float *tmax_io, st
     const struct bvh_node *nodes = b->nodes;
     const struct bvh_tri4 *tris = b->tris;
     float tmax = *tmax_io;
+    struct s_vray v;
+    s_vray_init(&v, &p);
+    s_v8 vtmax = s_v8_set1(tmax);
     struct s_entry stack[BVH_STACK_SIZE];
     float dist[BVH_WIDTH] __attribute__((aligned(32)));
     int sp = 0, found = 0;
@@ -330,7 +376,7 @@ s_blas_closest_x(const struct bvh *b, const struct s_pre *pp, float *tmax_io, st
     for (;;) {
         while (!(ref & BVH_LEAF)) {
             const struct bvh_node *n = &nodes[ref];
-            unsigned m = s_node_test_x(n, &p, tmax, dist, exact);
+            unsigned m = s_node_test_v(n, &p, &v, vtmax, dist, exact);
             if (!m)
                 goto pop;
             unsigned c0 = s_ctz(m);
@@ -367,8 +413,13 @@ s_blas_closest_x(const struct bvh *b, const struct s_pre *pp, float *tmax_io, st
         {
             const struct bvh_tri4 *t = &tris[bvh_leaf_first(ref)];
             uint32_t cnt = bvh_leaf_count(ref);
+            int hit = 0;
             for (uint32_t i = 0; i < cnt; i++)
-                found |= s_tri4_closest(&t[i], &p, &tmax, h);
+                hit |= s_tri4_closest(&t[i], &p, &tmax, h);
+            if (hit) {
+                found = 1;
+                vtmax = s_v8_set1(tmax);
+            }
         }
     pop:
         for (;;) {
@@ -399,6 +450,9 @@ static inline __attribute__((always_inline)) int
 s_blas_any_x(const struct bvh *b, const struct s_pre *pp, float tmax, int exact)
 {
     const struct s_pre pl = *pp, *p = &pl;
+    struct s_vray v;
+    s_vray_init(&v, p);
+    const s_v8 vtmax = s_v8_set1(tmax);
     uint32_t stack[BVH_STACK_SIZE];
     float dist[BVH_WIDTH] __attribute__((aligned(32)));
     int sp = 0;
@@ -406,7 +460,7 @@ s_blas_any_x(const struct bvh *b, const struct s_pre *pp, float tmax, int exact)
     for (;;) {
         while (!(ref & BVH_LEAF)) {
             const struct bvh_node *n = &b->nodes[ref];
-            unsigned m = s_node_test_x(n, p, tmax, dist, exact);
+            unsigned m = s_node_test_v(n, p, &v, vtmax, dist, exact);
             if (!m)
                 goto pop;
             unsigned c0 = s_ctz(m);
