@@ -182,12 +182,11 @@ void accel_surface_at(const struct accel *a, const ray *r, const struct hit *h,
         return;
     }
     const struct accel_mesh *mesh = in->mesh;
-    const uint32_t *tri = &mesh->tris[3 * (size_t)h->prim];
-    vec3 v0 = mesh->pos[tri[0]], v1 = mesh->pos[tri[1]], v2 = mesh->pos[tri[2]];
-    vec3 ng = vec3_cross(vec3_sub(v1, v0), vec3_sub(v2, v0));
+    vec3 ng = h->ng; /* e1 x e2, as from the vertices */
     uint32_t owner = mesh->tri_owner ? mesh->tri_owner[h->prim] : in->owner;
     vec3 ns = ng;
     if (mesh->normals && (owner & ACCEL_OWNER_SMOOTH)) {
+        const uint32_t *tri = &mesh->tris[3 * (size_t)h->prim];
         float w0 = 1.0f - h->u - h->v;
         vec3 n0 = mesh->normals[tri[0]], n1 = mesh->normals[tri[1]], n2 = mesh->normals[tri[2]];
         ns = vec3_add(vec3_add(vec3_scale(n0, w0), vec3_scale(n1, h->u)), vec3_scale(n2, h->v));

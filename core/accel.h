@@ -62,6 +62,10 @@ struct hit {
     float u, v;    /* barycentrics of vertices 1 and 2 (triangles) */
     uint32_t prim; /* triangle index in its mesh */
     uint32_t inst; /* instance index, or ACCEL_PLANE_BIT | plane index */
+    /* triangles: e1 x e2 in object space, unnormalised, from the BVH's own
+     * copy of the edges (already in cache), so shading need not fetch the
+     * index and vertex buffers for it; the same bits as computed from them */
+    vec3 ng;
 };
 #define ACCEL_PLANE_BIT 0x80000000u
 

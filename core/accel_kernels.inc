@@ -299,6 +299,7 @@ static inline unsigned s_tri4_test(const struct bvh_tri4 *t, const struct s_pre 
 struct s_tri_hit {
     float t, u, v;
     uint32_t prim;
+    vec3 ng; /* e1 x e2 of the hit triangle */
 };
 
 /* Closest of the hits in a pack; returns 1 and shrinks *tmax if one is closer. */
@@ -333,6 +334,12 @@ static inline int s_tri4_closest(const struct bvh_tri4 *t, const struct s_pre *p
     h->u = us[best];
     h->v = vs[best];
     h->prim = t->prim[best];
+    /* vec3_cross, not the lanes' fused products: bit for bit what
+     * accel_surface_at would compute from the vertices (no contraction in
+     * ISO C mode), whatever the instruction set */
+    vec3 e1 = vec3_make(t->e1[0][best], t->e1[1][best], t->e1[2][best]);
+    vec3 e2 = vec3_make(t->e2[0][best], t->e2[1][best], t->e2[2][best]);
+    h->ng = vec3_cross(e1, e2);
     return 1;
 }
 
@@ -566,6 +573,7 @@ static inline int s_inst_closest(const struct accel *a, uint32_t idx, const ray 
         h->u = th.u;
         h->v = th.v;
         h->prim = th.prim;
+        h->ng = th.ng;
         h->inst = idx;
         return 1;
     }
