@@ -55,6 +55,7 @@ struct s_coord {
     const struct coord_opts *o;
     void *sock;
     struct writer *writer;
+    struct film *spare_film; /* the last one released, for the next image its size */
     struct assets *assets;
     struct jobs *jobs;
     struct s_image *images;
@@ -460,6 +461,28 @@ static void s_fingerprint(struct s_coord *C, int nscenes)
     crypto_generichash_final(&st, C->fingerprint, JOURNAL_FINGERPRINT_SIZE);
 }
 
+/* Films are reused: a sequence of same-sized frames then allocates (and the
+ * kernel faults in and zeroes) one film, not one per frame. */
+static struct film *s_film_get(struct s_coord *C, const struct jobs_image *ji)
+{
+    struct film *f = C->spare_film;
+    if (f && f->width == (int)ji->width && f->height == (int)ji->height) {
+        C->spare_film = NULL;
+        film_clear(f);
+        return f;
+    }
+    return film_new((int)ji->width, (int)ji->height, C->o->rounding);
+}
+
+static void s_film_put(struct s_coord *C, struct film **f)
+{
+    if (!*f)
+        return;
+    film_destroy(&C->spare_film);
+    C->spare_film = *f;
+    *f = NULL;
+}
+
 struct s_restore {
     struct s_coord *C;
     int nscenes;
@@ -495,7 +518,7 @@ static int s_restore_one(void *ctx, const struct journal_entry *e)
         return 0; /* restored already */
     struct s_image *si = &C->images[im];
     if (!si->film)
-        si->film = film_new((int)ji->width, (int)ji->height, C->o->rounding);
+        si->film = s_film_get(C, ji);
     film_put_tile_rgb8(si->film, (int)e->x, (int)e->y, (int)e->w, (int)e->h, e->rgb);
     R->tiles++;
     return 0;
@@ -586,7 +609,7 @@ static void s_image_written(struct s_coord *C, uint32_t image, int rc, const str
         im->journal_bytes = 0;
         s_journal_maybe_compact(C);
     }
-    film_destroy(&im->film);
+    s_film_put(C, &im->film);
     if (--C->scene_images_left[ri] == 0)
         C->rep->scenes[ri].render_ms = s_now_ms() - C->scene_first_tile_ms[ri];
 }
@@ -653,7 +676,7 @@ static void s_fail_image(struct s_coord *C, uint32_t image, int code, const char
     C->rep->scenes[ri].ok = 0;
     C->rep->images_failed++;
     jobs_fail_image(C->jobs, image);
-    film_destroy(&im->film);
+    s_film_put(C, &im->film);
     if (C->journal)
         journal_forget(C->journal, im->journal_bytes);
     im->journal_bytes = 0;
@@ -768,7 +791,7 @@ static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg 
     const struct jobs_image *ji = jobs_image(C->jobs, t->image);
     struct s_image *im = &C->images[t->image];
     if (!im->film)
-        im->film = film_new((int)ji->width, (int)ji->height, C->o->rounding);
+        im->film = s_film_get(C, ji);
     size_t n = (size_t)3 * t->w * t->h;
     float *px = xmallocarray(n, sizeof(float));
     msg_result_pixels(m, px);
@@ -1288,6 +1311,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
         }
     for (uint32_t i = 0; i < jobs_image_count(C.jobs); i++)
         film_destroy(&C.images[i].film);
+    film_destroy(&C.spare_film);
     if (o->stop && *o->stop && !jobs_finished(C.jobs))
         s_fail(&C, 1);
     free(C.images);

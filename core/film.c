@@ -20,6 +20,12 @@ struct film *film_new(int width, int height, int rounding)
     return f;
 }
 
+void film_clear(struct film *f)
+{
+    memset(f->seen, 0, ((size_t)f->width * (size_t)f->height + 7) / 8);
+    f->pixels_done = 0;
+}
+
 void film_destroy(struct film **f)
 {
     if (!f || !*f)
@@ -30,16 +36,24 @@ void film_destroy(struct film **f)
     *f = NULL;
 }
 
+/* Marks the bits [px, px + w) of the seen bitmap (bit i of byte i / 8 is
+ * pixel i) and counts the ones not set before: a byte at a time, so a 64-pixel
+ * row costs a handful of operations, not 64 tests. */
 static void s_mark_row(struct film *f, int x, int y, int w)
 {
-    for (int i = 0; i < w; i++) {
-        size_t px = (size_t)y * f->width + (size_t)(x + i);
-        uint8_t bit = (uint8_t)(1u << (px & 7));
-        if (!(f->seen[px >> 3] & bit)) {
-            f->seen[px >> 3] |= bit;
-            f->pixels_done++;
-        }
+    size_t a = (size_t)y * f->width + (size_t)x, b = a + (size_t)w;
+    uint64_t fresh = 0;
+    while (a < b) {
+        size_t byte = a >> 3;
+        unsigned lo = (unsigned)(a & 7);
+        unsigned hi = b - (a - lo) >= 8 ? 8 : (unsigned)(b - (a - lo)); /* bits [lo, hi) */
+        uint8_t mask = (uint8_t)(((1u << hi) - 1u) & ~((1u << lo) - 1u));
+        uint8_t old = f->seen[byte];
+        fresh += (uint64_t)__builtin_popcount((unsigned)(mask & (uint8_t)~old));
+        f->seen[byte] = (uint8_t)(old | mask);
+        a = (a - lo) + hi;
     }
+    f->pixels_done += fresh;
 }
 
 void film_put_tile(struct film *f, int x, int y, int w, int h, const float *rgb)

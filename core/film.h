@@ -34,6 +34,11 @@ struct film {
 
 struct film *film_new(int width, int height, int rounding);
 void film_destroy(struct film **f);
+/* Forgets every pixel (none seen, film_complete false again), so a film can be
+ * reused for another image of the same size without a fresh allocation (whose
+ * pages the kernel must fault in and zero). The 8-bit values stay until
+ * overwritten: only a complete film is read as a whole. */
+void film_clear(struct film *f);
 
 /* The 8-bit value of one radiance channel: 0 for negative or NaN, 255 for
  * anything at or above 255 (254.5 when rounding), else floor(v) or round(v). */

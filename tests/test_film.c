@@ -349,6 +349,41 @@ TEST(film_complete_not_fooled_by_a_tile_stored_twice)
     film_destroy(&f);
 }
 
+/* Pixel counting over bit ranges that start and end inside bitmap bytes (odd widths and
+ * offsets), and a cleared film: incomplete again, then complete once every pixel is back,
+ * with the bytes of the second image. */
+TEST(film_clear_forgets_every_pixel_and_counts_again)
+{
+    const int W = 37, H = 11;
+    float *img = s_synthetic_image(W, H);
+    struct film *f = film_new(W, H, FILM_TRUNCATE);
+    for (int pass = 0; pass < 2; pass++) {
+        uint64_t want = 0;
+        for (int y = 0; y < H; y += 3)
+            for (int x = 0; x < W; x += 5) {
+                int w = W - x < 5 ? W - x : 5, h = H - y < 3 ? H - y : 3;
+                CHECK(!film_complete(f));
+                float tile[5 * 3 * 3];
+                for (int j = 0; j < h; j++)
+                    memcpy(&tile[3 * j * w], &img[3 * ((y + j) * W + x)], (size_t)3 * w * sizeof *tile);
+                film_put_tile(f, x, y, w, h, tile);
+                film_put_tile(f, x, y, w, h, tile); /* twice: counted once */
+                want += (uint64_t)w * h;
+                CHECK_INT(f->pixels_done, want);
+            }
+        CHECK(film_complete(f));
+        for (int i = 0; i < W * H * 3; i++)
+            CHECK_INT(f->rgb[i], film_quantize(img[i], FILM_TRUNCATE));
+        film_clear(f);
+        CHECK(!film_complete(f));
+        CHECK_INT(f->pixels_done, 0);
+        for (int i = 0; i < W * H * 3; i++)
+            img[i] = (float)((i * 13) % 300) - 20.0f; /* the second image */
+    }
+    film_destroy(&f);
+    free(img);
+}
+
 /* The journal's path: 8-bit pixels out of one film and into another give the same bytes and
  * the same completeness as the float tiles did. */
 TEST(film_rgb8_tiles_round_trip)
@@ -510,6 +545,7 @@ TEST_MAIN(RUN(film_quantize_truncate_floors_and_clamps);
           RUN(film_tiles_of_any_size_and_order_give_same_bytes);
           RUN(film_complete_only_after_every_pixel);
           RUN(film_complete_not_fooled_by_a_tile_stored_twice);
+          RUN(film_clear_forgets_every_pixel_and_counts_again);
           RUN(film_rgb8_tiles_round_trip);
           RUN(film_png_round_trip_is_byte_identical);
           RUN(film_successful_write_leaves_no_temporary);
