@@ -57,7 +57,7 @@ for run in $(seq 1 "$RUNS"); do
     t0=$(date +%s%N); "$T" render -q -j 2 -o "$work/render" --stats "$work/rs.json" "${scenes[@]}"; tr=$(ms "$t0")
     tf=$(farm_run "$work/farm" --stats "$work/fs.json" "${scenes[@]}")
     echo "ALL $tp $tr $tf" >> "$raw"
-    # per scene: render time (first tile out to last tile in), from --stats
+    # per scene: render time (first tile out to last image written), from --stats
     python3 - "$work/plain.txt" "$work/rs.json" "$work/fs.json" "$SHARED/scenes/" >> "$raw" <<'PY'
 import json, sys
 plain = {l.split()[1][5:]: float(l.split()[2][8:]) for l in open(sys.argv[1])}
@@ -88,7 +88,7 @@ print('| plain -j 2 (s) | render -j 2 (s) | farm, 2 workers x -j 1 (s) | render 
 print('|---|---|---|---|---|')
 print(f'| {p/1e3:.3f} | {r/1e3:.3f} | {f/1e3:.3f} | {p/r:.3f} | {r/f:.3f} |')
 print('\nPer scene, within that job (plain: whole scene incl. parse and build; render and farm:')
-print('first tile out to last tile in, from --stats):\n')
+print('first tile out to last image written, from --stats):\n')
 print('| scene | plain (s) | render (s) | farm (s) | farm / render |')
 print('|---|---|---|---|---|')
 for n in sorted(rows):

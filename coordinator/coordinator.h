@@ -81,7 +81,7 @@ struct coord_scene_report {
     int images;         /* images written */
     double parse_ms;    /* on the coordinator */
     double build_ms;    /* on the first worker that reported it */
-    double render_ms;   /* first tile out to last tile in */
+    double render_ms;   /* first tile out to its last image written */
     uint64_t triangles;
     uint64_t rays;
 };
