@@ -43,6 +43,10 @@ for run in $(seq 1 "$RUNS"); do
     pids=()
     port=$((port + 1))
     echo "$tq $ts $tf" >> "$work/raw.txt"
+    for d in seq sep farm; do # every frame present, so the comparison below is not vacuous
+        n=$(find "$work/$d" -maxdepth 1 -name '*.png' | wc -l)
+        [ "$n" -eq "${#frames[@]}" ] || { echo "MISSING: $d has $n of ${#frames[@]} frames"; exit 1; }
+    done
     for p in "$work"/seq/*.png; do
         b=$(basename "$p")
         cmp -s "$p" "$work/sep/$b" && cmp -s "$p" "$work/farm/$b" || { echo "DIFFERENT: $b"; exit 1; }
