@@ -170,39 +170,6 @@ static inline void s_pre_init(struct s_pre *p, vec3 o, vec3 d, float tmin, int c
     p->tmin = tmin;
 }
 
-/* Slab test of the 8 children of n; returns the hit mask, near distances in
- * dist. max/min return their second operand when either is NaN; the operand
- * order below makes a NaN term widen the slab, never narrow it. */
-static inline __attribute__((always_inline)) unsigned
-s_node_test_x(const struct bvh_node *n, const struct s_pre *p, float tmax, float *dist, int exact)
-{
-    S_COUNT(accel_cnt_nodes++);
-    s_v8 tnx, tny, tnz, tfx, tfy, tfz;
-    const s_v8 rdx = s_v8_set1(p->rdx), rdy = s_v8_set1(p->rdy), rdz = s_v8_set1(p->rdz);
-    const s_v8 ordx = s_v8_set1(p->ordx), ordy = s_v8_set1(p->ordy), ordz = s_v8_set1(p->ordz);
-    if (exact) {
-        tnx = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->nx]), ordx), rdx);
-        tny = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->ny]), ordy), rdy);
-        tnz = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->nz]), ordz), rdz);
-        tfx = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fx]), ordx), rdx);
-        tfy = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fy]), ordy), rdy);
-        tfz = s_v8_mul(s_v8_sub(s_v8_load(n->box[p->fz]), ordz), rdz);
-    } else {
-        tnx = s_v8_msub(s_v8_load(n->box[p->nx]), rdx, ordx);
-        tny = s_v8_msub(s_v8_load(n->box[p->ny]), rdy, ordy);
-        tnz = s_v8_msub(s_v8_load(n->box[p->nz]), rdz, ordz);
-        tfx = s_v8_msub(s_v8_load(n->box[p->fx]), rdx, ordx);
-        tfy = s_v8_msub(s_v8_load(n->box[p->fy]), rdy, ordy);
-        tfz = s_v8_msub(s_v8_load(n->box[p->fz]), rdz, ordz);
-    }
-    /* a NaN in tny/tnz drops both their constraints (first operand of the
-     * outer max), one in tnx only its own: a NaN can add a box, never lose one */
-    s_v8 tn = s_v8_max(s_v8_max(tny, tnz), s_v8_max(tnx, s_v8_set1(p->tmin)));
-    s_v8 tf = s_v8_min(s_v8_min(tfy, tfz), s_v8_min(tfx, s_v8_set1(tmax)));
-    s_v8_store(dist, tn);
-    return s_v8_le(tn, tf);
-}
-
 /* The slab constants of a ray, broadcast once per traversal: built inside
  * the loop, the compiler re-broadcast all seven at every node. */
 struct s_vray {
@@ -217,8 +184,10 @@ static inline __attribute__((always_inline)) void s_vray_init(struct s_vray *v,
     v->tmin = s_v8_set1(p->tmin);
 }
 
-/* s_node_test_x on broadcast constants: the same arithmetic, operand for
- * operand, so the same boxes are hit. */
+/* Slab test of the 8 children of n on the ray's broadcast constants; returns
+ * the hit mask, near distances in dist. max/min return their second operand
+ * when either is NaN; the operand order below makes a NaN term widen the
+ * slab, never narrow it. */
 static inline __attribute__((always_inline)) unsigned
 s_node_test_v(const struct bvh_node *n, const struct s_pre *p, const struct s_vray *v, s_v8 tmax,
               float *dist, int exact)
@@ -240,6 +209,8 @@ s_node_test_v(const struct bvh_node *n, const struct s_pre *p, const struct s_vr
         tfy = s_v8_msub(s_v8_load(n->box[p->fy]), v->rdy, v->ordy);
         tfz = s_v8_msub(s_v8_load(n->box[p->fz]), v->rdz, v->ordz);
     }
+    /* a NaN in tny/tnz drops both their constraints (first operand of the
+     * outer max), one in tnx only its own: a NaN can add a box, never lose one */
     s_v8 tn = s_v8_max(s_v8_max(tny, tnz), s_v8_max(tnx, v->tmin));
     s_v8 tf = s_v8_min(s_v8_min(tfy, tfz), s_v8_min(tfx, tmax));
     s_v8_store(dist, tn);
@@ -250,7 +221,9 @@ s_node_test_v(const struct bvh_node *n, const struct s_pre *p, const struct s_vr
 static inline unsigned s_node_test(const struct bvh_node *n, const struct s_pre *p, float tmax,
                                    float *dist)
 {
-    return s_node_test_x(n, p, tmax, dist, p->exact);
+    struct s_vray v;
+    s_vray_init(&v, p);
+    return s_node_test_v(n, p, &v, s_v8_set1(tmax), dist, p->exact);
 }
 
 /* 4-wide triangle test. Returns the lane mask of hits in (tmin, tmax); the
