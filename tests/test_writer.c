@@ -34,6 +34,17 @@ static struct film *s_film(int w, int h, int seed)
     return f;
 }
 
+/* A fresh temporary directory (dir, a mkdtemp template) and a writer; NULL if
+ * either cannot be had. */
+static struct writer *s_start(char *dir)
+{
+    if (!mkdtemp(dir))
+        return NULL;
+    struct diag d;
+    diag_clear(&d);
+    return writer_new(&d);
+}
+
 static int s_readable(int fd)
 {
     struct pollfd p = {fd, POLLIN, 0};
@@ -57,10 +68,7 @@ static int s_same_as_file(const struct film *f, const char *path)
 TEST(writer_writes_in_order_and_signals_its_fd)
 {
     char dir[] = "/tmp/tessera_writer.XXXXXX";
-    REQUIRE(mkdtemp(dir) != NULL);
-    struct diag d;
-    diag_clear(&d);
-    struct writer *w = writer_new(&d);
+    struct writer *w = s_start(dir);
     REQUIRE(w != NULL);
     CHECK(!s_readable(writer_fd(w)));
     enum { N = 6 };
@@ -101,10 +109,7 @@ TEST(writer_writes_in_order_and_signals_its_fd)
 TEST(writer_reports_a_failed_write_and_leaves_no_file)
 {
     char dir[] = "/tmp/tessera_writer.XXXXXX";
-    REQUIRE(mkdtemp(dir) != NULL);
-    struct diag d;
-    diag_clear(&d);
-    struct writer *w = writer_new(&d);
+    struct writer *w = s_start(dir);
     REQUIRE(w != NULL);
     struct film *f = s_film(16, 16, 1);
     char bad[300], good[300];
@@ -132,10 +137,7 @@ TEST(writer_reports_a_failed_write_and_leaves_no_file)
 TEST(writer_destroy_finishes_what_was_handed_over)
 {
     char dir[] = "/tmp/tessera_writer.XXXXXX";
-    REQUIRE(mkdtemp(dir) != NULL);
-    struct diag d;
-    diag_clear(&d);
-    struct writer *w = writer_new(&d);
+    struct writer *w = s_start(dir);
     REQUIRE(w != NULL);
     enum { N = 4 };
     struct film *films[N];
