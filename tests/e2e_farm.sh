@@ -81,12 +81,10 @@ PROCS_NAME=e2e_farm
 . "$(dirname "$0")/procs.sh"
 
 
-
 # ---- checks ---------------------------------------------------------------
 npass=0
 nfail=0
 failed=()
-
 
 
 
@@ -113,27 +111,6 @@ check_same() {
     # shellcheck disable=SC2010  # names here are ours, plain ASCII
     extra=$(ls -A "$dir" 2>/dev/null | grep -vxF "$(printf '%s\n' "$@")" | head -3 | tr '\n' ' ')
     [ -z "$extra" ] || WHY+="unexpected files in $(basename "$dir"): $extra; "
-}
-
-# coord_finish PID LOG WANT SECONDS: waits for a coordinator and checks its
-# exit status; a failed bind sets BIND_FAILED (the case is retried).
-coord_finish() {
-    local pid=$1 log=$2 want=$3 secs=$4
-    if ! wait_pid "$pid" "$secs"; then
-        WHY+="coordinator did not finish within $secs s (stderr: $(oneline "$CD/$log.err")); "
-        kill_hard "$pid"
-        return 1
-    fi
-    if [ "$RC" -eq 2 ] && grep -q 'cannot bind' "$CD/$log.err"; then
-        BIND_FAILED=1
-        return 1
-    fi
-    if [ "$RC" -gt 128 ]; then
-        WHY+="coordinator killed by signal $((RC - 128)); "
-    elif [ "$RC" -ne "$want" ]; then
-        WHY+="coordinator exit status $RC, expected $want (stderr: $(oneline "$CD/$log.err")); "
-    fi
-    [ "$RC" -eq "$want" ]
 }
 
 # read_status FILE: sets ST_DONE ST_TOTAL ST_WORKERS ST_FINISHED from the

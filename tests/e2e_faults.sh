@@ -118,7 +118,6 @@ PROCS_NAME=e2e_faults
 . "$(dirname "$0")/procs.sh"
 
 
-
 # start_worker NAME ARGS...: a worker on $EP at -v; sets SPID.
 start_worker() {
     local name=$1
@@ -132,7 +131,6 @@ nfail=0
 failed=()
 TIMES=()
 FIGURES=()
-
 
 
 
@@ -162,27 +160,6 @@ check_same() {
     # shellcheck disable=SC2010  # names here are ours, plain ASCII
     extra=$(ls -A "$dir" 2>/dev/null | grep -vxF "$(printf '%s\n' "${names[@]}")" | head -3 | tr '\n' ' ')
     [ -z "$extra" ] || WHY+="unexpected files in $(basename "$dir"): $extra; "
-}
-
-# coord_finish PID LOG WANT SECONDS: waits for a coordinator and checks its exit status;
-# a failed bind sets BIND_FAILED (the case is retried on another port).
-coord_finish() {
-    local pid=$1 log=$2 want=$3 secs=$4
-    if ! wait_pid "$pid" "$secs"; then
-        WHY+="coordinator $log did not finish within $secs s (stderr: $(oneline "$CD/$log.err")); "
-        kill_hard "$pid"
-        return 1
-    fi
-    if [ "$RC" -eq 2 ] && grep -q 'cannot bind' "$CD/$log.err"; then
-        BIND_FAILED=1
-        return 1
-    fi
-    if [ "$RC" -gt 128 ]; then
-        WHY+="coordinator $log killed by signal $((RC - 128)); "
-    elif [ "$RC" -ne "$want" ]; then
-        WHY+="coordinator $log exit status $RC, expected $want (stderr: $(oneline "$CD/$log.err")); "
-    fi
-    [ "$RC" -eq "$want" ]
 }
 
 # read_farm FILE: the "farm" object of a --stats file into FS[key].

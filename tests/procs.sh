@@ -201,6 +201,28 @@ oneline() {
     head -c "${2:-300}" "$1" 2>/dev/null | tr '\n' '|'
 }
 
+# coord_finish PID LOG WANT SECONDS: waits for a coordinator (its stderr in
+# $CD/LOG.err) and checks its exit status; a failed bind sets BIND_FAILED (the
+# case is retried on another port).
+coord_finish() {
+    local pid=$1 log=$2 want=$3 secs=$4
+    if ! wait_pid "$pid" "$secs"; then
+        WHY+="coordinator $log did not finish within $secs s (stderr: $(oneline "$CD/$log.err")); "
+        kill_hard "$pid"
+        return 1
+    fi
+    if [ "$RC" -eq 2 ] && grep -q 'cannot bind' "$CD/$log.err"; then
+        BIND_FAILED=1
+        return 1
+    fi
+    if [ "$RC" -gt 128 ]; then
+        WHY+="coordinator $log killed by signal $((RC - 128)); "
+    elif [ "$RC" -ne "$want" ]; then
+        WHY+="coordinator $log exit status $RC, expected $want (stderr: $(oneline "$CD/$log.err")); "
+    fi
+    [ "$RC" -eq "$want" ]
+}
+
 # A sanitizer report on the stderr of any process of the case.
 check_sanitizers() {
     local f
