@@ -762,6 +762,8 @@ static void s_on_late_result(struct s_coord *C, struct s_worker *w, const struct
     }
 }
 
+static void s_dispatch_worker(struct s_coord *C, struct s_worker *w);
+
 static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg *m)
 {
     int64_t ti = jobs_outstanding(C->jobs, m->u.result.lease);
@@ -787,6 +789,9 @@ static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg 
     jobs_complete(C->jobs, m->u.result.lease);
     if (w->outstanding)
         w->outstanding--;
+    /* the worker's next tile goes out before this one's pixels are taken in:
+     * the round trip that keeps its queue full does not wait for them */
+    s_dispatch_worker(C, w);
     C->rep->tiles_rendered++;
     const struct jobs_image *ji = jobs_image(C->jobs, t->image);
     struct s_image *im = &C->images[t->image];
@@ -951,38 +956,42 @@ static void s_on_message(struct s_coord *C, const struct link_in *in)
     }
 }
 
+/* Leases tiles to w while its credit lasts. */
+static void s_dispatch_worker(struct s_coord *C, struct s_worker *w)
+{
+    while (w->alive && !w->silent && w->outstanding + w->stale < w->window) {
+        uint64_t lease;
+        int64_t ti = jobs_lease(C->jobs, w->key, &lease);
+        if (ti < 0)
+            break; /* none left, or none this worker may take: the next may */
+        const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
+        const struct jobs_image *ji = jobs_image(C->jobs, t->image);
+        const struct assets_scene *sc = assets_scene(C->assets, (int)ji->scene);
+        int ri = C->scene_of_assets[ji->scene];
+        if (C->scene_first_tile_ms[ri] == 0.0)
+            C->scene_first_tile_ms[ri] = s_now_ms();
+        struct msg m;
+        memset(&m, 0, sizeof m);
+        m.type = MSG_TILE;
+        m.u.tile.lease = lease;
+        memcpy(m.u.tile.scene, sc->hash, PROTO_HASH_SIZE);
+        m.u.tile.camera = ji->camera;
+        m.u.tile.x = t->x, m.u.tile.y = t->y, m.u.tile.w = t->w, m.u.tile.h = t->h;
+        m.u.tile.image_w = ji->width, m.u.tile.image_h = ji->height;
+        m.u.tile.flags = C->o->tile_flags;
+        if (s_send(C, w, &m) != 0) {
+            jobs_release(C->jobs, lease, 0);
+            s_drop_worker(C, w, "cannot be reached");
+            break;
+        }
+        w->outstanding++;
+    }
+}
+
 static void s_dispatch(struct s_coord *C)
 {
-    for (uint32_t i = 0; i < C->nworkers; i++) {
-        struct s_worker *w = &C->workers[i];
-        while (w->alive && !w->silent && w->outstanding + w->stale < w->window) {
-            uint64_t lease;
-            int64_t ti = jobs_lease(C->jobs, w->key, &lease);
-            if (ti < 0)
-                break; /* none left, or none this worker may take: the next may */
-            const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
-            const struct jobs_image *ji = jobs_image(C->jobs, t->image);
-            const struct assets_scene *sc = assets_scene(C->assets, (int)ji->scene);
-            int ri = C->scene_of_assets[ji->scene];
-            if (C->scene_first_tile_ms[ri] == 0.0)
-                C->scene_first_tile_ms[ri] = s_now_ms();
-            struct msg m;
-            memset(&m, 0, sizeof m);
-            m.type = MSG_TILE;
-            m.u.tile.lease = lease;
-            memcpy(m.u.tile.scene, sc->hash, PROTO_HASH_SIZE);
-            m.u.tile.camera = ji->camera;
-            m.u.tile.x = t->x, m.u.tile.y = t->y, m.u.tile.w = t->w, m.u.tile.h = t->h;
-            m.u.tile.image_w = ji->width, m.u.tile.image_h = ji->height;
-            m.u.tile.flags = C->o->tile_flags;
-            if (s_send(C, w, &m) != 0) {
-                jobs_release(C->jobs, lease, 0);
-                s_drop_worker(C, w, "cannot be reached");
-                break;
-            }
-            w->outstanding++;
-        }
-    }
+    for (uint32_t i = 0; i < C->nworkers; i++)
+        s_dispatch_worker(C, &C->workers[i]);
 }
 
 static void s_timers(struct s_coord *C, double now)
