@@ -31,10 +31,13 @@
  * LINK_RECONNECT_MS, doubling up to LINK_RECONNECT_MAX_MS and staying there.
  * A worker started with its coordinator joins within ~10-30 ms (the first
  * tiles of a job go to every worker, not to the first one alone), and one
- * waiting for long finds a coordinator within 0.1 s of its coming up, at ten
- * connection attempts a second. */
+ * waiting for long finds a coordinator within 25 ms of its coming up, at 40
+ * connection attempts a second (each refused at once by the coordinator's
+ * host while nothing listens there; a host that does not answer holds one
+ * attempt until TCP gives up, so it is not flooded). 100 ms made a job whose
+ * workers were started first wait ~50-70 ms for them (bench/farm.sh). */
 #define LINK_RECONNECT_MS 10
-#define LINK_RECONNECT_MAX_MS 100
+#define LINK_RECONNECT_MAX_MS 25
 #define LINK_MAX_PEER_ID 255
 
 enum link_kind { LINK_ROUTER, LINK_DEALER };
