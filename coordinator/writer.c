@@ -37,6 +37,7 @@ struct writer {
 static void *s_main(void *arg)
 {
     struct writer *w = arg;
+    pthread_setname_np(pthread_self(), "tessera-png");
     pthread_mutex_lock(&w->mu);
     for (;;) {
         while (!w->todo && !w->stop)

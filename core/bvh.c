@@ -350,6 +350,7 @@ static void s_build_subtree(struct s_build *B, struct s_task t)
 static void *s_worker(void *arg)
 {
     struct s_build *B = arg;
+    pthread_setname_np(pthread_self(), "tessera-build");
     pthread_mutex_lock(&B->mu);
     for (;;) {
         while (B->ntasks == 0 && B->active > 0)

@@ -327,6 +327,7 @@ print:
 static void *s_zap_main(void *arg)
 {
     struct security_zap *z = arg;
+    pthread_setname_np(pthread_self(), "tessera-zap");
     void *rep = zmq_socket(z->zctx, ZMQ_REP);
     int linger = 0;
     int rc = rep ? zmq_setsockopt(rep, ZMQ_LINGER, &linger, sizeof linger) : -1;

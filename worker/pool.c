@@ -33,6 +33,7 @@ static double s_now_ms(void)
 static void *s_thread(void *arg)
 {
     struct pool *p = arg;
+    pthread_setname_np(pthread_self(), "tessera-render");
     pthread_mutex_lock(&p->mu);
     for (;;) {
         while (!p->todo_head && !p->stop)
