@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/eventfd.h>
+#include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 #include <zmq.h>
@@ -50,6 +51,9 @@ struct s_loader {
 static void *s_loader_main(void *arg)
 {
     struct s_loader *L = arg;
+    pthread_setname_np(pthread_self(), "tessera-load");
+    /* advice: at the default priority the thread keeps loading */
+    (void)setpriority(PRIO_PROCESS, (id_t)gettid(), WORKER_LOADER_NICE);
     pthread_mutex_lock(&L->mu);
     for (;;) {
         while (!L->todo && !L->stop)

@@ -47,6 +47,12 @@
 /* Scenes the worker keeps records of (fetching, building, built); settled
  * ones are forgotten first. A tile for one more is refused (ERROR). */
 #define WORKER_MAX_SCENE_RECORDS 256
+/* The scene loader (parse, BVH build, and the build's helper threads, which
+ * inherit it) runs at this nice value: the next scene's tiles arrive while
+ * the last ones of the current scene render and its image is encoded, and at
+ * the default priority the load took CPU from them (in a farm every worker
+ * loads every scene). With nothing else to do it still gets all the CPU. */
+#define WORKER_LOADER_NICE 10
 /* Failed secure handshakes in a row after which the worker gives up: the
  * coordinator refuses its key, or --server-key is not the coordinator's. */
 #define WORKER_MAX_HANDSHAKE_FAILURES 3
