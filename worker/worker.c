@@ -534,7 +534,7 @@ static void s_on_message(struct s_worker *W, const struct link_in *in)
     }
 }
 
-/* Credit follows tile time: tiny tiles (a sky, 8-pixel tiles) would leave the
+/* Credit follows tile time: cheap tiles (a sky, small tiles) would leave the
  * render threads waiting for the round trip, so while tiles take less than
  * WORKER_QUEUE_MS / WORKER_CREDIT_PER_THREAD the worker grants more, up to
  * WORKER_MAX_CREDIT_PER_THREAD per thread. It never takes credit back within
@@ -542,7 +542,9 @@ static void s_on_message(struct s_worker *W, const struct link_in *in)
  * the cap bounds what a worker whose tiles turn slow can hold. */
 static void s_adapt_credit(struct s_worker *W, double ms)
 {
-    W->tile_ms = W->tile_ms > 0.0 ? 0.875 * W->tile_ms + 0.125 * ms : ms;
+    W->tile_ms = W->tile_ms > 0.0
+                     ? (1.0 - WORKER_TILE_MS_WEIGHT) * W->tile_ms + WORKER_TILE_MS_WEIGHT * ms
+                     : ms;
     uint32_t threads = (uint32_t)pool_threads(W->pool);
     double per_thread = WORKER_QUEUE_MS / (W->tile_ms > 1e-3 ? W->tile_ms : 1e-3);
     uint32_t want = per_thread >= WORKER_MAX_CREDIT_PER_THREAD ? WORKER_MAX_CREDIT_PER_THREAD

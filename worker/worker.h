@@ -24,9 +24,16 @@
 #define WORKER_CREDIT_PER_THREAD 2
 /* A worker aims at WORKER_QUEUE_MS of queued work per render thread: tiles
  * faster than WORKER_QUEUE_MS / WORKER_CREDIT_PER_THREAD earn more credit (up
- * to WORKER_MAX_CREDIT_PER_THREAD per thread), so the round trip of tiny
- * tiles is hidden (see s_adapt_credit). */
-#define WORKER_QUEUE_MS 0.5
+ * to WORKER_MAX_CREDIT_PER_THREAD per thread), so the round trip is hidden
+ * (see s_adapt_credit). On a machine whose cores all render, the round trip
+ * over TCP waits for the scheduler at every thread it crosses (two ZeroMQ I/O
+ * threads, the coordinator, the worker's own): 0.2 ms typically, 1 ms one
+ * time in ten and up to 4 ms, measured; with 0.5 ms of queued work a farm's
+ * render threads sat idle 24 ms of a 170-tile image, with 8 ms, 8 ms. The
+ * tile time is an average weighted WORKER_TILE_MS_WEIGHT to the newest tile,
+ * so the credit follows an image's cheap first rows within a few tiles. */
+#define WORKER_QUEUE_MS 8.0
+#define WORKER_TILE_MS_WEIGHT 0.5
 #define WORKER_MAX_CREDIT_PER_THREAD 8
 /* Resend HELLO this often until WELCOME (ms): a HELLO sent before the
  * connection exists is not queued (ZMQ_IMMEDIATE), so this bounds the delay
