@@ -762,7 +762,8 @@ static void s_on_late_result(struct s_coord *C, struct s_worker *w, const struct
     }
 }
 
-static void s_dispatch_worker(struct s_coord *C, struct s_worker *w);
+static uint64_t s_credit(const struct s_coord *C);
+static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint64_t credit);
 
 static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg *m)
 {
@@ -791,7 +792,7 @@ static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg 
         w->outstanding--;
     /* the worker's next tile goes out before this one's pixels are taken in:
      * the round trip that keeps its queue full does not wait for them */
-    s_dispatch_worker(C, w);
+    s_dispatch_worker(C, w, s_credit(C));
     C->rep->tiles_rendered++;
     const struct jobs_image *ji = jobs_image(C->jobs, t->image);
     struct s_image *im = &C->images[t->image];
@@ -956,10 +957,26 @@ static void s_on_message(struct s_coord *C, const struct link_in *in)
     }
 }
 
-/* Leases tiles to w while its credit lasts. */
-static void s_dispatch_worker(struct s_coord *C, struct s_worker *w)
+/* The credit all reachable workers have granted. */
+static uint64_t s_credit(const struct s_coord *C)
 {
-    while (w->alive && !w->silent && w->outstanding + w->stale < w->window) {
+    uint64_t credit = 0;
+    for (uint32_t i = 0; i < C->nworkers; i++)
+        if (C->workers[i].alive && !C->workers[i].silent)
+            credit += C->workers[i].window;
+    return credit;
+}
+
+/* Leases tiles to w while its credit lasts, and at the end of the job (fewer
+ * tiles wait than `credit`, s_credit) only while it holds fewer than
+ * COORD_TAIL_PER_THREAD per thread. */
+static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint64_t credit)
+{
+    uint32_t window = w->window;
+    uint32_t tail = COORD_TAIL_PER_THREAD * (w->threads ? w->threads : 1);
+    if (jobs_waiting(C->jobs) < credit && tail < window)
+        window = tail;
+    while (w->alive && !w->silent && w->outstanding + w->stale < window) {
         uint64_t lease;
         int64_t ti = jobs_lease(C->jobs, w->key, &lease);
         if (ti < 0)
@@ -990,8 +1007,9 @@ static void s_dispatch_worker(struct s_coord *C, struct s_worker *w)
 
 static void s_dispatch(struct s_coord *C)
 {
+    uint64_t credit = s_credit(C);
     for (uint32_t i = 0; i < C->nworkers; i++)
-        s_dispatch_worker(C, &C->workers[i]);
+        s_dispatch_worker(C, &C->workers[i], credit);
 }
 
 static void s_timers(struct s_coord *C, double now)

@@ -52,6 +52,12 @@
  * high-water mark (LINK_ROUTER_HWM messages) this bounds what one connection
  * can make the coordinator hold. */
 #define COORD_MAX_IN_MESSAGE(tile) ((size_t)12 * (size_t)(tile) * (size_t)(tile) + 65536)
+/* At the end of a job, when fewer tiles wait than the workers' credit would
+ * take, a worker gets a new tile only while it holds fewer than this many per
+ * render thread: mid-job a worker queues up to 8 ms of work per thread (see
+ * WORKER_QUEUE_MS), and that deep a queue at one worker would leave the
+ * others idle at the end while it drains. */
+#define COORD_TAIL_PER_THREAD 2
 /* How often the status file is rewritten (ms). */
 #define COORD_STATUS_MS 1000
 

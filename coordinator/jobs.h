@@ -92,6 +92,9 @@ uint64_t jobs_tile_count(const struct jobs *j);
 uint64_t jobs_tiles_done(const struct jobs *j);
 uint32_t jobs_images_done(const struct jobs *j); /* complete or failed */
 uint64_t jobs_leased(const struct jobs *j);
+/* Tiles waiting to be leased: never issued, or requeued (a requeued tile of
+ * an image that failed meanwhile still counts until it is passed over). */
+uint64_t jobs_waiting(const struct jobs *j);
 /* Every image complete or failed. */
 int jobs_finished(const struct jobs *j);
 
