@@ -98,7 +98,6 @@ static const char *const s_kernel_name[K_COUNT] = {"primary", "shadow", "diffuse
 
 struct s_job {
     const struct accel *a;
-    const struct mesh *m;
     struct s_cam cam;
     vec3 light;
     float eps;
@@ -120,11 +119,11 @@ static void s_row(struct s_job *j, int y)
             ray r = {j->cam.pos, d, 0.0f, INFINITY};
             struct hit h;
             if (accel_intersect(j->a, &r, 0, &h)) {
+                /* the hit's own e1 x e2 (from the BVH's copy of the edges, the
+                 * bits vec3_cross gives from the mesh), as Embree's Ng: the
+                 * renderer does not fetch the index and vertex buffers either */
                 j->t[idx] = h.t;
-                const uint32_t *tri = &j->m->tris[3 * (size_t)h.prim];
-                vec3 v0 = j->m->pos[tri[0]];
-                j->ng[idx] = vec3_cross(vec3_sub(j->m->pos[tri[1]], v0),
-                                        vec3_sub(j->m->pos[tri[2]], v0));
+                j->ng[idx] = h.ng;
             } else {
                 j->t[idx] = INFINITY;
             }
@@ -320,7 +319,6 @@ int main(int argc, char **argv)
                m->bvh->depth);
         fflush(stdout);
         job.a = a;
-        job.m = m;
         long long prim_hits = 0;
         for (int k = 0; k < K_COUNT; k++) {
             double ms[101];
