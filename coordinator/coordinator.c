@@ -1059,9 +1059,13 @@ static void s_status(struct s_coord *C, double now, int final)
     uint64_t done = jobs_tiles_done(C->jobs), total = jobs_tile_count(C->jobs);
     double rate = el > 0 ? (double)C->rays / el : 0.0;
     double eta = done > 0 && done < total ? el * (double)(total - done) / (double)done : 0.0;
+    /* images a resume found complete count as done: the totals are the job's */
+    uint32_t skipped = (uint32_t)C->rep->skipped;
+    uint32_t images_done = jobs_images_done(C->jobs) + skipped;
+    uint32_t images_total = jobs_image_count(C->jobs) + skipped;
     char extra[160];
-    snprintf(extra, sizeof extra, "%u/%u images  %u workers  %.1f Mrays/s",
-             jobs_images_done(C->jobs), jobs_image_count(C->jobs), s_alive(C), rate / 1e6);
+    snprintf(extra, sizeof extra, "%u/%u images  %u workers  %.1f Mrays/s", images_done,
+             images_total, s_alive(C), rate / 1e6);
     progress_update(&C->pg, "", (long long)done, (long long)total, "tiles", extra);
     if (!C->o->status_path || (!final && now - C->last_status < COORD_STATUS_MS))
         return;
@@ -1075,8 +1079,8 @@ static void s_status(struct s_coord *C, double now, int final)
             "{\"elapsed_s\": %.3f, \"tiles_done\": %llu, \"tiles_total\": %llu, "
             "\"images_done\": %u, \"images_total\": %u, \"workers\": %u, "
             "\"rays_per_s\": %.0f, \"eta_s\": %.3f, \"finished\": %s}\n",
-            el, (unsigned long long)done, (unsigned long long)total, jobs_images_done(C->jobs),
-            jobs_image_count(C->jobs), s_alive(C), rate, eta, final ? "true" : "false");
+            el, (unsigned long long)done, (unsigned long long)total, images_done, images_total,
+            s_alive(C), rate, eta, final ? "true" : "false");
     fileio_tmp_commit(&t, &d);
 }
 

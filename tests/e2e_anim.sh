@@ -19,7 +19,9 @@
 #   4. --resume: a 24-frame sequence SIGKILLed after 3..20 frames; --resume
 #      leaves the finished frames alone (same inode and mtime), renders the
 #      others, leaves no temporary, and every frame equals an uninterrupted
-#      run; a truncated, an empty and a wrong-size PNG are re-rendered;
+#      run, and its --status file counts the skipped frames among the
+#      job's images (images_done == images_total == 24); a truncated, an
+#      empty and a wrong-size PNG are re-rendered;
 #   5. --video (needs ffmpeg): scenes/orbit.xml with --video --fps 24 gives an
 #      H.264 file of 48 frames, 2 s, 320x240, frames in order, no temporary;
 #      --resume --video on a finished folder rewrites no frame; without ffmpeg
@@ -619,8 +621,12 @@ case_resume() {
     [ -n "$left_tmp" ] && echo "  note: the killed run left $(echo "$left_tmp" | tr '\n' ' ')"
 
     stat_of "$d/int" "${have[@]}" >"$d/before.txt"
-    tess render -q --resume -j 2 -o "$d/int" "$d/frames"
+    tess render -q --resume -j 2 -o "$d/int" --status "$d/status.json" "$d/frames"
     check_status 0
+    # the status counts the frames the resume skipped among the job's images
+    local st
+    st=$(python3 -c 'import json,sys; s=json.load(open(sys.argv[1])); print(s["images_done"], s["images_total"], s["finished"])' "$d/status.json" 2>&1)
+    [ "$st" = "$N $N True" ] || WHY+="--status after --resume: images_done, images_total, finished = '$st', wanted '$N $N True'; "
     stat_of "$d/int" "${have[@]}" >"$d/after.txt"
     if ! cmp -s "$d/before.txt" "$d/after.txt"; then
         WHY+="finished frames were rewritten: $(diff "$d/before.txt" "$d/after.txt" | grep '^>' | head -3 | tr '\n' ' '); "
