@@ -13,6 +13,7 @@
 #ifndef TESSERA_TESTS_TEST_H
 #define TESSERA_TESTS_TEST_H
 
+#include <ftw.h>
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
@@ -123,6 +124,32 @@ static void test_run_one(void (*fn)(void), const char *name)
         else
             printf("FAIL %s\n", name);
     }
+}
+
+/* A fresh directory /tmp/tessera_test_NAME_XXXXXX (a malloc'ed path), or NULL. */
+static inline char *test_tmpdir(const char *name)
+{
+    char tmpl[256];
+    snprintf(tmpl, sizeof tmpl, "/tmp/tessera_test_%s_XXXXXX", name);
+    char *d = mkdtemp(tmpl);
+    return d ? strdup(d) : NULL;
+}
+
+static inline int test_rm_entry(const char *path, const struct stat *st, int flag,
+                                struct FTW *ftw)
+{
+    (void)st, (void)flag, (void)ftw;
+    return remove(path);
+}
+
+/* Removes *dir and everything under it, frees the path and sets it NULL;
+ * NULL-safe. */
+static inline void test_rmtree(char **dir)
+{
+    if (*dir)
+        nftw(*dir, test_rm_entry, 16, FTW_DEPTH | FTW_PHYS);
+    free(*dir);
+    *dir = NULL;
 }
 
 #define RUN(fn) test_run_one(fn, #fn)

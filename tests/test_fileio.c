@@ -6,7 +6,6 @@
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
-#include <ftw.h>
 #include <stdint.h>
 #include <sys/stat.h>
 #include <sys/types.h>
@@ -19,29 +18,6 @@
 #define PIPE_TEST_TIMEOUT_S 20
 
 /* ------------------------------------------------------------------ helpers */
-
-static char *s_tmpdir(void)
-{
-    char tmpl[] = "/tmp/tessera_test_fileio_XXXXXX";
-    char *d = mkdtemp(tmpl);
-    return d ? strdup(d) : NULL;
-}
-
-static int s_rm_entry(const char *path, const struct stat *st, int flag, struct FTW *ftw)
-{
-    (void)st;
-    (void)flag;
-    (void)ftw;
-    return remove(path);
-}
-
-static void s_rmtree(char **dir)
-{
-    if (*dir)
-        nftw(*dir, s_rm_entry, 16, FTW_DEPTH | FTW_PHYS);
-    free(*dir);
-    *dir = NULL;
-}
 
 static void s_join(char *out, size_t n, const char *dir, const char *name)
 {
@@ -139,7 +115,7 @@ static void s_reap(pid_t pid)
 /* Reads a FIFO fed with n bytes through fileio_read_all(max); returns its rc. */
 static int s_read_fifo(size_t n, size_t max, char **buf, size_t *len, struct diag *d)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     if (!dir)
         return 99;
     char path[4096];
@@ -150,7 +126,7 @@ static int s_read_fifo(size_t n, size_t max, char **buf, size_t *len, struct dia
         rc = fileio_read_all(path, max, buf, len, d);
         s_reap(w);
     }
-    s_rmtree(&dir);
+    test_rmtree(&dir);
     return rc;
 }
 
@@ -166,7 +142,7 @@ static int s_is_pattern(const char *buf, size_t n)
 
 TEST(fileio_read_all_reads_exact_bytes_and_terminates)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     char path[4096];
     s_join(path, sizeof path, dir, "data.bin");
@@ -191,12 +167,12 @@ TEST(fileio_read_all_reads_exact_bytes_and_terminates)
     CHECK_INT(len, 0);
     CHECK(buf && buf[0] == '\0');
     free(buf);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(fileio_read_all_missing_file_is_enoent_naming_path)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     char path[4096];
     s_join(path, sizeof path, dir, "missing.xml");
@@ -210,12 +186,12 @@ TEST(fileio_read_all_missing_file_is_enoent_naming_path)
     CHECK_CONTAINS(d.msg, "No such file");
     CHECK(buf == NULL);
     CHECK_INT(len, 0);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(fileio_read_all_directory_is_einput)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     struct diag d;
     diag_clear(&d);
@@ -225,12 +201,12 @@ TEST(fileio_read_all_directory_is_einput)
     CHECK_INT(d.code, DIAG_EINPUT);
     CHECK_CONTAINS(d.msg, dir);
     CHECK(buf == NULL);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(fileio_read_all_regular_file_over_limit_is_elimit)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     char path[4096];
     s_join(path, sizeof path, dir, "ten");
@@ -249,7 +225,7 @@ TEST(fileio_read_all_regular_file_over_limit_is_elimit)
     CHECK_INT(len, 10);
     CHECK(buf && memcmp(buf, "0123456789", 11) == 0);
     free(buf);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(fileio_read_all_dev_zero_stops_at_limit)
@@ -329,7 +305,7 @@ TEST(fileio_read_all_pipe_exactly_at_limit_succeeds)
 
 TEST(fileio_tmp_final_name_appears_only_at_commit)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     char final[4096], prefix[4200];
     s_join(final, sizeof final, dir, "out.txt");
@@ -356,12 +332,12 @@ TEST(fileio_tmp_final_name_appears_only_at_commit)
         CHECK_INT(s_count_entries(dir, &dots), 1);
         CHECK_INT(dots, 0);
     }
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(fileio_tmp_commit_replaces_old_file_only_at_commit)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     char final[4096];
     s_join(final, sizeof final, dir, "out.txt");
@@ -378,12 +354,12 @@ TEST(fileio_tmp_commit_replaces_old_file_only_at_commit)
         CHECK_INT(fileio_tmp_commit(&t, &d), 0);
         CHECK(s_file_is(final, "new"));
     }
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(fileio_tmp_abort_leaves_nothing)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     char final[4096], kept[4096];
     s_join(final, sizeof final, dir, "out.txt");
@@ -414,14 +390,14 @@ TEST(fileio_tmp_abort_leaves_nothing)
         CHECK_INT(s_count_entries(dir, &dots), 1);
         CHECK_INT(dots, 0);
     }
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 /* A temporary whose writer was killed is removed by a resumed run; one whose writer still
  * runs, and every other file, is left alone. */
 TEST(fileio_remove_stale_tmp_removes_only_dead_writers_temporaries)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     pid_t dead = fork();
     if (dead == 0)
@@ -448,12 +424,12 @@ TEST(fileio_remove_stale_tmp_removes_only_dead_writers_temporaries)
     CHECK_INT(s_count_entries(dir, &dots), 4);
     CHECK_INT(dots, 3);
     CHECK(s_file_is(final, "png"));
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(fileio_tmp_names_are_unique_per_open)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     char final[4096];
     s_join(final, sizeof final, dir, "out.png");
@@ -476,12 +452,12 @@ TEST(fileio_tmp_names_are_unique_per_open)
         fileio_tmp_abort(&b);
     int dots = -1;
     CHECK_INT(s_count_entries(dir, &dots), 0);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(fileio_tmp_open_in_missing_directory_fails_naming_path)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     char final[4096];
     s_join(final, sizeof final, dir, "nodir/out.png");
@@ -496,14 +472,14 @@ TEST(fileio_tmp_open_in_missing_directory_fails_naming_path)
     CHECK_INT(s_count_entries(dir, &dots), 0);
     if (rc == 0)
         fileio_tmp_abort(&t);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(fileio_tmp_commit_failure_removes_temporary)
 {
     /* a directory appears under the final name while the temporary is being written:
      * renaming a file onto it fails (EISDIR) */
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     char final[4096];
     s_join(final, sizeof final, dir, "out");
@@ -524,14 +500,14 @@ TEST(fileio_tmp_commit_failure_removes_temporary)
         CHECK_INT(s_count_entries(dir, &dots), 1);
         CHECK_INT(dots, 0);
     }
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 /* ------------------------------------------------------------------ directories */
 
 TEST(fileio_mkdirs_creates_nested_directories)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     char path[4096], part[4096];
     s_join(path, sizeof path, dir, "a/b/c");
@@ -551,12 +527,12 @@ TEST(fileio_mkdirs_creates_nested_directories)
     s_join(part, sizeof part, dir, "a/x/y");
     CHECK(s_is_dir(part));
     CHECK_INT(d.code, DIAG_OK);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(fileio_mkdirs_fails_cleanly_on_a_file_component)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("fileio");
     REQUIRE(dir);
     char file[4096], path[4096];
     s_join(file, sizeof file, dir, "file");
@@ -579,7 +555,7 @@ TEST(fileio_mkdirs_fails_cleanly_on_a_file_component)
     CHECK(s_file_is(file, "x"));
     int dots = -1;
     CHECK_INT(s_count_entries(dir, &dots), 1);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(fileio_dirname_strips_last_component)

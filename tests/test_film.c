@@ -5,7 +5,6 @@
  * temporary behind. Files go to a fresh mkdtemp directory that each test removes. */
 #include <dirent.h>
 #include <errno.h>
-#include <ftw.h>
 #include <stdint.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -54,31 +53,6 @@ static float *s_synthetic_image(int w, int h)
         }
     }
     return p;
-}
-
-static char *s_tmpdir(void)
-{
-    char tmpl[] = "/tmp/tessera_test_film_XXXXXX";
-    char *d = mkdtemp(tmpl);
-    if (!d)
-        return NULL;
-    return strdup(d);
-}
-
-static int s_rm_entry(const char *path, const struct stat *st, int flag, struct FTW *ftw)
-{
-    (void)st;
-    (void)flag;
-    (void)ftw;
-    return remove(path);
-}
-
-static void s_rmtree(char **dir)
-{
-    if (*dir)
-        nftw(*dir, s_rm_entry, 16, FTW_DEPTH | FTW_PHYS);
-    free(*dir);
-    *dir = NULL;
 }
 
 /* Number of entries in dir other than . and ..; *dotfiles counts names starting with '.'. */
@@ -414,7 +388,7 @@ TEST(film_rgb8_tiles_round_trip)
 TEST(film_png_round_trip_is_byte_identical)
 {
     const int W = 37, H = 23;
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("film");
     REQUIRE(dir);
     char path[4096];
     s_join(path, sizeof path, dir, "out.png");
@@ -433,12 +407,12 @@ TEST(film_png_round_trip_is_byte_identical)
     free(back);
     film_destroy(&f);
     free(img);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(film_successful_write_leaves_no_temporary)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("film");
     REQUIRE(dir);
     char path[4096];
     s_join(path, sizeof path, dir, "out.png");
@@ -456,12 +430,12 @@ TEST(film_successful_write_leaves_no_temporary)
     }
     film_destroy(&f);
     free(img);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(film_write_into_missing_directory_fails_and_leaves_nothing)
 {
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("film");
     REQUIRE(dir);
     char path[4096];
     s_join(path, sizeof path, dir, "no/such/dir/out.png");
@@ -480,14 +454,14 @@ TEST(film_write_into_missing_directory_fails_and_leaves_nothing)
     int dots = -1;
     CHECK_INT(s_count_entries(dir, &dots), 0); /* nor were directories created */
     film_destroy(&f);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(film_failed_write_keeps_old_file_and_leaves_no_temporary)
 {
     /* A file-size limit makes the PNG write itself fail half way (EFBIG), after the
      * temporary exists. The old file under the final name must survive intact. */
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("film");
     REQUIRE(dir);
     char path[4096];
     s_join(path, sizeof path, dir, "out.png");
@@ -510,14 +484,14 @@ TEST(film_failed_write_keeps_old_file_and_leaves_no_temporary)
     CHECK_INT(dots, 0);
     film_destroy(&f);
     free(img);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST(film_write_onto_a_directory_fails_and_leaves_no_temporary)
 {
     /* a directory under the final name: the write fails (before writing or at the final
      * rename), the directory stays, and no temporary is left */
-    char *dir = s_tmpdir();
+    char *dir = test_tmpdir("film");
     REQUIRE(dir);
     char path[4096];
     s_join(path, sizeof path, dir, "out.png");
@@ -533,7 +507,7 @@ TEST(film_write_onto_a_directory_fails_and_leaves_no_temporary)
     CHECK_INT(s_count_entries(dir, &dots), 1);
     CHECK_INT(dots, 0);
     film_destroy(&f);
-    s_rmtree(&dir);
+    test_rmtree(&dir);
 }
 
 TEST_MAIN(RUN(film_quantize_truncate_floors_and_clamps);

@@ -3,22 +3,12 @@
  * (read back with image_png_read), the descriptor is readable exactly while a
  * result waits, a write that fails comes back with its error and leaves no
  * file, and destroying the writer waits for the writes handed over. Files go
- * to a fresh mkdtemp directory that each test removes. */
-#include <ftw.h>
+ * to a fresh test_tmpdir directory that each test removes. */
 #include <poll.h>
-#include <sys/stat.h>
 
 #include "coordinator/writer.h"
 #include "core/image_png.h"
 #include "tests/test.h"
-
-static int s_rm(const char *p, const struct stat *st, int flag, struct FTW *f)
-{
-    (void)st, (void)flag, (void)f;
-    return remove(p);
-}
-
-static void s_rmtree(const char *dir) { nftw(dir, s_rm, 16, FTW_DEPTH | FTW_PHYS); }
 
 /* A complete w x h film whose pixels depend on seed. */
 static struct film *s_film(int w, int h, int seed)
@@ -34,12 +24,8 @@ static struct film *s_film(int w, int h, int seed)
     return f;
 }
 
-/* A fresh temporary directory (dir, a mkdtemp template) and a writer; NULL if
- * either cannot be had. */
-static struct writer *s_start(char *dir)
+static struct writer *s_writer(void)
 {
-    if (!mkdtemp(dir))
-        return NULL;
     struct diag d;
     diag_clear(&d);
     return writer_new(&d);
@@ -67,8 +53,9 @@ static int s_same_as_file(const struct film *f, const char *path)
 
 TEST(writer_writes_in_order_and_signals_its_fd)
 {
-    char dir[] = "/tmp/tessera_writer.XXXXXX";
-    struct writer *w = s_start(dir);
+    char *dir = test_tmpdir("writer");
+    REQUIRE(dir != NULL);
+    struct writer *w = s_writer();
     REQUIRE(w != NULL);
     CHECK(!s_readable(writer_fd(w)));
     enum { N = 6 };
@@ -103,13 +90,14 @@ TEST(writer_writes_in_order_and_signals_its_fd)
     writer_destroy(&w);
     for (int i = 0; i < N; i++)
         film_destroy(&films[i]);
-    s_rmtree(dir);
+    test_rmtree(&dir);
 }
 
 TEST(writer_reports_a_failed_write_and_leaves_no_file)
 {
-    char dir[] = "/tmp/tessera_writer.XXXXXX";
-    struct writer *w = s_start(dir);
+    char *dir = test_tmpdir("writer");
+    REQUIRE(dir != NULL);
+    struct writer *w = s_writer();
     REQUIRE(w != NULL);
     struct film *f = s_film(16, 16, 1);
     char bad[300], good[300];
@@ -131,13 +119,14 @@ TEST(writer_reports_a_failed_write_and_leaves_no_file)
     CHECK(s_same_as_file(f, good));
     writer_destroy(&w);
     film_destroy(&f);
-    s_rmtree(dir);
+    test_rmtree(&dir);
 }
 
 TEST(writer_destroy_finishes_what_was_handed_over)
 {
-    char dir[] = "/tmp/tessera_writer.XXXXXX";
-    struct writer *w = s_start(dir);
+    char *dir = test_tmpdir("writer");
+    REQUIRE(dir != NULL);
+    struct writer *w = s_writer();
     REQUIRE(w != NULL);
     enum { N = 4 };
     struct film *films[N];
@@ -152,7 +141,7 @@ TEST(writer_destroy_finishes_what_was_handed_over)
         CHECK(s_same_as_file(films[i], paths[i]));
         film_destroy(&films[i]);
     }
-    s_rmtree(dir);
+    test_rmtree(&dir);
 }
 
 TEST_MAIN(RUN(writer_writes_in_order_and_signals_its_fd);
