@@ -624,9 +624,9 @@ case_resume() {
     tess render -q --resume -j 2 -o "$d/int" --status "$d/status.json" "$d/frames"
     check_status 0
     # the status counts the frames the resume skipped among the job's images
-    local st
-    st=$(python3 -c 'import json,sys; s=json.load(open(sys.argv[1])); print(s["images_done"], s["images_total"], s["finished"])' "$d/status.json" 2>&1)
-    [ "$st" = "$N $N True" ] || WHY+="--status after --resume: images_done, images_total, finished = '$st', wanted '$N $N True'; "
+    read_status "$d/status.json" && [ "$ST_IMAGES_DONE" = "$N" ] &&
+        [ "$ST_IMAGES_TOTAL" = "$N" ] && [ "$ST_FINISHED" = true ] ||
+        WHY+="--status after --resume, wanted $N of $N images, finished: $(oneline "$d/status.json"); "
     stat_of "$d/int" "${have[@]}" >"$d/after.txt"
     if ! cmp -s "$d/before.txt" "$d/after.txt"; then
         WHY+="finished frames were rewritten: $(diff "$d/before.txt" "$d/after.txt" | grep '^>' | head -3 | tr '\n' ' '); "

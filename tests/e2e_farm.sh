@@ -114,22 +114,6 @@ check_same() {
     [ -z "$extra" ] || WHY+="unexpected files in $(basename "$dir"): $extra; "
 }
 
-# read_status FILE: sets ST_DONE ST_TOTAL ST_WORKERS ST_FINISHED from the
-# coordinator's one-line JSON status; fails if absent or unreadable.
-read_status() {
-    local s=""
-    [ -f "$1" ] || return 1
-    IFS= read -r s <"$1" 2>/dev/null || [ -n "$s" ] || return 1
-    [[ $s =~ \"tiles_done\":\ *([0-9]+) ]] || return 1
-    ST_DONE=${BASH_REMATCH[1]}
-    [[ $s =~ \"tiles_total\":\ *([0-9]+) ]] || return 1
-    ST_TOTAL=${BASH_REMATCH[1]}
-    [[ $s =~ \"workers\":\ *([0-9]+) ]] || return 1
-    ST_WORKERS=${BASH_REMATCH[1]}
-    [[ $s =~ \"finished\":\ *(true|false) ]] || return 1
-    ST_FINISHED=${BASH_REMATCH[1]}
-}
-
 # wait_status FILE PID SECONDS CONDITION: polls until CONDITION (a shell
 # expression over ST_*) holds, PID exits or SECONDS pass; fails unless it held.
 wait_status() {

@@ -1,5 +1,5 @@
 # tests/procs.sh: what the end-to-end scripts that start processes share, sourced by
-# them (tests/e2e_farm.sh, tests/e2e_faults.sh) after they set PROCS_NAME (the prefix
+# them (tests/e2e_farm.sh, tests/e2e_faults.sh, tests/e2e_anim.sh) after they set PROCS_NAME (the prefix
 # of their temporary folder and of their messages):
 #   now_ms, since T0             wall clock in ms; seconds since T0, one decimal
 #   TMP                          a fresh temporary folder, removed on exit (kept, and
@@ -12,6 +12,7 @@
 #                                worker (names w*) still running, SIGKILL for the rest
 #   pick_port                    PORT and EP: a free port on 127.0.0.1 below the
 #                                ephemeral range
+#   read_status FILE             ST_* from a coordinator's --status file
 #   oneline FILE [N], check_sanitizers DIR, check_worker_logs FILE...
 # Failures are appended to WHY (the caller's per-case verdict).
 # On exit every tracked process still running gets SIGTERM (and SIGCONT, in case it is
@@ -244,4 +245,25 @@ check_worker_logs() {
             WHY+="$(basename "$f" .err) logged: $(grep -Eim1 'dropped|failed|malformed|ignored|violation|error|refused' "$f"); "
         fi
     done
+}
+
+# read_status FILE: sets ST_DONE ST_TOTAL ST_IMAGES_DONE ST_IMAGES_TOTAL ST_WORKERS
+# ST_FINISHED from the coordinator's one-line JSON status (--status); fails if it
+# is absent or unreadable.
+read_status() {
+    local s=""
+    [ -f "$1" ] || return 1
+    IFS= read -r s <"$1" 2>/dev/null || [ -n "$s" ] || return 1
+    [[ $s =~ \"tiles_done\":\ *([0-9]+) ]] || return 1
+    ST_DONE=${BASH_REMATCH[1]}
+    [[ $s =~ \"tiles_total\":\ *([0-9]+) ]] || return 1
+    ST_TOTAL=${BASH_REMATCH[1]}
+    [[ $s =~ \"images_done\":\ *([0-9]+) ]] || return 1
+    ST_IMAGES_DONE=${BASH_REMATCH[1]}
+    [[ $s =~ \"images_total\":\ *([0-9]+) ]] || return 1
+    ST_IMAGES_TOTAL=${BASH_REMATCH[1]}
+    [[ $s =~ \"workers\":\ *([0-9]+) ]] || return 1
+    ST_WORKERS=${BASH_REMATCH[1]}
+    [[ $s =~ \"finished\":\ *(true|false) ]] || return 1
+    ST_FINISHED=${BASH_REMATCH[1]}
 }
