@@ -68,6 +68,7 @@ uint32_t jobs_add_image(struct jobs *j, uint32_t scene, uint32_t camera, uint32_
             t->h = height - t->y < tile ? height - t->y : tile;
             t->state = JOBS_PENDING;
             t->nfailed = 0;
+            t->span = 1;
             t->epoch = 0;
             t->worker = 0;
             t->checksum = 0;
@@ -127,32 +128,69 @@ static int s_failed_by(const struct jobs_tile *t, uint32_t worker)
  * this many per call (then the worker gets nothing this time). */
 #define JOBS_MAX_PASSED_OVER 64
 
+/* Tiles a lease of `epoch` naming t covers: a first issue covers what t
+ * headed (0 for a later member of a span: no lease names it), a reissue one. */
+static uint32_t s_span_of(const struct jobs_tile *t, uint32_t epoch)
+{
+    return epoch == 1 ? t->span : 1;
+}
+
+/* Issues tile idx (pending) with the n - 1 tiles after it (pending, never
+ * issued, its row) to worker. */
+static void s_issue(struct jobs *j, uint64_t idx, uint32_t n, uint32_t worker)
+{
+    for (uint32_t k = 0; k < n; k++) {
+        struct jobs_tile *t = &j->tiles[idx + k];
+        t->state = JOBS_LEASED;
+        t->epoch++;
+        t->worker = worker;
+        if (t->epoch == 1)
+            t->span = k == 0 ? (uint8_t)n : 0;
+    }
+    j->leased += n;
+}
+
 int64_t jobs_lease(struct jobs *j, uint32_t worker, uint64_t *lease)
+{
+    return jobs_lease_span(j, worker, 1, lease);
+}
+
+int64_t jobs_lease_span(struct jobs *j, uint32_t worker, uint32_t max_tiles, uint64_t *lease)
 {
     uint32_t passed[JOBS_MAX_PASSED_OVER];
     int npassed = 0;
     int64_t got = -1;
+    if (max_tiles < 1)
+        max_tiles = 1;
+    if (max_tiles > JOBS_MAX_SPAN)
+        max_tiles = JOBS_MAX_SPAN;
     for (;;) {
         uint64_t idx;
+        int fresh = 0;
         if (j->nheap)
             idx = s_heap_pop(j);
         else if (j->next_new < j->ntiles)
-            idx = j->next_new++;
+            idx = j->next_new++, fresh = 1;
         else
             break;
         struct jobs_tile *t = &j->tiles[idx];
         if (t->state != JOBS_PENDING)
-            continue; /* its image failed meanwhile */
+            continue; /* its image failed meanwhile (or a journal restored it) */
         if (s_failed_by(t, worker)) {
             passed[npassed++] = (uint32_t)idx;
             if (npassed == JOBS_MAX_PASSED_OVER)
                 break;
             continue;
         }
-        t->state = JOBS_LEASED;
-        t->epoch++;
-        t->worker = worker;
-        j->leased++;
+        uint32_t n = 1;
+        while (fresh && n < max_tiles && j->next_new < j->ntiles) {
+            const struct jobs_tile *u = &j->tiles[j->next_new];
+            if (u->state != JOBS_PENDING || u->image != t->image || u->y != t->y)
+                break;
+            n++;
+            j->next_new++;
+        }
+        s_issue(j, idx, n, worker);
         *lease = s_lease_of(t, idx);
         got = (int64_t)idx;
         break;
@@ -169,7 +207,7 @@ static struct jobs_tile *s_outstanding(struct jobs *j, uint64_t lease, uint64_t 
     if (*idx >= j->ntiles)
         return NULL;
     struct jobs_tile *t = &j->tiles[*idx];
-    if (t->state != JOBS_LEASED || s_lease_of(t, *idx) != lease)
+    if (t->state != JOBS_LEASED || s_lease_of(t, *idx) != lease || s_span_of(t, t->epoch) == 0)
         return NULL;
     return t;
 }
@@ -186,11 +224,14 @@ int64_t jobs_complete(struct jobs *j, uint64_t lease)
     struct jobs_tile *t = s_outstanding(j, lease, &idx);
     if (!t)
         return -1;
-    t->state = JOBS_DONE;
-    j->leased--;
-    j->done++;
+    uint32_t n = s_span_of(t, t->epoch);
+    for (uint32_t k = 0; k < n; k++)
+        t[k].state = JOBS_DONE;
+    j->leased -= n;
+    j->done += n;
     struct jobs_image *im = &j->images[t->image];
-    if (++im->tiles_done == im->ntiles && !im->failed)
+    im->tiles_done += n;
+    if (im->tiles_done == im->ntiles && !im->failed)
         s_image_settled(j, im);
     return (int64_t)idx;
 }
@@ -201,11 +242,15 @@ int64_t jobs_release(struct jobs *j, uint64_t lease, int failed)
     struct jobs_tile *t = s_outstanding(j, lease, &idx);
     if (!t)
         return -1;
-    j->leased--;
-    if (failed && !s_failed_by(t, t->worker) && t->nfailed < JOBS_MAX_FAILED_WORKERS)
-        t->failed_by[t->nfailed++] = t->worker;
-    t->state = JOBS_PENDING;
-    s_heap_push(j, (uint32_t)idx);
+    uint32_t n = s_span_of(t, t->epoch);
+    j->leased -= n;
+    for (uint32_t k = 0; k < n; k++) {
+        struct jobs_tile *u = &t[k];
+        if (failed && !s_failed_by(u, u->worker) && u->nfailed < JOBS_MAX_FAILED_WORKERS)
+            u->failed_by[u->nfailed++] = u->worker;
+        u->state = JOBS_PENDING;
+        s_heap_push(j, (uint32_t)(idx + k));
+    }
     return (int64_t)idx;
 }
 
@@ -218,9 +263,10 @@ uint32_t jobs_release_worker(struct jobs *j, uint32_t worker)
      * issued tiles is fine: this happens once per worker loss */
     for (uint64_t i = 0; i < j->next_new; i++) {
         struct jobs_tile *t = &j->tiles[i];
-        if (t->state == JOBS_LEASED && t->worker == worker) {
+        uint32_t span = s_span_of(t, t->epoch); /* 0: released with its span's first */
+        if (t->state == JOBS_LEASED && t->worker == worker && span) {
             jobs_release(j, s_lease_of(t, i), 0);
-            n++;
+            n += span;
         }
     }
     return n;
@@ -252,9 +298,32 @@ int64_t jobs_tile_of_lease(const struct jobs *j, uint64_t lease)
 {
     uint64_t idx = lease & 0xffffffffu;
     uint32_t epoch = (uint32_t)(lease >> 32);
-    if (idx >= j->ntiles || epoch == 0 || epoch > j->tiles[idx].epoch)
+    if (idx >= j->ntiles || epoch == 0 || epoch > j->tiles[idx].epoch ||
+        s_span_of(&j->tiles[idx], epoch) == 0)
         return -1;
     return (int64_t)idx;
+}
+
+uint32_t jobs_lease_tiles(const struct jobs *j, uint64_t lease)
+{
+    int64_t idx = jobs_tile_of_lease(j, lease);
+    return idx < 0 ? 0 : s_span_of(&j->tiles[idx], (uint32_t)(lease >> 32));
+}
+
+void jobs_lease_rect(const struct jobs *j, uint64_t lease, uint32_t *x, uint32_t *y, uint32_t *w,
+                     uint32_t *h)
+{
+    uint32_t n = jobs_lease_tiles(j, lease);
+    assert(n > 0);
+    const struct jobs_tile *t = &j->tiles[lease & 0xffffffffu];
+    *x = t->x, *y = t->y, *h = t->h, *w = 0;
+    for (uint32_t k = 0; k < n; k++)
+        *w += t[k].w;
+}
+
+int64_t jobs_next_new(const struct jobs *j)
+{
+    return j->next_new < j->ntiles ? (int64_t)j->next_new : -1;
 }
 
 void jobs_set_checksum(struct jobs *j, uint32_t tile, uint64_t checksum)

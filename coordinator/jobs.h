@@ -8,6 +8,14 @@
  * late result for an old lease is recognised as stale in O(1) and every tile
  * is accepted exactly once.
  *
+ * A lease may cover a span: up to JOBS_MAX_SPAN never-issued tiles side by
+ * side in one tile row of one image, sent as one rectangle (one message each
+ * way while tiles are cheap). Its lease names its first tile; only a first
+ * issue can be a span, so a lease of epoch 1 covers the tiles its first tile
+ * headed, and any later epoch one tile. Tiles stay the unit of everything
+ * else: a span that comes back (failed, its worker gone) is requeued as
+ * single tiles.
+ *
  * A plain data structure: no sockets, no threads, no pixels.
  *
  * Not here: workers (coordinator.c), pixels and files (film.c). */
@@ -18,6 +26,9 @@
 
 enum jobs_state { JOBS_PENDING, JOBS_LEASED, JOBS_DONE, JOBS_FAILED };
 
+/* Most tiles one lease covers. */
+#define JOBS_MAX_SPAN 8
+
 /* Distinct workers a tile may fail on before its image fails. */
 #define JOBS_MAX_FAILED_WORKERS 3
 
@@ -26,6 +37,8 @@ struct jobs_tile {
     uint32_t x, y, w, h;
     uint8_t state;     /* enum jobs_state */
     uint8_t nfailed;   /* distinct workers that failed it */
+    uint8_t span;      /* tiles of its first lease: 1 or more when it headed it, 0 when
+                          it was a later member of a span (meaningful once issued) */
     uint32_t epoch;    /* issues so far */
     uint32_t worker;   /* holder while leased */
     uint32_t failed_by[JOBS_MAX_FAILED_WORKERS];
@@ -56,29 +69,46 @@ uint32_t jobs_add_image(struct jobs *j, uint32_t scene, uint32_t camera, uint32_
  * when nothing is pending for this worker. */
 int64_t jobs_lease(struct jobs *j, uint32_t worker, uint64_t *lease);
 
-/* Accepts a result for `lease`: returns the tile index if the lease is the
- * outstanding one (the tile becomes done), else -1 (stale, duplicate,
+/* jobs_lease, except that a never-issued tile takes with it up to
+ * max_tiles - 1 never-issued tiles that follow it in its tile row (at most
+ * JOBS_MAX_SPAN in all): one lease for them all. Returns the first tile. */
+int64_t jobs_lease_span(struct jobs *j, uint32_t worker, uint32_t max_tiles, uint64_t *lease);
+
+/* How many tiles, from the one it names, a lease covers (1 up to
+ * JOBS_MAX_SPAN), or 0 when it names none (see jobs_tile_of_lease); and the
+ * rectangle they make together. */
+uint32_t jobs_lease_tiles(const struct jobs *j, uint64_t lease);
+void jobs_lease_rect(const struct jobs *j, uint64_t lease, uint32_t *x, uint32_t *y, uint32_t *w,
+                     uint32_t *h);
+
+/* The first never-issued tile, or -1: what jobs_lease_span takes next when
+ * nothing was requeued. */
+int64_t jobs_next_new(const struct jobs *j);
+
+/* Accepts a result for `lease`: returns the (first) tile index if the lease
+ * is the outstanding one (its tiles become done), else -1 (stale, duplicate,
  * unknown or forged). */
 int64_t jobs_complete(struct jobs *j, uint64_t lease);
 
-/* Puts an outstanding lease's tile back in the queue (a worker failed it, or
- * went away). Returns the tile index, or -1 if the lease was not
- * outstanding. `failed` records its holder among the tile's failed workers. */
+/* Puts an outstanding lease's tiles back in the queue (a worker failed it,
+ * or went away). Returns the (first) tile index, or -1 if the lease was not
+ * outstanding. `failed` records its holder among each tile's failed workers. */
 int64_t jobs_release(struct jobs *j, uint64_t lease, int failed);
 
 /* The tile of `lease` if it is outstanding (the current lease of a leased
  * tile), else -1: to check a result before accepting it. */
 int64_t jobs_outstanding(struct jobs *j, uint64_t lease);
 
-/* The tile a lease names (any epoch), or -1 if it names none: for checking a
- * late duplicate against the accepted result. */
+/* The tile a lease names (any epoch), or -1 if it names none (an index out
+ * of range, epoch 0 or one not reached, a later member of a span): for
+ * checking a late duplicate against the accepted result. */
 int64_t jobs_tile_of_lease(const struct jobs *j, uint64_t lease);
 void jobs_set_checksum(struct jobs *j, uint32_t tile, uint64_t checksum);
 
 /* Marks a pending tile done without a lease (restored from a journal). */
 int jobs_mark_done(struct jobs *j, uint32_t tile);
 
-/* Releases every lease held by `worker`; returns how many. */
+/* Releases every lease held by `worker`; returns how many tiles they held. */
 uint32_t jobs_release_worker(struct jobs *j, uint32_t worker);
 
 /* Marks an image failed: its pending tiles are no longer handed out and its

@@ -2,7 +2,8 @@
  * smaller) in image order; a lease is accepted exactly once, and stale, duplicate and forged
  * leases are refused; released tiles go out again before new ones, lowest index first;
  * losing a worker returns exactly its leases; a failed image hands out nothing more, voids
- * its leases and counts as done; and a long seeded simulation of many workers over many
+ * its leases and counts as done; a span leases a row's adjacent new tiles as one and comes
+ * back as single tiles; and a long seeded simulation of many workers over many
  * images keeps every counter consistent with a simple model and ends with every tile done
  * exactly once. */
 #include "coordinator/jobs.h"
@@ -506,7 +507,7 @@ TEST(jobs_finished_only_when_every_image_is_settled)
 
 struct sim_lease {
     uint64_t lease;
-    uint32_t tile, worker;
+    uint32_t tile, worker, n; /* n tiles from `tile` */
 };
 
 /* The model: what the table must say, kept the simplest way. */
@@ -526,6 +527,8 @@ struct sim {
     uint64_t done;
     struct sim_lease *out; /* outstanding leases */
     uint32_t nout;
+    uint64_t nleased; /* tiles they cover */
+    uint64_t spans;   /* leases of more than one tile */
     uint64_t stale[SIM_STALE];
     uint32_t nstale;
 };
@@ -576,6 +579,7 @@ static void s_sim_requeue(struct sim *s, uint32_t t)
 
 static void s_sim_drop(struct sim *s, uint32_t k)
 {
+    s->nleased -= s->out[k].n;
     s->out[k] = s->out[--s->nout];
 }
 
@@ -597,31 +601,48 @@ static int s_sim_step(struct sim *s)
 {
     int before = test_failures_in_this_test;
     uint32_t op = s_below(100);
-    if (op < 45) { /* a worker asks for a tile */
+    if (op < 45) { /* a worker asks for a tile, or for a span of them */
         uint32_t w = s_below(SIM_WORKERS);
+        uint32_t max = s_below(2) ? 1 : 1 + s_below(JOBS_MAX_SPAN + 1); /* one past: clamped */
         uint64_t lease = 0;
-        int64_t want = s_sim_expected(s, w), got = jobs_lease(s->j, w, &lease);
+        int64_t want = s_sim_expected(s, w), got = jobs_lease_span(s->j, w, max, &lease);
         CHECK_INT(got, want);
         if (got >= 0 && got == want) {
-            uint32_t t = (uint32_t)got;
-            s->epoch[t]++;
-            CHECK_INT(lease, (uint64_t)s->epoch[t] << 32 | t);
-            s->state[t] = JOBS_LEASED;
-            s->requeued[t] = 0;
+            uint32_t t = (uint32_t)got, n = 1;
+            const struct jobs_tile *head = jobs_tile(s->j, t);
+            /* a never-issued tile takes the never-issued pending ones after it in its row */
             if (t >= s->next_new)
-                s->next_new = t + 1;
-            s->out[s->nout++] = (struct sim_lease){lease, t, w};
+                while (n < max && n < JOBS_MAX_SPAN && t + n < s->ntiles &&
+                       s->state[t + n] == JOBS_PENDING &&
+                       jobs_tile(s->j, t + n)->image == head->image &&
+                       jobs_tile(s->j, t + n)->y == head->y)
+                    n++;
+            CHECK_INT(jobs_lease_tiles(s->j, lease), n);
+            for (uint32_t k = 0; k < n; k++) {
+                s->epoch[t + k]++;
+                s->state[t + k] = JOBS_LEASED;
+                s->requeued[t + k] = 0;
+            }
+            CHECK_INT(lease, (uint64_t)s->epoch[t] << 32 | t);
+            if (t + n > s->next_new)
+                s->next_new = t + n;
+            s->out[s->nout++] = (struct sim_lease){lease, t, w, n};
+            s->nleased += n;
+            s->spans += n > 1;
         }
     } else if (op < 70 && s->nout) { /* a result arrives */
         uint32_t k = s_below(s->nout);
         struct sim_lease l = s->out[k];
+        CHECK_INT(jobs_lease_tiles(s->j, l.lease), l.n);
         CHECK_INT(jobs_complete(s->j, l.lease), l.tile);
-        s->state[l.tile] = JOBS_DONE;
-        s->completions[l.tile]++;
-        s->done++;
         uint32_t im = jobs_tile(s->j, l.tile)->image;
-        if (--s->img_left[im] == 0 && !s->img_failed[im])
-            s->images_done++;
+        for (uint32_t t = l.tile; t < l.tile + l.n; t++) {
+            s->state[t] = JOBS_DONE;
+            s->completions[t]++;
+            s->done++;
+            if (--s->img_left[im] == 0 && !s->img_failed[im])
+                s->images_done++;
+        }
         s_sim_drop(s, k);
         s_sim_stale(s, l.lease);
     } else if (op < 80 && s->nstale) { /* a late or duplicate message */
@@ -635,20 +656,23 @@ static int s_sim_step(struct sim *s)
         struct sim_lease l = s->out[k];
         int failed = (int)s_below(2);
         CHECK_INT(jobs_release(s->j, l.lease, failed), l.tile);
-        if (failed && !s_sim_failed_by(s, l.tile, l.worker) &&
-            s->nfailed[l.tile] < JOBS_MAX_FAILED_WORKERS)
-            s->failed_by[l.tile][s->nfailed[l.tile]++] = l.worker;
-        s_sim_requeue(s, l.tile);
+        for (uint32_t t = l.tile; t < l.tile + l.n; t++) {
+            if (failed && !s_sim_failed_by(s, t, l.worker) &&
+                s->nfailed[t] < JOBS_MAX_FAILED_WORKERS)
+                s->failed_by[t][s->nfailed[t]++] = l.worker;
+            s_sim_requeue(s, t);
+        }
         s_sim_drop(s, k);
         s_sim_stale(s, l.lease);
     } else if (op < 92) { /* a worker is lost */
         uint32_t w = s_below(SIM_WORKERS), n = 0;
         for (uint32_t k = 0; k < s->nout;) {
             if (s->out[k].worker == w) {
-                s_sim_requeue(s, s->out[k].tile);
+                for (uint32_t t = s->out[k].tile; t < s->out[k].tile + s->out[k].n; t++)
+                    s_sim_requeue(s, t);
+                n += s->out[k].n;
                 s_sim_stale(s, s->out[k].lease);
                 s_sim_drop(s, k);
-                n++;
             } else {
                 k++;
             }
@@ -685,7 +709,7 @@ static int s_sim_step(struct sim *s)
         }
         jobs_fail_image(s->j, im);
     }
-    s_check_counts(s->j, s->done, s->nout, s->images_done);
+    s_check_counts(s->j, s->done, s->nleased, s->images_done);
     return test_failures_in_this_test == before;
 }
 
@@ -696,11 +720,96 @@ static int s_sim_check_tiles(const struct sim *s)
     for (uint32_t t = 0; t < s->ntiles; t++)
         bad += jobs_tile(s->j, t)->state != s->state[t] || jobs_tile(s->j, t)->epoch != s->epoch[t];
     for (uint32_t k = 0; k < s->nout; k++)
-        bad += jobs_tile(s->j, s->out[k].tile)->worker != s->out[k].worker;
+        for (uint32_t t = s->out[k].tile; t < s->out[k].tile + s->out[k].n; t++)
+            bad += jobs_tile(s->j, t)->worker != s->out[k].worker;
     for (uint32_t im = 0; im < s->nimages; im++)
         bad += jobs_image(s->j, im)->failed != s->img_failed[im];
     CHECK_INT(bad, 0);
     return bad == 0;
+}
+
+/* A span: one lease for the never-issued tiles after its first one in the same row of the
+ * same image, never past max_tiles or JOBS_MAX_SPAN; its rectangle is theirs together; only
+ * its first tile's lease is one; it completes, fails or goes back as a whole, and comes back
+ * as single tiles whose old span lease still names the span (for late results). */
+TEST(jobs_span_leases_adjacent_tiles_of_a_row_as_one)
+{
+    struct jobs *j = jobs_new();
+    jobs_add_image(j, 0, 0, 40, 16, 8); /* tiles 0-4 (row 0), 5-9 (row 1) */
+    jobs_add_image(j, 0, 1, 24, 8, 8);  /* tiles 10-12, the same y as row 0 */
+    uint64_t a, b, c, d, e;
+    uint32_t x, y, w, h;
+    CHECK_INT(jobs_next_new(j), 0);
+    CHECK_INT(jobs_lease_span(j, 1, 3, &a), 0);
+    CHECK_INT(jobs_lease_tiles(j, a), 3);
+    jobs_lease_rect(j, a, &x, &y, &w, &h);
+    CHECK(x == 0 && y == 0 && w == 24 && h == 8);
+    for (uint32_t t = 0; t < 3; t++)
+        CHECK(jobs_tile(j, t)->state == JOBS_LEASED && jobs_tile(j, t)->worker == 1 &&
+              jobs_tile(j, t)->epoch == 1);
+    CHECK_INT(jobs_leased(j), 3);
+    CHECK_INT(jobs_next_new(j), 3);
+    /* the row ends after two more */
+    CHECK_INT(jobs_lease_span(j, 2, JOBS_MAX_SPAN, &b), 3);
+    CHECK_INT(jobs_lease_tiles(j, b), 2);
+    jobs_lease_rect(j, b, &x, &y, &w, &h);
+    CHECK(x == 24 && y == 0 && w == 16 && h == 8);
+    /* a later member's index names no lease */
+    uint64_t member = (uint64_t)1 << 32 | 1;
+    CHECK_INT(jobs_outstanding(j, member), -1);
+    CHECK_INT(jobs_tile_of_lease(j, member), -1);
+    CHECK_INT(jobs_lease_tiles(j, member), 0);
+    CHECK_INT(jobs_complete(j, member), -1);
+    CHECK_INT(jobs_release(j, member, 1), -1);
+    /* the next row, all five; then the next image, not joined to the last row */
+    CHECK_INT(jobs_lease_span(j, 1, 100, &c), 5);
+    CHECK_INT(jobs_lease_tiles(j, c), 5);
+    jobs_lease_rect(j, c, &x, &y, &w, &h);
+    CHECK(x == 0 && y == 8 && w == 40 && h == 8);
+    CHECK_INT(jobs_lease_span(j, 1, 2, &d), 10);
+    CHECK_INT(jobs_lease_tiles(j, d), 2);
+    /* a span completes as a whole */
+    CHECK_INT(jobs_complete(j, a), 0);
+    CHECK_INT(jobs_complete(j, a), -1);
+    CHECK_INT(jobs_tiles_done(j), 3);
+    CHECK_INT(jobs_image(j, 0)->tiles_done, 3);
+    CHECK_INT(jobs_leased(j), 2 + 5 + 2);
+    /* one that fails goes back as single tiles, each failed by its holder */
+    CHECK_INT(jobs_release(j, b, 1), 3);
+    CHECK_INT(jobs_leased(j), 5 + 2);
+    CHECK_INT(jobs_waiting(j), 2 + 1);
+    for (uint32_t t = 3; t < 5; t++)
+        CHECK(jobs_tile(j, t)->state == JOBS_PENDING && jobs_tile(j, t)->nfailed == 1 &&
+              jobs_tile(j, t)->failed_by[0] == 2);
+    CHECK_INT(jobs_lease_span(j, 3, JOBS_MAX_SPAN, &e), 3);
+    CHECK_INT(e, (uint64_t)2 << 32 | 3);
+    CHECK_INT(jobs_lease_tiles(j, e), 1);
+    /* the old span lease still names both tiles and their rectangle, for a late result */
+    CHECK_INT(jobs_tile_of_lease(j, b), 3);
+    CHECK_INT(jobs_lease_tiles(j, b), 2);
+    jobs_lease_rect(j, b, &x, &y, &w, &h);
+    CHECK(x == 24 && y == 0 && w == 16 && h == 8);
+    CHECK_INT(jobs_complete(j, b), -1);
+    /* losing a worker returns the tiles of all its leases */
+    CHECK_INT(jobs_release_worker(j, 1), 5 + 2);
+    CHECK_INT(jobs_leased(j), 1);
+    CHECK_INT(jobs_complete(j, c), -1);
+    /* requeued tiles go out one by one, lowest first, even when a span may be taken */
+    uint64_t f;
+    CHECK_INT(jobs_lease_span(j, 3, JOBS_MAX_SPAN, &f), 4);
+    CHECK_INT(jobs_lease_tiles(j, f), 1);
+    CHECK_INT(jobs_lease_span(j, 3, JOBS_MAX_SPAN, &f), 5);
+    CHECK_INT(jobs_lease_tiles(j, f), 1);
+    /* a failed image voids its spans */
+    jobs_destroy(&j);
+    j = jobs_new();
+    jobs_add_image(j, 0, 0, 32, 8, 8);
+    CHECK_INT(jobs_lease_span(j, 1, 4, &a), 0);
+    jobs_fail_image(j, 0);
+    CHECK_INT(jobs_leased(j), 0);
+    CHECK_INT(jobs_complete(j, a), -1);
+    CHECK_INT(jobs_next_new(j), -1);
+    jobs_destroy(&j);
 }
 
 TEST(jobs_a_tile_is_not_given_back_to_a_worker_that_failed_it)
@@ -839,9 +948,11 @@ TEST(jobs_random_simulation_keeps_counters_consistent_and_every_tile_done_once)
     while (s.nout) {
         struct sim_lease l = s.out[s.nout - 1];
         CHECK_INT(jobs_complete(s.j, l.lease), l.tile);
-        s.completions[l.tile]++;
+        for (uint32_t k = l.tile; k < l.tile + l.n; k++)
+            s.completions[k]++;
         s.nout--;
     }
+    CHECK(s.spans > 1000); /* spans were leased, and came back every way */
     uint64_t lease;
     int64_t t;
     while ((t = jobs_lease(s.j, SIM_WORKERS, &lease)) >= 0) { /* a worker that failed nothing */
@@ -885,6 +996,7 @@ TEST_MAIN(RUN(jobs_tiles_cover_each_image_exactly_once);
           RUN(jobs_a_tile_is_not_given_back_to_a_worker_that_failed_it);
           RUN(jobs_passing_over_many_failed_tiles_keeps_them_queued);
           RUN(jobs_tile_of_lease_names_any_issued_epoch);
+          RUN(jobs_span_leases_adjacent_tiles_of_a_row_as_one);
           RUN(jobs_mark_done_restores_tiles_without_leases);
           RUN(jobs_tiles_are_handed_out_in_image_order);
           RUN(jobs_lease_completes_exactly_once);
