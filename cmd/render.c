@@ -240,12 +240,14 @@ static int s_write_stats(const char *path, const struct coord_report *rep, int t
     }
     fprintf(f,
             "  ],\n  \"farm\": {\"tiles_total\": %llu, \"tiles_restored\": %llu, "
-            "\"tiles_rendered\": %llu, \"tiles_requeued\": %llu, \"results_dropped\": %llu, "
+            "\"tiles_rendered\": %llu, \"leases\": %llu, \"tiles_requeued\": %llu, "
+            "\"results_dropped\": %llu, "
             "\"duplicates_differing\": %llu, \"tile_errors\": %llu, \"worker_faults\": %llu, "
             "\"violations\": %llu, \"sessions\": %u, \"workers_blocklisted\": %u, "
             "\"images_failed\": %u, \"images_skipped\": %d, \"auth_refused\": %lu}\n}\n",
             (unsigned long long)rep->tiles_total, (unsigned long long)rep->tiles_restored,
-            (unsigned long long)rep->tiles_rendered, (unsigned long long)rep->tiles_requeued,
+            (unsigned long long)rep->tiles_rendered, (unsigned long long)rep->leases,
+            (unsigned long long)rep->tiles_requeued,
             (unsigned long long)rep->results_dropped,
             (unsigned long long)rep->duplicates_differing, (unsigned long long)rep->tile_errors,
             (unsigned long long)rep->worker_faults, (unsigned long long)rep->violations,

@@ -21,6 +21,8 @@
 #include "proto/link.h"
 #include "proto/msg.h"
 
+_Static_assert(COORD_SPAN_MAX_TILES <= JOBS_MAX_SPAN, "a span the job table cannot lease");
+
 struct s_worker {
     uint8_t id[LINK_MAX_PEER_ID];
     size_t idlen;
@@ -62,6 +64,7 @@ struct s_coord {
     struct coord_report *rep;
     int *scene_of_assets; /* assets scene index -> report index */
     double *scene_first_tile_ms;
+    double *scene_tile_us; /* mean render time of a tile, for spans (0: none yet) */
     int *scene_images_left;
     struct s_worker *workers;
     uint32_t nworkers, cap_workers;
@@ -733,6 +736,31 @@ static void s_check_suspects(struct s_coord *C)
 /* A result for a lease that is not outstanding: a late or duplicate result
  * (dropped; compared with the accepted pixels when there are some) or one
  * for a tile never handed out (a violation). */
+/* Does a RESULT carry the rectangle of its lease (a span's, for a span)? */
+static int s_rect_matches(const struct s_coord *C, const struct msg *m)
+{
+    uint32_t x, y, w, h;
+    jobs_lease_rect(C->jobs, m->u.result.lease, &x, &y, &w, &h);
+    return m->u.result.x == x && m->u.result.y == y && m->u.result.w == w && m->u.result.h == h;
+}
+
+/* The digest of one tile of a lease's pixels (px: the lease's rectangle,
+ * `stride` pixels wide; the tile at column `dx` of it). */
+static uint64_t s_tile_sum(struct s_coord *C, const float *px, uint32_t stride,
+                           const struct jobs_tile *t, uint32_t dx)
+{
+    size_t row = (size_t)3 * t->w;
+    if (t->w == stride)
+        return s_pixels_sum(px, row * t->h);
+    float *f = (float *)s_scratch(C, row * t->h * sizeof(float));
+    for (uint32_t y = 0; y < t->h; y++)
+        memcpy(f + row * y, px + ((size_t)y * stride + dx) * 3, row * sizeof(float));
+    return s_pixels_sum(f, row * t->h);
+}
+
+/* A result for a lease that is not outstanding: a late or duplicate result
+ * (dropped; compared with the accepted pixels of its tiles that are done) or
+ * one for a tile never handed out (a violation). */
 static void s_on_late_result(struct s_coord *C, struct s_worker *w, const struct msg *m)
 {
     int64_t ti = jobs_tile_of_lease(C->jobs, m->u.result.lease);
@@ -740,23 +768,31 @@ static void s_on_late_result(struct s_coord *C, struct s_worker *w, const struct
         s_violation(C, w, "a result for a tile it was never given");
         return;
     }
-    const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
-    if (t->x != m->u.result.x || t->y != m->u.result.y || t->w != m->u.result.w ||
-        t->h != m->u.result.h) {
+    if (!s_rect_matches(C, m)) {
         s_violation(C, w, "a result's rectangle does not match its lease");
         return;
     }
     C->rep->results_dropped++;
     if (w->stale)
         w->stale--;
-    if (t->state != JOBS_DONE)
+    uint32_t n = jobs_lease_tiles(C->jobs, m->u.result.lease), done = 0;
+    for (uint32_t k = 0; k < n; k++)
+        done += jobs_tile(C->jobs, (uint32_t)ti + k)->state == JOBS_DONE;
+    if (!done)
         return;
-    size_t n = (size_t)3 * t->w * t->h;
-    float *px = xmallocarray(n, sizeof(float));
+    const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
+    size_t npx = (size_t)3 * m->u.result.w * m->u.result.h;
+    float *px = xmallocarray(npx, sizeof(float));
     msg_result_pixels(m, px);
-    uint64_t sum = s_pixels_sum(px, n);
+    int differs = 0;
+    for (uint32_t k = 0; k < n; k++) {
+        const struct jobs_tile *u = t + k;
+        if (u->state == JOBS_DONE &&
+            s_tile_sum(C, px, m->u.result.w, u, u->x - t->x) != u->checksum)
+            differs = 1;
+    }
     free(px);
-    if (sum != t->checksum) {
+    if (differs) {
         C->rep->duplicates_differing++;
         s_fault(C, w, "a duplicate result whose pixels differ from the accepted ones");
     }
@@ -778,39 +814,51 @@ static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg 
         s_violation(C, w, "a result for a tile leased to another worker");
         return;
     }
-    if (t->x != m->u.result.x || t->y != m->u.result.y || t->w != m->u.result.w ||
-        t->h != m->u.result.h) {
-        /* the pixels are not for this tile: it goes back, the worker goes
+    uint32_t n = jobs_lease_tiles(C->jobs, m->u.result.lease);
+    if (!s_rect_matches(C, m)) {
+        /* the pixels are not for this lease: it goes back, the worker goes
          * (counted once, as the violation) */
         jobs_release(C->jobs, m->u.result.lease, 0);
-        C->rep->tiles_requeued++;
+        C->rep->tiles_requeued += n;
         s_violation(C, w, "a result's rectangle does not match its lease");
         return;
     }
     jobs_complete(C->jobs, m->u.result.lease);
     if (w->outstanding)
         w->outstanding--;
+    const struct jobs_image *ji = jobs_image(C->jobs, t->image);
+    int ri = C->scene_of_assets[ji->scene];
+    double us = (double)m->u.result.render_us / n;
+    us = us > 1.0 ? us : 1.0;
+    C->scene_tile_us[ri] = C->scene_tile_us[ri] > 0.0 ? (1.0 - COORD_SPAN_WEIGHT) *
+                                                             C->scene_tile_us[ri] +
+                                                         COORD_SPAN_WEIGHT * us
+                                                   : us;
     /* the worker's next tile goes out before this one's pixels are taken in:
      * the round trip that keeps its queue full does not wait for them */
     s_dispatch_worker(C, w, s_credit(C));
-    C->rep->tiles_rendered++;
-    const struct jobs_image *ji = jobs_image(C->jobs, t->image);
+    C->rep->tiles_rendered += n;
     struct s_image *im = &C->images[t->image];
     if (!im->film)
         im->film = s_film_get(C, ji);
-    size_t n = (size_t)3 * t->w * t->h;
-    float *px = xmallocarray(n, sizeof(float));
+    uint32_t rw = m->u.result.w, rh = m->u.result.h;
+    size_t npx = (size_t)3 * rw * rh;
+    float *px = xmallocarray(npx, sizeof(float));
     msg_result_pixels(m, px);
-    film_put_tile(im->film, (int)t->x, (int)t->y, (int)t->w, (int)t->h, px);
-    jobs_set_checksum(C->jobs, (uint32_t)ti, s_pixels_sum(px, n));
+    film_put_tile(im->film, (int)t->x, (int)t->y, (int)rw, (int)rh, px);
+    for (uint32_t k = 0; k < n; k++)
+        jobs_set_checksum(C->jobs, (uint32_t)ti + k, s_tile_sum(C, px, rw, t + k, t[k].x - t->x));
     free(px);
-    s_journal_tile(C, (uint32_t)ti, C->journal);
+    for (uint32_t k = 0; k < n; k++)
+        s_journal_tile(C, (uint32_t)ti + k, C->journal);
     C->rays += m->u.result.rays;
-    C->rep->scenes[C->scene_of_assets[ji->scene]].rays += m->u.result.rays;
-    /* the workers that failed this tile failed where another succeeded */
-    for (uint8_t k = 0; k < t->nfailed; k++)
-        if (t->failed_by[k] < C->nworkers && t->failed_by[k] != w->key)
-            s_fault(C, &C->workers[t->failed_by[k]], "failed a tile that another worker rendered");
+    C->rep->scenes[ri].rays += m->u.result.rays;
+    /* the workers that failed these tiles failed where another succeeded */
+    for (uint32_t k = 0; k < n; k++)
+        for (uint8_t f = 0; f < t[k].nfailed; f++)
+            if (t[k].failed_by[f] < C->nworkers && t[k].failed_by[f] != w->key)
+                s_fault(C, &C->workers[t[k].failed_by[f]],
+                        "failed a tile that another worker rendered");
     if (ji->tiles_done == ji->ntiles)
         s_write_image(C, t->image);
 }
@@ -825,6 +873,7 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
             w->stale--;
         return; /* stale, or not its tile */
     }
+    uint32_t n = jobs_lease_tiles(C->jobs, m->u.error.lease);
     int code = -(int)m->u.error.code;
     if (code >= 0 || code < -200)
         code = DIAG_EINTERNAL;
@@ -832,7 +881,7 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
         /* the worker is full (more tiles than its credit, too many scenes):
          * not the tile's fault; it goes to whoever has room */
         jobs_release(C->jobs, m->u.error.lease, 0);
-        C->rep->tiles_requeued++;
+        C->rep->tiles_requeued += n;
         if (w->outstanding)
             w->outstanding--;
         if (w->window > 1)
@@ -843,7 +892,7 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
     if (w->outstanding)
         w->outstanding--;
     C->rep->tile_errors++;
-    C->rep->tiles_requeued++;
+    C->rep->tiles_requeued += n;
     char why[PROTO_MAX_STRING + 64];
     snprintf(why, sizeof why, "%.*s", (int)m->u.error.text.len, m->u.error.text.p);
     for (char *p = why; *p; p++)
@@ -853,12 +902,15 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
         progress_clear(&C->pg);
         fprintf(stderr, "tessera: worker %s failed a tile: %s\n", w->name, why);
     }
-    if (C->nsuspects == C->cap_suspects) {
-        C->cap_suspects = C->cap_suspects ? 2 * C->cap_suspects : 64;
-        C->suspects = xreallocarray(C->suspects, C->cap_suspects, sizeof *C->suspects);
+    for (uint32_t k = 0; k < n; k++) {
+        if (C->nsuspects == C->cap_suspects) {
+            C->cap_suspects = C->cap_suspects ? 2 * C->cap_suspects : 64;
+            C->suspects = xreallocarray(C->suspects, C->cap_suspects, sizeof *C->suspects);
+        }
+        C->suspects[C->nsuspects++] = (uint32_t)ti + k;
     }
-    C->suspects[C->nsuspects++] = (uint32_t)ti;
-    s_check_tile(C, (uint32_t)ti, code, why);
+    for (uint32_t k = 0; k < n; k++)
+        s_check_tile(C, (uint32_t)ti + k, code, why);
     if (C->nsuspects > 4 * jobs_leased(C->jobs) + 1024)
         s_check_suspects(C); /* prune settled ones */
 }
@@ -967,6 +1019,25 @@ static uint64_t s_credit(const struct s_coord *C)
     return credit;
 }
 
+/* How many tiles the next lease may cover (see COORD_SPAN_MS). */
+static uint32_t s_span_tiles(const struct s_coord *C, uint64_t credit)
+{
+    int64_t next = jobs_next_new(C->jobs);
+    if (next < 0 || credit == 0)
+        return 1;
+    const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)next);
+    double us = C->scene_tile_us[C->scene_of_assets[jobs_image(C->jobs, t->image)->scene]];
+    if (us <= 0.0)
+        return 1;
+    double n = COORD_SPAN_MS * 1e3 / us;
+    double limits[] = {COORD_SPAN_MAX_TILES, (double)(jobs_waiting(C->jobs) / credit),
+                       (double)(COORD_SPAN_MAX_PIXELS / ((uint64_t)t->w * t->h)),
+                       (double)(PROTO_MAX_TILE / t->w)};
+    for (size_t i = 0; i < sizeof limits / sizeof *limits; i++)
+        n = n < limits[i] ? n : limits[i];
+    return n >= 2.0 ? (uint32_t)n : 1;
+}
+
 /* Leases tiles to w while its credit lasts, and at the end of the job (fewer
  * tiles wait than `credit`, s_credit) only while it holds fewer than
  * COORD_TAIL_PER_THREAD per thread. */
@@ -978,7 +1049,7 @@ static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint64_t cr
         window = tail;
     while (w->alive && !w->silent && w->outstanding + w->stale < window) {
         uint64_t lease;
-        int64_t ti = jobs_lease(C->jobs, w->key, &lease);
+        int64_t ti = jobs_lease_span(C->jobs, w->key, s_span_tiles(C, credit), &lease);
         if (ti < 0)
             break; /* none left, or none this worker may take: the next may */
         const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
@@ -993,7 +1064,7 @@ static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint64_t cr
         m.u.tile.lease = lease;
         memcpy(m.u.tile.scene, sc->hash, PROTO_HASH_SIZE);
         m.u.tile.camera = ji->camera;
-        m.u.tile.x = t->x, m.u.tile.y = t->y, m.u.tile.w = t->w, m.u.tile.h = t->h;
+        jobs_lease_rect(C->jobs, lease, &m.u.tile.x, &m.u.tile.y, &m.u.tile.w, &m.u.tile.h);
         m.u.tile.image_w = ji->width, m.u.tile.image_h = ji->height;
         m.u.tile.flags = C->o->tile_flags;
         if (s_send(C, w, &m) != 0) {
@@ -1001,6 +1072,7 @@ static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint64_t cr
             s_drop_worker(C, w, "cannot be reached");
             break;
         }
+        C->rep->leases++;
         w->outstanding++;
     }
 }
@@ -1260,12 +1332,14 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     C.assets = assets_new();
     C.jobs = jobs_new();
     C.scene_first_tile_ms = xcalloc((size_t)nscenes + 1, sizeof *C.scene_first_tile_ms);
+    C.scene_tile_us = xcalloc((size_t)nscenes + 1, sizeof *C.scene_tile_us);
     C.scene_images_left = xcalloc((size_t)nscenes + 1, sizeof *C.scene_images_left);
     C.writer = writer_new(d);
     if (!C.writer) {
         jobs_destroy(&C.jobs);
         assets_destroy(&C.assets);
         free(C.scene_first_tile_ms);
+        free(C.scene_tile_us);
         free(C.scene_images_left);
         link_close(&C.sock);
         security_zap_stop(&zap);
@@ -1349,6 +1423,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     free(C.workers);
     free(C.scene_of_assets);
     free(C.scene_first_tile_ms);
+    free(C.scene_tile_us);
     free(C.scene_images_left);
     free(C.assets_of_arg);
     free(C.img_base);

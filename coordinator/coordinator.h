@@ -47,11 +47,29 @@
 #define COORD_MAX_SESSIONS 4096
 #define COORD_MAX_BLOCKED 1024
 #define COORD_IDENT_MAX 160
+/* While tiles are cheap and plenty of them wait, one lease covers several
+ * tiles side by side in a row (jobs.h, "span"), so that it renders in about
+ * COORD_SPAN_MS: over TCP every lease costs the two ends about 0.1 ms of CPU
+ * (two ZeroMQ I/O threads, a 49 KB message, the wake-ups), measured, a fifth
+ * of a 0.3 ms tile. A span is at most COORD_SPAN_MAX_TILES tiles and
+ * COORD_SPAN_MAX_PIXELS pixels (so 4 of the default 64 x 64 tiles), and holds
+ * no more tiles than wait per lease of credit, so spans shrink as the queue
+ * empties and a job ends on single tiles. The tile time is an average per
+ * scene of the RESULTs' render_us, weighted COORD_SPAN_WEIGHT to the newest;
+ * until a scene has one, its tiles go out one by one. */
+#define COORD_SPAN_MS 2.0
+#define COORD_SPAN_MAX_TILES 8
+#define COORD_SPAN_MAX_PIXELS 16384
+#define COORD_SPAN_WEIGHT 0.25
 /* The largest message the coordinator reads (ZMQ_MAXMSGSIZE): a RESULT of
- * one tile of the job's tile size. With the ROUTER's per-connection
- * high-water mark (LINK_ROUTER_HWM messages) this bounds what one connection
- * can make the coordinator hold. */
-#define COORD_MAX_IN_MESSAGE(tile) ((size_t)12 * (size_t)(tile) * (size_t)(tile) + 65536)
+ * one lease, of the job's tile size or a span. With the ROUTER's
+ * per-connection high-water mark (LINK_ROUTER_RCVHWM messages) this bounds what
+ * one connection can make the coordinator hold. */
+#define COORD_TILE_PIXELS(tile) ((size_t)(tile) * (size_t)(tile))
+#define COORD_MAX_IN_MESSAGE(tile)                                                               \
+    ((size_t)12 * (COORD_TILE_PIXELS(tile) > COORD_SPAN_MAX_PIXELS ? COORD_TILE_PIXELS(tile)     \
+                                                                   : COORD_SPAN_MAX_PIXELS) +   \
+     65536)
 /* At the end of a job, when fewer tiles wait than the workers' credit would
  * take, a worker gets a new tile only while it holds fewer than this many per
  * render thread: mid-job a worker queues up to 8 ms of work per thread (see
@@ -104,8 +122,9 @@ struct coord_report {
     /* what happened to the tiles and the workers (docs/RELIABILITY.md) */
     uint64_t tiles_total;      /* of the images this run had to make */
     uint64_t tiles_restored;   /* taken from the journal (--resume) */
-    uint64_t tiles_rendered;   /* results accepted */
-    uint64_t tiles_requeued;   /* leases taken back (worker gone, error, bad result) */
+    uint64_t tiles_rendered;   /* tiles of the results accepted */
+    uint64_t leases;           /* TILE messages sent: fewer than tiles while spans go out */
+    uint64_t tiles_requeued;   /* tiles taken back (worker gone, error, bad result) */
     uint64_t results_dropped;  /* late or duplicate results */
     uint64_t duplicates_differing;
     uint64_t tile_errors;      /* ERROR reports on tiles */

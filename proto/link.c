@@ -22,7 +22,7 @@ void *link_socket(void *zctx, int kind, struct diag *d)
     int hwm = kind == LINK_ROUTER ? LINK_ROUTER_HWM : LINK_DEALER_HWM;
     int rc = zmq_setsockopt(s, ZMQ_MAXMSGSIZE, &maxmsg, sizeof maxmsg);
     rc |= s_opt(s, ZMQ_SNDHWM, hwm);
-    rc |= s_opt(s, ZMQ_RCVHWM, hwm);
+    rc |= s_opt(s, ZMQ_RCVHWM, kind == LINK_ROUTER ? LINK_ROUTER_RCVHWM : hwm);
     rc |= s_opt(s, ZMQ_LINGER, 0);
     rc |= s_opt(s, ZMQ_HEARTBEAT_IVL, LINK_ZMQ_HEARTBEAT_MS);
     rc |= s_opt(s, ZMQ_HEARTBEAT_TIMEOUT, LINK_ZMQ_HEARTBEAT_TIMEOUT_MS);

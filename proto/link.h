@@ -24,6 +24,12 @@
  * use far below them; they bound memory when a peer misbehaves. */
 #define LINK_ROUTER_HWM 1000
 #define LINK_DEALER_HWM 1000
+/* Except what the coordinator's ROUTER takes in from one connection: the
+ * largest RESULT is a span (jobs.h; 196 KB at 64-pixel tiles), and 250 of
+ * them (49 MB) is what one connection can make the coordinator hold. Past it
+ * ZeroMQ stops reading that connection (TCP back-pressure): nothing is
+ * dropped, and credit keeps an honest worker far below it. */
+#define LINK_ROUTER_RCVHWM 250
 /* ZeroMQ's own heartbeats (transport hygiene; liveness is the protocol's). */
 #define LINK_ZMQ_HEARTBEAT_MS 2000
 #define LINK_ZMQ_HEARTBEAT_TIMEOUT_MS 10000

@@ -12,7 +12,9 @@
 #   3. a second worker joins mid-render: the --status file shows progress
 #      between 0 and the total before it starts, and later workers == 2;
 #   4. the same bytes across modes and parameters: render --tile 8/32/100 with
-#      -j 1/2, coordinator --tile 16 with one worker and with two;
+#      -j 1/2, coordinator --tile 16 with one worker and with two; the cheap
+#      8- and 16-pixel tiles went out in spans (--stats: fewer leases than
+#      tiles), the 100-pixel ones one by one;
 #   5. one of two workers is killed with SIGKILL mid-render: the coordinator
 #      still finishes (after the worker timeout, about 10 s), same bytes;
 #   6. a worker with --cache DIR: DIR then holds only files named by 64 hex
@@ -358,12 +360,12 @@ case_join_mid_render() {
 }
 
 case_modes() {
-    local t j c w names
+    local t j c w names spans=""
     names=$(images_of "${TILESET[@]}")
     for t in 8 32 100; do
         for j in 1 2; do
             start_proc "render_t${t}_j$j" "$BIN" render -q -j "$j" --tile "$t" -o "$CD/r_t${t}_j$j" \
-                "${TILESET[@]}"
+                --stats "$CD/r_t${t}_j$j.json" "${TILESET[@]}"
             if ! wait_pid "$SPID" "$T_RENDER"; then
                 WHY+="render --tile $t -j $j did not finish; "
                 kill_hard "$SPID"
@@ -374,11 +376,22 @@ case_modes() {
             # shellcheck disable=SC2086
             check_same "$CD/r_t${t}_j$j" $names
             [ "$WHY" = "$before" ] || WHY+="(those from render --tile $t -j $j); "
+            # 8-pixel tiles are cheap: leased in spans of several (jobs.h); 100 x 100 ones
+            # are past COORD_SPAN_MAX_PIXELS / 2, so always one by one
+            read_farm "$CD/r_t${t}_j$j.json" || continue
+            if [ "$t" = 8 ]; then
+                [ "$(fs leases)" -lt "$(fs tiles_rendered)" ] ||
+                    WHY+="render --tile 8 -j $j: $(fs leases) leases for $(fs tiles_rendered) tiles, no spans; "
+            elif [ "$t" = 100 ]; then
+                farm_is leases -eq "$(fs tiles_rendered)"
+            fi
+            spans+=" t$t/j$j $(fs leases)/$(fs tiles_rendered)"
         done
     done
     # coordinator --tile 16: one worker at -j 2, then two at -j 1
     for w in 1 2; do
-        start_proc "coord$w" "$BIN" coordinator --bind "$EP" --tile 16 -o "$CD/c$w" -q -v "${TILESET[@]}"
+        start_proc "coord$w" "$BIN" coordinator --bind "$EP" --tile 16 -o "$CD/c$w" -q -v \
+            --stats "$CD/c$w.json" "${TILESET[@]}"
         c=$SPID
         if [ "$w" = 1 ]; then
             start_worker w1a -j 2
@@ -391,11 +404,16 @@ case_modes() {
         # shellcheck disable=SC2086
         check_same "$CD/c$w" $names
         [ "$WHY" = "$before" ] || WHY+="(those from the coordinator with $w worker(s)); "
+        if read_farm "$CD/c$w.json"; then
+            [ "$(fs leases)" -lt "$(fs tiles_rendered)" ] ||
+                WHY+="coordinator --tile 16, $w worker(s): $(fs leases) leases for $(fs tiles_rendered) tiles, no spans; "
+            spans+=" farm$w $(fs leases)/$(fs tiles_rendered)"
+        fi
         # this job's workers go before the next coordinator takes the port
         stop_case_procs
     done
     check_worker_logs "$CD"/w*.err
-    INFO="${#TILESET[@]} scenes, 6 renders, 2 farm jobs"
+    INFO="${#TILESET[@]} scenes, 6 renders, 2 farm jobs; leases/tiles:$spans"
 }
 
 case_kill_worker() {
@@ -603,7 +621,7 @@ echo "== farm over tcp://127.0.0.1 ($(nproc 2>/dev/null || echo ?) cores, time s
 run_case "1. two workers started before the coordinator: ${#MULTI[@]} scenes identical to render, workers stay, exit 0 on SIGTERM and SIGINT" case_workers_first
 run_case "2. workers started after the coordinator, which waits: identical to render" case_workers_after
 run_case "3. a worker joining mid-render: status shows progress, then workers == 2; identical" case_join_mid_render
-run_case "4. identical across render --tile 8/32/100 x -j 1/2 and coordinator --tile 16 with 1 and 2 workers" case_modes
+run_case "4. identical across render --tile 8/32/100 x -j 1/2 and coordinator --tile 16 with 1 and 2 workers (spans of cheap tiles, none of 100 x 100)" case_modes
 run_case "5. one of two workers SIGKILLed mid-render: the job still finishes, identical" case_kill_worker
 run_case "6. worker --cache DIR: only <64 hex>.blob files, no scene path used; jobs 2 and 3 identical" case_cache
 run_case "7. worker started first on a dead port, coordinator later: the job completes" case_reconnect

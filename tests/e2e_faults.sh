@@ -162,35 +162,6 @@ check_same() {
     [ -z "$extra" ] || WHY+="unexpected files in $(basename "$dir"): $extra; "
 }
 
-# read_farm FILE: the "farm" object of a --stats file into FS[key].
-declare -A FS=()
-read_farm() {
-    local line kv
-    FS=()
-    if ! line=$(python3 -c '
-import json, sys
-f = json.load(open(sys.argv[1]))["farm"]
-print(" ".join("%s=%d" % (k, int(v)) for k, v in f.items()))' "$1" 2>&1); then
-        WHY+="no readable --stats in $(basename "$1"): $(printf '%s' "$line" | tail -1); "
-        return 1
-    fi
-    for kv in $line; do
-        FS[${kv%%=*}]=${kv#*=}
-    done
-}
-
-# fs KEY: a figure of the last read_farm, -1 if absent.
-fs() {
-    echo "${FS[$1]:--1}"
-}
-
-# farm_is WHAT OP VALUE: appends to WHY unless figure WHAT OP VALUE (-eq, -ge, ...).
-farm_is() {
-    local v
-    v=$(fs "$1")
-    test "$v" "$2" "$3" || WHY+="stats: $1 is $v, expected $2 $3; "
-}
-
 # No tile lost, none accepted twice.
 farm_exact() {
     local want=$(($(fs tiles_total) - $(fs tiles_restored)))
