@@ -54,6 +54,50 @@ static int s_little_endian(void)
 
 /* ---- encoding -------------------------------------------------------------- */
 
+/* Two pixels (3 floats each) with the same bits. */
+static int s_same_pixel(const uint8_t *a, const uint8_t *b)
+{
+    return memcmp(a, b, 12) == 0;
+}
+
+static void s_put_floats(struct wire_w *w, const float *p, size_t n)
+{
+    if (s_little_endian()) {
+        wire_put_bytes(w, p, n * sizeof(float));
+        return;
+    }
+    for (size_t i = 0; i < n; i++)
+        wire_put_f32(w, p[i]);
+}
+
+/* A RESULT's n pixels as packets, in the one canonical form: the pixels cut
+ * into maximal groups of bit-identical neighbours; a group of PROTO_RUN_MIN
+ * or more is a run, and the groups between runs are one literal. */
+static void s_put_pixels(struct wire_w *w, const float *px, uint32_t n)
+{
+    const uint8_t *b = (const uint8_t *)px;
+    uint32_t lit = 0, i = 0; /* the pending literal starts at lit */
+    while (i < n) {
+        uint32_t j = i + 1;
+        while (j < n && s_same_pixel(b + 12 * (size_t)i, b + 12 * (size_t)j))
+            j++;
+        if (j - i >= PROTO_RUN_MIN) {
+            if (lit < i) {
+                wire_put_u32(w, i - lit);
+                s_put_floats(w, px + 3 * (size_t)lit, 3 * (size_t)(i - lit));
+            }
+            wire_put_u32(w, PROTO_RUN_BIT | (j - i));
+            s_put_floats(w, px + 3 * (size_t)i, 3);
+            lit = j;
+        }
+        i = j;
+    }
+    if (lit < n) {
+        wire_put_u32(w, n - lit);
+        s_put_floats(w, px + 3 * (size_t)lit, 3 * (size_t)(n - lit));
+    }
+}
+
 static void s_put_str(struct wire_w *w, struct msg_str s)
 {
     assert(s.len <= PROTO_MAX_STRING);
@@ -105,7 +149,6 @@ void msg_encode(const struct msg *m, struct wire_w *w)
         wire_put_bytes(w, m->u.blob.data, m->u.blob.size);
         break;
     case MSG_RESULT: {
-        const uint32_t n = 3 * m->u.result.w * m->u.result.h;
         assert(m->u.result.w <= PROTO_MAX_TILE && m->u.result.h <= PROTO_MAX_TILE);
         wire_put_u64(w, m->u.result.lease);
         wire_put_u32(w, m->u.result.x);
@@ -114,12 +157,7 @@ void msg_encode(const struct msg *m, struct wire_w *w)
         wire_put_u32(w, m->u.result.h);
         wire_put_u64(w, m->u.result.rays);
         wire_put_u32(w, m->u.result.render_us);
-        if (s_little_endian()) {
-            wire_put_bytes(w, m->u.result.pixels, (size_t)n * sizeof(float));
-        } else {
-            for (uint32_t i = 0; i < n; i++)
-                wire_put_f32(w, m->u.result.pixels[i]);
-        }
+        s_put_pixels(w, m->u.result.pixels, m->u.result.w * m->u.result.h);
         break;
     }
     case MSG_HEARTBEAT:
@@ -191,6 +229,63 @@ static int s_pixels_ok(const uint8_t *p, size_t n)
                                (uint32_t)p[4 * i + 2] << 16 | (uint32_t)p[4 * i + 3] << 24);
     }
     return !bad;
+}
+
+static uint32_t s_le32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+
+/* A RESULT's pixel packets (PROTOCOL.md): each within the frame, adding up
+ * to exactly npx pixels with nothing after them, every float finite and
+ * >= 0, and in the canonical form s_put_pixels writes (so whatever decodes
+ * re-encodes to the same bytes): no count 0, runs of PROTO_RUN_MIN or more,
+ * never two literals in a row, never three equal pixels in a literal, never
+ * equal pixels either side of a packet boundary. NULL, or what is wrong. */
+static const char *s_packets_bad(const uint8_t *p, size_t len, uint64_t npx)
+{
+    uint64_t got = 0;
+    size_t off = 0;
+    const uint8_t *last = NULL; /* the previous packet's last pixel */
+    int last_literal = 0;
+    while (got < npx) {
+        if (len - off < 4)
+            return "pixel data ends before the tile's pixels do";
+        uint32_t head = s_le32(p + off), count = head & ~PROTO_RUN_BIT;
+        int run = (head & PROTO_RUN_BIT) != 0;
+        off += 4;
+        if (count == 0)
+            return "a pixel packet of 0 pixels";
+        if (count > npx - got)
+            return "pixel packets hold more pixels than the tile";
+        size_t nbytes = run ? 12 : (size_t)count * 12;
+        if (len - off < nbytes)
+            return "pixel data ends inside a packet";
+        const uint8_t *q = p + off;
+        if (!s_pixels_ok(q, nbytes / 4))
+            return "a pixel is negative or not finite";
+        if (last && s_same_pixel(last, q))
+            return "equal pixels either side of a pixel packet boundary (not canonical)";
+        if (run) {
+            if (count < PROTO_RUN_MIN)
+                return "a pixel run shorter than 3 (not canonical)";
+            last = q;
+        } else {
+            if (last_literal)
+                return "two literal pixel packets in a row (not canonical)";
+            for (uint32_t k = 2; k < count; k++)
+                if (s_same_pixel(q + 12 * (size_t)k, q + 12 * (size_t)(k - 1)) &&
+                    s_same_pixel(q + 12 * (size_t)(k - 1), q + 12 * (size_t)(k - 2)))
+                    return "three equal pixels in a literal pixel packet (not canonical)";
+            last = q + 12 * (size_t)(count - 1);
+        }
+        last_literal = !run;
+        off += nbytes;
+        got += count;
+    }
+    if (off != len)
+        return "bytes after the last pixel";
+    return NULL;
 }
 
 void msg_release(struct msg *m)
@@ -398,14 +493,12 @@ int msg_decode(const void *buf, size_t len, struct msg *m, struct diag *d)
             why = "tile rectangle out of range";
             goto malformed;
         }
-        uint64_t bytes = (uint64_t)m->u.result.w * m->u.result.h * 3 * sizeof(float);
-        if (bytes != wire_left(&r)) {
-            why = "pixel data size disagrees with the tile size";
-            goto malformed;
-        }
-        m->u.result.raw = wire_get_bytes(&r, (size_t)bytes);
-        if (!s_pixels_ok(m->u.result.raw, (size_t)(bytes / 4))) {
-            why = "a pixel is negative or not finite";
+        m->u.result.raw_len = wire_left(&r);
+        m->u.result.raw = wire_get_bytes(&r, m->u.result.raw_len);
+        const char *bad = s_packets_bad(m->u.result.raw, m->u.result.raw_len,
+                                        (uint64_t)m->u.result.w * m->u.result.h);
+        if (bad) {
+            why = bad;
             goto malformed;
         }
         break;
@@ -475,15 +568,35 @@ malformed:
     return DIAG_EINPUT;
 }
 
-void msg_result_pixels(const struct msg *m, float *out)
+/* n little-endian floats into out. */
+static void s_get_floats(const uint8_t *p, size_t n, float *out)
 {
-    size_t n = (size_t)3 * m->u.result.w * m->u.result.h;
     if (s_little_endian()) {
-        memcpy(out, m->u.result.raw, n * sizeof(float));
+        memcpy(out, p, n * sizeof(float));
         return;
     }
     struct wire_r r;
-    wire_r_init(&r, m->u.result.raw, n * sizeof(float));
+    wire_r_init(&r, p, n * sizeof(float));
     for (size_t i = 0; i < n; i++)
         out[i] = wire_get_f32(&r);
+}
+
+void msg_result_pixels(const struct msg *m, float *out)
+{
+    const uint8_t *p = m->u.result.raw; /* checked by msg_decode */
+    size_t npx = (size_t)m->u.result.w * m->u.result.h, got = 0;
+    while (got < npx) {
+        uint32_t head = s_le32(p), count = head & ~PROTO_RUN_BIT;
+        p += 4;
+        if (head & PROTO_RUN_BIT) {
+            s_get_floats(p, 3, out + 3 * got);
+            for (uint32_t k = 1; k < count; k++)
+                memcpy(out + 3 * (got + k), out + 3 * got, 3 * sizeof(float));
+            p += 12;
+        } else {
+            s_get_floats(p, 3 * (size_t)count, out + 3 * got);
+            p += 12 * (size_t)count;
+        }
+        got += count;
+    }
 }

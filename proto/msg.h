@@ -19,7 +19,7 @@
 #include "core/diag.h"
 #include "proto/wire.h"
 
-#define PROTO_VERSION 1
+#define PROTO_VERSION 2
 #define PROTO_MAGIC 0x5354u /* "TS" little-endian */
 #define PROTO_HEADER_SIZE 8
 #define PROTO_HASH_SIZE 32
@@ -31,6 +31,12 @@
 #define PROTO_MAX_STRING 4096
 #define PROTO_MAX_FILES 65536
 #define PROTO_MAX_THREADS 4096
+
+/* RESULT pixel packets: a u32 head whose top bit marks a run (one pixel
+ * repeated `count` times, count >= PROTO_RUN_MIN) and whose other bits are
+ * the count; without it, `count` literal pixels follow. */
+#define PROTO_RUN_BIT 0x80000000u
+#define PROTO_RUN_MIN 3
 
 /* TILE flags */
 #define PROTO_TILE_CULL 1u /* back-face culling on */
@@ -104,7 +110,9 @@ struct msg {
             uint32_t render_us;
             /* encode: 3*w*h floats to send; decode: NULL (use msg_result_pixels) */
             const float *pixels;
-            const uint8_t *raw; /* decode: the little-endian f32 bytes in the frame */
+            /* decode: the pixel packets in the frame, checked */
+            const uint8_t *raw;
+            size_t raw_len;
         } result;
         struct {
             struct msg_str reason;
@@ -138,7 +146,8 @@ void msg_encode(const struct msg *m, struct wire_w *w);
 int msg_decode(const void *buf, size_t len, struct msg *m, struct diag *d);
 void msg_release(struct msg *m);
 
-/* The pixels of a decoded RESULT as floats (3 * w * h of them) into out. */
+/* The pixels of a decoded RESULT as floats (3 * w * h of them) into out:
+ * its packets expanded. */
 void msg_result_pixels(const struct msg *m, float *out);
 
 /* The hash a MANIFEST is known by: BLAKE2b-256 of its body after the scene

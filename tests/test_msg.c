@@ -30,7 +30,7 @@
 
 /* Byte offsets of fields inside a frame (8-byte header included), from PROTOCOL.md. */
 #define OFF_LENGTH 4
-#define OFF_RESULT_PIXELS 44
+#define OFF_RESULT_PIXELS 48 /* after the first packet's head */
 #define OFF_BLOB_SIZE 40
 
 #define NSAMPLES_MAX 32
@@ -210,6 +210,7 @@ static char s_long[PROTO_MAX_STRING]; /* a string of the largest legal length */
 static uint8_t s_blob_bytes[1000];
 static float s_pixels[3 * 5 * 3];
 static float s_pixel1[3];
+static float s_pixels_runs[3 * 7 * 2];
 static struct msg_file s_files[7];
 
 static int s_samples(struct msg *s)
@@ -229,6 +230,11 @@ static int s_samples(struct msg *s)
     s_pixel1[0] = 0.0f;
     s_pixel1[1] = 65504.0f;
     s_pixel1[2] = 0.1f;
+    /* 7x2 in groups of 4 (over the row end), 1, 2, 3 (a run of exactly 3), 1, 3 */
+    static const uint8_t group_of[14] = {0, 0, 0, 0, 1, 2, 2, 3, 3, 3, 4, 5, 5, 5};
+    for (int i = 0; i < 14; i++)
+        for (int c = 0; c < 3; c++)
+            s_pixels_runs[3 * i + c] = (float)group_of[i] * 0.5f + (float)c;
 
     /* HELLO: the widest version range, the most threads, the longest name */
     s[n].type = MSG_HELLO;
@@ -243,12 +249,12 @@ static int s_samples(struct msg *s)
     s[n++].u.hello.name = s_str("render-07.farm \xc3\xa9");
 
     s[n].type = MSG_WELCOME;
-    s[n].u.welcome.version = 1;
+    s[n].u.welcome.version = PROTO_VERSION;
     s[n].u.welcome.heartbeat_ms = 2000;
     s[n].u.welcome.timeout_ms = 10000;
     s[n++].u.welcome.session = 0x0123456789abcdefu;
     s[n].type = MSG_WELCOME;
-    s[n].u.welcome.version = 1;
+    s[n].u.welcome.version = PROTO_VERSION;
     s[n].u.welcome.heartbeat_ms = 1;
     s[n].u.welcome.timeout_ms = UINT32_MAX;
     s[n++].u.welcome.session = UINT64_MAX;
@@ -312,6 +318,14 @@ static int s_samples(struct msg *s)
     s[n].u.result.rays = 3;
     s[n].u.result.render_us = 0;
     s[n++].u.result.pixels = s_pixel1;
+    s[n].type = MSG_RESULT; /* runs and literals */
+    s[n].u.result.lease = 7;
+    s[n].u.result.x = 100;
+    s[n].u.result.w = 7;
+    s[n].u.result.h = 2;
+    s[n].u.result.rays = 14;
+    s[n].u.result.render_us = 1;
+    s[n++].u.result.pixels = s_pixels_runs;
 
     s[n++].type = MSG_HEARTBEAT;
 
@@ -486,7 +500,7 @@ static void s_round_trip(const struct msg *s, const char *what)
     REQUIRE(w.len >= 8);
     CHECK_INT(w.buf[0], 0x54);
     CHECK_INT(w.buf[1], 0x53);
-    CHECK_INT(w.buf[2], 1);
+    CHECK_INT(w.buf[2], PROTO_VERSION);
     CHECK_INT(w.buf[3], s->type);
     CHECK_INT((uint32_t)w.buf[4] | (uint32_t)w.buf[5] << 8 | (uint32_t)w.buf[6] << 16 |
                   (uint32_t)w.buf[7] << 24,
@@ -568,7 +582,7 @@ TEST(msg_round_trips_manifest_with_the_most_files)
 TEST(msg_tile_has_the_exact_byte_layout)
 {
     static const uint8_t want[] = {
-        0x54, 0x53, 0x01, 0x04, 0x48, 0x00, 0x00, 0x00,             /* header: TILE, 72 */
+        0x54, 0x53, 0x02, 0x04, 0x48, 0x00, 0x00, 0x00,             /* header: TILE, 72 */
         0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11,             /* lease */
         0xa0, 0xa1, 0xa2, 0xa3, 0xa4, 0xa5, 0xa6, 0xa7, 0xa8, 0xa9, /* scene hash */
         0xaa, 0xab, 0xac, 0xad, 0xae, 0xaf, 0xb0, 0xb1, 0xb2, 0xb3, /* */
@@ -615,7 +629,7 @@ TEST(msg_tile_has_the_exact_byte_layout)
 TEST(msg_result_has_the_exact_byte_layout)
 {
     static const uint8_t want[] = {
-        0x54, 0x53, 0x01, 0x07, 0x3c, 0x00, 0x00, 0x00, /* header: RESULT, 60 */
+        0x54, 0x53, 0x02, 0x07, 0x40, 0x00, 0x00, 0x00, /* header: RESULT, 64 */
         0x03, 0x00, 0x00, 0x00, 0x05, 0x00, 0x00, 0x00, /* lease 5 << 32 | 3 */
         0x0a, 0x00, 0x00, 0x00,                         /* x 10 */
         0x14, 0x00, 0x00, 0x00,                         /* y 20 */
@@ -623,6 +637,7 @@ TEST(msg_result_has_the_exact_byte_layout)
         0x01, 0x00, 0x00, 0x00,                         /* h 1 */
         0x08, 0x07, 0x06, 0x05, 0x04, 0x03, 0x02, 0x01, /* rays */
         0xe8, 0x03, 0x00, 0x00,                         /* render_us 1000 */
+        0x02, 0x00, 0x00, 0x00,                         /* a literal of 2 pixels */
         0x00, 0x00, 0x00, 0x00,                         /* 0.0 */
         0x00, 0x00, 0x80, 0x3f,                         /* 1.0 */
         0x00, 0x00, 0x00, 0x3f,                         /* 0.5 */
@@ -656,10 +671,233 @@ TEST(msg_result_has_the_exact_byte_layout)
     msg_release(&got);
 }
 
+/* A run and a literal, byte by byte: P P P Q is a run of 3 and a literal of 1. */
+TEST(msg_result_run_has_the_exact_byte_layout)
+{
+    static const uint8_t want[] = {
+        0x54, 0x53, 0x02, 0x07, 0x44, 0x00, 0x00, 0x00, /* header: RESULT, 68 */
+        0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, /* lease 1 */
+        0x00, 0x00, 0x00, 0x00,                         /* x 0 */
+        0x00, 0x00, 0x00, 0x00,                         /* y 0 */
+        0x04, 0x00, 0x00, 0x00,                         /* w 4 */
+        0x01, 0x00, 0x00, 0x00,                         /* h 1 */
+        0x02, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, /* rays 2 */
+        0x07, 0x00, 0x00, 0x00,                         /* render_us 7 */
+        0x03, 0x00, 0x00, 0x80,                         /* a run of 3 pixels */
+        0x00, 0x00, 0x80, 0x3f,                         /* 1.0 */
+        0x00, 0x00, 0x00, 0x3f,                         /* 0.5 */
+        0x00, 0x00, 0x00, 0x00,                         /* 0.0 */
+        0x01, 0x00, 0x00, 0x00,                         /* a literal of 1 pixel */
+        0x00, 0x00, 0x00, 0x40,                         /* 2.0 */
+        0x00, 0x00, 0x80, 0x3e,                         /* 0.25 */
+        0x00, 0x00, 0xc8, 0x42,                         /* 100.0 */
+    };
+    static const float px[12] = {1.0f, 0.5f, 0.0f, 1.0f, 0.5f,  0.0f,
+                                 1.0f, 0.5f, 0.0f, 2.0f, 0.25f, 100.0f};
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_RESULT;
+    m.u.result.lease = 1;
+    m.u.result.w = 4;
+    m.u.result.h = 1;
+    m.u.result.rays = 2;
+    m.u.result.render_us = 7;
+    m.u.result.pixels = px;
+    struct wire_w w;
+    s_encode(&m, &w);
+    CHECK_INT(w.len, sizeof want);
+    CHECK(w.len == sizeof want && memcmp(w.buf, want, sizeof want) == 0);
+    wire_w_free(&w);
+    struct msg got;
+    struct diag d;
+    diag_clear(&d);
+    REQUIRE(msg_decode(want, sizeof want, &got, &d) == 0);
+    s_check_same(&m, &got);
+    msg_release(&got);
+}
+
+/* The bytes the canonical encoding of n pixels takes, from its definition: maximal groups of
+ * equal neighbours, a group of 3 or more a run (head + 1 pixel), the groups between runs one
+ * literal (head + its pixels). */
+static size_t s_packets_size(const float *px, uint32_t n)
+{
+    size_t size = 0;
+    int in_literal = 0;
+    for (uint32_t i = 0; i < n;) {
+        uint32_t j = i + 1;
+        while (j < n && memcmp(px + 3 * (size_t)j, px + 3 * (size_t)i, 12) == 0)
+            j++;
+        if (j - i >= 3) {
+            size += 4 + 12;
+            in_literal = 0;
+        } else {
+            size += (in_literal ? 0 : 4) + 12 * (size_t)(j - i);
+            in_literal = 1;
+        }
+        i = j;
+    }
+    return size;
+}
+
+/* Random tiles of a few colours in groups of random lengths (runs across rows, runs of exactly
+ * 3, pairs, singles, -0 beside +0): each decodes to the same bits, re-encodes to the same bytes,
+ * and takes exactly the canonical encoding's size. */
+TEST(msg_result_pixels_round_trip_through_runs_and_literals)
+{
+    static const uint32_t palette[][3] = {
+        {0x00000000u, 0x00000000u, 0x00000000u}, {0x80000000u, 0x00000000u, 0x00000000u},
+        {0x3f800000u, 0x3f000000u, 0x3e800000u}, {0x00000001u, 0x7f7fffffu, 0x3f800000u},
+        {0x3f800000u, 0x3f000000u, 0x3e800001u},
+    };
+    s_seed(795);
+    int bad = 0;
+    size_t total_raw = 0, total_packed = 0;
+    for (int t = 0; t < 3000 && !bad; t++) {
+        uint32_t w = 1 + (uint32_t)(s_rand() % 40), h = 1 + (uint32_t)(s_rand() % 12);
+        uint32_t n = w * h, maxrun = 1 + (uint32_t)(s_rand() % 9);
+        float *px = xmallocarray((size_t)3 * n, sizeof *px);
+        for (uint32_t i = 0; i < n;) {
+            uint32_t c = (uint32_t)(s_rand() % 5), len = 1 + (uint32_t)(s_rand() % maxrun);
+            for (uint32_t k = 0; k < len && i < n; k++, i++)
+                memcpy(px + 3 * (size_t)i, palette[c], 12);
+        }
+        struct msg m;
+        memset(&m, 0, sizeof m);
+        m.type = MSG_RESULT;
+        m.u.result.lease = (uint64_t)t << 32 | 1;
+        m.u.result.w = w;
+        m.u.result.h = h;
+        m.u.result.pixels = px;
+        struct wire_w e;
+        s_encode(&m, &e);
+        int accepted = 0;
+        bad |= !s_canonical(e.buf, e.len, &accepted) || !accepted;
+        bad |= e.len != 8 + 36 + s_packets_size(px, n);
+        struct msg got;
+        struct diag d;
+        diag_clear(&d);
+        if (msg_decode(e.buf, e.len, &got, &d) == 0) {
+            float *back = xmallocarray((size_t)3 * n, sizeof *back);
+            msg_result_pixels(&got, back);
+            bad |= memcmp(back, px, (size_t)12 * n) != 0;
+            free(back);
+            msg_release(&got);
+        } else {
+            bad = 1;
+        }
+        if (bad)
+            fprintf(stderr, "  tile %d: %ux%u, %zu bytes (%s)\n", t, w, h, e.len, d.msg);
+        total_raw += 12 * (size_t)n;
+        total_packed += e.len - 44;
+        wire_w_free(&e);
+        free(px);
+    }
+    CHECK(!bad);
+    CHECK(total_packed < total_raw); /* runs of these tiles pay for the heads */
+    /* a uniform 64x64 tile is one run */
+    static float one[3 * 64 * 64];
+    for (size_t i = 0; i < sizeof one / sizeof *one; i++)
+        one[i] = 0.25f;
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_RESULT;
+    m.u.result.w = m.u.result.h = 64;
+    m.u.result.pixels = one;
+    struct wire_w e;
+    s_encode(&m, &e);
+    CHECK_INT(e.len, 8 + 36 + 4 + 12);
+    wire_w_free(&e);
+}
+
+/* A w x h RESULT at (0, 0) whose pixel data is the given words. */
+static void s_result_words(struct wire_w *w, uint32_t rw, uint32_t rh, const uint32_t *words,
+                           size_t n)
+{
+    s_begin(w, MSG_RESULT);
+    wire_put_u64(w, (uint64_t)1 << 32);
+    wire_put_u32(w, 0);
+    wire_put_u32(w, 0);
+    wire_put_u32(w, rw);
+    wire_put_u32(w, rh);
+    wire_put_u64(w, 0);
+    wire_put_u32(w, 0);
+    for (size_t i = 0; i < n; i++)
+        wire_put_u32(w, words[i]);
+    s_end(w);
+}
+
+#define PK_RUN(n) (PROTO_RUN_BIT | (n))
+#define PK_LIT(n) (n)
+#define PA 0x3f800000u, 0x3f800000u, 0x3f800000u /* pixel (1, 1, 1) */
+#define PB 0x40000000u, 0x3f800000u, 0x3f800000u /* (2, 1, 1) */
+#define PC 0x40400000u, 0x3f800000u, 0x3f800000u /* (3, 1, 1) */
+#define PNAN 0x7fc00000u, 0x3f800000u, 0x3f800000u
+
+/* Packets: what the encoder writes is accepted, and each rule of the canonical form, the pixel
+ * count and the float rule is enforced with a message naming it. */
+TEST(msg_result_packets_follow_the_rules)
+{
+    static const struct {
+        uint32_t w, h;
+        uint32_t words[24];
+        size_t n;
+        const char *word; /* NULL: accepted (and canonical) */
+    } cases[] = {
+        {4, 1, {PK_RUN(3), PA, PK_LIT(1), PB}, 8, NULL},
+        {4, 1, {PK_LIT(1), PA, PK_RUN(3), PB}, 8, NULL},
+        {4, 1, {PK_LIT(4), PA, PB, PA, PB}, 13, NULL},
+        {4, 1, {PK_LIT(4), PA, PA, PB, PB}, 13, NULL},
+        {4, 2, {PK_RUN(8), PA}, 4, NULL}, /* a run goes on across rows */
+        {6, 1, {PK_RUN(3), PA, PK_RUN(3), PB}, 8, NULL},
+        {4, 1, {PK_LIT(0), PK_RUN(4), PA}, 5, "0 pixels"},
+        {4, 1, {PK_RUN(0), PA, PK_RUN(4), PA}, 8, "0 pixels"},
+        {4, 1, {PK_RUN(2), PA, PK_LIT(2), PB, PC}, 11, "shorter than 3"},
+        {4, 1, {PK_RUN(1), PA, PK_LIT(3), PB, PC, PB}, 14, "shorter than 3"},
+        {4, 1, {PK_LIT(2), PA, PB, PK_LIT(2), PA, PB}, 14, "two literal"},
+        {4, 1, {PK_LIT(4), PA, PA, PA, PB}, 13, "three equal"},
+        {4, 1, {PK_LIT(4), PB, PA, PA, PA}, 13, "three equal"},
+        {4, 1, {PK_RUN(3), PA, PK_LIT(1), PA}, 8, "either side"},
+        {4, 1, {PK_LIT(1), PA, PK_RUN(3), PA}, 8, "either side"},
+        {6, 1, {PK_RUN(3), PA, PK_RUN(3), PA}, 8, "either side"},
+        {5, 1, {PK_LIT(2), PB, PA, PK_RUN(3), PA}, 11, "either side"},
+        {4, 1, {PK_RUN(5), PA}, 4, "more pixels"},
+        {4, 1, {PK_LIT(0x7fffffffu), PA}, 4, "more pixels"},
+        {4, 1, {PK_RUN(3), PA}, 4, "ends before"},
+        {4, 1, {PK_RUN(4), PA, 0}, 5, "bytes after"},
+        {4, 1, {PK_RUN(4), PNAN}, 4, "not finite"},
+        {4, 1, {PK_LIT(1), PNAN, PK_RUN(3), PA}, 8, "not finite"},
+        {4, 1, {PK_LIT(3), PA, PB}, 7, "ends inside"},
+        {4, 1, {PK_RUN(4), 0x3f800000u}, 2, "ends inside"},
+        {4, 1, {0}, 0, "ends before"},
+    };
+    struct wire_w w;
+    wire_w_init(&w);
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        s_result_words(&w, cases[k].w, cases[k].h, cases[k].words, cases[k].n);
+        char what[64];
+        snprintf(what, sizeof what, "packet case %zu", k);
+        if (cases[k].word) {
+            CHECK(s_rejects_w(&w, cases[k].word, what));
+        } else {
+            int accepted = 0;
+            CHECK(s_accepts(w.buf, w.len, what));
+            CHECK(s_canonical(w.buf, w.len, &accepted) && accepted);
+        }
+    }
+    wire_w_free(&w);
+}
+
+#undef PK_RUN
+#undef PK_LIT
+#undef PA
+#undef PB
+#undef PC
+#undef PNAN
+
 TEST(msg_hello_has_the_exact_byte_layout)
 {
     static const uint8_t want[] = {
-        0x54, 0x53, 0x01, 0x01, 0x0c, 0x00, 0x00, 0x00, /* header: HELLO, 12 */
+        0x54, 0x53, 0x02, 0x01, 0x0c, 0x00, 0x00, 0x00, /* header: HELLO, 12 */
         0x01, 0x00, 0x02, 0x00,                         /* versions 1..2 */
         0x08, 0x00, 0x00, 0x00,                         /* threads 8 */
         0x02, 0x00, 0x61, 0x62,                         /* name "ab" */
@@ -776,7 +1014,7 @@ TEST(msg_other_protocol_version_is_rejected)
 {
     struct msg s[NSAMPLES_MAX];
     int n = s_samples(s);
-    static const uint8_t versions[] = {0, 2, 3, 0x81, 255};
+    static const uint8_t versions[] = {0, 1, 3, 0x82, 255}; /* 1: the raw-float RESULTs */
     for (int i = 0; i < n; i++)
         for (size_t k = 0; k < sizeof versions; k++) {
             struct wire_w w;
@@ -807,7 +1045,7 @@ TEST(msg_unknown_type_is_rejected)
 
 TEST(msg_frame_shorter_than_the_header_is_rejected)
 {
-    static const uint8_t hb[8] = {0x54, 0x53, 0x01, 0x08, 0, 0, 0, 0};
+    static const uint8_t hb[8] = {0x54, 0x53, 0x02, 0x08, 0, 0, 0, 0};
     CHECK(s_accepts(hb, sizeof hb, "HEARTBEAT"));
     for (size_t len = 0; len < 8; len++)
         CHECK(s_rejects(hb, len, "header", "HEARTBEAT prefix"));
@@ -906,7 +1144,8 @@ TEST(msg_tile_unknown_flags_are_rejected)
     }
 }
 
-/* A RESULT frame built by hand: nfloat floats of value v (whatever w * h says). */
+/* A RESULT frame built by hand: one literal packet claiming w * h pixels, then nfloat floats
+ * v, v + 1, ... (whatever w * h says). */
 static void s_result(struct wire_w *w, uint32_t x, uint32_t y, uint32_t rw, uint32_t rh,
                      size_t nfloat, float v)
 {
@@ -918,6 +1157,7 @@ static void s_result(struct wire_w *w, uint32_t x, uint32_t y, uint32_t rw, uint
     wire_put_u32(w, rh);
     wire_put_u64(w, 1000);
     wire_put_u32(w, 77);
+    wire_put_u32(w, rw * rh);
     for (size_t i = 0; i < nfloat; i++)
         wire_put_f32(w, v + (float)i);
     s_end(w);
@@ -1283,7 +1523,7 @@ TEST(msg_welcome_timeout_must_exceed_heartbeat)
     struct msg m;
     memset(&m, 0, sizeof m);
     m.type = MSG_WELCOME;
-    m.u.welcome.version = 1;
+    m.u.welcome.version = PROTO_VERSION;
     m.u.welcome.session = 42;
     struct {
         uint32_t hb, to;
@@ -1444,7 +1684,7 @@ TEST(msg_random_bodies_never_crash_and_accepted_ones_are_canonical)
         size_t body = s_below(2) ? typical[s_below(12)] : s_below(301);
         buf[0] = 0x54;
         buf[1] = 0x53;
-        buf[2] = 1;
+        buf[2] = PROTO_VERSION;
         buf[3] = (uint8_t)s_below(14);
         s_put32(buf + 4, (uint32_t)body);
         for (size_t k = 0; k < body; k++) /* small values make plausible lengths and counts */
@@ -1664,6 +1904,9 @@ TEST_MAIN(RUN(msg_round_trips_every_type_with_every_field_set);
           RUN(msg_round_trips_manifest_with_the_most_files);
           RUN(msg_tile_has_the_exact_byte_layout);
           RUN(msg_result_has_the_exact_byte_layout);
+          RUN(msg_result_run_has_the_exact_byte_layout);
+          RUN(msg_result_pixels_round_trip_through_runs_and_literals);
+          RUN(msg_result_packets_follow_the_rules);
           RUN(msg_hello_has_the_exact_byte_layout);
           RUN(msg_truncated_at_every_offset_is_rejected);
           RUN(msg_length_field_not_matching_the_frame_is_rejected);
