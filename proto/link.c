@@ -29,6 +29,7 @@ void *link_socket(void *zctx, int kind, struct diag *d)
     rc |= s_opt(s, ZMQ_HEARTBEAT_TTL, LINK_ZMQ_HEARTBEAT_TIMEOUT_MS);
     if (kind == LINK_ROUTER) {
         rc |= s_opt(s, ZMQ_ROUTER_MANDATORY, 1);
+        rc |= s_opt(s, ZMQ_BACKLOG, LINK_BACKLOG);
     } else {
         rc |= s_opt(s, ZMQ_RECONNECT_IVL, LINK_RECONNECT_MS);
         rc |= s_opt(s, ZMQ_RECONNECT_IVL_MAX, LINK_RECONNECT_MAX_MS);

@@ -35,15 +35,25 @@
 #define LINK_ZMQ_HEARTBEAT_TIMEOUT_MS 10000
 /* How often a DEALER whose peer is not there retries (ms): first after
  * LINK_RECONNECT_MS, doubling up to LINK_RECONNECT_MAX_MS and staying there.
- * A worker started with its coordinator joins within ~10-30 ms (the first
- * tiles of a job go to every worker, not to the first one alone), and one
- * waiting for long finds a coordinator within 25 ms of its coming up, at 40
- * connection attempts a second (each refused at once by the coordinator's
- * host while nothing listens there; a host that does not answer holds one
- * attempt until TCP gives up, so it is not flooded). 100 ms made a job whose
- * workers were started first wait ~50-70 ms for them (bench/farm.sh). */
-#define LINK_RECONNECT_MS 10
+ * A worker waiting for long finds a coordinator within 25 ms of its coming
+ * up, at 40 connection attempts a second (each refused at once by the
+ * coordinator's host while nothing listens there; a host that does not
+ * answer holds one attempt until TCP gives up, so it is not flooded; an
+ * attempt costs a waiting worker ~0.3 ms of CPU, so faster polling would
+ * cost it more than 1% of a core). 100 ms made a job whose workers were
+ * started first wait ~50-70 ms for them (bench/farm.sh).
+ *
+ * ZeroMQ adds a random jitter of up to LINK_RECONNECT_MS to every wait; at 1
+ * there is none, so workers started together keep trying together and join
+ * a new coordinator within a millisecond of each other. With 10, their
+ * phases drifted apart over a wait and a second worker joined up to 25 ms
+ * after the first, which then rendered the job's first image alone for that
+ * long. The coordinator's listen backlog (LINK_BACKLOG) takes such a crowd. */
+#define LINK_RECONNECT_MS 1
 #define LINK_RECONNECT_MAX_MS 25
+/* Connections the coordinator's host queues before accepting them
+ * (ZMQ_BACKLOG; the kernel caps it at net.core.somaxconn, 4096 by default). */
+#define LINK_BACKLOG 1024
 #define LINK_MAX_PEER_ID 255
 
 enum link_kind { LINK_ROUTER, LINK_DEALER };
