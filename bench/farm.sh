@@ -12,7 +12,9 @@
 # and the throughput ratios render/plain (target >= 0.97) and farm/render
 # (target >= 0.95). Then the dispatch capacity: 8x8 tiles of a 4K frame with
 # one sphere (129,600 tiles) through render and through the farm, in tiles/s
-# (target >= 20,000). Images are checked byte-identical across all three.
+# (target >= 20,000), and in leases/s (such cheap tiles go out in spans of
+# several, coordinator/jobs.h). Images are checked byte-identical across all
+# three.
 set -eu
 RUNS=${1:-5}
 here=$(cd "$(dirname "$0")" && pwd)
@@ -66,9 +68,11 @@ f = {s['file']: s for s in json.load(open(sys.argv[3]))['scenes']}
 for k in r:
     print(k.replace(sys.argv[4], ''), plain[k], r[k]['render_ms'], f[k]['render_ms'])
 PY
-    t0=$(date +%s%N); "$T" render -q -j 2 --tile 8 -o "$work/render" "$here/data/sphere_4k.xml"; dr=$(ms "$t0")
-    df=$(farm_run "$work/farm" --tile 8 "$here/data/sphere_4k.xml")
-    echo "dispatch $dr $df" >> "$work/dispatch.txt"
+    t0=$(date +%s%N); "$T" render -q -j 2 --tile 8 -o "$work/render" --stats "$work/ds.json" "$here/data/sphere_4k.xml"; dr=$(ms "$t0")
+    df=$(farm_run "$work/farm" --tile 8 --stats "$work/dfs.json" "$here/data/sphere_4k.xml")
+    lr=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["farm"]["leases"])' "$work/ds.json")
+    lf=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["farm"]["leases"])' "$work/dfs.json")
+    echo "dispatch $dr $df $lr $lf" >> "$work/dispatch.txt"
 done
 for f in "$work"/plain/*.png; do
     b=$(basename "$f")
@@ -96,9 +100,11 @@ for n in sorted(rows):
     print(f'| {n} | {p/1e3:.3f} | {r/1e3:.3f} | {f/1e3:.3f} | {r/f:.3f} |')
 d = [[float(x) for x in l.split()[1:]] for l in open(sys.argv[2])]
 tiles = 480 * 270
-dr, df = st.median(x[0] for x in d), st.median(x[1] for x in d)
+dr, df, lr, lf = (st.median(x[i] for x in d) for i in range(4))
 print(f'\nDispatch, 8x8 tiles of a 3840x2160 one-sphere frame ({tiles} tiles, whole command wall time):')
 print(f'render (inproc): {dr/1e3:.3f} s = {tiles/(dr/1e3):,.0f} tiles/s; '
       f'farm (TCP, 2 workers): {df/1e3:.3f} s = {tiles/(df/1e3):,.0f} tiles/s')
+print(f'leases (one TILE and one RESULT each; cheap tiles go in spans of several): render '
+      f'{lr:,.0f} = {lr/(dr/1e3):,.0f} leases/s, farm {lf:,.0f} = {lf/(df/1e3):,.0f} leases/s')
 print(f'(medians of {sys.argv[3]} runs; images byte-identical across plain, render and farm)')
 PY
