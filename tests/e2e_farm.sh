@@ -7,7 +7,9 @@
 #   1. two workers (-j 1) started BEFORE the coordinator render a multi-scene
 #      job; the coordinator exits 0; the workers keep serving after the job and
 #      exit 0 within 5 s on SIGTERM (one) and SIGINT (the other); a worker's
-#      scene loader thread runs at nice 10, its render thread at 0;
+#      scene loader thread for scenes that come while it renders runs at
+#      nice 10, the one for scenes that come while it is idle and its render
+#      thread at 0;
 #   2. workers started AFTER the coordinator (which waits for them): the same;
 #   3. a second worker joins mid-render: the --status file shows progress
 #      between 0 and the total before it starts, and later workers == 2;
@@ -263,18 +265,21 @@ case_workers_first() {
     check_same "$CD/out" $(images_of "${MULTI[@]}")
     grep -q 'w1' "$CD/coord.err" && grep -q 'w2' "$CD/coord.err" ||
         WHY+="the coordinator did not log both workers (stderr: $(oneline "$CD/coord.err")); "
-    # the scene loader runs niced below the render threads (worker.h,
-    # WORKER_LOADER_NICE): thread names and nice values from /proc
-    local t comm nice load_nice="" render_nice=""
+    # the loader of scenes that come while tiles render runs niced below the
+    # render threads, the one for scenes that come while nothing renders does
+    # not (worker.h, WORKER_LOADER_NICE): thread names and nice values from /proc
+    local t comm nice load_nice="" fg_nice="" render_nice=""
     for t in /proc/"$w1"/task/*; do
         comm=$(cat "$t/comm" 2>/dev/null) || continue
         nice=$(sed 's/^.*) //' "$t/stat" 2>/dev/null | awk '{print $17}')
         case "$comm" in
         tessera-load) load_nice+="$nice " ;;
+        tessera-load-fg) fg_nice+="$nice " ;;
         tessera-render) render_nice+="$nice " ;;
         esac
     done
     [ "$load_nice" = "10 " ] || WHY+="worker w1's loader thread nice is '$load_nice', not '10'; "
+    [ "$fg_nice" = "0 " ] || WHY+="worker w1's foreground loader thread nice is '$fg_nice', not '0'; "
     [ "$render_nice" = "0 " ] || WHY+="worker w1's render thread nice is '$render_nice', not '0'; "
     # the workers serve jobs until stopped: still there after the job
     sleep 1.5

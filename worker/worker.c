@@ -37,11 +37,25 @@ struct s_pscene {
     struct s_pscene *next_load; /* loader queue link */
 };
 
-struct s_loader {
+/* Two loader threads: one loads while tiles render (behind them, niced), the
+ * other when nothing does (the render threads wait for it: at full
+ * priority). A nice value cannot be lowered again without privilege, so the
+ * choice is made per load, by the thread it goes to (worker.h). */
+enum { S_LOAD_NOW, S_LOAD_BEHIND, S_LOADERS };
+
+struct s_loader;
+struct s_loader_thread {
+    struct s_loader *L;
+    int which;
     pthread_t th;
+    int started;
+};
+
+struct s_loader {
+    struct s_loader_thread t[S_LOADERS];
     pthread_mutex_t mu;
-    pthread_cond_t cv;
-    struct s_pscene *todo, *done_head;
+    pthread_cond_t cv[S_LOADERS];
+    struct s_pscene *todo[S_LOADERS], *done_head;
     int stop;
     int efd;
     struct cache *cache;
@@ -50,18 +64,21 @@ struct s_loader {
 
 static void *s_loader_main(void *arg)
 {
-    struct s_loader *L = arg;
-    pthread_setname_np(pthread_self(), "tessera-load");
+    struct s_loader_thread *self = arg;
+    struct s_loader *L = self->L;
+    int k = self->which;
+    pthread_setname_np(pthread_self(), k == S_LOAD_BEHIND ? "tessera-load" : "tessera-load-fg");
     /* advice: at the default priority the thread keeps loading */
-    (void)setpriority(PRIO_PROCESS, (id_t)gettid(), WORKER_LOADER_NICE);
+    if (k == S_LOAD_BEHIND)
+        (void)setpriority(PRIO_PROCESS, (id_t)gettid(), WORKER_LOADER_NICE);
     pthread_mutex_lock(&L->mu);
     for (;;) {
-        while (!L->todo && !L->stop)
-            pthread_cond_wait(&L->cv, &L->mu);
+        while (!L->todo[k] && !L->stop)
+            pthread_cond_wait(&L->cv[k], &L->mu);
         if (L->stop)
             break;
-        struct s_pscene *p = L->todo;
-        L->todo = p->next_load;
+        struct s_pscene *p = L->todo[k];
+        L->todo[k] = p->next_load;
         pthread_mutex_unlock(&L->mu);
         diag_clear(&p->err);
         struct timespec t0, t1;
@@ -351,13 +368,16 @@ static void s_advance(struct s_worker *W, struct s_pscene *p)
     if (missing)
         return;
     p->state = S_LOADING;
+    /* behind the tiles this worker is rendering, or at once for the render
+     * threads that have nothing else */
+    int k = W->in_flight > 0 ? S_LOAD_BEHIND : S_LOAD_NOW;
     pthread_mutex_lock(&W->L.mu);
     p->next_load = NULL;
-    struct s_pscene **q = &W->L.todo;
+    struct s_pscene **q = &W->L.todo[k];
     while (*q)
         q = &(*q)->next_load;
     *q = p;
-    pthread_cond_signal(&W->L.cv);
+    pthread_cond_signal(&W->L.cv[k]);
     pthread_mutex_unlock(&W->L.mu);
 }
 
@@ -735,13 +755,20 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
         goto out;
     }
     pthread_mutex_init(&W.L.mu, NULL);
-    pthread_cond_init(&W.L.cv, NULL);
     W.L.efd = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
     W.L.cache = W.cache;
     W.L.nthreads = pool_threads(W.pool);
-    if (pthread_create(&W.L.th, NULL, s_loader_main, &W.L) != 0) {
-        rc = diag_set(d, DIAG_EINTERNAL, NULL, 0, "cannot start the scene loader thread");
-        goto out_loader;
+    for (int k = 0; k < S_LOADERS; k++) {
+        pthread_cond_init(&W.L.cv[k], NULL);
+        W.L.t[k].L = &W.L;
+        W.L.t[k].which = k;
+    }
+    for (int k = 0; k < S_LOADERS; k++) {
+        if (pthread_create(&W.L.t[k].th, NULL, s_loader_main, &W.L.t[k]) != 0) {
+            rc = diag_set(d, DIAG_EINTERNAL, NULL, 0, "cannot start the scene loader threads");
+            goto out_loader;
+        }
+        W.L.t[k].started = 1;
     }
     double last_turn = s_now_ms();
     while (!W.done && !W.failed && !(o->stop && *o->stop)) {
@@ -814,15 +841,19 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
         gb.u.goodbye.reason.len = 13;
         s_send(&W, &gb);
     }
+out_loader:
     pthread_mutex_lock(&W.L.mu);
     W.L.stop = 1;
-    pthread_cond_broadcast(&W.L.cv);
+    for (int k = 0; k < S_LOADERS; k++)
+        pthread_cond_broadcast(&W.L.cv[k]);
     pthread_mutex_unlock(&W.L.mu);
-    pthread_join(W.L.th, NULL);
-out_loader:
+    for (int k = 0; k < S_LOADERS; k++)
+        if (W.L.t[k].started)
+            pthread_join(W.L.t[k].th, NULL);
     close(W.L.efd);
     pthread_mutex_destroy(&W.L.mu);
-    pthread_cond_destroy(&W.L.cv);
+    for (int k = 0; k < S_LOADERS; k++)
+        pthread_cond_destroy(&W.L.cv[k]);
 out:
     if (W.monitor) {
         zmq_socket_monitor(W.sock, NULL, 0);

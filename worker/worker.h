@@ -54,11 +54,15 @@
 /* Scenes the worker keeps records of (fetching, building, built); settled
  * ones are forgotten first. A tile for one more is refused (ERROR). */
 #define WORKER_MAX_SCENE_RECORDS 256
-/* The scene loader (parse, BVH build, and the build's helper threads, which
- * inherit it) runs at this nice value: the next scene's tiles arrive while
- * the last ones of the current scene render and its image is encoded, and at
- * the default priority the load took CPU from them (in a farm every worker
- * loads every scene). With nothing else to do it still gets all the CPU. */
+/* A scene that arrives while this worker renders (the next scene's tiles
+ * come while the last ones of the current scene render and its image is
+ * encoded) is loaded (parse, BVH build, and the build's helper threads, which
+ * inherit it) at this nice value: at the default priority the load took CPU
+ * from them (in a farm every worker loads every scene). One that arrives
+ * while nothing renders, the job's first, is loaded at the default priority
+ * by a second loader thread: the render threads wait for it, and niced it
+ * took ~3 ms instead of ~1 ms for a small scene while the other worker and
+ * the coordinator ran (traced). */
 #define WORKER_LOADER_NICE 10
 /* Failed secure handshakes in a row after which the worker gives up: the
  * coordinator refuses its key, or --server-key is not the coordinator's. */
