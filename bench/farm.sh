@@ -10,7 +10,8 @@
 #   farm    tessera coordinator over TCP loopback with two `tessera worker -j 1`
 #           (fresh worker processes per run, started first, so nothing is cached)
 # and the throughput ratios render/plain (target >= 0.97) and farm/render
-# (target >= 0.95). Then the dispatch capacity: 8x8 tiles of a 4K frame with
+# (target >= 0.95), per scene within that job and with every scene as a job
+# of its own. Then the dispatch capacity: 8x8 tiles of a 4K frame with
 # one sphere (129,600 tiles) through render and through the farm, in tiles/s
 # (target >= 20,000), and in leases/s (such cheap tiles go out in spans of
 # several, coordinator/jobs.h). Images are checked byte-identical across all
@@ -73,6 +74,19 @@ PY
     lr=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["farm"]["leases"])' "$work/ds.json")
     lf=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["farm"]["leases"])' "$work/dfs.json")
     echo "dispatch $dr $df $lr $lf" >> "$work/dispatch.txt"
+    # and every scene as a job of its own (no neighbour's load or tail overlaps it)
+    for s in "${scenes[@]}"; do
+        "$T" render -q -j 2 -o "$work/alone_r" --stats "$work/as.json" "$s"
+        farm_run "$work/alone_f" --stats "$work/afs.json" "$s" > /dev/null
+        python3 - "$work/as.json" "$work/afs.json" "$SHARED/scenes/" >> "$work/alone.txt" <<'PY'
+import json, sys
+r, f = (json.load(open(p))['scenes'][0] for p in sys.argv[1:3])
+print(r['file'].replace(sys.argv[3], ''), r['render_ms'], f['render_ms'])
+PY
+    done
+done
+for f in "$work"/alone_r/*.png; do
+    cmp -s "$f" "$work/alone_f/$(basename "$f")" || { echo "DIFFERENT: alone farm $(basename "$f")"; exit 1; }
 done
 for f in "$work"/plain/*.png; do
     b=$(basename "$f")
@@ -80,7 +94,7 @@ for f in "$work"/plain/*.png; do
     cmp -s "$f" "$work/farm/$b" || { echo "DIFFERENT: farm $b"; exit 1; }
 done
 cmp -s "$work/render/sphere_4k.png" "$work/farm/sphere_4k.png" || { echo "DIFFERENT: sphere_4k"; exit 1; }
-python3 - "$raw" "$work/dispatch.txt" "$RUNS" <<'PY'
+python3 - "$raw" "$work/dispatch.txt" "$RUNS" "$work/alone.txt" <<'PY'
 import sys, statistics as st, collections
 rows = collections.defaultdict(list)
 for line in open(sys.argv[1]):
@@ -98,6 +112,15 @@ print('|---|---|---|---|---|')
 for n in sorted(rows):
     p, r, f = (st.median(x[i] for x in rows[n]) for i in range(3))
     print(f'| {n} | {p/1e3:.3f} | {r/1e3:.3f} | {f/1e3:.3f} | {r/f:.3f} |')
+alone = collections.defaultdict(list)
+for line in open(sys.argv[4]):
+    f = line.split(); alone[f[0]].append((float(f[1]), float(f[2])))
+print('\nEach scene as a job of its own (first tile out to image written, from --stats):\n')
+print('| scene | render (s) | farm (s) | farm / render |')
+print('|---|---|---|---|')
+for n in sorted(alone):
+    r, f = (st.median(x[i] for x in alone[n]) for i in range(2))
+    print(f'| {n} | {r/1e3:.3f} | {f/1e3:.3f} | {r/f:.3f} |')
 d = [[float(x) for x in l.split()[1:]] for l in open(sys.argv[2])]
 tiles = 480 * 270
 dr, df, lr, lf = (st.median(x[i] for x in d) for i in range(4))
