@@ -579,6 +579,22 @@ TEST(msg_round_trips_manifest_with_the_most_files)
     free(f);
 }
 
+/* m encodes to exactly the n bytes of want, and want decodes to m's fields. */
+static void s_check_layout(const struct msg *m, const uint8_t *want, size_t n)
+{
+    struct wire_w w;
+    s_encode(m, &w);
+    CHECK_INT(w.len, n);
+    CHECK(w.len == n && memcmp(w.buf, want, n) == 0);
+    wire_w_free(&w);
+    struct msg got;
+    struct diag d;
+    diag_clear(&d);
+    REQUIRE(msg_decode(want, n, &got, &d) == 0);
+    s_check_same(m, &got);
+    msg_release(&got);
+}
+
 TEST(msg_tile_has_the_exact_byte_layout)
 {
     static const uint8_t want[] = {
@@ -611,19 +627,7 @@ TEST(msg_tile_has_the_exact_byte_layout)
     m.u.tile.image_w = 1920;
     m.u.tile.image_h = 1080;
     m.u.tile.flags = PROTO_TILE_CULL;
-    struct wire_w w;
-    s_encode(&m, &w);
-    CHECK_INT(w.len, sizeof want);
-    CHECK(w.len == sizeof want && memcmp(w.buf, want, sizeof want) == 0);
-    wire_w_free(&w);
-
-    /* and the hand-written bytes decode to those fields */
-    struct msg got;
-    struct diag d;
-    diag_clear(&d);
-    REQUIRE(msg_decode(want, sizeof want, &got, &d) == 0);
-    s_check_same(&m, &got);
-    msg_release(&got);
+    s_check_layout(&m, want, sizeof want);
 }
 
 TEST(msg_result_has_the_exact_byte_layout)
@@ -657,18 +661,7 @@ TEST(msg_result_has_the_exact_byte_layout)
     m.u.result.rays = 0x0102030405060708u;
     m.u.result.render_us = 1000;
     m.u.result.pixels = px;
-    struct wire_w w;
-    s_encode(&m, &w);
-    CHECK_INT(w.len, sizeof want);
-    CHECK(w.len == sizeof want && memcmp(w.buf, want, sizeof want) == 0);
-    wire_w_free(&w);
-
-    struct msg got;
-    struct diag d;
-    diag_clear(&d);
-    REQUIRE(msg_decode(want, sizeof want, &got, &d) == 0);
-    s_check_same(&m, &got);
-    msg_release(&got);
+    s_check_layout(&m, want, sizeof want);
 }
 
 /* A run and a literal, byte by byte: P P P Q is a run of 3 and a literal of 1. */
@@ -703,17 +696,7 @@ TEST(msg_result_run_has_the_exact_byte_layout)
     m.u.result.rays = 2;
     m.u.result.render_us = 7;
     m.u.result.pixels = px;
-    struct wire_w w;
-    s_encode(&m, &w);
-    CHECK_INT(w.len, sizeof want);
-    CHECK(w.len == sizeof want && memcmp(w.buf, want, sizeof want) == 0);
-    wire_w_free(&w);
-    struct msg got;
-    struct diag d;
-    diag_clear(&d);
-    REQUIRE(msg_decode(want, sizeof want, &got, &d) == 0);
-    s_check_same(&m, &got);
-    msg_release(&got);
+    s_check_layout(&m, want, sizeof want);
 }
 
 /* The bytes the canonical encoding of n pixels takes, from its definition: maximal groups of
