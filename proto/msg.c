@@ -231,11 +231,6 @@ static int s_pixels_ok(const uint8_t *p, size_t n)
     return !bad;
 }
 
-static uint32_t s_le32(const uint8_t *p)
-{
-    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-
 /* A RESULT's pixel packets (PROTOCOL.md): each within the frame, adding up
  * to exactly npx pixels with nothing after them, every float finite and
  * >= 0, and in the canonical form s_put_pixels writes (so whatever decodes
@@ -244,24 +239,24 @@ static uint32_t s_le32(const uint8_t *p)
  * equal pixels either side of a packet boundary. NULL, or what is wrong. */
 static const char *s_packets_bad(const uint8_t *p, size_t len, uint64_t npx)
 {
+    struct wire_r r;
+    wire_r_init(&r, p, len);
     uint64_t got = 0;
-    size_t off = 0;
     const uint8_t *last = NULL; /* the previous packet's last pixel */
     int last_literal = 0;
     while (got < npx) {
-        if (len - off < 4)
+        if (wire_left(&r) < 4)
             return "pixel data ends before the tile's pixels do";
-        uint32_t head = s_le32(p + off), count = head & ~PROTO_RUN_BIT;
+        uint32_t head = wire_get_u32(&r), count = head & ~PROTO_RUN_BIT;
         int run = (head & PROTO_RUN_BIT) != 0;
-        off += 4;
         if (count == 0)
             return "a pixel packet of 0 pixels";
         if (count > npx - got)
             return "pixel packets hold more pixels than the tile";
         size_t nbytes = run ? 12 : (size_t)count * 12;
-        if (len - off < nbytes)
+        const uint8_t *q = wire_get_bytes(&r, nbytes);
+        if (!q)
             return "pixel data ends inside a packet";
-        const uint8_t *q = p + off;
         if (!s_pixels_ok(q, nbytes / 4))
             return "a pixel is negative or not finite";
         if (last && s_same_pixel(last, q))
@@ -280,10 +275,9 @@ static const char *s_packets_bad(const uint8_t *p, size_t len, uint64_t npx)
             last = q + 12 * (size_t)(count - 1);
         }
         last_literal = !run;
-        off += nbytes;
         got += count;
     }
-    if (off != len)
+    if (wire_left(&r))
         return "bytes after the last pixel";
     return NULL;
 }
@@ -583,19 +577,18 @@ static void s_get_floats(const uint8_t *p, size_t n, float *out)
 
 void msg_result_pixels(const struct msg *m, float *out)
 {
-    const uint8_t *p = m->u.result.raw; /* checked by msg_decode */
+    struct wire_r r; /* packets msg_decode checked */
+    wire_r_init(&r, m->u.result.raw, m->u.result.raw_len);
     size_t npx = (size_t)m->u.result.w * m->u.result.h, got = 0;
     while (got < npx) {
-        uint32_t head = s_le32(p), count = head & ~PROTO_RUN_BIT;
-        p += 4;
+        uint32_t head = wire_get_u32(&r), count = head & ~PROTO_RUN_BIT;
         if (head & PROTO_RUN_BIT) {
-            s_get_floats(p, 3, out + 3 * got);
+            s_get_floats(wire_get_bytes(&r, 12), 3, out + 3 * got);
             for (uint32_t k = 1; k < count; k++)
                 memcpy(out + 3 * (got + k), out + 3 * got, 3 * sizeof(float));
-            p += 12;
         } else {
-            s_get_floats(p, 3 * (size_t)count, out + 3 * got);
-            p += 12 * (size_t)count;
+            s_get_floats(wire_get_bytes(&r, 12 * (size_t)count), 3 * (size_t)count,
+                         out + 3 * got);
         }
         got += count;
     }
