@@ -733,9 +733,6 @@ static void s_check_suspects(struct s_coord *C)
     C->nsuspects = k;
 }
 
-/* A result for a lease that is not outstanding: a late or duplicate result
- * (dropped; compared with the accepted pixels when there are some) or one
- * for a tile never handed out (a violation). */
 /* Does a RESULT carry the rectangle of its lease (a span's, for a span)? */
 static int s_rect_matches(const struct s_coord *C, const struct msg *m)
 {
@@ -828,12 +825,9 @@ static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg 
         w->outstanding--;
     const struct jobs_image *ji = jobs_image(C->jobs, t->image);
     int ri = C->scene_of_assets[ji->scene];
-    double us = (double)m->u.result.render_us / n;
+    double us = (double)m->u.result.render_us / n, *mean = &C->scene_tile_us[ri];
     us = us > 1.0 ? us : 1.0;
-    C->scene_tile_us[ri] = C->scene_tile_us[ri] > 0.0 ? (1.0 - COORD_SPAN_WEIGHT) *
-                                                             C->scene_tile_us[ri] +
-                                                         COORD_SPAN_WEIGHT * us
-                                                   : us;
+    *mean = *mean > 0.0 ? (1.0 - COORD_SPAN_WEIGHT) * *mean + COORD_SPAN_WEIGHT * us : us;
     /* the worker's next tile goes out before this one's pixels are taken in:
      * the round trip that keeps its queue full does not wait for them */
     s_dispatch_worker(C, w, s_credit(C));
