@@ -71,9 +71,9 @@ for k in r:
 PY
     t0=$(date +%s%N); "$T" render -q -j 2 --tile 8 -o "$work/render" --stats "$work/ds.json" "$here/data/sphere_4k.xml"; dr=$(ms "$t0")
     df=$(farm_run "$work/farm" --tile 8 --stats "$work/dfs.json" "$here/data/sphere_4k.xml")
-    lr=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["farm"]["leases"])' "$work/ds.json")
-    lf=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["farm"]["leases"])' "$work/dfs.json")
-    echo "dispatch $dr $df $lr $lf" >> "$work/dispatch.txt"
+    leases=$(python3 -c 'import json, sys
+print(*(json.load(open(p))["farm"]["leases"] for p in sys.argv[1:]))' "$work/ds.json" "$work/dfs.json")
+    echo "dispatch $dr $df $leases" >> "$work/dispatch.txt"
     # and every scene as a job of its own (no neighbour's load or tail overlaps it)
     for s in "${scenes[@]}"; do
         "$T" render -q -j 2 -o "$work/alone_r" --stats "$work/as.json" "$s"

@@ -364,6 +364,13 @@ case_join_mid_render() {
     INFO="second worker joined at $at_join tiles; status showed up to $maxw workers"
 }
 
+# expect_spans WHAT: appends to WHY unless the last read_farm shows fewer leases than
+# tiles (cheap tiles went out in spans); WHAT names the run.
+expect_spans() {
+    [ "$(fs leases)" -lt "$(fs tiles_rendered)" ] ||
+        WHY+="$1: $(fs leases) leases for $(fs tiles_rendered) tiles, no spans; "
+}
+
 case_modes() {
     local t j c w names spans=""
     names=$(images_of "${TILESET[@]}")
@@ -385,8 +392,7 @@ case_modes() {
             # are past COORD_SPAN_MAX_PIXELS / 2, so always one by one
             read_farm "$CD/r_t${t}_j$j.json" || continue
             if [ "$t" = 8 ]; then
-                [ "$(fs leases)" -lt "$(fs tiles_rendered)" ] ||
-                    WHY+="render --tile 8 -j $j: $(fs leases) leases for $(fs tiles_rendered) tiles, no spans; "
+                expect_spans "render --tile 8 -j $j"
             elif [ "$t" = 100 ]; then
                 farm_is leases -eq "$(fs tiles_rendered)"
             fi
@@ -410,8 +416,7 @@ case_modes() {
         check_same "$CD/c$w" $names
         [ "$WHY" = "$before" ] || WHY+="(those from the coordinator with $w worker(s)); "
         if read_farm "$CD/c$w.json"; then
-            [ "$(fs leases)" -lt "$(fs tiles_rendered)" ] ||
-                WHY+="coordinator --tile 16, $w worker(s): $(fs leases) leases for $(fs tiles_rendered) tiles, no spans; "
+            expect_spans "coordinator --tile 16, $w worker(s)"
             spans+=" farm$w $(fs leases)/$(fs tiles_rendered)"
         fi
         # this job's workers go before the next coordinator takes the port
