@@ -30,6 +30,7 @@ struct s_worker {
     char name[128];
     uint32_t threads;
     uint32_t window, outstanding;
+    uint32_t tiles_out; /* tiles its outstanding leases cover */
     double last_recv, last_send;
     int alive;
     /* silent past its deadline: its leases went back to the queue, but a
@@ -165,6 +166,7 @@ static void s_drop_worker(struct s_coord *C, struct s_worker *w, const char *why
     w->alive = 0;
     w->silent = 0;
     w->outstanding = 0;
+    w->tiles_out = 0;
     w->stale = 0;
     w->window = 0;
     /* a tile failed by every worker still here can no longer be rendered */
@@ -795,8 +797,8 @@ static void s_on_late_result(struct s_coord *C, struct s_worker *w, const struct
     }
 }
 
-static uint64_t s_credit(const struct s_coord *C);
-static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint64_t credit);
+static uint32_t s_threads(const struct s_coord *C);
+static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint32_t threads);
 
 static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg *m)
 {
@@ -823,6 +825,7 @@ static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg 
     jobs_complete(C->jobs, m->u.result.lease);
     if (w->outstanding)
         w->outstanding--;
+    w->tiles_out = w->tiles_out > n ? w->tiles_out - n : 0;
     const struct jobs_image *ji = jobs_image(C->jobs, t->image);
     int ri = C->scene_of_assets[ji->scene];
     double us = (double)m->u.result.render_us / n, *mean = &C->scene_tile_us[ri];
@@ -830,7 +833,7 @@ static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg 
     *mean = *mean > 0.0 ? (1.0 - COORD_SPAN_WEIGHT) * *mean + COORD_SPAN_WEIGHT * us : us;
     /* the worker's next tile goes out before this one's pixels are taken in:
      * the round trip that keeps its queue full does not wait for them */
-    s_dispatch_worker(C, w, s_credit(C));
+    s_dispatch_worker(C, w, s_threads(C));
     C->rep->tiles_rendered += n;
     struct s_image *im = &C->images[t->image];
     if (!im->film)
@@ -878,6 +881,7 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
         C->rep->tiles_requeued += n;
         if (w->outstanding)
             w->outstanding--;
+        w->tiles_out = w->tiles_out > n ? w->tiles_out - n : 0;
         if (w->window > 1)
             w->window--; /* believe it: fewer tiles at once */
         return;
@@ -885,6 +889,7 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
     jobs_release(C->jobs, m->u.error.lease, 1);
     if (w->outstanding)
         w->outstanding--;
+    w->tiles_out = w->tiles_out > n ? w->tiles_out - n : 0;
     C->rep->tile_errors++;
     C->rep->tiles_requeued += n;
     char why[PROTO_MAX_STRING + 64];
@@ -1003,47 +1008,78 @@ static void s_on_message(struct s_coord *C, const struct link_in *in)
     }
 }
 
-/* The credit all reachable workers have granted. */
-static uint64_t s_credit(const struct s_coord *C)
+/* The render threads of all reachable workers. */
+static uint32_t s_threads(const struct s_coord *C)
 {
-    uint64_t credit = 0;
+    uint32_t n = 0;
     for (uint32_t i = 0; i < C->nworkers; i++)
         if (C->workers[i].alive && !C->workers[i].silent)
-            credit += C->workers[i].window;
-    return credit;
+            n += C->workers[i].threads ? C->workers[i].threads : 1;
+    return n;
 }
 
-/* How many tiles the next lease may cover (see COORD_SPAN_MS). */
-static uint32_t s_span_tiles(const struct s_coord *C, uint64_t credit)
+/* What the next lease to a worker may be (see COORD_SPAN_MS): `span` tiles,
+ * and only while the worker holds fewer than `hold` tiles in all. */
+struct s_plan {
+    uint32_t span, hold;
+};
+
+static struct s_plan s_plan_lease(const struct s_coord *C, const struct s_worker *w,
+                                  uint32_t threads)
 {
+    uint32_t wt = w->threads ? w->threads : 1;
+    struct s_plan p = {1, COORD_TAIL_PER_THREAD * wt};
     int64_t next = jobs_next_new(C->jobs);
-    if (next < 0 || credit == 0)
-        return 1;
+    if (next < 0 || threads == 0)
+        return p;
     const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)next);
-    double us = C->scene_tile_us[C->scene_of_assets[jobs_image(C->jobs, t->image)->scene]];
+    const struct jobs_image *ji = jobs_image(C->jobs, t->image);
+    double us = C->scene_tile_us[C->scene_of_assets[ji->scene]];
     if (us <= 0.0)
-        return 1;
-    double n = COORD_SPAN_MS * 1e3 / us;
-    double limits[] = {COORD_SPAN_MAX_TILES, (double)(jobs_waiting(C->jobs) / credit),
+        return p; /* no tile of this scene back yet: one by one */
+    /* tiles are issued in index order, so these are the image's never-issued
+     * ones; a lease takes at most 1 / COORD_SPAN_SHARE of their fair share */
+    uint32_t left = ji->first_tile + ji->ntiles - (uint32_t)next;
+    double share_ms = (double)left * us * 1e-3 / (COORD_SPAN_SHARE * (double)threads);
+    double n = (share_ms < COORD_SPAN_MS ? share_ms : COORD_SPAN_MS) * 1e3 / us;
+    double limits[] = {COORD_SPAN_MAX_TILES,
                        (double)(COORD_SPAN_MAX_PIXELS / ((uint64_t)t->w * t->h)),
                        (double)(PROTO_MAX_TILE / t->w)};
     for (size_t i = 0; i < sizeof limits / sizeof *limits; i++)
         n = n < limits[i] ? n : limits[i];
-    return n >= 2.0 ? (uint32_t)n : 1;
+    p.span = n >= 2.0 ? (uint32_t)n : 1;
+    /* the rest of the row in even spans: 13 tiles at 10 a lease go as 7 + 6 */
+    uint32_t tile = (uint32_t)C->o->tile;
+    uint32_t per_row = (ji->width + tile - 1) / tile;
+    uint32_t in_row = per_row - ((uint32_t)next - ji->first_tile) % per_row;
+    if (p.span > 1 && in_row > p.span) {
+        uint32_t k = (in_row + p.span - 1) / p.span;
+        p.span = (in_row + k - 1) / k;
+    }
+    /* two leases per thread, or COORD_QUEUE_MS of tiles when leases are
+     * smaller, and no more than a fair share of the image's unfinished tiles:
+     * the queue shrinks as they run out */
+    double unfinished_ms = (double)(ji->ntiles - ji->tiles_done) * us * 1e-3 /
+                           (COORD_SPAN_SHARE * (double)threads);
+    double queue_ms = unfinished_ms < COORD_QUEUE_MS ? unfinished_ms : COORD_QUEUE_MS;
+    double hold = queue_ms * 1e3 / us, floor2 = 2.0 * p.span;
+    hold = hold > floor2 ? hold : floor2;
+    hold = hold > COORD_TAIL_PER_THREAD ? hold : COORD_TAIL_PER_THREAD;
+    hold *= wt;
+    p.hold = hold < (double)UINT32_MAX ? (uint32_t)hold : UINT32_MAX;
+    return p;
 }
 
-/* Leases tiles to w while its credit lasts, and at the end of the job (fewer
- * tiles wait than `credit`, s_credit) only while it holds fewer than
- * COORD_TAIL_PER_THREAD per thread. */
-static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint64_t credit)
+/* Leases tiles to w while its credit lasts and it holds fewer than the plan
+ * says (s_plan_lease). */
+static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint32_t threads)
 {
-    uint32_t window = w->window;
-    uint32_t tail = COORD_TAIL_PER_THREAD * (w->threads ? w->threads : 1);
-    if (jobs_waiting(C->jobs) < credit && tail < window)
-        window = tail;
-    while (w->alive && !w->silent && w->outstanding + w->stale < window) {
+    while (w->alive && !w->silent && w->outstanding + w->stale < w->window) {
+        struct s_plan p = s_plan_lease(C, w, threads);
+        if (w->tiles_out && w->tiles_out + p.span > p.hold)
+            break;
         uint64_t lease;
-        int64_t ti = jobs_lease_span(C->jobs, w->key, s_span_tiles(C, credit), &lease);
+        int64_t ti = jobs_lease_span(C->jobs, w->key, p.span, &lease);
         if (ti < 0)
             break; /* none left, or none this worker may take: the next may */
         const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
@@ -1068,14 +1104,15 @@ static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint64_t cr
         }
         C->rep->leases++;
         w->outstanding++;
+        w->tiles_out += jobs_lease_tiles(C->jobs, lease);
     }
 }
 
 static void s_dispatch(struct s_coord *C)
 {
-    uint64_t credit = s_credit(C);
+    uint32_t threads = s_threads(C);
     for (uint32_t i = 0; i < C->nworkers; i++)
-        s_dispatch_worker(C, &C->workers[i], credit);
+        s_dispatch_worker(C, &C->workers[i], threads);
 }
 
 static void s_timers(struct s_coord *C, double now)
@@ -1094,6 +1131,7 @@ static void s_timers(struct s_coord *C, double now)
             C->rep->tiles_requeued += n;
             w->stale = w->outstanding;
             w->outstanding = 0;
+            w->tiles_out = 0;
             w->silent = 1;
             progress_clear(&C->pg);
             if (C->o->verbose)

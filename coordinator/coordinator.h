@@ -47,19 +47,27 @@
 #define COORD_MAX_SESSIONS 4096
 #define COORD_MAX_BLOCKED 1024
 #define COORD_IDENT_MAX 160
-/* While tiles are cheap and plenty of them wait, one lease covers several
- * tiles side by side in a row (jobs.h, "span"), so that it renders in about
- * COORD_SPAN_MS: over TCP every lease costs the two ends about 0.1 ms of CPU
- * (two ZeroMQ I/O threads, a 49 KB message, the wake-ups), measured, a fifth
- * of a 0.3 ms tile. A span is at most COORD_SPAN_MAX_TILES tiles and
- * COORD_SPAN_MAX_PIXELS pixels (so 4 of the default 64 x 64 tiles), and holds
- * no more tiles than wait per lease of credit, so spans shrink as the queue
- * empties and a job ends on single tiles. The tile time is an average per
- * scene of the RESULTs' render_us, weighted COORD_SPAN_WEIGHT to the newest;
- * until a scene has one, its tiles go out one by one. */
-#define COORD_SPAN_MS 2.0
-#define COORD_SPAN_MAX_TILES 8
-#define COORD_SPAN_MAX_PIXELS 16384
+/* Leases are sized by time. Over TCP every lease costs the two ends about
+ * 0.1 ms of CPU (two ZeroMQ I/O threads and a handful of wake-ups, measured),
+ * so while tiles are cheap one lease covers several tiles side by side in a
+ * row (jobs.h, "span"): about COORD_SPAN_MS of work, at most
+ * COORD_SPAN_MAX_TILES tiles and COORD_SPAN_MAX_PIXELS pixels (16 of the
+ * default 64 x 64 tiles), the rest of a row in even spans. A lease is also at
+ * most 1 / COORD_SPAN_SHARE of a render thread's fair share of its image's
+ * never-issued tiles (guided self-scheduling), so leases shrink as an image
+ * runs out and it ends on single tiles. A worker holds two leases per thread,
+ * or COORD_QUEUE_MS of tiles per thread when leases are smaller (enough to
+ * cover the round trip), but no more than 1 / COORD_SPAN_SHARE of its threads'
+ * share of the image's unfinished tiles, so that no worker hoards an image's
+ * end; its credit bounds it too. The tile time is an average per scene of the
+ * RESULTs' render_us per tile, weighted COORD_SPAN_WEIGHT to the newest; until
+ * a scene has one, its tiles go out one by one, COORD_TAIL_PER_THREAD per
+ * thread. */
+#define COORD_SPAN_MS 8.0
+#define COORD_SPAN_MAX_TILES 16
+#define COORD_SPAN_MAX_PIXELS 65536
+#define COORD_SPAN_SHARE 2.0
+#define COORD_QUEUE_MS 8.0
 #define COORD_SPAN_WEIGHT 0.25
 /* The largest message the coordinator reads (ZMQ_MAXMSGSIZE): a RESULT of
  * one lease, of the job's tile size or a span. With the ROUTER's
@@ -70,11 +78,8 @@
     ((size_t)12 * (COORD_TILE_PIXELS(tile) > COORD_SPAN_MAX_PIXELS ? COORD_TILE_PIXELS(tile)     \
                                                                    : COORD_SPAN_MAX_PIXELS) +   \
      65536)
-/* At the end of a job, when fewer tiles wait than the workers' credit would
- * take, a worker gets a new tile only while it holds fewer than this many per
- * render thread: mid-job a worker queues up to 8 ms of work per thread (see
- * WORKER_QUEUE_MS), and that deep a queue at one worker would leave the
- * others idle at the end while it drains. */
+/* The fewest tiles a worker may hold per render thread (see COORD_SPAN_MS):
+ * at an image's end, and before its scene's tile time is known. */
 #define COORD_TAIL_PER_THREAD 2
 /* How often the status file is rewritten (ms). */
 #define COORD_STATUS_MS 1000

@@ -354,5 +354,4 @@ uint64_t jobs_tile_count(const struct jobs *j) { return j->ntiles; }
 uint64_t jobs_tiles_done(const struct jobs *j) { return j->done; }
 uint32_t jobs_images_done(const struct jobs *j) { return j->images_done; }
 uint64_t jobs_leased(const struct jobs *j) { return j->leased; }
-uint64_t jobs_waiting(const struct jobs *j) { return (j->ntiles - j->next_new) + j->nheap; }
 int jobs_finished(const struct jobs *j) { return j->images_done == j->nimages; }

@@ -27,7 +27,7 @@
 enum jobs_state { JOBS_PENDING, JOBS_LEASED, JOBS_DONE, JOBS_FAILED };
 
 /* Most tiles one lease covers. */
-#define JOBS_MAX_SPAN 8
+#define JOBS_MAX_SPAN 16
 
 /* Distinct workers a tile may fail on before its image fails. */
 #define JOBS_MAX_FAILED_WORKERS 3
@@ -122,9 +122,6 @@ uint64_t jobs_tile_count(const struct jobs *j);
 uint64_t jobs_tiles_done(const struct jobs *j);
 uint32_t jobs_images_done(const struct jobs *j); /* complete or failed */
 uint64_t jobs_leased(const struct jobs *j);
-/* Tiles waiting to be leased: never issued, or requeued (a requeued tile of
- * an image that failed meanwhile still counts until it is passed over). */
-uint64_t jobs_waiting(const struct jobs *j);
 /* Every image complete or failed. */
 int jobs_finished(const struct jobs *j);
 

@@ -25,11 +25,12 @@
 #define LINK_ROUTER_HWM 1000
 #define LINK_DEALER_HWM 1000
 /* Except what the coordinator's ROUTER takes in from one connection: the
- * largest RESULT is a span (jobs.h; 196 KB at 64-pixel tiles), and 250 of
- * them (49 MB) is what one connection can make the coordinator hold. Past it
- * ZeroMQ stops reading that connection (TCP back-pressure): nothing is
- * dropped, and credit keeps an honest worker far below it. */
-#define LINK_ROUTER_RCVHWM 250
+ * largest RESULT is a span (coordinator.h; 786 KB at 64-pixel tiles), and 64
+ * of them (54 MB with the message limit's slack) is what one connection can
+ * make the coordinator hold. Past it ZeroMQ stops reading that connection
+ * (TCP back-pressure): nothing is dropped, and credit keeps an honest worker
+ * far below it. */
+#define LINK_ROUTER_RCVHWM 64
 /* ZeroMQ's own heartbeats (transport hygiene; liveness is the protocol's). */
 #define LINK_ZMQ_HEARTBEAT_MS 2000
 #define LINK_ZMQ_HEARTBEAT_TIMEOUT_MS 10000

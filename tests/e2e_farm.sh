@@ -388,13 +388,10 @@ case_modes() {
             # shellcheck disable=SC2086
             check_same "$CD/r_t${t}_j$j" $names
             [ "$WHY" = "$before" ] || WHY+="(those from render --tile $t -j $j); "
-            # 8-pixel tiles are cheap: leased in spans of several (jobs.h); 100 x 100 ones
-            # are past COORD_SPAN_MAX_PIXELS / 2, so always one by one
+            # 8-pixel tiles are cheap: leased in spans of several (jobs.h)
             read_farm "$CD/r_t${t}_j$j.json" || continue
             if [ "$t" = 8 ]; then
                 expect_spans "render --tile 8 -j $j"
-            elif [ "$t" = 100 ]; then
-                farm_is leases -eq "$(fs tiles_rendered)"
             fi
             spans+=" t$t/j$j $(fs leases)/$(fs tiles_rendered)"
         done
@@ -631,7 +628,7 @@ echo "== farm over tcp://127.0.0.1 ($(nproc 2>/dev/null || echo ?) cores, time s
 run_case "1. two workers started before the coordinator: ${#MULTI[@]} scenes identical to render, workers stay, exit 0 on SIGTERM and SIGINT" case_workers_first
 run_case "2. workers started after the coordinator, which waits: identical to render" case_workers_after
 run_case "3. a worker joining mid-render: status shows progress, then workers == 2; identical" case_join_mid_render
-run_case "4. identical across render --tile 8/32/100 x -j 1/2 and coordinator --tile 16 with 1 and 2 workers (spans of cheap tiles, none of 100 x 100)" case_modes
+run_case "4. identical across render --tile 8/32/100 x -j 1/2 and coordinator --tile 16 with 1 and 2 workers (spans of cheap tiles)" case_modes
 run_case "5. one of two workers SIGKILLed mid-render: the job still finishes, identical" case_kill_worker
 run_case "6. worker --cache DIR: only <64 hex>.blob files, no scene path used; jobs 2 and 3 identical" case_cache
 run_case "7. worker started first on a dead port, coordinator later: the job completes" case_reconnect

@@ -398,33 +398,6 @@ TEST(jobs_release_worker_returns_exactly_its_leases)
     jobs_destroy(&j);
 }
 
-TEST(jobs_waiting_counts_unissued_and_requeued_tiles)
-{
-    struct jobs *j = jobs_new();
-    CHECK_INT(jobs_waiting(j), 0);
-    jobs_add_image(j, 0, 0, 80, 16, 8); /* 20 tiles */
-    CHECK_INT(jobs_waiting(j), 20);
-    uint64_t l[20];
-    for (uint32_t i = 0; i < 5; i++)
-        CHECK_INT(jobs_lease(j, 1, &l[i]), i);
-    CHECK_INT(jobs_waiting(j), 15);
-    CHECK_INT(jobs_complete(j, l[0]), 0);
-    CHECK_INT(jobs_waiting(j), 15); /* a completed lease waits for nothing */
-    CHECK_INT(jobs_release(j, l[1], 0), 1);
-    CHECK_INT(jobs_release(j, l[2], 1), 2);
-    CHECK_INT(jobs_waiting(j), 17); /* requeued tiles wait again */
-    CHECK_INT(jobs_release_worker(j, 1), 2); /* tiles 3 and 4 */
-    CHECK_INT(jobs_waiting(j), 19);
-    jobs_add_image(j, 0, 0, 8, 8, 8); /* one more tile */
-    CHECK_INT(jobs_waiting(j), 20);
-    uint64_t x;
-    while (jobs_lease(j, 2, &x) >= 0)
-        CHECK(jobs_complete(j, x) >= 0);
-    CHECK_INT(jobs_waiting(j), 0);
-    CHECK(jobs_finished(j));
-    jobs_destroy(&j);
-}
-
 TEST(jobs_fail_image_stops_its_tiles_and_counts_it_done)
 {
     struct jobs *j = jobs_new();
@@ -777,7 +750,6 @@ TEST(jobs_span_leases_adjacent_tiles_of_a_row_as_one)
     /* one that fails goes back as single tiles, each failed by its holder */
     CHECK_INT(jobs_release(j, b, 1), 3);
     CHECK_INT(jobs_leased(j), 5 + 2);
-    CHECK_INT(jobs_waiting(j), 2 + 1);
     for (uint32_t t = 3; t < 5; t++)
         CHECK(jobs_tile(j, t)->state == JOBS_PENDING && jobs_tile(j, t)->nfailed == 1 &&
               jobs_tile(j, t)->failed_by[0] == 2);
@@ -992,7 +964,6 @@ TEST(jobs_random_simulation_keeps_counters_consistent_and_every_tile_done_once)
 }
 
 TEST_MAIN(RUN(jobs_tiles_cover_each_image_exactly_once);
-          RUN(jobs_waiting_counts_unissued_and_requeued_tiles);
           RUN(jobs_a_tile_is_not_given_back_to_a_worker_that_failed_it);
           RUN(jobs_passing_over_many_failed_tiles_keeps_them_queued);
           RUN(jobs_tile_of_lease_names_any_issued_epoch);
