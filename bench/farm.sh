@@ -11,13 +11,17 @@
 #           (fresh worker processes per run, started first, so nothing is cached)
 # and the throughput ratios render/plain (target >= 0.97) and farm/render
 # (target >= 0.95), per scene within that job and with every scene as a job
-# of its own. Then the dispatch capacity: 8x8 tiles of a 4K frame with
-# one sphere (129,600 tiles) through render and through the farm, in tiles/s
-# (target >= 20,000), and in leases/s (such cheap tiles go out in spans of
-# several, coordinator/jobs.h). Images are checked byte-identical across all
+# of its own (scenes that render in under SHORT_MS, default 200 ms, SHORT_REPS
+# times a run, default 4, for more samples where the noise weighs most). Then
+# the dispatch capacity: 8x8 tiles of a 4K frame with one sphere (129,600
+# tiles) through render and through the farm, in tiles/s (target >= 20,000),
+# and in leases/s (such cheap tiles go out in spans of several,
+# coordinator/coordinator.h). Images are checked byte-identical across all
 # three.
 set -eu
 RUNS=${1:-5}
+SHORT_MS=${SHORT_MS:-200}
+SHORT_REPS=${SHORT_REPS:-4}
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/.." && pwd)
 SHARED=${SHARED:-$root/../shared}
@@ -74,15 +78,24 @@ PY
     leases=$(python3 -c 'import json, sys
 print(*(json.load(open(p))["farm"]["leases"] for p in sys.argv[1:]))' "$work/ds.json" "$work/dfs.json")
     echo "dispatch $dr $df $leases" >> "$work/dispatch.txt"
-    # and every scene as a job of its own (no neighbour's load or tail overlaps it)
+    # and every scene as a job of its own (no neighbour's load or tail overlaps it),
+    # scenes under SHORT_MS SHORT_REPS times a run: the shorter the scene, the larger
+    # this machine's noise against it
     for s in "${scenes[@]}"; do
-        "$T" render -q -j 2 -o "$work/alone_r" --stats "$work/as.json" "$s"
-        farm_run "$work/alone_f" --stats "$work/afs.json" "$s" > /dev/null
-        python3 - "$work/as.json" "$work/afs.json" "$SHARED/scenes/" >> "$work/alone.txt" <<'PY'
+        reps=1
+        for rep in $(seq 1 "$SHORT_REPS"); do
+            [ "$rep" -le "$reps" ] || break
+            "$T" render -q -j 2 -o "$work/alone_r" --stats "$work/as.json" "$s"
+            farm_run "$work/alone_f" --stats "$work/afs.json" "$s" > /dev/null
+            python3 - "$work/as.json" "$work/afs.json" "$SHARED/scenes/" >> "$work/alone.txt" <<'PY'
 import json, sys
 r, f = (json.load(open(p))['scenes'][0] for p in sys.argv[1:3])
 print(r['file'].replace(sys.argv[3], ''), r['render_ms'], f['render_ms'])
 PY
+            reps=$(python3 -c 'import json, sys
+print(int(sys.argv[3]) if json.load(open(sys.argv[1]))["scenes"][0]["render_ms"] < float(sys.argv[2]) else 1)' \
+                "$work/as.json" "$SHORT_MS" "$SHORT_REPS")
+        done
     done
 done
 for f in "$work"/alone_r/*.png; do
@@ -115,12 +128,14 @@ for n in sorted(rows):
 alone = collections.defaultdict(list)
 for line in open(sys.argv[4]):
     f = line.split(); alone[f[0]].append((float(f[1]), float(f[2])))
-print('\nEach scene as a job of its own (first tile out to image written, from --stats):\n')
-print('| scene | render (s) | farm (s) | farm / render |')
-print('|---|---|---|---|')
+print('\nEach scene as a job of its own (first tile out to image written, from --stats;')
+print('render and farm alternate, so "paired" is the median of each pair\'s ratio):\n')
+print('| scene | runs | render (s) | farm (s) | farm / render | paired |')
+print('|---|---|---|---|---|---|')
 for n in sorted(alone):
     r, f = (st.median(x[i] for x in alone[n]) for i in range(2))
-    print(f'| {n} | {r/1e3:.3f} | {f/1e3:.3f} | {r/f:.3f} |')
+    paired = st.median(x[0] / x[1] for x in alone[n])
+    print(f'| {n} | {len(alone[n])} | {r/1e3:.3f} | {f/1e3:.3f} | {r/f:.3f} | {paired:.3f} |')
 d = [[float(x) for x in l.split()[1:]] for l in open(sys.argv[2])]
 tiles = 480 * 270
 dr, df, lr, lf = (st.median(x[i] for x in d) for i in range(4))
