@@ -68,6 +68,7 @@ struct s_job_opts {
     const char *key_path, *allow_path;
     int insecure;
     long heartbeat_ms, timeout_ms;
+    long min_workers;
 };
 
 static int s_usage_error(const char *cmd, const char *fmt, const char *arg)
@@ -80,10 +81,12 @@ static int s_usage_error(const char *cmd, const char *fmt, const char *arg)
 
 enum {
     O_TILE = 256, O_STATS, O_ROUND, O_BACKFACES, O_BIND, O_STATUS, O_CONNECT, O_NAME, O_CACHE,
-    O_RESUME, O_VIDEO, O_FPS, O_KEY, O_ALLOW, O_INSECURE, O_HEARTBEAT, O_TIMEOUT, O_SERVER_KEY
+    O_RESUME, O_VIDEO, O_FPS, O_KEY, O_ALLOW, O_INSECURE, O_HEARTBEAT, O_TIMEOUT, O_SERVER_KEY,
+    O_MIN_WORKERS
 };
 #define RENDER_MAX_INTERVAL_MS 3600000
 #define RENDER_MAX_FPS 240
+#define RENDER_MAX_MIN_WORKERS COORD_MAX_SESSIONS
 
 /* Parses the options of render/coordinator; returns -1 to go on, else an
  * exit status (help printed, or a usage error). */
@@ -102,6 +105,7 @@ static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job
         {"insecure", no_argument, NULL, O_INSECURE},
         {"heartbeat-ms", required_argument, NULL, O_HEARTBEAT},
         {"timeout-ms", required_argument, NULL, O_TIMEOUT},
+        {"min-workers", required_argument, NULL, O_MIN_WORKERS},
         {NULL, 0, NULL, 0},
     };
     int c;
@@ -174,6 +178,11 @@ static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job
         case O_TIMEOUT:
             if (cmd_parse_int(optarg, 10, RENDER_MAX_INTERVAL_MS, &jo->timeout_ms))
                 return s_usage_error(cmd, "--timeout-ms takes 10..3600000, not '%s'", optarg);
+            break;
+        case O_MIN_WORKERS:
+            if (cmd_parse_int(optarg, 1, RENDER_MAX_MIN_WORKERS, &jo->min_workers))
+                return s_usage_error(cmd, "--min-workers takes a worker count 1..4096, not '%s'",
+                                     optarg);
             break;
         case 'q':
             jo->quiet = 1;
@@ -298,6 +307,8 @@ static void s_render_help(FILE *f)
             "                     reach (127.0.0.1, inproc:// and ipc:// need no keys)\n"
             "      --heartbeat-ms N  heartbeat interval told to workers (default %d)\n"
             "      --timeout-ms N    a worker silent this long loses its tiles (default %d)\n"
+            "      --min-workers N   hand out no tile before N workers are in, this process's\n"
+            "                     own included (default 1)\n"
             "      --status FILE  rewrite a JSON progress status every second\n"
             "      --resume       skip images whose output already exists and is complete, and\n"
             "                     take back the tiles of unfinished images from the journal\n"
@@ -344,6 +355,7 @@ static void s_job_defaults(struct s_job_opts *jo)
     jo->fps = 30;
     jo->heartbeat_ms = COORD_HEARTBEAT_MS;
     jo->timeout_ms = COORD_TIMEOUT_MS;
+    jo->min_workers = 1;
 }
 
 /* The path of program `name` on PATH into out, or 0 if it is not there. */
@@ -506,6 +518,7 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
     co.verbose = jo->verbose;
     co.heartbeat_ms = (uint32_t)jo->heartbeat_ms;
     co.timeout_ms = (uint32_t)jo->timeout_ms;
+    co.min_workers = (uint32_t)jo->min_workers;
     co.resume = jo->resume;
     co.stop = &s_stop;
     co.server_key = jo->key_path ? &key : NULL;
@@ -617,6 +630,8 @@ static void s_coord_help(FILE *f)
             "                     bound)\n"
             "      --heartbeat-ms N  heartbeat interval told to workers (default %d)\n"
             "      --timeout-ms N    a worker silent this long loses its tiles (default %d)\n"
+            "      --min-workers N   hand out no tile before N workers are in (default 1): a\n"
+            "                     job starts on the whole farm, not on the first to connect\n"
             "      --resume       skip complete outputs and take back the tiles the journal\n"
             "                     (OUTDIR/.tessera-journal) holds: after a crash, run the same\n"
             "                     command with --resume; workers reconnect by themselves\n"

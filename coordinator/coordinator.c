@@ -66,6 +66,7 @@ struct s_coord {
     int *scene_of_assets; /* assets scene index -> report index */
     double *scene_first_tile_ms;
     double *scene_tile_us; /* mean render time of a tile, for spans (0: none yet) */
+    int started;           /* tiles go out (see coord_opts.min_workers) */
     int *scene_images_left;
     struct s_worker *workers;
     uint32_t nworkers, cap_workers;
@@ -1108,8 +1109,15 @@ static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint32_t th
     }
 }
 
+static uint32_t s_alive(const struct s_coord *C);
+
 static void s_dispatch(struct s_coord *C)
 {
+    if (!C->started) {
+        if (s_alive(C) < C->o->min_workers)
+            return; /* --min-workers: the farm is not all here yet */
+        C->started = 1;
+    }
     uint32_t threads = s_threads(C);
     for (uint32_t i = 0; i < C->nworkers; i++)
         s_dispatch_worker(C, &C->workers[i], threads);

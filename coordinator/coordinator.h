@@ -95,6 +95,9 @@ struct coord_opts {
     int progress;        /* draw the progress bar (on a terminal) */
     int verbose;         /* log worker events on stderr */
     uint32_t heartbeat_ms, timeout_ms;
+    /* no tile goes out until this many workers have joined (0 or 1: the
+     * first one starts the job); once started, the job goes on with any */
+    uint32_t min_workers;
     int resume;          /* skip complete outputs; take back the journal's tiles */
     /* CURVE on every endpoint but inproc://: the coordinator's key pair and
      * the workers allowed in; NULL for plain text */

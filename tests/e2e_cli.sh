@@ -162,6 +162,8 @@ usage "--tile 4097" "--tile" render --tile 4097 -o out "$S"
 usage "--tile ''" "--tile" render --tile '' -o out "$S"
 usage "--round bad" "--round" render --round bad -o out "$S"
 usage "--backfaces bad" "--backfaces" render --backfaces bad -o out "$S"
+usage "--min-workers 0" "--min-workers" coordinator --min-workers 0 -o out "$S"
+usage "--min-workers 4097" "--min-workers" coordinator --min-workers 4097 -o out "$S"
 usage "unknown subcommand" "unknown command 'frobnicate'" frobnicate "$S"
 usage "missing value: -o last" "-o" render "$S" -o
 usage "missing value: -j last" "-j" render "$S" -j

@@ -364,6 +364,44 @@ case_join_mid_render() {
     INFO="second worker joined at $at_join tiles; status showed up to $maxw workers"
 }
 
+# --min-workers 2 with one worker in: the job waits (status: one worker, no tile done,
+# for a second); the second worker starts it, both render, and the images are the same.
+case_min_workers() {
+    local c st="$CD/status.json" waited=""
+    start_proc coord "$BIN" coordinator --bind "$EP" -o "$CD/out" --status "$st" -q -v \
+        --min-workers 2 --stats "$CD/mw.json" "${TILESET[@]}"
+    c=$SPID
+    start_worker w1 -j 1
+    # shellcheck disable=SC2016  # the condition is evaluated by wait_status
+    if ! wait_status "$st" "$c" "$T_RENDER" '[ "$ST_WORKERS" -eq 1 ]'; then
+        WHY+="the status never showed the first worker: $(oneline "$st"); "
+        kill_hard "$c"
+        return
+    fi
+    sleep 1
+    if ! alive "$c"; then
+        WHY+="the coordinator ended with one worker of --min-workers 2; "
+        return
+    fi
+    if read_status "$st"; then
+        [ "$ST_DONE" -eq 0 ] || WHY+="$ST_DONE tiles done with one worker of --min-workers 2; "
+        [ "$ST_WORKERS" -eq 1 ] || WHY+="the status shows $ST_WORKERS workers, not 1; "
+        waited="tiles_done $ST_DONE with $ST_WORKERS worker after 1 s"
+    else
+        WHY+="no status while waiting; "
+    fi
+    start_worker w2 -j 1
+    coord_finish "$c" coord 0 "$T_RENDER" || return
+    # shellcheck disable=SC2046
+    check_same "$CD/out" $(images_of "${TILESET[@]}")
+    check_worker_logs "$CD"/w*.err
+    if read_farm "$CD/mw.json"; then
+        farm_is sessions -eq 2
+        farm_is tiles_rendered -eq "$(fs tiles_total)"
+    fi
+    INFO="$waited; then $(fs leases) leases"
+}
+
 # expect_spans WHAT: appends to WHY unless the last read_farm shows fewer leases than
 # tiles (cheap tiles went out in spans); WHAT names the run.
 expect_spans() {
@@ -633,6 +671,7 @@ run_case "5. one of two workers SIGKILLed mid-render: the job still finishes, id
 run_case "6. worker --cache DIR: only <64 hex>.blob files, no scene path used; jobs 2 and 3 identical" case_cache
 run_case "7. worker started first on a dead port, coordinator later: the job completes" case_reconnect
 run_case "8. a bad scene among good ones: exit 2, one line naming it, good images identical" case_bad_scene
+run_case "9. --min-workers 2: no tile goes out with one worker in; the second starts the job; identical" case_min_workers
 
 echo "case 1 wall time (coordinator start to exit): ${CASE1_S} s"
 echo "e2e_farm: $npass passed, $nfail failed, $(since "$T_BEGIN") s in all ($BIN)"
