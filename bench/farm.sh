@@ -8,7 +8,9 @@
 #           no ZeroMQ (the baseline of a plain multi-threaded renderer)
 #   render  tessera render -j 2 (coordinator + in-process worker over inproc://)
 #   farm    tessera coordinator over TCP loopback with two `tessera worker -j 1`
-#           (fresh worker processes per run, started first, so nothing is cached)
+#           (fresh worker processes per run, started first, so nothing is cached;
+#           --min-workers 2, so the job starts on both: idle workers retry every
+#           25 ms each at its own phase, and the second would join up to 25 ms late)
 # and the throughput ratios render/plain (target >= 0.97) and farm/render
 # (target >= 0.95), per scene within that job and with every scene as a job
 # of its own (scenes that render in under SHORT_MS, default 200 ms, SHORT_REPS
@@ -44,7 +46,7 @@ farm_run() { # out scene... : coordinator + 2 fresh workers, prints wall ms
     pids=("$w1" "$w2")
     sleep 0.3
     local t0; t0=$(date +%s%N)
-    "$T" coordinator --bind "$ep" -q -o "$out" "$@"
+    "$T" coordinator --bind "$ep" --min-workers 2 -q -o "$out" "$@"
     local t; t=$(ms "$t0")
     kill "$w1" "$w2"; wait "$w1" "$w2" 2>/dev/null || true
     pids=()
