@@ -947,6 +947,7 @@ static void s_on_loaded(struct s_coord *C, const struct msg *m)
     int si = assets_find_scene(C->assets, m->u.loaded.scene);
     if (si < 0)
         return;
+    C->rep->scene_loads++;
     struct coord_scene_report *r = &C->rep->scenes[C->scene_of_assets[si]];
     if (r->build_ms == 0.0)
         r->build_ms = m->u.loaded.build_us / 1e3;

@@ -138,6 +138,7 @@ struct coord_report {
     uint64_t tile_errors;      /* ERROR reports on tiles */
     uint64_t worker_faults, violations;
     uint32_t sessions;         /* worker sessions welcomed */
+    uint64_t scene_loads;      /* LOADED reports: a worker built (or found) a scene */
     uint32_t workers_blocklisted;
     uint32_t images_failed;
     unsigned long auth_refused; /* connections the allow-list refused */

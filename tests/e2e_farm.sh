@@ -428,6 +428,9 @@ case_modes() {
             [ "$WHY" = "$before" ] || WHY+="(those from render --tile $t -j $j); "
             # 8-pixel tiles are cheap: leased in spans of several (jobs.h)
             read_farm "$CD/r_t${t}_j$j.json" || continue
+            # one worker builds each scene once: none is dropped from its cache and
+            # built again while its tiles wait (worker/cache.h)
+            farm_is scene_loads -eq "${#TILESET[@]}"
             if [ "$t" = 8 ]; then
                 expect_spans "render --tile 8 -j $j"
             fi

@@ -340,9 +340,13 @@ int cache_build_scene(struct cache *c, const struct msg *manifest, int nthreads,
 {
     const uint8_t *hash = manifest->u.manifest.scene;
     pthread_mutex_lock(&c->mu);
-    int have = s_find_scene(c, hash) != NULL;
+    struct s_scene *found = s_find_scene(c, hash);
+    if (found) {
+        found->refs++; /* the caller's hold */
+        found->last_use = ++c->clock;
+    }
     pthread_mutex_unlock(&c->mu);
-    if (have)
+    if (found)
         return 0;
     char name[PROTO_MAX_STRING + 1];
     snprintf(name, sizeof name, "%.*s", (int)manifest->u.manifest.name.len,
@@ -379,7 +383,7 @@ int cache_build_scene(struct cache *c, const struct msg *manifest, int nthreads,
     struct s_scene *e = &c->scenes[c->nscenes++];
     memcpy(e->hash, hash, PROTO_HASH_SIZE);
     e->scene = s;
-    e->refs = 0;
+    e->refs = 1; /* the caller's hold */
     e->last_use = ++c->clock;
     pthread_mutex_unlock(&c->mu);
     return 0;

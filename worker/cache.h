@@ -56,7 +56,10 @@ void cache_scene_release(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE]);
 /* Builds the scene of a decoded MANIFEST whose blobs are all held: parses the
  * XML (plyFile names resolve through the manifest to cached meshes), commits
  * it on nthreads and stores it. Returns 0 or a DIAG code with *d set (the
- * message names the scene). Called from the loader thread. */
+ * message names the scene). On success the scene (built now or found) is held
+ * once for the caller, who releases it (cache_scene_release) once the tiles
+ * that waited for it hold it themselves: a scene just built is never evicted
+ * before they start. Called from the loader thread. */
 int cache_build_scene(struct cache *c, const struct msg *manifest, int nthreads, struct diag *d);
 
 /* Counters for status output. */

@@ -35,6 +35,9 @@ struct s_pscene {
     struct diag err; /* S_FAILED */
     double build_ms;
     struct s_pscene *next_load; /* loader queue link */
+    struct s_pscene *next_done; /* finished list link, while in_done */
+    int in_done;
+    int held; /* the cache holds its scene for the tiles that wait (cache_build_scene) */
 };
 
 /* Two loader threads: one loads while tiles render (behind them, niced), the
@@ -88,8 +91,15 @@ static void *s_loader_main(void *arg)
         p->build_ms = (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) * 1e-6;
         pthread_mutex_lock(&L->mu);
         p->state = rc ? S_FAILED : S_READY;
-        p->next_load = L->done_head;
-        L->done_head = p;
+        if (rc == 0 && p->held)
+            cache_scene_release(L->cache, p->hash); /* already held once */
+        else if (rc == 0)
+            p->held = 1;
+        if (!p->in_done) { /* a record is on the finished list once */
+            p->in_done = 1;
+            p->next_done = L->done_head;
+            L->done_head = p;
+        }
         uint64_t one = 1;
         ssize_t w = write(L->efd, &one, sizeof one);
         (void)w;
@@ -240,6 +250,11 @@ static int s_forget_a_scene(struct s_worker *W)
     for (int i = 0; i < W->npscenes; i++) {
         struct s_pscene *p = W->pscenes[i];
         if (p->state != S_READY && p->state != S_FAILED)
+            continue;
+        pthread_mutex_lock(&W->L.mu);
+        int pending = p->in_done || p->held; /* the loop has not taken it back yet */
+        pthread_mutex_unlock(&W->L.mu);
+        if (pending)
             continue;
         int waited = 0;
         for (int k = 0; k < W->nwaits && !waited; k++)
@@ -439,29 +454,37 @@ static void s_on_loaded(struct s_worker *W)
     uint64_t v;
     ssize_t r = read(W->L.efd, &v, sizeof v);
     (void)r;
+    /* the finished records, taken off the list (a record is on it once) */
+    struct s_pscene **done = NULL;
+    int ndone = 0;
     pthread_mutex_lock(&W->L.mu);
-    struct s_pscene *done = W->L.done_head;
+    for (struct s_pscene *p = W->L.done_head; p; p = p->next_done) {
+        done = xreallocarray(done, (size_t)ndone + 1, sizeof *done);
+        done[ndone++] = p;
+        p->in_done = 0;
+    }
     W->L.done_head = NULL;
     pthread_mutex_unlock(&W->L.mu);
-    for (; done; done = done->next_load) {
-        if (done->state == S_FAILED) {
+    for (int i = 0; i < ndone; i++) {
+        struct s_pscene *p = done[i];
+        if (p->state == S_FAILED) {
             char msg[DIAG_FILE_MAX + DIAG_MSG_MAX];
-            diag_format(&done->err, msg, sizeof msg);
+            diag_format(&p->err, msg, sizeof msg);
             s_log(W, "worker %s: scene failed: %s%s\n", msg, NULL);
             continue;
         }
-        struct scene *sc = cache_scene_get(W->cache, done->hash);
+        struct scene *sc = cache_scene_get(W->cache, p->hash);
         if (sc && W->welcomed) {
             struct msg m;
             memset(&m, 0, sizeof m);
             m.type = MSG_LOADED;
-            memcpy(m.u.loaded.scene, done->hash, PROTO_HASH_SIZE);
-            m.u.loaded.build_us = (uint32_t)(done->build_ms * 1e3);
+            memcpy(m.u.loaded.scene, p->hash, PROTO_HASH_SIZE);
+            m.u.loaded.build_us = (uint32_t)(p->build_ms * 1e3);
             m.u.loaded.triangles = sc->stats.triangles;
             s_send(W, &m);
         }
         if (sc)
-            cache_scene_release(W->cache, done->hash);
+            cache_scene_release(W->cache, p->hash);
     }
     int n = W->nwaits;
     struct s_wait *waits = W->waits;
@@ -479,6 +502,15 @@ static void s_on_loaded(struct s_worker *W)
         }
     }
     free(waits);
+    /* the tiles that waited hold their scenes now: the loader's hold goes */
+    pthread_mutex_lock(&W->L.mu);
+    for (int i = 0; i < ndone; i++)
+        if (done[i]->held && !done[i]->in_done) {
+            cache_scene_release(W->cache, done[i]->hash);
+            done[i]->held = 0;
+        }
+    pthread_mutex_unlock(&W->L.mu);
+    free(done);
 }
 
 static void s_on_message(struct s_worker *W, const struct link_in *in)
