@@ -116,6 +116,17 @@ static void s_fail(struct s_coord *C, int status)
     C->rep->status = cur == 2 || status == 2 ? 2 : status;
 }
 
+/* Render threads a worker said it has (at least one). */
+static uint32_t s_worker_threads(const struct s_worker *w) { return w->threads ? w->threads : 1; }
+
+/* One lease of w's, of n tiles, is back (its RESULT or its ERROR). */
+static void s_lease_back(struct s_worker *w, uint32_t n)
+{
+    if (w->outstanding)
+        w->outstanding--;
+    w->tiles_out = w->tiles_out > n ? w->tiles_out - n : 0;
+}
+
 static struct s_worker *s_find_worker(struct s_coord *C, const uint8_t *id, size_t n)
 {
     for (uint32_t i = 0; i < C->nworkers; i++) {
@@ -824,9 +835,7 @@ static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg 
         return;
     }
     jobs_complete(C->jobs, m->u.result.lease);
-    if (w->outstanding)
-        w->outstanding--;
-    w->tiles_out = w->tiles_out > n ? w->tiles_out - n : 0;
+    s_lease_back(w, n);
     const struct jobs_image *ji = jobs_image(C->jobs, t->image);
     int ri = C->scene_of_assets[ji->scene];
     double us = (double)m->u.result.render_us / n, *mean = &C->scene_tile_us[ri];
@@ -880,17 +889,13 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
          * not the tile's fault; it goes to whoever has room */
         jobs_release(C->jobs, m->u.error.lease, 0);
         C->rep->tiles_requeued += n;
-        if (w->outstanding)
-            w->outstanding--;
-        w->tiles_out = w->tiles_out > n ? w->tiles_out - n : 0;
+        s_lease_back(w, n);
         if (w->window > 1)
             w->window--; /* believe it: fewer tiles at once */
         return;
     }
     jobs_release(C->jobs, m->u.error.lease, 1);
-    if (w->outstanding)
-        w->outstanding--;
-    w->tiles_out = w->tiles_out > n ? w->tiles_out - n : 0;
+    s_lease_back(w, n);
     C->rep->tile_errors++;
     C->rep->tiles_requeued += n;
     char why[PROTO_MAX_STRING + 64];
@@ -1016,7 +1021,7 @@ static uint32_t s_threads(const struct s_coord *C)
     uint32_t n = 0;
     for (uint32_t i = 0; i < C->nworkers; i++)
         if (C->workers[i].alive && !C->workers[i].silent)
-            n += C->workers[i].threads ? C->workers[i].threads : 1;
+            n += s_worker_threads(&C->workers[i]);
     return n;
 }
 
@@ -1029,7 +1034,7 @@ struct s_plan {
 static struct s_plan s_plan_lease(const struct s_coord *C, const struct s_worker *w,
                                   uint32_t threads)
 {
-    uint32_t wt = w->threads ? w->threads : 1;
+    uint32_t wt = s_worker_threads(w);
     struct s_plan p = {1, COORD_TAIL_PER_THREAD * wt};
     int64_t next = jobs_next_new(C->jobs);
     if (next < 0 || threads == 0)
