@@ -3,21 +3,22 @@
 
 #include <errno.h>
 #include <fcntl.h>
-#include <sodium.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/uio.h>
+#include <time.h>
 #include <unistd.h>
 
+#include "core/digest.h"
 #include "core/fileio.h"
 #include "core/xmalloc.h"
 
 #define J_MAGIC "TSRJ"
-#define J_VERSION 1u
+#define J_VERSION 2u /* 1: BLAKE2b-128 checksums */
 #define J_HEADER (8 + JOURNAL_FINGERPRINT_SIZE)
-#define J_SUM 16
+#define J_SUM 8
 #define J_TILE_FIXED 24
 #define J_IMAGE_FIXED 8
 
@@ -48,16 +49,16 @@ static uint32_t s_get32(const uint8_t *p)
     return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
 }
 
+/* A record's checksum: the 8 bytes before its payload, its fixed fields and
+ * its pixels (core/digest.h), little endian. */
 static void s_sum(const uint8_t *head, const uint8_t *fixed, size_t nfixed, const uint8_t *rgb,
                   size_t nrgb, uint8_t out[J_SUM])
 {
-    crypto_generichash_state st;
-    crypto_generichash_init(&st, NULL, 0, J_SUM);
-    crypto_generichash_update(&st, head, 8);
-    crypto_generichash_update(&st, fixed, nfixed);
+    uint64_t h = digest64(fixed, nfixed, digest64(head, 8, 0));
     if (nrgb)
-        crypto_generichash_update(&st, rgb, nrgb);
-    crypto_generichash_final(&st, out, J_SUM);
+        h = digest64(rgb, nrgb, h);
+    for (int i = 0; i < J_SUM; i++)
+        out[i] = (uint8_t)(h >> (8 * i));
 }
 
 uint64_t journal_record_bytes(const struct journal_entry *e)
@@ -98,7 +99,7 @@ static int s_parse(const uint8_t *p, size_t n, struct journal_entry *e, size_t *
     uint8_t sum[J_SUM];
     size_t nfixed = type == JOURNAL_TILE ? J_TILE_FIXED : J_IMAGE_FIXED;
     s_sum(p, pl, nfixed, pl + nfixed, plen - nfixed, sum);
-    if (sodium_memcmp(sum, pl + plen, J_SUM) != 0)
+    if (memcmp(sum, pl + plen, J_SUM) != 0)
         return 0;
     *len = 8 + (size_t)plen + J_SUM;
     return 1;
@@ -212,6 +213,10 @@ int journal_commit(struct journal *j, struct diag *d)
                         strerror(errno));
     j->committed = 1;
     j->dirty = 0;
+    /* that was a sync: the next is due JOURNAL_SYNC_MS later, not at once */
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    j->last_sync = ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
     /* the rename itself must reach the disk for the new file to be found */
     char dir[4096];
     fileio_dirname(j->path, dir, sizeof dir);

@@ -8,7 +8,8 @@
  * coordinator (kill -9) loses at most the tiles of that turn (they are
  * rendered again); the file is fdatasync'ed at most JOURNAL_SYNC_MS apart,
  * so a power cut loses at most that much. Records carry a length and a
- * BLAKE2b checksum: a torn last record is detected and dropped on replay.
+ * checksum (core/digest.h): a torn last record is detected and dropped on
+ * replay.
  *
  * The header holds the job's fingerprint (the scenes' content hashes, tile
  * size, rounding, tile flags): a journal is only replayed by the same job.
@@ -17,11 +18,14 @@
  * most of it.
  *
  * Layout (little endian):
- *   header: "TSRJ" u32 version(1) u8 fingerprint[32]
- *   record: u32 payload_len u32 type payload[payload_len] u8 checksum[16]
+ *   header: "TSRJ" u32 version(2) u8 fingerprint[32]
+ *   record: u32 payload_len u32 type payload[payload_len] u8 checksum[8]
  *     type 1 TILE:  u32 scene u32 camera u32 x y w h  u8 rgb[w*h*3]
  *     type 2 IMAGE: u32 scene u32 camera
- *   checksum: BLAKE2b-128 of the 8 bytes before the payload and the payload.
+ *   checksum: digest64 (core/digest.h) of the 8 bytes before the payload,
+ *     then of the fixed fields, then of the pixels, chained; little endian.
+ * A journal of version 1 (BLAKE2b-128 checksums, 16 bytes) is another job's:
+ * not replayed.
  * `scene` is the scene's position among the job's scene arguments, `camera`
  * the camera's position in its scene.
  *
@@ -86,7 +90,8 @@ int journal_commit(struct journal *j, struct diag *d);
 int journal_append(struct journal *j, const struct journal_entry *e, struct diag *d);
 
 /* Writes the buffered records; then fdatasync if records were written and
- * JOURNAL_SYNC_MS passed (or `force`). */
+ * JOURNAL_SYNC_MS passed since the last one (or `force`). now_ms is on
+ * CLOCK_MONOTONIC; journal_commit's fdatasync counts as one. */
 int journal_sync(struct journal *j, double now_ms, int force, struct diag *d);
 
 /* Bytes in the file, and bytes of records the caller still counts as live

@@ -1,9 +1,9 @@
 /* tests/test_journal.c: the coordinator's crash journal. Records come back from a replay
  * exactly as appended, in order; a journal cut at any byte (a write torn by a crash) gives
  * back every record before the cut and none after; a flipped byte ends the replay at its
- * record; another job's journal (other fingerprint) and files that are not journals replay
- * nothing; a journal appears under its name only when committed; and a rewrite replaces
- * the old journal only on commit. */
+ * record; another job's journal (other fingerprint), one of an older format and files that
+ * are not journals replay nothing; a journal appears under its name only when committed;
+ * and a rewrite replaces the old journal only on commit. */
 #include "coordinator/journal.h"
 
 #include <fcntl.h>
@@ -297,6 +297,18 @@ TEST(journal_of_another_job_or_not_a_journal_replays_nothing)
     CHECK_INT(r.found, 1);
     CHECK_INT(r.mismatch, 1);
     CHECK_INT(g.n, 0);
+    /* this job's, in version 1's format (BLAKE2b-128 checksums) */
+    {
+        uint8_t h[8 + JOURNAL_FINGERPRINT_SIZE] = {'T', 'S', 'R', 'J', 1, 0, 0, 0};
+        memcpy(h + 8, fp, JOURNAL_FINGERPRINT_SIZE);
+        FILE *v1 = fopen(path, "wb");
+        REQUIRE(v1 != NULL);
+        fwrite(h, 1, sizeof h, v1);
+        fclose(v1);
+        CHECK_INT(journal_replay(path, fp, s_collect, &g, &r, &d), 0);
+        CHECK_INT(r.mismatch, 1);
+        CHECK_INT(g.n, 0);
+    }
     /* text, and a file of zeros */
     FILE *f = fopen(path, "w");
     fputs("TSRJ this is not a journal at all, just some text of some length\n", f);
