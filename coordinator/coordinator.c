@@ -14,6 +14,7 @@
 #include "coordinator/journal.h"
 #include "coordinator/progress.h"
 #include "coordinator/writer.h"
+#include "core/digest.h"
 #include "core/fileio.h"
 #include "core/film.h"
 #include "core/image_png.h"
@@ -48,6 +49,7 @@ struct s_worker {
 struct s_image {
     char path[4096];
     struct film *film;
+    uint32_t intake; /* its accepted results whose pixels wait in the intake */
     int writing; /* complete, with the image writer */
     int written;
     int reported;
@@ -85,6 +87,23 @@ struct s_coord {
     int nblocked;
     uint8_t *scratch; /* one tile of 8-bit pixels */
     size_t scratch_cap;
+    float *px; /* one result's radiance: kept, so its pages are not faulted in anew */
+    size_t px_cap;
+    /* results taken in whose pixels are not yet in their film (a ring of
+     * COORD_INTAKE_MAX); tile_in_intake[tile] while a tile's are there */
+    struct s_intake *intake;
+    uint32_t intake_head, intake_n;
+    uint8_t *tile_in_intake;
+};
+
+/* A RESULT whose lease was settled when it arrived (the next tiles went out
+ * at once) and whose pixels go in later, in arrival order: an accepted one,
+ * or a late duplicate to compare with the accepted pixels. */
+struct s_intake {
+    struct link_in in; /* owns the frame the pixels are in */
+    uint32_t worker;   /* the sender's key */
+    uint32_t tile, n;  /* the lease's first tile and tile count */
+    int late;
 };
 
 static double s_now_ms(void)
@@ -393,6 +412,17 @@ static uint8_t *s_scratch(struct s_coord *C, size_t n)
     return C->scratch;
 }
 
+/* A buffer for the radiance of one result (n floats). */
+static float *s_px(struct s_coord *C, size_t n)
+{
+    if (n > C->px_cap) {
+        free(C->px);
+        C->px = xmallocarray(n, sizeof(float));
+        C->px_cap = n;
+    }
+    return C->px;
+}
+
 /* The TILE record of an accepted tile, from the film. */
 static void s_journal_tile(struct s_coord *C, uint32_t tile, struct journal *to)
 {
@@ -434,8 +464,9 @@ static int s_journal_rewrite(struct s_coord *C, struct diag *d)
         if (!im->film || im->written || ji->failed)
             continue;
         for (uint32_t k = 0; k < ji->ntiles; k++)
-            if (jobs_tile(C->jobs, ji->first_tile + k)->state == JOBS_DONE)
-                s_journal_tile(C, ji->first_tile + k, nj);
+            if (jobs_tile(C->jobs, ji->first_tile + k)->state == JOBS_DONE &&
+                !C->tile_in_intake[ji->first_tile + k])
+                s_journal_tile(C, ji->first_tile + k, nj); /* the rest when they come in */
     }
     if (journal_commit(nj, d) != 0) {
         journal_close(&nj, 0);
@@ -631,48 +662,6 @@ static void s_image_written(struct s_coord *C, uint32_t image, int rc, const str
         C->rep->scenes[ri].render_ms = s_now_ms() - C->scene_first_tile_ms[ri];
 }
 
-/* A 64-bit digest of a tile's radiance: what a duplicate is compared by.
- * Four independent multiply-xorshift lanes (about 20 GB/s, against ~1 GB/s
- * for BLAKE2b, which cost 2% of a render when every result was hashed). Not
- * cryptographic: a worker that crafts a collision only hides a differing
- * duplicate, which is dropped anyway; accepted pixels never depend on it. */
-static uint64_t s_mix64(uint64_t x)
-{
-    x ^= x >> 33;
-    x *= 0xff51afd7ed558ccdull;
-    x ^= x >> 33;
-    x *= 0xc4ceb9fe1a85ec53ull;
-    x ^= x >> 33;
-    return x;
-}
-
-static uint64_t s_pixels_sum(const float *px, size_t n)
-{
-    const unsigned char *p = (const unsigned char *)px;
-    size_t len = n * sizeof(float), i = 0;
-    const uint64_t k = 0x9e3779b97f4a7c15ull;
-    uint64_t h[4] = {k, k ^ 0x243f6a8885a308d3ull, k ^ 0x13198a2e03707344ull,
-                     k ^ 0xa4093822299f31d0ull};
-    for (; i + 32 <= len; i += 32)
-        for (int l = 0; l < 4; l++) {
-            uint64_t v;
-            memcpy(&v, p + i + 8 * (size_t)l, 8);
-            h[l] = (h[l] ^ v) * k;
-            h[l] ^= h[l] >> 29;
-        }
-    for (int l = 0; i + 8 <= len; i += 8, l++) { /* up to 3 words left */
-        uint64_t v;
-        memcpy(&v, p + i, 8);
-        h[l] = (h[l] ^ v) * k;
-        h[l] ^= h[l] >> 29;
-    }
-    uint64_t tail = 0;
-    memcpy(&tail, p + i, len - i); /* under 8 bytes */
-    uint64_t r = s_mix64(h[0]) ^ s_mix64(h[1] + 1) * 3 ^ s_mix64(h[2] + 2) * 5 ^
-                 s_mix64(h[3] + 3) * 7;
-    return s_mix64(r ^ s_mix64(tail ^ (uint64_t)len));
-}
-
 static void s_fail_image(struct s_coord *C, uint32_t image, int code, const char *why)
 {
     const struct jobs_image *ji = jobs_image(C->jobs, image);
@@ -756,32 +745,48 @@ static int s_rect_matches(const struct s_coord *C, const struct msg *m)
 }
 
 /* The digest of one tile of a lease's pixels (px: the lease's rectangle,
- * `stride` pixels wide; the tile at column `dx` of it). */
-static uint64_t s_tile_sum(struct s_coord *C, const float *px, uint32_t stride,
-                           const struct jobs_tile *t, uint32_t dx)
+ * `stride` pixels wide; the tile at column `dx` of it), row by row, so it is
+ * the same whatever the lease's width. What a duplicate is compared by: a
+ * worker that crafts a collision (core/digest.h) only hides a differing
+ * duplicate, which is dropped anyway; accepted pixels never depend on it. */
+static uint64_t s_tile_sum(const float *px, uint32_t stride, const struct jobs_tile *t,
+                           uint32_t dx)
 {
-    size_t row = (size_t)3 * t->w;
-    if (t->w == stride)
-        return s_pixels_sum(px, row * t->h);
-    float *f = (float *)s_scratch(C, row * t->h * sizeof(float));
+    uint64_t h = 0;
     for (uint32_t y = 0; y < t->h; y++)
-        memcpy(f + row * y, px + ((size_t)y * stride + dx) * 3, row * sizeof(float));
-    return s_pixels_sum(f, row * t->h);
+        h = digest64(px + ((size_t)y * stride + dx) * 3, (size_t)3 * t->w * sizeof(float), h);
+    return h;
+}
+
+/* Puts a RESULT in the intake (which then owns its frame). */
+static void s_intake_push(struct s_coord *C, struct link_in *in, uint32_t worker, uint32_t tile,
+                          uint32_t n, int late)
+{
+    struct s_intake *it = &C->intake[(C->intake_head + C->intake_n++) % COORD_INTAKE_MAX];
+    it->in = *in;
+    it->worker = worker, it->tile = tile, it->n = n, it->late = late;
+    if (late)
+        return;
+    for (uint32_t k = 0; k < n; k++)
+        C->tile_in_intake[tile + k] = 1;
+    C->images[jobs_tile(C->jobs, tile)->image].intake++;
 }
 
 /* A result for a lease that is not outstanding: a late or duplicate result
- * (dropped; compared with the accepted pixels of its tiles that are done) or
- * one for a tile never handed out (a violation). */
-static void s_on_late_result(struct s_coord *C, struct s_worker *w, const struct msg *m)
+ * (dropped; compared with the accepted pixels of its tiles that are done, in
+ * the intake, after them) or one for a tile never handed out (a violation).
+ * 1 when the intake took the message. */
+static int s_on_late_result(struct s_coord *C, struct s_worker *w, struct link_in *in)
 {
+    const struct msg *m = &in->m;
     int64_t ti = jobs_tile_of_lease(C->jobs, m->u.result.lease);
     if (ti < 0) {
         s_violation(C, w, "a result for a tile it was never given");
-        return;
+        return 0;
     }
     if (!s_rect_matches(C, m)) {
         s_violation(C, w, "a result's rectangle does not match its lease");
-        return;
+        return 0;
     }
     C->rep->results_dropped++;
     if (w->stale)
@@ -790,40 +795,50 @@ static void s_on_late_result(struct s_coord *C, struct s_worker *w, const struct
     for (uint32_t k = 0; k < n; k++)
         done += jobs_tile(C->jobs, (uint32_t)ti + k)->state == JOBS_DONE;
     if (!done)
-        return;
-    const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
-    size_t npx = (size_t)3 * m->u.result.w * m->u.result.h;
-    float *px = xmallocarray(npx, sizeof(float));
+        return 0;
+    s_intake_push(C, in, w->key, (uint32_t)ti, n, 1);
+    return 1;
+}
+
+/* A late duplicate's pixels against the accepted ones (their digests). */
+static void s_compare_late(struct s_coord *C, const struct s_intake *it)
+{
+    const struct msg *m = &it->in.m;
+    const struct jobs_tile *t = jobs_tile(C->jobs, it->tile);
+    float *px = s_px(C, (size_t)3 * m->u.result.w * m->u.result.h);
     msg_result_pixels(m, px);
     int differs = 0;
-    for (uint32_t k = 0; k < n; k++) {
+    for (uint32_t k = 0; k < it->n; k++) {
         const struct jobs_tile *u = t + k;
         if (u->state == JOBS_DONE &&
-            s_tile_sum(C, px, m->u.result.w, u, u->x - t->x) != u->checksum)
+            s_tile_sum(px, m->u.result.w, u, u->x - t->x) != u->checksum)
             differs = 1;
     }
-    free(px);
     if (differs) {
         C->rep->duplicates_differing++;
-        s_fault(C, w, "a duplicate result whose pixels differ from the accepted ones");
+        s_fault(C, &C->workers[it->worker],
+                "a duplicate result whose pixels differ from the accepted ones");
     }
 }
 
 static uint32_t s_threads(const struct s_coord *C);
 static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint32_t threads);
 
-static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg *m)
+/* A RESULT: its lease is settled and the worker's next tiles go out now; the
+ * pixels wait in the intake (s_intake_take), so that a turn takes in every
+ * result that is waiting, and keeps every worker busy, before it converts
+ * any. 1 when the intake took the message. */
+static int s_on_result(struct s_coord *C, struct s_worker *w, struct link_in *in)
 {
+    const struct msg *m = &in->m;
     int64_t ti = jobs_outstanding(C->jobs, m->u.result.lease);
-    if (ti < 0) {
-        s_on_late_result(C, w, m);
-        return;
-    }
+    if (ti < 0)
+        return s_on_late_result(C, w, in);
     const struct jobs_tile *t = jobs_tile(C->jobs, (uint32_t)ti);
     if (t->worker != w->key) {
         /* someone else's lease: a worker only returns tiles it was given */
         s_violation(C, w, "a result for a tile leased to another worker");
-        return;
+        return 0;
     }
     uint32_t n = jobs_lease_tiles(C->jobs, m->u.result.lease);
     if (!s_rect_matches(C, m)) {
@@ -832,7 +847,7 @@ static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg 
         jobs_release(C->jobs, m->u.result.lease, 0);
         C->rep->tiles_requeued += n;
         s_violation(C, w, "a result's rectangle does not match its lease");
-        return;
+        return 0;
     }
     jobs_complete(C->jobs, m->u.result.lease);
     s_lease_back(w, n);
@@ -841,32 +856,55 @@ static void s_on_result(struct s_coord *C, struct s_worker *w, const struct msg 
     double us = (double)m->u.result.render_us / n, *mean = &C->scene_tile_us[ri];
     us = us > 1.0 ? us : 1.0;
     *mean = *mean > 0.0 ? (1.0 - COORD_SPAN_WEIGHT) * *mean + COORD_SPAN_WEIGHT * us : us;
-    /* the worker's next tile goes out before this one's pixels are taken in:
-     * the round trip that keeps its queue full does not wait for them */
     s_dispatch_worker(C, w, s_threads(C));
     C->rep->tiles_rendered += n;
-    struct s_image *im = &C->images[t->image];
-    if (!im->film)
-        im->film = s_film_get(C, ji);
-    uint32_t rw = m->u.result.w, rh = m->u.result.h;
-    size_t npx = (size_t)3 * rw * rh;
-    float *px = xmallocarray(npx, sizeof(float));
-    msg_result_pixels(m, px);
-    film_put_tile(im->film, (int)t->x, (int)t->y, (int)rw, (int)rh, px);
-    for (uint32_t k = 0; k < n; k++)
-        jobs_set_checksum(C->jobs, (uint32_t)ti + k, s_tile_sum(C, px, rw, t + k, t[k].x - t->x));
-    free(px);
-    for (uint32_t k = 0; k < n; k++)
-        s_journal_tile(C, (uint32_t)ti + k, C->journal);
     C->rays += m->u.result.rays;
     C->rep->scenes[ri].rays += m->u.result.rays;
+    s_intake_push(C, in, w->key, (uint32_t)ti, n, 0);
     /* the workers that failed these tiles failed where another succeeded */
     for (uint32_t k = 0; k < n; k++)
         for (uint8_t f = 0; f < t[k].nfailed; f++)
             if (t[k].failed_by[f] < C->nworkers && t[k].failed_by[f] != w->key)
                 s_fault(C, &C->workers[t[k].failed_by[f]],
                         "failed a tile that another worker rendered");
-    if (ji->tiles_done == ji->ntiles)
+    return 1;
+}
+
+/* The oldest result in the intake: an accepted one's pixels go into the
+ * film, the digests and the journal (and a complete image to the writer). */
+static void s_intake_take(struct s_coord *C)
+{
+    struct s_intake *it = &C->intake[C->intake_head];
+    C->intake_head = (C->intake_head + 1) % COORD_INTAKE_MAX;
+    C->intake_n--;
+    if (it->late) {
+        s_compare_late(C, it);
+        link_in_release(&it->in);
+        return;
+    }
+    const struct msg *m = &it->in.m;
+    const struct jobs_tile *t = jobs_tile(C->jobs, it->tile);
+    const struct jobs_image *ji = jobs_image(C->jobs, t->image);
+    struct s_image *im = &C->images[t->image];
+    im->intake--;
+    for (uint32_t k = 0; k < it->n; k++)
+        C->tile_in_intake[it->tile + k] = 0;
+    if (ji->failed) { /* failed meanwhile: its film is gone */
+        link_in_release(&it->in);
+        return;
+    }
+    if (!im->film)
+        im->film = s_film_get(C, ji);
+    uint32_t rw = m->u.result.w, rh = m->u.result.h;
+    float *px = s_px(C, (size_t)3 * rw * rh);
+    msg_result_pixels(m, px);
+    link_in_release(&it->in);
+    film_put_tile(im->film, (int)t->x, (int)t->y, (int)rw, (int)rh, px);
+    for (uint32_t k = 0; k < it->n; k++)
+        jobs_set_checksum(C->jobs, it->tile + k, s_tile_sum(px, rw, t + k, t[k].x - t->x));
+    for (uint32_t k = 0; k < it->n; k++)
+        s_journal_tile(C, it->tile + k, C->journal);
+    if (ji->tiles_done == ji->ntiles && im->intake == 0)
         s_write_image(C, t->image);
 }
 
@@ -959,24 +997,25 @@ static void s_on_loaded(struct s_coord *C, const struct msg *m)
     r->triangles = m->u.loaded.triangles;
 }
 
-static void s_on_message(struct s_coord *C, const struct link_in *in)
+/* One message; 1 when the intake took it (and its frame). */
+static int s_on_message(struct s_coord *C, struct link_in *in)
 {
     const struct msg *m = &in->m;
     if (m->type == MSG_HELLO) {
         s_on_hello(C, in);
-        return;
+        return 0;
     }
     struct s_worker *w = s_find_worker(C, in->peer, in->peer_len);
     if (!w) {
         if (m->type == MSG_GOODBYE)
-            return;
+            return 0;
         struct msg e;
         memset(&e, 0, sizeof e);
         e.type = MSG_ERROR;
         e.u.error.code = (uint32_t)(-DIAG_EUSAGE);
         s_text(&e.u.error.text, "say HELLO first");
         s_send_to(C, in->peer, in->peer_len, &e);
-        return;
+        return 0;
     }
     w->last_recv = s_now_ms();
     if (w->silent) {
@@ -993,8 +1032,7 @@ static void s_on_message(struct s_coord *C, const struct link_in *in)
             w->window = 4 * PROTO_MAX_THREADS;
         break;
     case MSG_RESULT:
-        s_on_result(C, w, m);
-        break;
+        return s_on_result(C, w, in);
     case MSG_ERROR:
         s_on_error(C, w, m);
         break;
@@ -1013,6 +1051,7 @@ static void s_on_message(struct s_coord *C, const struct link_in *in)
         s_violation(C, w, "sent a coordinator-only message");
         break;
     }
+    return 0;
 }
 
 /* The render threads of all reachable workers. */
@@ -1063,14 +1102,14 @@ static struct s_plan s_plan_lease(const struct s_coord *C, const struct s_worker
         uint32_t k = (in_row + p.span - 1) / p.span;
         p.span = (in_row + k - 1) / k;
     }
-    /* two leases per thread, or COORD_QUEUE_MS of tiles when leases are
+    /* three leases per thread, or COORD_QUEUE_MS of tiles when leases are
      * smaller, and no more than a fair share of the image's unfinished tiles:
      * the queue shrinks as they run out */
     double unfinished_ms = (double)(ji->ntiles - ji->tiles_done) * us * 1e-3 /
                            (COORD_SPAN_SHARE * (double)threads);
     double queue_ms = unfinished_ms < COORD_QUEUE_MS ? unfinished_ms : COORD_QUEUE_MS;
-    double hold = queue_ms * 1e3 / us, floor2 = 2.0 * p.span;
-    hold = hold > floor2 ? hold : floor2;
+    double hold = queue_ms * 1e3 / us, floor3 = 3.0 * p.span;
+    hold = hold > floor3 ? hold : floor3;
     hold = hold > COORD_TAIL_PER_THREAD ? hold : COORD_TAIL_PER_THREAD;
     hold *= wt;
     p.hold = hold < (double)UINT32_MAX ? (uint32_t)hold : UINT32_MAX;
@@ -1394,13 +1433,16 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     C.t0 = s_now_ms();
     int complete = s_plan(&C, scenes, nscenes);
     C.rep->tiles_total = jobs_tile_count(C.jobs);
+    C.intake = xcalloc(COORD_INTAKE_MAX, sizeof *C.intake);
+    C.tile_in_intake = xcalloc((size_t)jobs_tile_count(C.jobs) + 1, 1);
     s_journal_start(&C, nscenes, complete);
     double last_turn = s_now_ms();
     /* the loop ends when every tile is in and every image on disk */
-    while ((!jobs_finished(C.jobs) || writer_pending(C.writer)) && !(o->stop && *o->stop)) {
+    while ((!jobs_finished(C.jobs) || C.intake_n || writer_pending(C.writer)) &&
+           !(o->stop && *o->stop)) {
         zmq_pollitem_t it[2] = {{C.sock, 0, ZMQ_POLLIN, 0},
                                 {NULL, writer_fd(C.writer), ZMQ_POLLIN, 0}};
-        zmq_poll(it, 2, 100);
+        zmq_poll(it, 2, C.intake_n ? 0 : 100);
         double gap = s_now_ms() - last_turn;
         if (gap > COORD_STALL_MS) {
             /* the coordinator was not running (SIGSTOP, a suspended machine):
@@ -1408,23 +1450,29 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
             for (uint32_t i = 0; i < C.nworkers; i++)
                 C.workers[i].last_recv += gap;
         }
-        for (int k = 0; k < 4096; k++) {
+        /* every message waiting first (while the intake has room), then the
+         * pixels of one result: a worker's next tiles never wait for another
+         * worker's pixels */
+        for (int k = 0; k < 4096 && C.intake_n < COORD_INTAKE_MAX; k++) {
             struct link_in in;
             struct diag md;
             diag_clear(&md);
-            int got = link_recv(C.sock, LINK_ROUTER, &in, &md);
+            int got = link_recv(C.sock, LINK_ROUTER, &in, &md), kept = 0;
             if (got == 1) {
-                s_on_message(&C, &in);
+                kept = s_on_message(&C, &in);
             } else if (got == DIAG_EINPUT) {
                 struct s_worker *w = s_find_worker(&C, in.peer, in.peer_len);
                 if (w)
                     s_violation(&C, w, md.msg);
             }
-            link_in_release(&in);
+            if (!kept)
+                link_in_release(&in);
             if (got == 0 || got == DIAG_EIO)
                 break;
         }
         s_dispatch(&C);
+        if (C.intake_n)
+            s_intake_take(&C);
         s_collect_writes(&C, 0);
         double now = s_now_ms();
         last_turn = now;
@@ -1437,7 +1485,10 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
                 s_journal_lost(&C, &jd);
         }
     }
-    /* stopped or not, the images already complete are written */
+    /* stopped or not, the tiles taken in go into their images (and the
+     * journal), and the images complete are written */
+    while (C.intake_n)
+        s_intake_take(&C);
     s_collect_writes(&C, 1);
     writer_destroy(&C.writer);
     if (C.journal) {
@@ -1477,6 +1528,9 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     free(C.suspects);
     free(C.blocked);
     free(C.scratch);
+    free(C.px);
+    free(C.intake);
+    free(C.tile_in_intake);
     jobs_destroy(&C.jobs);
     assets_destroy(&C.assets);
     link_close(&C.sock);

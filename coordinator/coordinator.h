@@ -55,7 +55,7 @@
  * default 64 x 64 tiles), the rest of a row in even spans. A lease is also at
  * most 1 / COORD_SPAN_SHARE of a render thread's fair share of its image's
  * never-issued tiles (guided self-scheduling), so leases shrink as an image
- * runs out and it ends on single tiles. A worker holds two leases per thread,
+ * runs out and it ends on single tiles. A worker holds three leases per thread,
  * or COORD_QUEUE_MS of tiles per thread when leases are smaller (enough to
  * cover the round trip), but no more than 1 / COORD_SPAN_SHARE of its threads'
  * share of the image's unfinished tiles, so that no worker hoards an image's
@@ -67,7 +67,7 @@
 #define COORD_SPAN_MAX_TILES 16
 #define COORD_SPAN_MAX_PIXELS 65536
 #define COORD_SPAN_SHARE 2.0
-#define COORD_QUEUE_MS 8.0
+#define COORD_QUEUE_MS 16.0
 #define COORD_SPAN_WEIGHT 0.25
 /* The largest message the coordinator reads (ZMQ_MAXMSGSIZE): a RESULT of
  * one lease, of the job's tile size or a span. With the ROUTER's
@@ -78,6 +78,13 @@
     ((size_t)12 * (COORD_TILE_PIXELS(tile) > COORD_SPAN_MAX_PIXELS ? COORD_TILE_PIXELS(tile)     \
                                                                    : COORD_SPAN_MAX_PIXELS) +   \
      65536)
+/* Results taken in whose pixels are not yet in their images, at most. A turn
+ * of the coordinator's loop takes in every waiting message (settling each
+ * lease and handing its worker the next tiles) before it converts the pixels
+ * of one result, so that no worker waits for the pixels of another; while
+ * this many wait, it takes in no more. With COORD_MAX_IN_MESSAGE it bounds
+ * the memory they hold. */
+#define COORD_INTAKE_MAX 32
 /* The fewest tiles a worker may hold per render thread (see COORD_SPAN_MS):
  * at an image's end, and before its scene's tile time is known. */
 #define COORD_TAIL_PER_THREAD 2
