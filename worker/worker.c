@@ -110,8 +110,11 @@ static void *s_loader_main(void *arg)
 
 /* ---- worker state ------------------------------------------------------------ */
 
+enum { S_SPARE_RGB = 8 };
+
 struct s_job {
     struct pool_job pj;
+    size_t rgb_cap; /* floats pj.rgb holds */
     uint64_t lease;
     uint64_t session;
     uint8_t scene[PROTO_HASH_SIZE];
@@ -142,6 +145,12 @@ struct s_worker {
     int nrequested;
     struct s_wait *waits;
     int nwaits;
+    /* pixel buffers of finished tiles, for the next ones: a span's is larger
+     * than malloc's mmap threshold, and fresh pages fault in one by one as
+     * the render thread writes them */
+    float *spare_rgb[S_SPARE_RGB];
+    size_t spare_cap[S_SPARE_RGB];
+    int nspare;
     int in_flight; /* jobs in the pool */
     int in_flight_session; /* of them, this session's (what its credit covers) */
     uint32_t credit; /* tiles granted to the coordinator this session */
@@ -272,12 +281,42 @@ static int s_forget_a_scene(struct s_worker *W)
     return 0;
 }
 
+/* A finished job's pixel buffer, kept for the next (the largest kept). */
+static void s_rgb_put(struct s_worker *W, float *rgb, size_t cap)
+{
+    if (W->nspare < S_SPARE_RGB) {
+        W->spare_rgb[W->nspare] = rgb;
+        W->spare_cap[W->nspare++] = cap;
+        return;
+    }
+    int small = 0;
+    for (int i = 1; i < W->nspare; i++)
+        small = W->spare_cap[i] < W->spare_cap[small] ? i : small;
+    if (W->spare_cap[small] < cap) {
+        free(W->spare_rgb[small]);
+        W->spare_rgb[small] = rgb;
+        W->spare_cap[small] = cap;
+    } else {
+        free(rgb);
+    }
+}
+
 static void s_submit(struct s_worker *W, const struct msg *t, struct scene *s)
 {
     size_t n = (size_t)3 * t->u.tile.w * t->u.tile.h;
     struct s_job *j = xmalloc(sizeof *j);
     memset(j, 0, sizeof *j);
-    j->pj.rgb = xmallocarray(n, sizeof(float));
+    for (int i = 0; i < W->nspare && !j->pj.rgb; i++)
+        if (W->spare_cap[i] >= n) {
+            j->pj.rgb = W->spare_rgb[i];
+            j->rgb_cap = W->spare_cap[i];
+            W->spare_rgb[i] = W->spare_rgb[--W->nspare];
+            W->spare_cap[i] = W->spare_cap[W->nspare];
+        }
+    if (!j->pj.rgb) {
+        j->pj.rgb = xmallocarray(n, sizeof(float));
+        j->rgb_cap = n;
+    }
     j->pj.scene = s;
     j->pj.tile.camera = (int)t->u.tile.camera;
     j->pj.tile.x = (int)t->u.tile.x;
@@ -643,7 +682,7 @@ static void s_on_results(struct s_worker *W)
             s_adapt_credit(W, pj->render_ms);
         }
         cache_scene_release(W->cache, j->scene);
-        free(pj->rgb);
+        s_rgb_put(W, pj->rgb, j->rgb_cap);
         free(j);
     }
 }
@@ -915,6 +954,8 @@ out:
     free(W.pscenes);
     free(W.requested);
     free(W.waits);
+    for (int i = 0; i < W.nspare; i++)
+        free(W.spare_rgb[i]);
     cache_destroy(&W.cache);
     return rc;
 }

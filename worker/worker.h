@@ -29,10 +29,13 @@
  * over TCP waits for the scheduler at every thread it crosses (two ZeroMQ I/O
  * threads, the coordinator, the worker's own): 0.2 ms typically, 1 ms one
  * time in ten and up to 4 ms, measured; with 0.5 ms of queued work a farm's
- * render threads sat idle 24 ms of a 170-tile image, with 8 ms, 8 ms. The
+ * render threads sat idle 24 ms of a 170-tile image, with 8 ms, 8 ms. With
+ * 8 ms a one-thread worker had two 4.5 ms spans of a cheap scene, and went
+ * idle 4-5 ms at a time when the coordinator, converting another worker's
+ * pixels, answered late; 16 ms (three spans) halved that idle time. The
  * tile time is an average weighted WORKER_TILE_MS_WEIGHT to the newest tile,
  * so the credit follows an image's cheap first rows within a few tiles. */
-#define WORKER_QUEUE_MS 8.0
+#define WORKER_QUEUE_MS 16.0
 #define WORKER_TILE_MS_WEIGHT 0.5
 #define WORKER_MAX_CREDIT_PER_THREAD 8
 /* Resend HELLO this often until WELCOME (ms): a HELLO sent before the
