@@ -372,7 +372,7 @@ static void s_journal_lost(struct s_coord *C, const struct diag *d)
     journal_close(&C->journal, 0);
 }
 
-static int s_journal_rewrite(struct s_coord *C, struct diag *d);
+static int s_journal_rewrite(struct s_coord *C, int sync, struct diag *d);
 
 static void s_journal_append(struct s_coord *C, const struct journal_entry *e, struct s_image *im)
 {
@@ -381,7 +381,7 @@ static void s_journal_append(struct s_coord *C, const struct journal_entry *e, s
     if (C->journal_pending) {
         /* made with the first record: a job that never starts leaves no file */
         C->journal_pending = 0;
-        if (s_journal_rewrite(C, &d) != 0) {
+        if (s_journal_rewrite(C, 0, &d) != 0) { /* the first: nothing to replace */
             s_report_line(C, &d);
             fprintf(stderr, "tessera: continuing without a journal: a restarted coordinator "
                             "would render this job's unfinished images again\n");
@@ -450,7 +450,7 @@ static void s_journal_tile(struct s_coord *C, uint32_t tile, struct journal *to)
 
 /* Writes a new journal holding only what is live (the accepted tiles of
  * images not yet written) and puts it in place of the old one. */
-static int s_journal_rewrite(struct s_coord *C, struct diag *d)
+static int s_journal_rewrite(struct s_coord *C, int sync, struct diag *d)
 {
     char path[4096];
     snprintf(path, sizeof path, "%s/%s", C->o->outdir, JOURNAL_NAME);
@@ -468,7 +468,7 @@ static int s_journal_rewrite(struct s_coord *C, struct diag *d)
                 !C->tile_in_intake[ji->first_tile + k])
                 s_journal_tile(C, ji->first_tile + k, nj); /* the rest when they come in */
     }
-    if (journal_commit(nj, d) != 0) {
+    if (journal_commit(nj, sync, d) != 0) {
         journal_close(&nj, 0);
         return d->code;
     }
@@ -486,7 +486,7 @@ static void s_journal_maybe_compact(struct s_coord *C)
         return;
     struct diag d;
     diag_clear(&d);
-    if (s_journal_rewrite(C, &d) != 0)
+    if (s_journal_rewrite(C, 1, &d) != 0)
         s_journal_lost(C, &d);
 }
 
@@ -617,7 +617,7 @@ static void s_journal_start(struct s_coord *C, int nscenes, int complete_before)
         C->journal_pending = 1;
         return;
     }
-    if (s_journal_rewrite(C, &d) != 0) {
+    if (s_journal_rewrite(C, 1, &d) != 0) {
         s_report_line(C, &d);
         fprintf(stderr, "tessera: continuing without a journal: a restarted coordinator would "
                         "render this job's unfinished images again\n");

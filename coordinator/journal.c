@@ -29,6 +29,7 @@ struct journal {
     int committed;
     uint64_t bytes, live;
     int dirty;
+    int dir_dirty; /* committed by a rename not yet fsync'ed */
     double last_sync;
     /* records not yet written: one writev per turn of the coordinator's loop
      * instead of one per tile (130,000 system calls for a 4K frame of 8x8
@@ -204,20 +205,16 @@ static int s_flush(struct journal *j, struct diag *d)
     return 0;
 }
 
-int journal_commit(struct journal *j, struct diag *d)
+static double s_mono_ms(void)
 {
-    if (s_flush(j, d) != 0)
-        return d->code;
-    if (fdatasync(j->fd) != 0 || rename(j->tmp, j->path) != 0)
-        return diag_set(d, DIAG_EIO, j->path, 0, "cannot commit the journal: %s",
-                        strerror(errno));
-    j->committed = 1;
-    j->dirty = 0;
-    /* that was a sync: the next is due JOURNAL_SYNC_MS later, not at once */
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
-    j->last_sync = ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-    /* the rename itself must reach the disk for the new file to be found */
+    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+/* fsync of the journal's folder: what makes a rename durable. */
+static void s_sync_dir(struct journal *j)
+{
     char dir[4096];
     fileio_dirname(j->path, dir, sizeof dir);
     int dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
@@ -225,6 +222,24 @@ int journal_commit(struct journal *j, struct diag *d)
         fsync(dfd);
         close(dfd);
     }
+    j->dir_dirty = 0;
+}
+
+int journal_commit(struct journal *j, int sync, struct diag *d)
+{
+    if (s_flush(j, d) != 0)
+        return d->code;
+    if ((sync && fdatasync(j->fd) != 0) || rename(j->tmp, j->path) != 0)
+        return diag_set(d, DIAG_EIO, j->path, 0, "cannot commit the journal: %s",
+                        strerror(errno));
+    j->committed = 1;
+    /* either way the next sync is due JOURNAL_SYNC_MS later: after a synced
+     * commit there is nothing to sync, after an unsynced one this much may go */
+    j->last_sync = s_mono_ms();
+    j->dirty = !sync;
+    j->dir_dirty = 1;
+    if (sync)
+        s_sync_dir(j); /* the rename itself must reach the disk */
     return 0;
 }
 
@@ -283,6 +298,8 @@ int journal_sync(struct journal *j, double now_ms, int force, struct diag *d)
     if (fdatasync(j->fd) != 0)
         return diag_set(d, DIAG_EIO, j->path, 0, "cannot sync the journal: %s",
                         strerror(errno));
+    if (j->dir_dirty)
+        s_sync_dir(j);
     return 0;
 }
 

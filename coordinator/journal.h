@@ -78,10 +78,15 @@ int journal_replay(const char *path, const uint8_t fp[JOURNAL_FINGERPRINT_SIZE],
 
 /* Starts a fresh journal (under a temporary name until journal_commit): the
  * caller appends the live records, then commits, after which it replaces any
- * old journal at `path` and appends go to it. */
+ * old journal at `path` and appends go to it. With `sync` the commit
+ * fdatasyncs the file before the rename and fsyncs the folder after it (the
+ * old journal is replaced by a complete new one even across a power cut);
+ * without, both wait for the next journal_sync, JOURNAL_SYNC_MS later (for a
+ * job's first journal, where there is no old one to lose: 1-3 ms of disk
+ * waits saved on the loop thread at the job's first tile). */
 struct journal *journal_create(const char *path, const uint8_t fp[JOURNAL_FINGERPRINT_SIZE],
                                struct diag *d);
-int journal_commit(struct journal *j, struct diag *d);
+int journal_commit(struct journal *j, int sync, struct diag *d);
 
 /* Adds a record to an in-memory buffer (written when it fills, and by
  * journal_sync, journal_commit and journal_close): the coordinator calls

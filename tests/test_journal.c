@@ -2,8 +2,8 @@
  * exactly as appended, in order; a journal cut at any byte (a write torn by a crash) gives
  * back every record before the cut and none after; a flipped byte ends the replay at its
  * record; another job's journal (other fingerprint), one of an older format and files that
- * are not journals replay nothing; a journal appears under its name only when committed;
- * and a rewrite replaces the old journal only on commit. */
+ * are not journals replay nothing; a journal appears under its name only when committed
+ * (synced or not); and a rewrite replaces the old journal only on commit. */
 #include "coordinator/journal.h"
 
 #include <fcntl.h>
@@ -88,7 +88,7 @@ static void s_write_journal(const char *path, const uint8_t *fp, int nrec)
     REQUIRE(j != NULL);
     for (int i = 0; i < nrec; i++)
         CHECK_INT(journal_append(j, &s_rec[i], &d), 0);
-    CHECK_INT(journal_commit(j, &d), 0);
+    CHECK_INT(journal_commit(j, 1, &d), 0);
     journal_close(&j, 0);
 }
 
@@ -152,7 +152,7 @@ TEST(journal_records_synced_before_a_kill_survive_it)
         struct diag d;
         diag_clear(&d);
         struct journal *j = journal_create(path, fp, &d);
-        if (!j || journal_commit(j, &d) != 0)
+        if (!j || journal_commit(j, 1, &d) != 0)
             _exit(2);
         for (int i = 0; i < 3; i++)
             if (journal_append(j, &s_rec[i], &d) != 0)
@@ -348,7 +348,7 @@ TEST(journal_appears_only_when_committed_and_a_rewrite_replaces_it_on_commit)
     /* a rewrite committed: only its records; appends after the commit land in it */
     j = journal_create(path, fp, &d);
     CHECK_INT(journal_append(j, &s_rec[2], &d), 0);
-    CHECK_INT(journal_commit(j, &d), 0);
+    CHECK_INT(journal_commit(j, 1, &d), 0);
     CHECK_INT(journal_append(j, &s_rec[4], &d), 0);
     CHECK_INT(journal_sync(j, 0.0, 1, &d), 0);
     CHECK_INT(journal_bytes(j), 8 + JOURNAL_FINGERPRINT_SIZE + journal_record_bytes(&s_rec[2]) +
@@ -361,6 +361,21 @@ TEST(journal_appears_only_when_committed_and_a_rewrite_replaces_it_on_commit)
     CHECK(s_same(&g.e[1], g.rgb[1], &s_rec[4]));
     s_got_free(&g);
     /* closing with remove deletes it (the job finished) */
+    journal_close(&j, 1);
+    CHECK(access(path, F_OK) != 0);
+    /* a first journal committed without a sync (the coordinator's, at a job's first
+     * tile): under its name at once, with its records; the sync comes later */
+    j = journal_create(path, fp, &d);
+    CHECK_INT(journal_append(j, &s_rec[1], &d), 0);
+    CHECK_INT(journal_commit(j, 0, &d), 0);
+    CHECK_INT(journal_append(j, &s_rec[3], &d), 0);
+    CHECK_INT(journal_sync(j, 0.0, 0, &d), 0); /* not due: writes only */
+    CHECK_INT(journal_replay(path, fp, s_collect, &g, &r, &d), 0);
+    REQUIRE(g.n == 2);
+    CHECK(s_same(&g.e[0], g.rgb[0], &s_rec[1]));
+    CHECK(s_same(&g.e[1], g.rgb[1], &s_rec[3]));
+    s_got_free(&g);
+    CHECK_INT(journal_sync(j, 0.0, 1, &d), 0);
     journal_close(&j, 1);
     CHECK(access(path, F_OK) != 0);
     /* the folder holds nothing else: no temporaries */
