@@ -895,13 +895,23 @@ static void s_intake_take(struct s_coord *C)
     }
     if (!im->film)
         im->film = s_film_get(C, ji);
+    /* row by row, so the radiance stays in the cache: into the film and the
+     * tiles' digests (s_tile_sum's, a row at a time) */
     uint32_t rw = m->u.result.w, rh = m->u.result.h;
-    float *px = s_px(C, (size_t)3 * rw * rh);
-    msg_result_pixels(m, px);
+    float *row = s_px(C, (size_t)3 * rw);
+    uint64_t sum[JOBS_MAX_SPAN] = {0};
+    struct msg_pixels rd;
+    msg_pixels_begin(m, &rd);
+    for (uint32_t y = 0; y < rh; y++) {
+        msg_pixels_read(&rd, row, rw);
+        film_put_tile(im->film, (int)t->x, (int)(t->y + y), (int)rw, 1, row);
+        for (uint32_t k = 0; k < it->n; k++)
+            sum[k] = digest64(row + (size_t)3 * (t[k].x - t->x),
+                              (size_t)3 * t[k].w * sizeof(float), sum[k]);
+    }
     link_in_release(&it->in);
-    film_put_tile(im->film, (int)t->x, (int)t->y, (int)rw, (int)rh, px);
     for (uint32_t k = 0; k < it->n; k++)
-        jobs_set_checksum(C->jobs, it->tile + k, s_tile_sum(px, rw, t + k, t[k].x - t->x));
+        jobs_set_checksum(C->jobs, it->tile + k, sum[k]);
     for (uint32_t k = 0; k < it->n; k++)
         s_journal_tile(C, it->tile + k, C->journal);
     if (ji->tiles_done == ji->ntiles && im->intake == 0)

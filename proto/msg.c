@@ -575,21 +575,42 @@ static void s_get_floats(const uint8_t *p, size_t n, float *out)
         out[i] = wire_get_f32(&r);
 }
 
+void msg_pixels_begin(const struct msg *m, struct msg_pixels *p)
+{
+    memset(p, 0, sizeof *p);
+    wire_r_init(&p->r, m->u.result.raw, m->u.result.raw_len); /* packets msg_decode checked */
+}
+
+void msg_pixels_read(struct msg_pixels *p, float *out, size_t n)
+{
+    while (n > 0) {
+        if (p->left == 0) {
+            uint32_t head = wire_get_u32(&p->r);
+            p->left = head & ~PROTO_RUN_BIT;
+            p->run = (head & PROTO_RUN_BIT) != 0;
+            if (p->run)
+                s_get_floats(wire_get_bytes(&p->r, 12), 3, p->px);
+            else
+                p->lit = wire_get_bytes(&p->r, 12 * (size_t)p->left);
+            continue;
+        }
+        size_t k = p->left < n ? p->left : n;
+        if (p->run) {
+            for (size_t i = 0; i < k; i++)
+                memcpy(out + 3 * i, p->px, sizeof p->px);
+        } else {
+            s_get_floats(p->lit, 3 * k, out);
+            p->lit += 12 * k;
+        }
+        out += 3 * k;
+        n -= k;
+        p->left -= (uint32_t)k;
+    }
+}
+
 void msg_result_pixels(const struct msg *m, float *out)
 {
-    struct wire_r r; /* packets msg_decode checked */
-    wire_r_init(&r, m->u.result.raw, m->u.result.raw_len);
-    size_t npx = (size_t)m->u.result.w * m->u.result.h, got = 0;
-    while (got < npx) {
-        uint32_t head = wire_get_u32(&r), count = head & ~PROTO_RUN_BIT;
-        if (head & PROTO_RUN_BIT) {
-            s_get_floats(wire_get_bytes(&r, 12), 3, out + 3 * got);
-            for (uint32_t k = 1; k < count; k++)
-                memcpy(out + 3 * (got + k), out + 3 * got, 3 * sizeof(float));
-        } else {
-            s_get_floats(wire_get_bytes(&r, 12 * (size_t)count), 3 * (size_t)count,
-                         out + 3 * got);
-        }
-        got += count;
-    }
+    struct msg_pixels p;
+    msg_pixels_begin(m, &p);
+    msg_pixels_read(&p, out, (size_t)m->u.result.w * m->u.result.h);
 }

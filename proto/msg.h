@@ -149,6 +149,19 @@ void msg_release(struct msg *m);
 /* The pixels of a decoded RESULT as floats (3 * w * h of them) into out:
  * its packets expanded. */
 void msg_result_pixels(const struct msg *m, float *out);
+/* The same a piece at a time, in order (a row, so that it stays in the
+ * cache): msg_pixels_read gives the next n pixels (3 * n floats); the reads
+ * of one message add up to at most its w * h pixels. The message's frame must
+ * outlive the reader. */
+struct msg_pixels {
+    struct wire_r r;
+    uint32_t left;      /* pixels left in the current packet */
+    int run;            /* it repeats one pixel, px */
+    float px[3];
+    const uint8_t *lit; /* a literal packet: its next pixel */
+};
+void msg_pixels_begin(const struct msg *m, struct msg_pixels *p);
+void msg_pixels_read(struct msg_pixels *p, float *out, size_t n);
 
 /* The hash a MANIFEST is known by: BLAKE2b-256 of its body after the scene
  * field (so a scene's identity is the content of its files and names). */

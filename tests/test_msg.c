@@ -723,8 +723,9 @@ static size_t s_packets_size(const float *px, uint32_t n)
 }
 
 /* Random tiles of a few colours in groups of random lengths (runs across rows, runs of exactly
- * 3, pairs, singles, -0 beside +0): each decodes to the same bits, re-encodes to the same bytes,
- * and takes exactly the canonical encoding's size. */
+ * 3, pairs, singles, -0 beside +0): each decodes to the same bits (at once, and read in
+ * pieces of any size with msg_pixels_read), re-encodes to the same bytes, and takes exactly the
+ * canonical encoding's size. */
 TEST(msg_result_pixels_round_trip_through_runs_and_literals)
 {
     static const uint32_t palette[][3] = {
@@ -762,6 +763,17 @@ TEST(msg_result_pixels_round_trip_through_runs_and_literals)
         if (msg_decode(e.buf, e.len, &got, &d) == 0) {
             float *back = xmallocarray((size_t)3 * n, sizeof *back);
             msg_result_pixels(&got, back);
+            bad |= memcmp(back, px, (size_t)12 * n) != 0;
+            /* and read in pieces of any size (a row, or across rows and packets) */
+            memset(back, 0xff, (size_t)12 * n);
+            struct msg_pixels rd;
+            msg_pixels_begin(&got, &rd);
+            for (uint32_t i = 0; i < n;) {
+                uint32_t k = t % 2 ? w : 1 + (uint32_t)(s_rand() % 13);
+                k = k < n - i ? k : n - i;
+                msg_pixels_read(&rd, back + 3 * (size_t)i, k);
+                i += k;
+            }
             bad |= memcmp(back, px, (size_t)12 * n) != 0;
             free(back);
             msg_release(&got);
