@@ -34,6 +34,7 @@ struct s_worker {
     uint32_t tiles_out; /* tiles its outstanding leases cover */
     double last_recv, last_send;
     int alive;
+    int heard; /* sent something other than HELLO since its WELCOME */
     /* silent past its deadline: its leases went back to the queue, but a
      * frozen worker that wakes up keeps its session (its late results are
      * checked and dropped); forgotten after COORD_FORGET_MS */
@@ -294,6 +295,18 @@ static void s_refuse(struct s_coord *C, const struct link_in *in, int code, cons
     s_send_to(C, in->peer, in->peer_len, &e);
 }
 
+static void s_send_welcome(struct s_coord *C, struct s_worker *w)
+{
+    struct msg r;
+    memset(&r, 0, sizeof r);
+    r.type = MSG_WELCOME;
+    r.u.welcome.version = PROTO_VERSION;
+    r.u.welcome.heartbeat_ms = C->o->heartbeat_ms;
+    r.u.welcome.timeout_ms = C->o->timeout_ms;
+    r.u.welcome.session = C->session;
+    s_send(C, w, &r);
+}
+
 static void s_on_hello(struct s_coord *C, const struct link_in *in)
 {
     const struct msg *m = &in->m;
@@ -318,9 +331,18 @@ static void s_on_hello(struct s_coord *C, const struct link_in *in)
         s_send_to(C, in->peer, in->peer_len, &g);
         return;
     }
-    /* a repeated HELLO on a connection is a reconnect: same slot, leases back */
+    /* a repeated HELLO on a connection is a reconnect: same slot, leases back;
+     * but one before anything else since the WELCOME is the same handshake
+     * (the worker says HELLO again after WORKER_HELLO_MS unanswered, and the
+     * coordinator reads nothing while it plans a job): the same answer */
     struct s_worker *w = s_find_worker(C, in->peer, in->peer_len);
     uint32_t faults = 0;
+    if (w && w->alive && !w->heard && !strcmp(w->ident, ident) &&
+        w->threads == m->u.hello.threads) {
+        w->last_recv = s_now_ms();
+        s_send_welcome(C, w);
+        return;
+    }
     if (w) {
         faults = w->faults;
         s_drop_worker(C, w, "said HELLO again");
@@ -351,14 +373,7 @@ static void s_on_hello(struct s_coord *C, const struct link_in *in)
     w->alive = 1;
     w->last_recv = s_now_ms();
     C->rep->sessions++;
-    struct msg r;
-    memset(&r, 0, sizeof r);
-    r.type = MSG_WELCOME;
-    r.u.welcome.version = PROTO_VERSION;
-    r.u.welcome.heartbeat_ms = C->o->heartbeat_ms;
-    r.u.welcome.timeout_ms = C->o->timeout_ms;
-    r.u.welcome.session = C->session;
-    s_send(C, w, &r);
+    s_send_welcome(C, w);
     s_log(C, "tessera: worker %s joined%s\n", w->name, NULL);
 }
 
@@ -1028,6 +1043,7 @@ static int s_on_message(struct s_coord *C, struct link_in *in)
         return 0;
     }
     w->last_recv = s_now_ms();
+    w->heard = 1;
     if (w->silent) {
         w->silent = 0;
         if (C->o->verbose) {

@@ -40,6 +40,8 @@
 #   8. a worker that fails every tile and stays (evil_peer failstay=W, heartbeating)
 #      next to an honest worker: the honest worker keeps getting tiles (the failed ones
 #      included), the failing one is blocklisted, the job finishes, identical.
+#   9. a HELLO repeated before anything else (evil_peer rehello): WELCOME twice, one
+#      session (sessions == 3 with two honest workers), no "said HELLO again".
 #
 # Run from the repository root:
 #   tests/e2e_faults.sh
@@ -801,6 +803,31 @@ case_failstay() {
     INFO="failer: $(sed 's/^evil_peer: //' "$CD/evil_failstay.out" | head -1); tile_errors $(fs tile_errors); worker_faults $(fs worker_faults); fault lines $(count_lines ': fault [0-9]+ of 3' "$CD/coord.err")"
 }
 
+# 9. A worker's HELLO repeated before it says anything else (WORKER_HELLO_MS passed
+# unanswered) is the same handshake: the coordinator answers WELCOME again and keeps the
+# session; it used to drop the worker ("said HELLO again") and start a second one.
+case_rehello() {
+    start_proc coord "$BIN" coordinator --bind "$EP" -o "$CD/out" --stats "$CD/stats.json" \
+        --min-workers 2 -q -v "$OKSCENE"
+    local c=$SPID
+    start_proc evil_rehello "$PEER" "$EP" rehello
+    local e=$SPID
+    wait_pid "$e" "$T_PEER" || { WHY+="the peer did not finish; "; kill_hard "$e"; }
+    grep -q 'rehello: two HELLOs, 2 WELCOMEs' "$CD/evil_rehello.out" ||
+        WHY+="the peer did not get two WELCOMEs: $(oneline "$CD/evil_rehello.out"); "
+    start_worker w1 -j 2
+    start_worker w2 -j 1
+    coord_finish "$c" coord 0 "$T_JOB" || return
+    check_same "$CD/out" "$REF/ok"
+    ! grep -q 'evil-rehello left: said HELLO again' "$CD/coord.err" ||
+        WHY+="the repeated HELLO was taken for a reconnect; "
+    if read_farm "$CD/stats.json"; then
+        farm_is sessions -eq 3 # the peer's one, w1's, w2's
+    fi
+    check_worker_logs "$CD"/w*.err
+    INFO="$(sed 's/^evil_peer: //' "$CD/evil_rehello.out"); sessions $(fs sessions)"
+}
+
 echo "== faults over tcp://127.0.0.1 ($(nproc 2>/dev/null || echo ?) cores, time scale x$SCALE, peer $PEER)"
 run_case "1. $KILLS SIGKILLs of workers at random moments: every job exits 0, identical, no tile lost or doubled" case_sigkill
 run_case "2. a worker frozen (SIGSTOP) past the deadline, then SIGCONT: identical, no fault, it keeps its session and works on" case_sigstop
@@ -810,6 +837,7 @@ run_case "5. a tile failing on three workers: its image fails in one line, the o
 run_case "6. CURVE keys and the allow-list: refused workers exit 1 in one line, the allowed one renders; plain-text rules" case_keys
 run_case "7. a worker never opens a path from a scene (../canary.ply, an absolute path): ERROR, and it keeps running" case_no_paths
 run_case "8. a worker failing every tile and staying beside an honest one: the honest one keeps working, the job ends" case_failstay
+run_case "9. a HELLO repeated before anything else: the same handshake, one session, no reconnect" case_rehello
 
 echo "wall times: ${TIMES[*]}"
 for f in "${FIGURES[@]}"; do

@@ -23,6 +23,9 @@
  *   duplicate   take a tile, stay silent past the coordinator's deadline (its tile
  *               goes to an honest worker), then return it with pixels that differ
  *               (needs --timeout-ms well under EVIL_SILENT_MS on the coordinator)
+ *   rehello     two HELLOs back to back (what a worker sends when WORKER_HELLO_MS
+ *               pass unanswered, say while the coordinator plans its job), then it
+ *               waits for the WELCOMEs and says GOODBYE
  * Each mode prints one line of what it sent. The peer judges nothing: the test checks
  * that the coordinator stayed up, finished the honest workers' job and logged the faults.
  *
@@ -413,6 +416,30 @@ static void s_duplicate(void *ctx, const char *ep)
                                               : "got no tile");
 }
 
+static void s_rehello(void *ctx, const char *ep)
+{
+    void *s = s_dealer(ctx, ep, NULL);
+    s_hello(s, "evil-rehello");
+    s_hello(s, "evil-rehello");
+    int n = 0;
+    struct msg w;
+    void *f;
+    while (n < 2 && s_wait_for(s, MSG_WELCOME, 3000, &w, &f)) {
+        msg_release(&w);
+        free(f);
+        n++;
+    }
+    struct msg g;
+    memset(&g, 0, sizeof g);
+    g.type = MSG_GOODBYE;
+    g.u.goodbye.reason.p = "done";
+    g.u.goodbye.reason.len = 4;
+    s_send_msg(s, &g);
+    s_settle();
+    zmq_close(s);
+    printf("evil_peer: rehello: two HELLOs, %d WELCOME%s\n", n, n == 1 ? "" : "s");
+}
+
 static void s_error(void *s, uint64_t lease, const char *text)
 {
     struct msg m;
@@ -652,6 +679,8 @@ int main(int argc, char **argv)
                 s_flood(ctx, argv[1]);
             else if (!strcmp(m, "duplicate"))
                 s_duplicate(ctx, argv[1]);
+            else if (!strcmp(m, "rehello"))
+                s_rehello(ctx, argv[1]);
             else if (!strncmp(m, "fail=", 5))
                 s_fail_width(ctx, argv[1], (uint32_t)strtoul(m + 5, NULL, 10), 0);
             else if (!strncmp(m, "failstay=", 9))
