@@ -13,12 +13,20 @@ static uint64_t s_mix64(uint64_t x)
     return x;
 }
 
-static uint64_t s_le64(const unsigned char *p)
+static inline uint64_t s_le64(const unsigned char *p)
 {
-    uint64_t v = 0;
-    for (int i = 7; i >= 0; i--) /* one load on a little-endian machine */
-        v = v << 8 | p[i];
+    uint64_t v;
+    memcpy(&v, p, 8); /* one load */
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
+    v = __builtin_bswap64(v);
+#endif
     return v;
+}
+
+static inline uint64_t s_step(uint64_t h, uint64_t v)
+{
+    h = (h ^ v) * 0x9e3779b97f4a7c15ull;
+    return h ^ h >> 29;
 }
 
 uint64_t digest64(const void *data, size_t len, uint64_t seed)
@@ -26,21 +34,25 @@ uint64_t digest64(const void *data, size_t len, uint64_t seed)
     const unsigned char *p = data;
     const uint64_t k = 0x9e3779b97f4a7c15ull;
     uint64_t s = s_mix64(seed ^ k);
-    uint64_t h[4] = {k ^ s, k ^ 0x243f6a8885a308d3ull ^ s, k ^ 0x13198a2e03707344ull ^ s,
-                     k ^ 0xa4093822299f31d0ull ^ s};
+    /* four lanes in registers: the multiplies of one 32-byte block overlap */
+    uint64_t h0 = k ^ s, h1 = k ^ 0x243f6a8885a308d3ull ^ s, h2 = k ^ 0x13198a2e03707344ull ^ s,
+             h3 = k ^ 0xa4093822299f31d0ull ^ s;
     size_t i = 0;
-    for (; i + 32 <= len; i += 32)
-        for (int l = 0; l < 4; l++) {
-            h[l] = (h[l] ^ s_le64(p + i + 8 * (size_t)l)) * k;
-            h[l] ^= h[l] >> 29;
-        }
-    for (int l = 0; i + 8 <= len; i += 8, l++) { /* up to 3 words left */
-        h[l] = (h[l] ^ s_le64(p + i)) * k;
-        h[l] ^= h[l] >> 29;
+    for (; i + 32 <= len; i += 32) {
+        h0 = s_step(h0, s_le64(p + i));
+        h1 = s_step(h1, s_le64(p + i + 8));
+        h2 = s_step(h2, s_le64(p + i + 16));
+        h3 = s_step(h3, s_le64(p + i + 24));
     }
+    /* up to 3 words left, into lanes 0, 1, 2 */
+    if (i + 8 <= len)
+        h0 = s_step(h0, s_le64(p + i)), i += 8;
+    if (i + 8 <= len)
+        h1 = s_step(h1, s_le64(p + i)), i += 8;
+    if (i + 8 <= len)
+        h2 = s_step(h2, s_le64(p + i)), i += 8;
     unsigned char last[8] = {0};
     memcpy(last, p + i, len - i); /* under 8 bytes */
-    uint64_t r = s_mix64(h[0]) ^ s_mix64(h[1] + 1) * 3 ^ s_mix64(h[2] + 2) * 5 ^
-                 s_mix64(h[3] + 3) * 7;
+    uint64_t r = s_mix64(h0) ^ s_mix64(h1 + 1) * 3 ^ s_mix64(h2 + 2) * 5 ^ s_mix64(h3 + 3) * 7;
     return s_mix64(r ^ s_mix64(s_le64(last) ^ (uint64_t)len));
 }

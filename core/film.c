@@ -15,7 +15,7 @@ struct film *film_new(int width, int height, int rounding)
     f->rounding = rounding;
     f->width = width;
     f->height = height;
-    f->rgb = xcalloc((size_t)width * (size_t)height, 3);
+    f->rgb = xpopulated((size_t)width * (size_t)height, 3);
     f->seen = xcalloc(((size_t)width * (size_t)height + 7) / 8, 1);
     return f;
 }
@@ -30,7 +30,7 @@ void film_destroy(struct film **f)
 {
     if (!f || !*f)
         return;
-    free((*f)->rgb);
+    xpopulated_free((*f)->rgb, (size_t)(*f)->width * (size_t)(*f)->height, 3);
     free((*f)->seen);
     free(*f);
     *f = NULL;

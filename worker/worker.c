@@ -111,6 +111,22 @@ static void *s_loader_main(void *arg)
 /* ---- worker state ------------------------------------------------------------ */
 
 enum { S_SPARE_RGB = 8 };
+/* Pixel buffers of this many floats or more (a span's: 128 KiB) are mapped
+ * with their pages present (xpopulated); smaller ones come from malloc. */
+#define S_POPULATE_FLOATS ((size_t)32768)
+
+static float *s_rgb_new(size_t n)
+{
+    return n >= S_POPULATE_FLOATS ? xpopulated(n, sizeof(float)) : xmallocarray(n, sizeof(float));
+}
+
+static void s_rgb_free(float *rgb, size_t n)
+{
+    if (n >= S_POPULATE_FLOATS)
+        xpopulated_free(rgb, n, sizeof(float));
+    else
+        free(rgb);
+}
 
 struct s_job {
     struct pool_job pj;
@@ -293,11 +309,11 @@ static void s_rgb_put(struct s_worker *W, float *rgb, size_t cap)
     for (int i = 1; i < W->nspare; i++)
         small = W->spare_cap[i] < W->spare_cap[small] ? i : small;
     if (W->spare_cap[small] < cap) {
-        free(W->spare_rgb[small]);
+        s_rgb_free(W->spare_rgb[small], W->spare_cap[small]);
         W->spare_rgb[small] = rgb;
         W->spare_cap[small] = cap;
     } else {
-        free(rgb);
+        s_rgb_free(rgb, cap);
     }
 }
 
@@ -314,7 +330,7 @@ static void s_submit(struct s_worker *W, const struct msg *t, struct scene *s)
             W->spare_cap[i] = W->spare_cap[W->nspare];
         }
     if (!j->pj.rgb) {
-        j->pj.rgb = xmallocarray(n, sizeof(float));
+        j->pj.rgb = s_rgb_new(n);
         j->rgb_cap = n;
     }
     j->pj.scene = s;
@@ -941,7 +957,7 @@ out:
         struct s_job *j = pj->user;
         W.in_flight--;
         cache_scene_release(W.cache, j->scene);
-        free(pj->rgb);
+        s_rgb_free(pj->rgb, j->rgb_cap);
         free(j);
     }
     pool_destroy(&W.pool);
@@ -955,7 +971,7 @@ out:
     free(W.requested);
     free(W.waits);
     for (int i = 0; i < W.nspare; i++)
-        free(W.spare_rgb[i]);
+        s_rgb_free(W.spare_rgb[i], W.spare_cap[i]);
     cache_destroy(&W.cache);
     return rc;
 }
