@@ -767,6 +767,7 @@ int cmd_worker(int argc, char **argv)
     }
     wo.threads = (int)threads;
     wo.stop = &s_stop;
+    wo.warm = 1; /* a standalone worker: its first job as fast as the rest */
     s_catch_signals();
     void *zctx = zmq_ctx_new();
     if (!zctx) {

@@ -15,7 +15,8 @@ struct film *film_new(int width, int height, int rounding)
     f->rounding = rounding;
     f->width = width;
     f->height = height;
-    f->rgb = xpopulated((size_t)width * (size_t)height, 3);
+    f->rgb = xbig((size_t)width * (size_t)height, 3);
+    memset(f->rgb, 0, (size_t)width * (size_t)height * 3);
     f->seen = xcalloc(((size_t)width * (size_t)height + 7) / 8, 1);
     return f;
 }
@@ -30,7 +31,7 @@ void film_destroy(struct film **f)
 {
     if (!f || !*f)
         return;
-    xpopulated_free((*f)->rgb, (size_t)(*f)->width * (size_t)(*f)->height, 3);
+    free((*f)->rgb);
     free((*f)->seen);
     free(*f);
     *f = NULL;

@@ -86,19 +86,10 @@ char *xstrdup(const char *s)
     return p;
 }
 
-void *xpopulated(size_t count, size_t size)
+void *xbig(size_t count, size_t size)
 {
     size_t n = s_mul(count, size);
-    void *p = mmap(NULL, n ? n : 1, PROT_READ | PROT_WRITE,
-                   MAP_PRIVATE | MAP_ANONYMOUS | MAP_POPULATE, -1, 0);
-    if (p == MAP_FAILED)
-        s_die(n);
-    return p;
-}
-
-void xpopulated_free(void *p, size_t count, size_t size)
-{
-    size_t n = s_mul(count, size);
-    if (p)
-        munmap(p, n ? n : 1);
+    if (n < XMALLOC_HUGE_PAGE / 8)
+        return xmalloc(n);
+    return xhuge((n + XMALLOC_HUGE_PAGE - 1) / XMALLOC_HUGE_PAGE, XMALLOC_HUGE_PAGE);
 }

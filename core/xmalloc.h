@@ -23,13 +23,13 @@ void *xaligned(size_t count, size_t size);
  * megabytes is walked in no order a 4 KiB-page TLB can follow. Released with
  * free(). */
 void *xhuge(size_t count, size_t size);
-/* A large buffer that will be written whole (a film, a span's pixels), zeroed,
- * with its pages present from the start (mmap, MAP_POPULATE): faulting them in
- * one at a time as they are first written costs microseconds a page in a
- * virtual machine (measured here: 4-5 us, so a film of 800 x 800 cost its
- * coordinator 2 ms). Released with xpopulated_free and the same sizes. */
-void *xpopulated(size_t count, size_t size);
-void xpopulated_free(void *p, size_t count, size_t size);
+/* A large buffer (a film, a span's pixels, an encoded RESULT): from 256 KiB
+ * on, rounded up to whole 2 MiB pages, 2 MiB-aligned and madvised for
+ * transparent huge pages, because the first write to each 4 KiB page is what
+ * costs (measured in this VM: 4-8 us a page, MAP_POPULATE or not, against
+ * 0.2 us a page when huge pages back the buffer). Smaller ones come from
+ * malloc. Released with free(). */
+void *xbig(size_t count, size_t size);
 char *xstrdup(const char *s);
 
 #endif

@@ -104,6 +104,14 @@ static void s_put_str(struct wire_w *w, struct msg_str s)
     wire_put_str(w, s.p, s.len);
 }
 
+size_t msg_encode_bound(const struct msg *m)
+{
+    if (m->type != MSG_RESULT)
+        return 0;
+    /* header, the fixed fields, and at most a packet header and a pixel per pixel */
+    return 8 + 36 + (size_t)16 * m->u.result.w * m->u.result.h;
+}
+
 void msg_encode(const struct msg *m, struct wire_w *w)
 {
     w->len = 0;

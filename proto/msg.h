@@ -139,6 +139,9 @@ struct msg {
 /* Encodes m (header included) into w, replacing its contents. The caller
  * fills fields within the protocol's limits (asserted: misuse, not input). */
 void msg_encode(const struct msg *m, struct wire_w *w);
+/* At least as many bytes as msg_encode writes for a RESULT (what its buffer
+ * is sized by); 0 for the other types, which are small or rare. */
+size_t msg_encode_bound(const struct msg *m);
 
 /* Decodes one frame. Returns 0, or DIAG_EINPUT with *d saying what is wrong
  * ("RESULT: tile 4000x8 at (200, 0) lies outside 4096"). On success the

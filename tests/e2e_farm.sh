@@ -265,6 +265,9 @@ case_workers_first() {
     check_same "$CD/out" $(images_of "${MULTI[@]}")
     grep -q 'w1' "$CD/coord.err" && grep -q 'w2' "$CD/coord.err" ||
         WHY+="the coordinator did not log both workers (stderr: $(oneline "$CD/coord.err")); "
+    # a standalone worker warms up before it connects (worker_opts.warm)
+    grep -q 'worker w1: warmed up in [0-9.]* ms' "$CD/w1.err" ||
+        WHY+="worker w1 did not log its warm-up (stderr: $(oneline "$CD/w1.err")); "
     # the loader of scenes that come while tiles render runs niced below the
     # render threads, the one for scenes that come while nothing renders does
     # not (worker.h, WORKER_LOADER_NICE): thread names and nice values from /proc

@@ -725,7 +725,7 @@ static size_t s_packets_size(const float *px, uint32_t n)
 /* Random tiles of a few colours in groups of random lengths (runs across rows, runs of exactly
  * 3, pairs, singles, -0 beside +0): each decodes to the same bits (at once, and read in
  * pieces of any size with msg_pixels_read), re-encodes to the same bytes, and takes exactly the
- * canonical encoding's size. */
+ * canonical encoding's size, within msg_encode_bound. */
 TEST(msg_result_pixels_round_trip_through_runs_and_literals)
 {
     static const uint32_t palette[][3] = {
@@ -757,6 +757,7 @@ TEST(msg_result_pixels_round_trip_through_runs_and_literals)
         int accepted = 0;
         bad |= !s_canonical(e.buf, e.len, &accepted) || !accepted;
         bad |= e.len != 8 + 36 + s_packets_size(px, n);
+        bad |= e.len > msg_encode_bound(&m); /* what link_send sizes its buffer by */
         struct msg got;
         struct diag d;
         diag_clear(&d);

@@ -14,6 +14,7 @@
 #include <zmq.h>
 
 #include "core/integrator.h"
+#include "core/scene_xml.h"
 #include "core/xmalloc.h"
 #include "proto/link.h"
 #include "proto/msg.h"
@@ -63,7 +64,48 @@ struct s_loader {
     int efd;
     struct cache *cache;
     int nthreads;
+    int warm; /* worker_opts.warm */
 };
+
+/* What a warm worker builds and renders before it connects (worker_opts.warm):
+ * every kind of object and material the tracer has, in a few hundred pixels. */
+static const char s_warm_xml[] =
+    "<Scene><MaxRecursionDepth>3</MaxRecursionDepth><BackgroundColor>20 30 40</BackgroundColor>"
+    "<Cameras><Camera id=\"1\"><Position>0 0.5 2</Position><Gaze>0 -0.1 -1</Gaze>"
+    "<Up>0 1 0</Up><NearPlane>-1 1 -0.75 0.75</NearPlane><NearDistance>1.2</NearDistance>"
+    "<ImageResolution>32 24</ImageResolution><ImageName>warm.png</ImageName></Camera>"
+    "</Cameras><Lights><AmbientLight>25 25 25</AmbientLight><PointLight id=\"1\">"
+    "<Position>2 4 0</Position><Intensity>20000 20000 20000</Intensity></PointLight>"
+    "</Lights><Materials><Material id=\"1\"><AmbientReflectance>1 1 1</AmbientReflectance>"
+    "<DiffuseReflectance>0.6 0.6 0.6</DiffuseReflectance><SpecularReflectance>0.3 0.3 0.3"
+    "</SpecularReflectance><PhongExponent>20</PhongExponent></Material>"
+    "<Material id=\"2\" type=\"mirror\"><AmbientReflectance>0.1 0.1 0.1</AmbientReflectance>"
+    "<DiffuseReflectance>0.1 0.1 0.2</DiffuseReflectance><SpecularReflectance>0.5 0.5 0.5"
+    "</SpecularReflectance><MirrorReflectance>0.7 0.7 0.7</MirrorReflectance></Material>"
+    "<Material id=\"3\" type=\"dielectric\"><AmbientReflectance>0 0 0</AmbientReflectance>"
+    "<DiffuseReflectance>0 0 0</DiffuseReflectance><SpecularReflectance>0 0 0"
+    "</SpecularReflectance><AbsorptionCoefficient>0.01 0.01 0.01</AbsorptionCoefficient>"
+    "<RefractionIndex>1.5</RefractionIndex></Material></Materials><Transformations>"
+    "<Translation id=\"1\">0.5 0 0</Translation><Scaling id=\"1\">1 0.5 1</Scaling>"
+    "<Rotation id=\"1\">30 0 1 0</Rotation></Transformations><VertexData>-5 -1 2 5 -1 2 "
+    "5 -1 -10 -5 -1 -10 -1 0 -4 1.2 0.3 -5 -1.5 0 -6 -0.5 -0.5 -3</VertexData><Objects>"
+    "<Mesh id=\"1\"><Material>1</Material><Faces>1 2 3 1 3 4</Faces></Mesh>"
+    "<Mesh id=\"2\" shadingMode=\"smooth\"><Material>2</Material>"
+    "<Transformations>r1</Transformations><Faces>5 6 7 5 7 8 6 7 8</Faces></Mesh>"
+    "<MeshInstance id=\"3\" baseMeshId=\"2\"><Material>1</Material>"
+    "<Transformations>s1 t1</Transformations></MeshInstance><Triangle id=\"1\">"
+    "<Material>1</Material><Indices>5 6 7</Indices></Triangle><Sphere id=\"1\">"
+    "<Material>3</Material><Center>5</Center><Radius>0.6</Radius></Sphere>"
+    "<Sphere id=\"2\"><Material>1</Material><Center>8</Center><Radius>0.3</Radius>"
+    "<Transformations>s1</Transformations></Sphere></Objects></Scene>";
+
+static struct scene *s_warm_scene(int nthreads, struct diag *d)
+{
+    struct scene *s = scene_xml_parse(s_warm_xml, sizeof s_warm_xml - 1, "warm-up", NULL, NULL, d);
+    if (s && scene_commit(s, nthreads, d) != 0)
+        scene_destroy(&s);
+    return s; /* NULL: no warm-up, nothing else changes */
+}
 
 static void *s_loader_main(void *arg)
 {
@@ -74,6 +116,12 @@ static void *s_loader_main(void *arg)
     /* advice: at the default priority the thread keeps loading */
     if (k == S_LOAD_BEHIND)
         (void)setpriority(PRIO_PROCESS, (id_t)gettid(), WORKER_LOADER_NICE);
+    if (L->warm) { /* this thread's heap and the parser's code, before a job needs them */
+        struct diag d;
+        diag_clear(&d);
+        struct scene *s = s_warm_scene(1, &d);
+        scene_destroy(&s);
+    }
     pthread_mutex_lock(&L->mu);
     for (;;) {
         while (!L->todo[k] && !L->stop)
@@ -111,22 +159,8 @@ static void *s_loader_main(void *arg)
 /* ---- worker state ------------------------------------------------------------ */
 
 enum { S_SPARE_RGB = 8 };
-/* Pixel buffers of this many floats or more (a span's: 128 KiB) are mapped
- * with their pages present (xpopulated); smaller ones come from malloc. */
-#define S_POPULATE_FLOATS ((size_t)32768)
-
-static float *s_rgb_new(size_t n)
-{
-    return n >= S_POPULATE_FLOATS ? xpopulated(n, sizeof(float)) : xmallocarray(n, sizeof(float));
-}
-
-static void s_rgb_free(float *rgb, size_t n)
-{
-    if (n >= S_POPULATE_FLOATS)
-        xpopulated_free(rgb, n, sizeof(float));
-    else
-        free(rgb);
-}
+/* Pixel buffers: a span's is large (xbig: huge pages), a tile's small. */
+static float *s_rgb_new(size_t n) { return xbig(n, sizeof(float)); }
 
 struct s_job {
     struct pool_job pj;
@@ -309,11 +343,57 @@ static void s_rgb_put(struct s_worker *W, float *rgb, size_t cap)
     for (int i = 1; i < W->nspare; i++)
         small = W->spare_cap[i] < W->spare_cap[small] ? i : small;
     if (W->spare_cap[small] < cap) {
-        s_rgb_free(W->spare_rgb[small], W->spare_cap[small]);
+        free(W->spare_rgb[small]);
         W->spare_rgb[small] = rgb;
         W->spare_cap[small] = cap;
     } else {
-        s_rgb_free(rgb, cap);
+        free(rgb);
+    }
+}
+
+/* worker_opts.warm, on the render threads: the built-in scene in row bands,
+ * two per thread, and spare pixel buffers mapped for the first leases. */
+static void s_warm_up(struct s_worker *W)
+{
+    double t0 = s_now_ms();
+    int n = pool_threads(W->pool);
+    struct diag d;
+    diag_clear(&d);
+    struct scene *s = s_warm_scene(n, &d);
+    int warmed = s != NULL;
+    if (!s)
+        s_log(W, "worker %s: no warm-up: %s%s\n", d.msg, NULL); /* a bug, but no reason to stop */
+    if (s) {
+        const struct camera *c = &s->cameras[0];
+        int bands = 2 * n, bh = (c->height + bands - 1) / bands, pushed = 0;
+        struct pool_job *jobs = xcalloc((size_t)bands, sizeof *jobs);
+        for (int k = 0; k < bands && k * bh < c->height; k++) {
+            struct pool_job *j = &jobs[k];
+            j->scene = s;
+            j->tile.x = 0, j->tile.y = k * bh, j->tile.w = c->width;
+            j->tile.h = c->height - k * bh < bh ? c->height - k * bh : bh;
+            j->rgb = xmallocarray((size_t)3 * j->tile.w * j->tile.h, sizeof(float));
+            pool_push(W->pool, j);
+            pushed++;
+        }
+        for (int k = 0; k < pushed; k++)
+            (void)pool_pop(W->pool, -1);
+        for (int k = 0; k < pushed; k++)
+            free(jobs[k].rgb);
+        free(jobs);
+        scene_destroy(&s);
+    }
+    /* written once now: the first write to a page is what costs (xbig) */
+    size_t floats = (size_t)3 * WORKER_WARM_PIXELS;
+    for (int k = 0; k < WORKER_WARM_BUFFERS_PER_THREAD * n && W->nspare < S_SPARE_RGB; k++) {
+        float *b = s_rgb_new(floats);
+        memset(b, 0, floats * sizeof *b);
+        s_rgb_put(W, b, floats);
+    }
+    if (warmed) {
+        char ms[32];
+        snprintf(ms, sizeof ms, "%.1f", s_now_ms() - t0);
+        s_log(W, "worker %s: warmed up in %s ms%s\n", ms, NULL);
     }
 }
 
@@ -830,6 +910,8 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
         cache_destroy(&W.cache);
         return diag_set(d, DIAG_EINTERNAL, NULL, 0, "cannot start render threads");
     }
+    if (o->warm)
+        s_warm_up(&W);
     W.sock = link_socket(zctx, LINK_DEALER, d);
     if (!W.sock || (o->key && security_client(W.sock, o->key, o->server_key, d) != 0)) {
         rc = d->code;
@@ -845,6 +927,7 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
     W.L.efd = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
     W.L.cache = W.cache;
     W.L.nthreads = pool_threads(W.pool);
+    W.L.warm = o->warm;
     for (int k = 0; k < S_LOADERS; k++) {
         pthread_cond_init(&W.L.cv[k], NULL);
         W.L.t[k].L = &W.L;
@@ -957,7 +1040,7 @@ out:
         struct s_job *j = pj->user;
         W.in_flight--;
         cache_scene_release(W.cache, j->scene);
-        s_rgb_free(pj->rgb, j->rgb_cap);
+        free(pj->rgb);
         free(j);
     }
     pool_destroy(&W.pool);
@@ -971,7 +1054,7 @@ out:
     free(W.requested);
     free(W.waits);
     for (int i = 0; i < W.nspare; i++)
-        s_rgb_free(W.spare_rgb[i], W.spare_cap[i]);
+        free(W.spare_rgb[i]);
     cache_destroy(&W.cache);
     return rc;
 }

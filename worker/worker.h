@@ -88,9 +88,21 @@ struct worker_opts {
     const struct security_keypair *key;
     const char *server_key;
     int once;             /* return after the coordinator's GOODBYE (in-process use) */
+    /* before connecting, build a small built-in scene on both loader threads,
+     * render a few tiles of it on every render thread and map spare pixel
+     * buffers (worker_run): a standalone worker's first job then finds its
+     * code, its threads' heaps and its buffers in memory, as every later job
+     * does. Measured on simple_transform alone (33 ms in the farm): two fresh
+     * workers were 4.5 ms slower than two that had rendered a job before. */
+    int warm;
     int verbose;          /* one line per session event on stderr */
     volatile sig_atomic_t *stop; /* set (by a signal handler) to stop; may be NULL */
 };
+
+/* Pixel buffers a warm worker maps ahead, per render thread, and their size:
+ * two leases of up to 65536 pixels (the coordinator's COORD_SPAN_MAX_PIXELS). */
+#define WORKER_WARM_BUFFERS_PER_THREAD 4
+#define WORKER_WARM_PIXELS 65536
 
 /* Runs until *stop is set or, with `once`, the job is done. Uses its own
  * socket in zctx. Returns 0, or a DIAG code (*d set) when it cannot start. */
