@@ -89,7 +89,7 @@ struct worker_opts {
     const char *server_key;
     int once;             /* return after the coordinator's GOODBYE (in-process use) */
     /* before connecting, build a small built-in scene on both loader threads,
-     * render a few tiles of it on every render thread and map spare pixel
+     * render a few tiles of it on every render thread and write spare pixel
      * buffers (worker_run): a standalone worker's first job then finds its
      * code, its threads' heaps and its buffers in memory, as every later job
      * does. Measured on simple_transform alone (33 ms in the farm): two fresh
@@ -99,8 +99,9 @@ struct worker_opts {
     volatile sig_atomic_t *stop; /* set (by a signal handler) to stop; may be NULL */
 };
 
-/* Pixel buffers a warm worker maps ahead, per render thread, and their size:
- * two leases of up to 65536 pixels (the coordinator's COORD_SPAN_MAX_PIXELS). */
+/* Pixel buffers a warm worker writes ahead, per render thread (the leases it
+ * holds, and one being sent), and their size: the coordinator's largest lease,
+ * COORD_SPAN_MAX_PIXELS. At most S_SPARE_RGB (8) are kept in all. */
 #define WORKER_WARM_BUFFERS_PER_THREAD 4
 #define WORKER_WARM_PIXELS 65536
 
