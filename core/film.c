@@ -31,7 +31,7 @@ void film_destroy(struct film **f)
 {
     if (!f || !*f)
         return;
-    free((*f)->rgb);
+    xbig_free((*f)->rgb, (size_t)(*f)->width * (size_t)(*f)->height, 3);
     free((*f)->seen);
     free(*f);
     *f = NULL;

@@ -86,10 +86,46 @@ char *xstrdup(const char *s)
     return p;
 }
 
+/* xbig's own mappings: a madvise on memory of malloc's heap would mark the
+ * heap's mapping for huge pages, and every later 4 KiB the heap grows by
+ * would then be zeroed 2 MiB at a time. */
+static size_t s_big_bytes(size_t n)
+{
+    return (n + XMALLOC_HUGE_PAGE - 1) & ~(XMALLOC_HUGE_PAGE - 1);
+}
+
 void *xbig(size_t count, size_t size)
 {
     size_t n = s_mul(count, size);
     if (n < XMALLOC_HUGE_PAGE / 8)
         return xmalloc(n);
-    return xhuge((n + XMALLOC_HUGE_PAGE - 1) / XMALLOC_HUGE_PAGE, XMALLOC_HUGE_PAGE);
+    size_t len = s_big_bytes(n);
+    if (len < n || len + XMALLOC_HUGE_PAGE < len)
+        s_die(n);
+    uint8_t *m = mmap(NULL, len + XMALLOC_HUGE_PAGE, PROT_READ | PROT_WRITE,
+                      MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (m == MAP_FAILED)
+        s_die(n);
+    /* keep the 2 MiB-aligned len bytes inside, give back the rest */
+    uint8_t *p = (uint8_t *)(((uintptr_t)m + XMALLOC_HUGE_PAGE - 1) & ~(uintptr_t)(XMALLOC_HUGE_PAGE - 1));
+    if (p > m)
+        munmap(m, (size_t)(p - m));
+    size_t tail = (size_t)(m + len + XMALLOC_HUGE_PAGE - (p + len));
+    if (tail)
+        munmap(p + len, tail);
+#ifdef MADV_HUGEPAGE
+    madvise(p, len, MADV_HUGEPAGE); /* advice only: failure changes nothing */
+#endif
+    return p;
+}
+
+void xbig_free(void *p, size_t count, size_t size)
+{
+    size_t n = s_mul(count, size);
+    if (!p)
+        return;
+    if (n < XMALLOC_HUGE_PAGE / 8)
+        free(p);
+    else
+        munmap(p, s_big_bytes(n));
 }

@@ -254,7 +254,8 @@ static void s_free_buf(void *data, void *hint)
         data = NULL;
     }
     pthread_mutex_unlock(&s_pool_mu);
-    free(data);
+    if (data)
+        xbig_free(data, cap, 1);
 }
 
 int link_send(void *sock, const uint8_t *peer, size_t peer_len, const struct msg *m,

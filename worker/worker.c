@@ -161,6 +161,7 @@ static void *s_loader_main(void *arg)
 enum { S_SPARE_RGB = 8 };
 /* Pixel buffers: a span's is large (xbig: huge pages), a tile's small. */
 static float *s_rgb_new(size_t n) { return xbig(n, sizeof(float)); }
+static void s_rgb_free(float *rgb, size_t n) { xbig_free(rgb, n, sizeof(float)); }
 
 struct s_job {
     struct pool_job pj;
@@ -343,11 +344,11 @@ static void s_rgb_put(struct s_worker *W, float *rgb, size_t cap)
     for (int i = 1; i < W->nspare; i++)
         small = W->spare_cap[i] < W->spare_cap[small] ? i : small;
     if (W->spare_cap[small] < cap) {
-        free(W->spare_rgb[small]);
+        s_rgb_free(W->spare_rgb[small], W->spare_cap[small]);
         W->spare_rgb[small] = rgb;
         W->spare_cap[small] = cap;
     } else {
-        free(rgb);
+        s_rgb_free(rgb, cap);
     }
 }
 
@@ -1040,7 +1041,7 @@ out:
         struct s_job *j = pj->user;
         W.in_flight--;
         cache_scene_release(W.cache, j->scene);
-        free(pj->rgb);
+        s_rgb_free(pj->rgb, j->rgb_cap);
         free(j);
     }
     pool_destroy(&W.pool);
@@ -1054,7 +1055,7 @@ out:
     free(W.requested);
     free(W.waits);
     for (int i = 0; i < W.nspare; i++)
-        free(W.spare_rgb[i]);
+        s_rgb_free(W.spare_rgb[i], W.spare_cap[i]);
     cache_destroy(&W.cache);
     return rc;
 }
