@@ -50,7 +50,6 @@ struct s_worker {
 struct s_image {
     char path[4096];
     struct film *film;
-    uint32_t intake; /* its accepted results whose pixels wait in the intake */
     int writing; /* complete, with the image writer */
     int written;
     int reported;
@@ -88,13 +87,12 @@ struct s_coord {
     int nblocked;
     uint8_t *scratch; /* one tile of 8-bit pixels */
     size_t scratch_cap;
-    float *px; /* one result's radiance: kept, so its pages are not faulted in anew */
+    float *px; /* one row of a result's radiance */
     size_t px_cap;
-    /* results taken in whose pixels are not yet in their film (a ring of
-     * COORD_INTAKE_MAX); tile_in_intake[tile] while a tile's are there */
+    /* results taken in whose pixels are not yet in their film: a ring of
+     * COORD_INTAKE_MAX, the one record of such pixels (s_in_intake) */
     struct s_intake *intake;
     uint32_t intake_head, intake_n;
-    uint8_t *tile_in_intake;
 };
 
 /* A RESULT whose lease was settled when it arrived (the next tiles went out
@@ -388,6 +386,7 @@ static void s_journal_lost(struct s_coord *C, const struct diag *d)
 }
 
 static int s_journal_rewrite(struct s_coord *C, int sync, struct diag *d);
+static int s_in_intake(const struct s_coord *C, uint32_t image, uint32_t tile);
 
 static void s_journal_append(struct s_coord *C, const struct journal_entry *e, struct s_image *im)
 {
@@ -427,7 +426,7 @@ static uint8_t *s_scratch(struct s_coord *C, size_t n)
     return C->scratch;
 }
 
-/* A buffer for the radiance of one result (n floats). */
+/* A buffer for one row of a result's radiance (n floats). */
 static float *s_px(struct s_coord *C, size_t n)
 {
     if (n > C->px_cap) {
@@ -478,9 +477,10 @@ static int s_journal_rewrite(struct s_coord *C, int sync, struct diag *d)
         const struct jobs_image *ji = jobs_image(C->jobs, i);
         if (!im->film || im->written || ji->failed)
             continue;
+        int waiting = s_in_intake(C, i, UINT32_MAX);
         for (uint32_t k = 0; k < ji->ntiles; k++)
             if (jobs_tile(C->jobs, ji->first_tile + k)->state == JOBS_DONE &&
-                !C->tile_in_intake[ji->first_tile + k])
+                !(waiting && s_in_intake(C, i, ji->first_tile + k)))
                 s_journal_tile(C, ji->first_tile + k, nj); /* the rest when they come in */
     }
     if (journal_commit(nj, sync, d) != 0) {
@@ -759,18 +759,30 @@ static int s_rect_matches(const struct s_coord *C, const struct msg *m)
     return m->u.result.x == x && m->u.result.y == y && m->u.result.w == w && m->u.result.h == h;
 }
 
-/* The digest of one tile of a lease's pixels (px: the lease's rectangle,
- * `stride` pixels wide; the tile at column `dx` of it), row by row, so it is
- * the same whatever the lease's width. What a duplicate is compared by: a
- * worker that crafts a collision (core/digest.h) only hides a differing
- * duplicate, which is dropped anyway; accepted pixels never depend on it. */
-static uint64_t s_tile_sum(const float *px, uint32_t stride, const struct jobs_tile *t,
-                           uint32_t dx)
+/* A RESULT's pixels row by row, so they stay in the cache: into `film` (if
+ * not NULL) at its lease's place, and into the digest of each of the lease's
+ * n tiles t[0..n) (sum[n]), chained a row at a time, so that a tile's digest
+ * is the same whatever the width of the lease it came in. What a duplicate is
+ * compared by: a worker that crafts a collision (core/digest.h) only hides a
+ * differing duplicate, which is dropped anyway; accepted pixels never depend
+ * on it. */
+static void s_result_rows(struct s_coord *C, const struct msg *m, const struct jobs_tile *t,
+                          uint32_t n, struct film *film, uint64_t sum[JOBS_MAX_SPAN])
 {
-    uint64_t h = 0;
-    for (uint32_t y = 0; y < t->h; y++)
-        h = digest64(px + ((size_t)y * stride + dx) * 3, (size_t)3 * t->w * sizeof(float), h);
-    return h;
+    uint32_t rw = m->u.result.w, rh = m->u.result.h;
+    float *row = s_px(C, (size_t)3 * rw);
+    struct msg_pixels rd;
+    msg_pixels_begin(m, &rd);
+    for (uint32_t k = 0; k < n; k++)
+        sum[k] = 0;
+    for (uint32_t y = 0; y < rh; y++) {
+        msg_pixels_read(&rd, row, rw);
+        if (film)
+            film_put_tile(film, (int)t->x, (int)(t->y + y), (int)rw, 1, row);
+        for (uint32_t k = 0; k < n; k++)
+            sum[k] = digest64(row + (size_t)3 * (t[k].x - t->x),
+                              (size_t)3 * t[k].w * sizeof(float), sum[k]);
+    }
 }
 
 /* Puts a RESULT in the intake (which then owns its frame). */
@@ -780,11 +792,21 @@ static void s_intake_push(struct s_coord *C, struct link_in *in, uint32_t worker
     struct s_intake *it = &C->intake[(C->intake_head + C->intake_n++) % COORD_INTAKE_MAX];
     it->in = *in;
     it->worker = worker, it->tile = tile, it->n = n, it->late = late;
-    if (late)
-        return;
-    for (uint32_t k = 0; k < n; k++)
-        C->tile_in_intake[tile + k] = 1;
-    C->images[jobs_tile(C->jobs, tile)->image].intake++;
+}
+
+/* Whether an accepted result waiting in the intake holds pixels of `tile`,
+ * or, with tile UINT32_MAX, of any tile of `image`. */
+static int s_in_intake(const struct s_coord *C, uint32_t image, uint32_t tile)
+{
+    for (uint32_t i = 0; i < C->intake_n; i++) {
+        const struct s_intake *it = &C->intake[(C->intake_head + i) % COORD_INTAKE_MAX];
+        if (it->late)
+            continue;
+        if (tile == UINT32_MAX ? jobs_tile(C->jobs, it->tile)->image == image
+                               : tile >= it->tile && tile - it->tile < it->n)
+            return 1;
+    }
+    return 0;
 }
 
 /* A result for a lease that is not outstanding: a late or duplicate result
@@ -818,17 +840,13 @@ static int s_on_late_result(struct s_coord *C, struct s_worker *w, struct link_i
 /* A late duplicate's pixels against the accepted ones (their digests). */
 static void s_compare_late(struct s_coord *C, const struct s_intake *it)
 {
-    const struct msg *m = &it->in.m;
     const struct jobs_tile *t = jobs_tile(C->jobs, it->tile);
-    float *px = s_px(C, (size_t)3 * m->u.result.w * m->u.result.h);
-    msg_result_pixels(m, px);
+    uint64_t sum[JOBS_MAX_SPAN];
+    s_result_rows(C, &it->in.m, t, it->n, NULL, sum);
     int differs = 0;
-    for (uint32_t k = 0; k < it->n; k++) {
-        const struct jobs_tile *u = t + k;
-        if (u->state == JOBS_DONE &&
-            s_tile_sum(px, m->u.result.w, u, u->x - t->x) != u->checksum)
+    for (uint32_t k = 0; k < it->n; k++)
+        if (t[k].state == JOBS_DONE && sum[k] != t[k].checksum)
             differs = 1;
-    }
     if (differs) {
         C->rep->duplicates_differing++;
         s_fault(C, &C->workers[it->worker],
@@ -897,39 +915,23 @@ static void s_intake_take(struct s_coord *C)
         link_in_release(&it->in);
         return;
     }
-    const struct msg *m = &it->in.m;
     const struct jobs_tile *t = jobs_tile(C->jobs, it->tile);
     const struct jobs_image *ji = jobs_image(C->jobs, t->image);
     struct s_image *im = &C->images[t->image];
-    im->intake--;
-    for (uint32_t k = 0; k < it->n; k++)
-        C->tile_in_intake[it->tile + k] = 0;
     if (ji->failed) { /* failed meanwhile: its film is gone */
         link_in_release(&it->in);
         return;
     }
     if (!im->film)
         im->film = s_film_get(C, ji);
-    /* row by row, so the radiance stays in the cache: into the film and the
-     * tiles' digests (s_tile_sum's, a row at a time) */
-    uint32_t rw = m->u.result.w, rh = m->u.result.h;
-    float *row = s_px(C, (size_t)3 * rw);
-    uint64_t sum[JOBS_MAX_SPAN] = {0};
-    struct msg_pixels rd;
-    msg_pixels_begin(m, &rd);
-    for (uint32_t y = 0; y < rh; y++) {
-        msg_pixels_read(&rd, row, rw);
-        film_put_tile(im->film, (int)t->x, (int)(t->y + y), (int)rw, 1, row);
-        for (uint32_t k = 0; k < it->n; k++)
-            sum[k] = digest64(row + (size_t)3 * (t[k].x - t->x),
-                              (size_t)3 * t[k].w * sizeof(float), sum[k]);
-    }
+    uint64_t sum[JOBS_MAX_SPAN];
+    s_result_rows(C, &it->in.m, t, it->n, im->film, sum);
     link_in_release(&it->in);
     for (uint32_t k = 0; k < it->n; k++)
         jobs_set_checksum(C->jobs, it->tile + k, sum[k]);
     for (uint32_t k = 0; k < it->n; k++)
         s_journal_tile(C, it->tile + k, C->journal);
-    if (ji->tiles_done == ji->ntiles && im->intake == 0)
+    if (ji->tiles_done == ji->ntiles && !s_in_intake(C, t->image, UINT32_MAX))
         s_write_image(C, t->image);
 }
 
@@ -1460,7 +1462,6 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     int complete = s_plan(&C, scenes, nscenes);
     C.rep->tiles_total = jobs_tile_count(C.jobs);
     C.intake = xcalloc(COORD_INTAKE_MAX, sizeof *C.intake);
-    C.tile_in_intake = xcalloc((size_t)jobs_tile_count(C.jobs) + 1, 1);
     s_journal_start(&C, nscenes, complete);
     double last_turn = s_now_ms();
     /* the loop ends when every tile is in and every image on disk */
@@ -1556,7 +1557,6 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     free(C.scratch);
     free(C.px);
     free(C.intake);
-    free(C.tile_in_intake);
     jobs_destroy(&C.jobs);
     assets_destroy(&C.assets);
     link_close(&C.sock);
