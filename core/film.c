@@ -16,7 +16,6 @@ struct film *film_new(int width, int height, int rounding)
     f->width = width;
     f->height = height;
     f->rgb = xbig((size_t)width * (size_t)height, 3);
-    memset(f->rgb, 0, (size_t)width * (size_t)height * 3);
     f->seen = xcalloc(((size_t)width * (size_t)height + 7) / 8, 1);
     return f;
 }

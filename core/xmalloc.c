@@ -98,8 +98,8 @@ void *xbig(size_t count, size_t size)
 {
     size_t n = s_mul(count, size);
     if (n < XMALLOC_HUGE_PAGE / 8)
-        return xmalloc(n);
-    size_t len = s_big_bytes(n);
+        return xcalloc(count, size);
+    size_t len = s_big_bytes(n); /* a fresh mapping: zero */
     if (len < n || len + XMALLOC_HUGE_PAGE < len)
         s_die(n);
     uint8_t *m = mmap(NULL, len + XMALLOC_HUGE_PAGE, PROT_READ | PROT_WRITE,

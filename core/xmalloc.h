@@ -27,9 +27,9 @@ void *xhuge(size_t count, size_t size);
  * on, rounded up to whole 2 MiB pages, 2 MiB-aligned and madvised for
  * transparent huge pages, because the first write to each 4 KiB page is what
  * costs (measured in this VM: 4-8 us a page, MAP_POPULATE or not, against
- * 0.2 us a page when huge pages back the buffer). Smaller ones come from
- * malloc. Mapped on their own, not from malloc's heap. Released with xbig_free
- * and the same count and size. */
+ * 0.2 us a page when huge pages back the buffer), mapped on their own, not
+ * from malloc's heap; smaller ones come from calloc. Zeroed either way.
+ * Released with xbig_free and the same count and size. */
 void *xbig(size_t count, size_t size);
 void xbig_free(void *p, size_t count, size_t size);
 char *xstrdup(const char *s);
