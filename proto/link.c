@@ -3,13 +3,13 @@
 
 #include <assert.h>
 #include <errno.h>
-#include <pthread.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <zmq.h>
 
+#include "core/bufpool.h"
 #include "core/xmalloc.h"
 
 static int s_opt(void *sock, int opt, int v) { return zmq_setsockopt(sock, opt, &v, sizeof v); }
@@ -200,62 +200,32 @@ void link_in_release(struct link_in *in)
  * 786 KB, and fresh memory for each is paged in as it is written: 77% of a
  * fresh worker's page faults during a job (a fault costs microseconds in a
  * VM). So a RESULT of LINK_POOL_MIN to LINK_POOL_MAX_CAP bytes (its bound,
- * msg_encode_bound) is encoded into a buffer of huge pages (xbig), which goes
- * back to a small pool of the process's when ZeroMQ is done with it, for the
- * next one. */
+ * msg_encode_bound) is encoded into a buffer from a pool of the process's
+ * (core/bufpool.h), which ZeroMQ's free gives back, for the next one. */
 #define LINK_POOL_MIN ((size_t)64 << 10)
 #define LINK_POOL_MAX_CAP ((size_t)2 << 20)
-#define LINK_POOL_MAX 8
 
-static pthread_mutex_t s_pool_mu = PTHREAD_MUTEX_INITIALIZER;
-static struct {
-    uint8_t *p;
-    size_t cap;
-} s_pool[LINK_POOL_MAX];
-static int s_npool;
+static struct bufpool s_pool = BUFPOOL_INIT;
 
-/* A pooled (or new mapped) buffer of at least `need` bytes into w; 0 (w left
- * empty, to grow by malloc) when `need` is outside the pool's sizes. */
+/* A pooled buffer of at least `need` bytes into w; 0 (w left empty, to grow
+ * by malloc) when `need` is outside the pool's sizes. */
 static int s_pool_take(struct wire_w *w, size_t need)
 {
     if (need < LINK_POOL_MIN || need > LINK_POOL_MAX_CAP)
         return 0;
-    pthread_mutex_lock(&s_pool_mu);
-    int best = -1;
-    for (int i = 0; i < s_npool; i++)
-        if (s_pool[i].cap >= need && (best < 0 || s_pool[i].cap < s_pool[best].cap))
-            best = i;
-    if (best >= 0) {
-        w->buf = s_pool[best].p;
-        w->cap = s_pool[best].cap;
-        s_pool[best] = s_pool[--s_npool];
-    }
-    pthread_mutex_unlock(&s_pool_mu);
-    if (best < 0) {
-        w->buf = xbig(need, 1);
-        w->cap = need;
-    }
+    w->buf = bufpool_take(&s_pool, need, &w->cap);
     w->len = 0;
     return 1;
 }
 
-/* ZeroMQ's free: hint is a poolable buffer's capacity, or 0. */
+/* ZeroMQ's free: hint is a pooled buffer's capacity, or 0. */
 static void s_free_buf(void *data, void *hint)
 {
     size_t cap = (size_t)(uintptr_t)hint;
-    if (cap == 0) {
+    if (cap == 0)
         free(data);
-        return;
-    }
-    pthread_mutex_lock(&s_pool_mu);
-    if (s_npool < LINK_POOL_MAX) {
-        s_pool[s_npool].p = data;
-        s_pool[s_npool++].cap = cap;
-        data = NULL;
-    }
-    pthread_mutex_unlock(&s_pool_mu);
-    if (data)
-        xbig_free(data, cap, 1);
+    else
+        bufpool_give(&s_pool, data, cap);
 }
 
 int link_send(void *sock, const uint8_t *peer, size_t peer_len, const struct msg *m,

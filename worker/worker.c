@@ -13,6 +13,7 @@
 #include <unistd.h>
 #include <zmq.h>
 
+#include "core/bufpool.h"
 #include "core/integrator.h"
 #include "core/scene_xml.h"
 #include "core/xmalloc.h"
@@ -158,14 +159,9 @@ static void *s_loader_main(void *arg)
 
 /* ---- worker state ------------------------------------------------------------ */
 
-enum { S_SPARE_RGB = 8 };
-/* Pixel buffers: a span's is large (xbig: huge pages), a tile's small. */
-static float *s_rgb_new(size_t n) { return xbig(n, sizeof(float)); }
-static void s_rgb_free(float *rgb, size_t n) { xbig_free(rgb, n, sizeof(float)); }
-
 struct s_job {
     struct pool_job pj;
-    size_t rgb_cap; /* floats pj.rgb holds */
+    size_t rgb_cap; /* bytes pj.rgb holds (W->spares) */
     uint64_t lease;
     uint64_t session;
     uint8_t scene[PROTO_HASH_SIZE];
@@ -196,12 +192,9 @@ struct s_worker {
     int nrequested;
     struct s_wait *waits;
     int nwaits;
-    /* pixel buffers of finished tiles, for the next ones: a span's is larger
-     * than malloc's mmap threshold, and fresh pages fault in one by one as
-     * the render thread writes them */
-    float *spare_rgb[S_SPARE_RGB];
-    size_t spare_cap[S_SPARE_RGB];
-    int nspare;
+    /* pixel buffers of finished tiles, for the next ones (a span's is up to
+     * 768 KB, and the render thread's first write to a fresh page costs) */
+    struct bufpool spares;
     int in_flight; /* jobs in the pool */
     int in_flight_session; /* of them, this session's (what its credit covers) */
     uint32_t credit; /* tiles granted to the coordinator this session */
@@ -332,26 +325,6 @@ static int s_forget_a_scene(struct s_worker *W)
     return 0;
 }
 
-/* A finished job's pixel buffer, kept for the next (the largest kept). */
-static void s_rgb_put(struct s_worker *W, float *rgb, size_t cap)
-{
-    if (W->nspare < S_SPARE_RGB) {
-        W->spare_rgb[W->nspare] = rgb;
-        W->spare_cap[W->nspare++] = cap;
-        return;
-    }
-    int small = 0;
-    for (int i = 1; i < W->nspare; i++)
-        small = W->spare_cap[i] < W->spare_cap[small] ? i : small;
-    if (W->spare_cap[small] < cap) {
-        s_rgb_free(W->spare_rgb[small], W->spare_cap[small]);
-        W->spare_rgb[small] = rgb;
-        W->spare_cap[small] = cap;
-    } else {
-        s_rgb_free(rgb, cap);
-    }
-}
-
 /* worker_opts.warm, on the render threads: the built-in scene in row bands,
  * two per thread, and spare pixel buffers mapped for the first leases. */
 static void s_warm_up(struct s_worker *W)
@@ -385,11 +358,11 @@ static void s_warm_up(struct s_worker *W)
         scene_destroy(&s);
     }
     /* written once now: the first write to a page is what costs (xbig) */
-    size_t floats = (size_t)3 * WORKER_WARM_PIXELS;
-    for (int k = 0; k < WORKER_WARM_BUFFERS_PER_THREAD * n && W->nspare < S_SPARE_RGB; k++) {
-        float *b = s_rgb_new(floats);
-        memset(b, 0, floats * sizeof *b);
-        s_rgb_put(W, b, floats);
+    size_t bytes = (size_t)3 * WORKER_WARM_PIXELS * sizeof(float);
+    for (int k = 0; k < WORKER_WARM_BUFFERS_PER_THREAD * n && k < BUFPOOL_MAX; k++) {
+        void *b = xbig(bytes, 1);
+        memset(b, 0, bytes);
+        bufpool_give(&W->spares, b, bytes);
     }
     if (warmed) {
         char ms[32];
@@ -403,17 +376,7 @@ static void s_submit(struct s_worker *W, const struct msg *t, struct scene *s)
     size_t n = (size_t)3 * t->u.tile.w * t->u.tile.h;
     struct s_job *j = xmalloc(sizeof *j);
     memset(j, 0, sizeof *j);
-    for (int i = 0; i < W->nspare && !j->pj.rgb; i++)
-        if (W->spare_cap[i] >= n) {
-            j->pj.rgb = W->spare_rgb[i];
-            j->rgb_cap = W->spare_cap[i];
-            W->spare_rgb[i] = W->spare_rgb[--W->nspare];
-            W->spare_cap[i] = W->spare_cap[W->nspare];
-        }
-    if (!j->pj.rgb) {
-        j->pj.rgb = s_rgb_new(n);
-        j->rgb_cap = n;
-    }
+    j->pj.rgb = bufpool_take(&W->spares, n * sizeof(float), &j->rgb_cap);
     j->pj.scene = s;
     j->pj.tile.camera = (int)t->u.tile.camera;
     j->pj.tile.x = (int)t->u.tile.x;
@@ -779,7 +742,7 @@ static void s_on_results(struct s_worker *W)
             s_adapt_credit(W, pj->render_ms);
         }
         cache_scene_release(W->cache, j->scene);
-        s_rgb_put(W, pj->rgb, j->rgb_cap);
+        bufpool_give(&W->spares, pj->rgb, j->rgb_cap);
         free(j);
     }
 }
@@ -898,6 +861,7 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
     struct s_worker W;
     memset(&W, 0, sizeof W);
     W.o = o;
+    W.spares = (struct bufpool)BUFPOOL_INIT;
     if (o->name)
         snprintf(W.name, sizeof W.name, "%s", o->name);
     else
@@ -1041,7 +1005,7 @@ out:
         struct s_job *j = pj->user;
         W.in_flight--;
         cache_scene_release(W.cache, j->scene);
-        s_rgb_free(pj->rgb, j->rgb_cap);
+        bufpool_give(&W.spares, pj->rgb, j->rgb_cap);
         free(j);
     }
     pool_destroy(&W.pool);
@@ -1054,8 +1018,7 @@ out:
     free(W.pscenes);
     free(W.requested);
     free(W.waits);
-    for (int i = 0; i < W.nspare; i++)
-        s_rgb_free(W.spare_rgb[i], W.spare_cap[i]);
+    bufpool_drain(&W.spares);
     cache_destroy(&W.cache);
     return rc;
 }

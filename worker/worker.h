@@ -101,7 +101,7 @@ struct worker_opts {
 
 /* Pixel buffers a warm worker writes ahead, per render thread (the leases it
  * holds, and one being sent), and their size: the coordinator's largest lease,
- * COORD_SPAN_MAX_PIXELS. At most S_SPARE_RGB (8) are kept in all. */
+ * COORD_SPAN_MAX_PIXELS. At most BUFPOOL_MAX (8) are kept in all. */
 #define WORKER_WARM_BUFFERS_PER_THREAD 4
 #define WORKER_WARM_PIXELS 65536
 
