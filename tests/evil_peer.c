@@ -93,6 +93,16 @@ static void s_hello(void *s, const char *name)
     s_send_msg(s, &m);
 }
 
+static void s_goodbye(void *s, const char *reason)
+{
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_GOODBYE;
+    m.u.goodbye.reason.p = reason;
+    m.u.goodbye.reason.len = (uint16_t)strlen(reason);
+    s_send_msg(s, &m);
+}
+
 static void s_credit(void *s, uint32_t n)
 {
     struct msg m;
@@ -429,12 +439,7 @@ static void s_rehello(void *ctx, const char *ep)
         free(f);
         n++;
     }
-    struct msg g;
-    memset(&g, 0, sizeof g);
-    g.type = MSG_GOODBYE;
-    g.u.goodbye.reason.p = "done";
-    g.u.goodbye.reason.len = 4;
-    s_send_msg(s, &g);
+    s_goodbye(s, "done");
     s_settle();
     zmq_close(s);
     printf("evil_peer: rehello: two HELLOs, %d WELCOME%s\n", n, n == 1 ? "" : "s");
@@ -510,14 +515,8 @@ static void s_fail_width(void *ctx, const char *ep, uint32_t width, int stay)
             msg_release(&t);
             free(f);
         }
-        if (!strncmp(left, "said", 4)) {
-            struct msg g;
-            memset(&g, 0, sizeof g);
-            g.type = MSG_GOODBYE;
-            g.u.goodbye.reason.p = "done failing";
-            g.u.goodbye.reason.len = 12;
-            s_send_msg(s, &g);
-        }
+        if (!strncmp(left, "said", 4))
+            s_goodbye(s, "done failing");
         s_settle();
     } else {
         snprintf(left, sizeof left, "got no WELCOME");
