@@ -26,7 +26,9 @@ cleanup() { for p in "${pids[@]:-}"; do [ -n "$p" ] && kill "$p" 2>/dev/null || 
 trap cleanup EXIT
 mapfile -t frames < <(find "$src" -maxdepth 1 -name 'davids_camera_*.xml' | sort | head -n "$FRAMES")
 ms() { echo $(( ($(date +%s%N) - $1) / 1000000 )); }
-port=$((30000 + RANDOM % 20000))
+# below the ephemeral range: a worker connecting before the coordinator binds could
+# otherwise, rarely, connect its socket to itself and take the port (tests/procs.sh)
+port=$((20000 + RANDOM % 10000))
 for run in $(seq 1 "$RUNS"); do
     rm -rf "$work"/seq "$work"/sep "$work"/farm
     t0=$(date +%s%N); "$T" render -q -j 2 -o "$work/seq" "${frames[@]}"; tq=$(ms "$t0")

@@ -34,7 +34,9 @@ work=$(mktemp -d)
 pids=()
 cleanup() { for p in "${pids[@]:-}"; do [ -n "$p" ] && kill "$p" 2>/dev/null || true; done; rm -rf "$work"; }
 trap cleanup EXIT
-port=$((30000 + RANDOM % 20000))
+# below the ephemeral range: a worker connecting before the coordinator binds could
+# otherwise, rarely, connect its socket to itself and take the port (tests/procs.sh)
+port=$((20000 + RANDOM % 10000))
 
 ms() { echo $(( ($(date +%s%N) - $1) / 1000000 )); }
 
