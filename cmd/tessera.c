@@ -1,5 +1,6 @@
 /* cmd/tessera.c: main() of the tessera command: dispatches to a subcommand. */
 #include <errno.h>
+#include <malloc.h>
 #include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -50,8 +51,25 @@ int cmd_parse_int(const char *s, long lo, long hi, long *out)
     return 0;
 }
 
+/* glibc maps every allocation above its mmap threshold (128 KiB, raised to the
+ * largest block freed so far) afresh and gives trimmed heap tops back at
+ * twice that. ZeroMQ allocates each message it receives: every RESULT of
+ * several tiles (up to COORD_MAX_IN_MESSAGE, under 1 MiB) then arrives in
+ * fresh pages, and the first write to a page is what costs (4-8 us a page on
+ * a virtual machine, core/xmalloc.h). Blocks up to 32 MiB (glibc's largest
+ * threshold) come from the heap, whose freed memory up to 64 MiB is kept for
+ * the next message: the farm coordinator's I/O thread spent a fifth less
+ * CPU receiving (docs/BENCHMARKS.md). Larger blocks (meshes, blobs) are still
+ * mapped and given back when freed. */
+static void s_tune_malloc(void)
+{
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 64 << 20);
+}
+
 int main(int argc, char **argv)
 {
+    s_tune_malloc();
     if (argc < 2) {
         s_usage(stderr);
         return 2;
