@@ -21,7 +21,7 @@ void *bufpool_take(struct bufpool *b, size_t need, size_t *cap)
     pthread_mutex_unlock(&b->mu);
     if (!p) {
         p = xbig(need, 1);
-        *cap = need;
+        *cap = xbig_capacity(need, 1); /* all of it: a later, larger need fits */
     }
     return p;
 }

@@ -27,7 +27,8 @@ struct bufpool {
 #define BUFPOOL_INIT {PTHREAD_MUTEX_INITIALIZER, {0}, {0}, 0}
 
 /* The smallest kept buffer of at least `need` bytes, or a new one of `need`
- * (xbig); *cap is its size, what bufpool_give needs back. */
+ * (xbig); *cap is what it holds (xbig_capacity: a new one of 300 KiB holds
+ * 2 MiB), what bufpool_give needs back. */
 void *bufpool_take(struct bufpool *b, size_t need, size_t *cap);
 /* Keeps p (cap bytes, from bufpool_take) for a later take; when the pool is
  * full, in place of the smallest kept buffer if p is larger. What is not kept

@@ -119,6 +119,12 @@ void *xbig(size_t count, size_t size)
     return p;
 }
 
+size_t xbig_capacity(size_t count, size_t size)
+{
+    size_t n = s_mul(count, size);
+    return n < XMALLOC_HUGE_PAGE / 8 ? n : s_big_bytes(n);
+}
+
 void xbig_free(void *p, size_t count, size_t size)
 {
     size_t n = s_mul(count, size);

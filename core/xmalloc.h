@@ -29,9 +29,13 @@ void *xhuge(size_t count, size_t size);
  * costs (measured in this VM: 4-8 us a page, MAP_POPULATE or not, against
  * 0.2 us a page when huge pages back the buffer), mapped on their own, not
  * from malloc's heap; smaller ones come from calloc. Zeroed either way.
- * Released with xbig_free and the same count and size. */
+ * Released with xbig_free and the same count and size, or with any count and
+ * size whose product is up to xbig_capacity of them. */
 void *xbig(size_t count, size_t size);
 void xbig_free(void *p, size_t count, size_t size);
+/* The bytes an xbig(count, size) block can hold: the rounded-up mapping, so a
+ * pool of such blocks (core/bufpool.h) can reuse one for a larger need. */
+size_t xbig_capacity(size_t count, size_t size);
 char *xstrdup(const char *s);
 
 #endif

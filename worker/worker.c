@@ -362,7 +362,7 @@ static void s_warm_up(struct s_worker *W)
     for (int k = 0; k < WORKER_WARM_BUFFERS_PER_THREAD * n && k < BUFPOOL_MAX; k++) {
         void *b = xbig(bytes, 1);
         memset(b, 0, bytes);
-        bufpool_give(&W->spares, b, bytes);
+        bufpool_give(&W->spares, b, xbig_capacity(bytes, 1));
     }
     if (warmed) {
         char ms[32];
