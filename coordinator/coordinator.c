@@ -44,6 +44,9 @@ struct s_worker {
      * connection has one, else the name it gave */
     char ident[COORD_IDENT_MAX];
     uint32_t faults; /* proven faults (carried over from its earlier sessions) */
+    /* 1 + the assets index of the scene whose MANIFEST went ahead of its last
+     * TILE in this session (0: none yet); see s_offer_manifest */
+    int offered;
 };
 
 /* One output image: its file and, while tiles arrive, its film. */
@@ -985,6 +988,24 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
         s_check_suspects(C); /* prune settled ones */
 }
 
+/* A scene's MANIFEST goes ahead of the first TILE of it in a session (and again
+ * when a worker's tiles change scene): a worker that lacks the scene takes it
+ * as the answer to the FETCH it would have sent, and asks for the blobs at
+ * once, a round trip sooner; one that has it ignores it (PROTOCOL.md). */
+static int s_offer_manifest(struct s_coord *C, struct s_worker *w, int scene)
+{
+    if (w->offered == scene + 1)
+        return 0;
+    const struct assets_scene *sc = assets_scene(C->assets, scene);
+    struct diag d;
+    diag_clear(&d);
+    if (link_send_raw(C->sock, w->id, w->idlen, sc->manifest, sc->manifest_len, &d) != 0)
+        return -1;
+    w->offered = scene + 1;
+    w->last_send = s_now_ms();
+    return 0;
+}
+
 static void s_on_fetch(struct s_coord *C, struct s_worker *w, const struct msg *m)
 {
     int si = assets_find_scene(C->assets, m->u.fetch.hash);
@@ -1171,7 +1192,7 @@ static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint32_t th
         jobs_lease_rect(C->jobs, lease, &m.u.tile.x, &m.u.tile.y, &m.u.tile.w, &m.u.tile.h);
         m.u.tile.image_w = ji->width, m.u.tile.image_h = ji->height;
         m.u.tile.flags = C->o->tile_flags;
-        if (s_send(C, w, &m) != 0) {
+        if (s_offer_manifest(C, w, (int)ji->scene) != 0 || s_send(C, w, &m) != 0) {
             jobs_release(C->jobs, lease, 0);
             s_drop_worker(C, w, "cannot be reached");
             break;

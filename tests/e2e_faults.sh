@@ -36,7 +36,10 @@
 #   7. a worker never opens a path named by a scene: `evil_peer --coordinator` serves a
 #      scene whose plyFile is "../canary.ply" (a valid PLY there, relative to the
 #      worker's folder), then one with an absolute path to a valid PLY: the worker answers
-#      ERROR (a control scene without plyFile gets a RESULT) and keeps running.
+#      ERROR (a control scene without plyFile gets a RESULT) and keeps running. The
+#      control scene again with its MANIFEST sent ahead of the TILE (what the coordinator
+#      does): RESULT with no FETCH of the manifest; with a mismatched one sent ahead: the
+#      worker drops it, fetches the real one (one FETCH) and answers RESULT.
 #   8. a worker that fails every tile and stays (evil_peer failstay=W, heartbeating)
 #      next to an honest worker: the honest worker keeps getting tiles (the failed ones
 #      included), the failing one is blocklisted, the job finishes, identical.
@@ -702,13 +705,18 @@ case_no_paths() {
     sed -e "$base" -e 's|plyFile="ok_tetra.ply"|plyFile="../canary.ply"|' "$OKSCENE" >"$CD/rel.xml"
     sed -e "$base" -e "s|plyFile=\"ok_tetra.ply\"|plyFile=\"$CD/abs/canary.ply\"|" "$OKSCENE" >"$CD/abs.xml"
     grep -q plyFile "$CD/ctl.xml" && WHY+="the control scene still has a plyFile; "
+    # the control scene under other hashes (the worker has ctl cached once it ran)
+    { cat "$CD/ctl.xml"; echo '<!-- offered -->'; } >"$CD/offer.xml"
+    { cat "$CD/ctl.xml"; echo '<!-- offered, mismatched -->'; } >"$CD/badoffer.xml"
     PROC_CWD="$CD/wd"
     start_worker w1 -j 1
     PROC_CWD=""
     w=$SPID
-    local answers=""
-    for s in ctl rel abs; do
-        start_proc "evil_coord_$s" "$PEER" --coordinator "$EP" "$CD/$s.xml"
+    local answers="" fetches offer
+    for s in ctl rel abs offer badoffer; do
+        offer=""
+        case "$s" in offer | badoffer) offer=$s ;; esac
+        start_proc "evil_coord_$s" "$PEER" --coordinator "$EP" "$CD/$s.xml" $offer
         if ! wait_pid "$SPID" "$T_PEER"; then
             WHY+="the evil coordinator ($s) did not finish within $T_PEER s; "
             kill_hard "$SPID"
@@ -719,9 +727,13 @@ case_no_paths() {
             return
         fi
         out=$(head -c 300 "$CD/evil_coord_$s.out")
-        answers+="$s: ${out%%$'\n'*}; "
+        fetches=$(sed -n 's/^manifest fetches: //p' "$CD/evil_coord_$s.out")
+        out=${out%%$'\n'*}
+        answers+="$s: $out (manifest fetches ${fetches:-?}); "
         case "$s" in
-        ctl) [ "$out" = RESULT ] || WHY+="the control scene (no plyFile) got '$out', expected RESULT: the check proves nothing; " ;;
+        ctl) [ "$out" = RESULT ] && [ "$fetches" = 1 ] || WHY+="the control scene (no plyFile) got '$out' after ${fetches:-?} manifest fetches, expected RESULT after 1: the check proves nothing; " ;;
+        offer) [ "$out" = RESULT ] && [ "$fetches" = 0 ] || WHY+="the control scene with its MANIFEST sent ahead got '$out' after ${fetches:-?} manifest fetches, expected RESULT after 0; " ;;
+        badoffer) [ "$out" = RESULT ] && [ "$fetches" = 1 ] || WHY+="the control scene after a mismatched MANIFEST got '$out' after ${fetches:-?} manifest fetches, expected RESULT after 1; " ;;
         rel) [[ $out == "ERROR: "*"../canary.ply"* ]] || WHY+="plyFile=\"../canary.ply\": the worker answered '$out', expected ERROR naming it; " ;;
         abs) [[ $out == "ERROR: "*"$CD/abs/canary.ply"* ]] || WHY+="plyFile absolute: the worker answered '$out', expected ERROR naming it; " ;;
         esac

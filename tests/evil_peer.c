@@ -32,7 +32,11 @@
  * As a coordinator it waits for one worker's HELLO, asks it for a tile of a scene whose
  * XML is SCENE_XML and whose manifest lists no files, and serves only that XML: a plyFile
  * in it must not be opened by the worker (it refuses the scene). It prints the worker's
- * answer, "ERROR: ..." or "RESULT", and exits 0 when it got one. */
+ * answer, "ERROR: ..." or "RESULT", then "manifest fetches: N" (the FETCHes of the
+ * scene's MANIFEST), and exits 0 when it got an answer. With a last argument `offer`
+ * the MANIFEST goes ahead of the TILE unasked, as the real coordinator sends it; with
+ * `badoffer` what goes ahead is a MANIFEST whose content does not match its scene hash
+ * (the worker must drop it and fetch the real one). */
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -530,7 +534,18 @@ static void s_fail_width(void *ctx, const char *ep, uint32_t width, int stay)
 
 /* ---- as a coordinator ----------------------------------------------------------- */
 
-static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path)
+/* to one peer of a ROUTER */
+static void s_send_to(void *r, const uint8_t *id, int idlen, const struct msg *m)
+{
+    struct wire_w w;
+    wire_w_init(&w);
+    msg_encode(m, &w);
+    zmq_send(r, id, (size_t)idlen, ZMQ_SNDMORE);
+    zmq_send(r, w.buf, w.len, 0);
+    wire_w_free(&w);
+}
+
+static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path, const char *offer)
 {
     char *xml;
     size_t xlen;
@@ -556,6 +571,10 @@ static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path)
     man.u.manifest.name.len = 8;
     man.u.manifest.count = 0;
     msg_manifest_hash(&man, man.u.manifest.scene);
+    struct msg bad = man; /* the scene's hash over other content */
+    bad.u.manifest.name.p = "evil2.xml";
+    bad.u.manifest.name.len = 9;
+    int manifest_fetches = 0;
     int rc = 1;
     uint8_t id[256];
     int idlen = -1;
@@ -594,6 +613,10 @@ static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path)
             out.u.welcome.timeout_ms = 10000;
             out.u.welcome.session = 42;
         } else if (m.type == MSG_CREDIT) {
+            if (offer && !strcmp(offer, "offer"))
+                s_send_to(r, id, idlen, &man);
+            else if (offer && !strcmp(offer, "badoffer"))
+                s_send_to(r, id, idlen, &bad);
             out.type = MSG_TILE;
             out.u.tile.lease = (uint64_t)1 << 32;
             memcpy(out.u.tile.scene, man.u.manifest.scene, PROTO_HASH_SIZE);
@@ -602,6 +625,7 @@ static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path)
         } else if (m.type == MSG_FETCH) {
             if (!memcmp(m.u.fetch.hash, man.u.manifest.scene, PROTO_HASH_SIZE)) {
                 out = man;
+                manifest_fetches++;
             } else {
                 out.type = MSG_BLOB;
                 memcpy(out.u.blob.hash, man.u.manifest.xml, PROTO_HASH_SIZE);
@@ -619,31 +643,21 @@ static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path)
         } else {
             send = 0;
         }
-        if (send) {
-            struct wire_w w;
-            wire_w_init(&w);
-            msg_encode(&out, &w);
-            zmq_send(r, id, (size_t)idlen, ZMQ_SNDMORE);
-            zmq_send(r, w.buf, w.len, 0);
-            wire_w_free(&w);
-        }
+        if (send)
+            s_send_to(r, id, idlen, &out);
         msg_release(&m);
         zmq_msg_close(&f);
         if (!rc)
             break;
     }
+    printf("manifest fetches: %d\n", manifest_fetches);
     if (idlen > 0) { /* let the worker go */
         struct msg g;
         memset(&g, 0, sizeof g);
         g.type = MSG_GOODBYE;
         g.u.goodbye.reason.p = "done";
         g.u.goodbye.reason.len = 4;
-        struct wire_w w;
-        wire_w_init(&w);
-        msg_encode(&g, &w);
-        zmq_send(r, id, (size_t)idlen, ZMQ_SNDMORE);
-        zmq_send(r, w.buf, w.len, 0);
-        wire_w_free(&w);
+        s_send_to(r, id, idlen, &g);
         s_settle();
     }
     zmq_close(r);
@@ -654,13 +668,15 @@ static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path)
 int main(int argc, char **argv)
 {
     if (argc < 3) {
-        fprintf(stderr, "usage: evil_peer ENDPOINT MODE... | evil_peer --coordinator EP XML\n");
+        fprintf(stderr, "usage: evil_peer ENDPOINT MODE... | evil_peer --coordinator EP XML "
+                        "[offer|badoffer]\n");
         return 2;
     }
     void *ctx = zmq_ctx_new();
     int rc = 0;
     if (!strcmp(argv[1], "--coordinator")) {
-        rc = argc == 4 ? s_as_coordinator(ctx, argv[2], argv[3]) : 2;
+        rc = argc == 4 || argc == 5 ? s_as_coordinator(ctx, argv[2], argv[3], argc == 5 ? argv[4] : NULL)
+                                    : 2;
     } else {
         for (int i = 2; i < argc; i++) {
             const char *m = argv[i];

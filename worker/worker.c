@@ -495,37 +495,59 @@ static void s_advance(struct s_worker *W, struct s_pscene *p)
     pthread_mutex_unlock(&W->L.mu);
 }
 
+/* A MANIFEST the worker asked for (FETCH), or one the coordinator sent ahead
+ * of a scene's first TILE (PROTOCOL.md): an offered one is taken as the answer
+ * to the FETCH the worker would send, unless the worker has the scene or is
+ * already fetching it. Nothing changes until it has been checked: a bad offer
+ * leaves the scene to be fetched as usual when its tile comes. */
 static void s_on_manifest(struct s_worker *W, const struct link_in *in, const struct msg *m)
 {
-    struct s_pscene *p = s_pscene(W, m->u.manifest.scene);
-    if (!p || p->state != S_FETCH_MANIFEST) {
-        s_log(W, "worker %s: dropped a MANIFEST it did not ask for%s%s\n", NULL, NULL);
-        return;
+    const uint8_t *hash = m->u.manifest.scene;
+    struct s_pscene *p = s_pscene(W, hash);
+    if (p && p->state != S_FETCH_MANIFEST && p->state != S_READY)
+        return; /* fetching, loading or failed: an offer that crossed its FETCH */
+    if (!p || p->state == S_READY) {
+        struct scene *have = cache_scene_get(W->cache, hash);
+        if (have) {
+            cache_scene_release(W->cache, hash);
+            return; /* offered, and already here */
+        }
     }
     uint8_t h[PROTO_HASH_SIZE];
     msg_manifest_hash(m, h);
-    if (memcmp(h, m->u.manifest.scene, PROTO_HASH_SIZE)) {
+    if (memcmp(h, hash, PROTO_HASH_SIZE)) {
         s_log(W, "worker %s: dropped a MANIFEST whose content does not match its hash%s%s\n",
               NULL, NULL);
         return;
     }
     /* keep our own copy of the frame: the decoded names point into it */
+    uint8_t *bytes = xmalloc(in->bytes);
+    memcpy(bytes, zmq_msg_data(in->frame_), in->bytes);
+    struct msg decoded;
+    struct diag d;
+    diag_clear(&d);
+    if (msg_decode(bytes, in->bytes, &decoded, &d) != 0) {
+        free(bytes);
+        return;
+    }
+    if (!p) {
+        if (W->npscenes >= WORKER_MAX_SCENE_RECORDS && !s_forget_a_scene(W)) {
+            msg_release(&decoded);
+            free(bytes);
+            return; /* its tile will say "too many scenes at once" */
+        }
+        p = xcalloc(1, sizeof *p);
+        memcpy(p->hash, hash, PROTO_HASH_SIZE);
+        W->pscenes = xreallocarray(W->pscenes, (size_t)W->npscenes + 1, sizeof *W->pscenes);
+        W->pscenes[W->npscenes++] = p;
+    }
     if (p->have_manifest) {
         msg_release(&p->manifest);
         free(p->manifest_bytes);
-        p->have_manifest = 0;
     }
-    const void *frame = zmq_msg_data(in->frame_);
-    p->manifest_bytes = xmalloc(in->bytes);
-    memcpy(p->manifest_bytes, frame, in->bytes);
+    p->manifest_bytes = bytes;
     p->manifest_len = in->bytes;
-    struct diag d;
-    diag_clear(&d);
-    if (msg_decode(p->manifest_bytes, p->manifest_len, &p->manifest, &d) != 0) {
-        free(p->manifest_bytes);
-        p->manifest_bytes = NULL;
-        return;
-    }
+    p->manifest = decoded;
     p->have_manifest = 1;
     p->state = S_FETCH_BLOBS;
     s_advance(W, p);
