@@ -51,8 +51,12 @@ struct s_task {
     aabb box, cbox;
 };
 
+/* The builder's own arrays (primitive references, binary nodes) are xbig
+ * blocks: in a fresh worker process they are new memory, and a first write
+ * to each 4 KiB page cost more than the build itself (core/xmalloc.h). */
 struct s_build {
     struct s_prim *prims;
+    uint32_t cap_prims; /* xbig_free needs it */
     struct s_bnode *nodes;
     atomic_uint nnodes;
     uint32_t pack;     /* log2 of primitives per leaf block: 2 (triangles) or 0 (boxes) */
@@ -178,14 +182,27 @@ static inline __m128i s_bin_of(__m128 c, __m128 lo, __m128 k, int nbins)
 
 /* Binned SAH, 4-wide over the three axes at once. Returns the split position
  * (with the children's boxes and centroid boxes in *l and *r), or 0 when a
- * leaf is cheaper (*make_leaf set) or binning cannot separate the centroids. */
+ * leaf is cheaper (*make_leaf set) or binning cannot separate the centroids.
+ *
+ * Both passes over the primitives are written for the pipeline, not only for
+ * the operation count (the build of a 59k-triangle scene took 27 ms on one
+ * thread, most of it here):
+ * - binning keeps two sets of bins, even and odd primitives: neighbours in a
+ *   mesh's order fall in the same bin, and with one set every update would
+ *   wait for the last one's store;
+ * - the partition has no branch on the side (a Lomuto pass that always swaps
+ *   and advances the boundary by the predicate: a right primitive swapped with
+ *   the boundary's is still right of it), which half the primitives of a
+ *   mixed node would mispredict; the children's boxes are the unions of their
+ *   bins (the same floats: min and max do not depend on order), and only the
+ *   centroid boxes are gathered on the way, by masks. */
 static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aabb box, aabb cbox,
                             int *make_leaf, struct s_task *l, struct s_task *r)
 {
     struct s_prim *p = B->prims;
     uint32_t n = end - begin;
-    struct s_bin bins[3][BVH_BINS];
-    uint32_t counts[3][BVH_BINS];
+    struct s_bin bins[2][3][BVH_BINS];
+    uint32_t counts[2][3][BVH_BINS];
     float k[4] __attribute__((aligned(16))) = {0, 0, 0, 0};
     vec3 ext = vec3_sub(cbox.hi, cbox.lo);
     const __m128 inf = _mm_set1_ps(INFINITY), ninf = _mm_set1_ps(-INFINITY);
@@ -197,51 +214,74 @@ static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aab
     for (int a = 0; a < 3; a++) {
         float e = vec3_comp(ext, a);
         k[a] = e > 0.0f ? (float)nb * (1.0f - 1e-6f) / e : 0.0f;
-        for (int i = 0; i < nb; i++) {
-            bins[a][i].lo = inf;
-            bins[a][i].hi = ninf;
-            counts[a][i] = 0;
-        }
+        for (int h = 0; h < 2; h++)
+            for (int i = 0; i < nb; i++) {
+                bins[h][a][i].lo = inf;
+                bins[h][a][i].hi = ninf;
+                counts[h][a][i] = 0;
+            }
     }
     const __m128 clo = _mm_setr_ps(cbox.lo.x, cbox.lo.y, cbox.lo.z, 0.0f);
     const __m128 kv = _mm_load_ps(k);
-    for (uint32_t i = begin; i < end; i++) {
+    uint32_t i = begin;
+    for (; i + 1 < end; i += 2) {
+        __m128 lo0 = s_load_lo(&p[i]), hi0 = s_load_hi(&p[i]);
+        __m128 lo1 = s_load_lo(&p[i + 1]), hi1 = s_load_hi(&p[i + 1]);
+        int b0[4] __attribute__((aligned(16))), b1[4] __attribute__((aligned(16)));
+        _mm_store_si128((__m128i *)b0, s_bin_of(_mm_add_ps(lo0, hi0), clo, kv, nb));
+        _mm_store_si128((__m128i *)b1, s_bin_of(_mm_add_ps(lo1, hi1), clo, kv, nb));
+        for (int a = 0; a < 3; a++) {
+            struct s_bin *x = &bins[0][a][b0[a]], *y = &bins[1][a][b1[a]];
+            x->lo = _mm_min_ps(x->lo, lo0), x->hi = _mm_max_ps(x->hi, hi0);
+            y->lo = _mm_min_ps(y->lo, lo1), y->hi = _mm_max_ps(y->hi, hi1);
+            counts[0][a][b0[a]]++, counts[1][a][b1[a]]++;
+        }
+    }
+    if (i < end) {
         __m128 lo = s_load_lo(&p[i]), hi = s_load_hi(&p[i]);
         int bi[4] __attribute__((aligned(16)));
         _mm_store_si128((__m128i *)bi, s_bin_of(_mm_add_ps(lo, hi), clo, kv, nb));
-        struct s_bin *bx = &bins[0][bi[0]], *by = &bins[1][bi[1]], *bz = &bins[2][bi[2]];
-        bx->lo = _mm_min_ps(bx->lo, lo), bx->hi = _mm_max_ps(bx->hi, hi);
-        by->lo = _mm_min_ps(by->lo, lo), by->hi = _mm_max_ps(by->hi, hi);
-        bz->lo = _mm_min_ps(bz->lo, lo), bz->hi = _mm_max_ps(bz->hi, hi);
-        counts[0][bi[0]]++, counts[1][bi[1]]++, counts[2][bi[2]]++;
+        for (int a = 0; a < 3; a++) {
+            struct s_bin *x = &bins[0][a][bi[a]];
+            x->lo = _mm_min_ps(x->lo, lo), x->hi = _mm_max_ps(x->hi, hi);
+            counts[0][a][bi[a]]++;
+        }
     }
+    for (int a = 0; a < 3; a++)
+        for (int b = 0; b < nb; b++) {
+            bins[0][a][b].lo = _mm_min_ps(bins[0][a][b].lo, bins[1][a][b].lo);
+            bins[0][a][b].hi = _mm_max_ps(bins[0][a][b].hi, bins[1][a][b].hi);
+            counts[0][a][b] += counts[1][a][b];
+        }
     float best = INFINITY;
     int best_axis = -1, best_bin = -1;
     for (int a = 0; a < 3; a++) {
         if (k[a] == 0.0f)
             continue;
+        const struct s_bin *ba = bins[0][a];
+        const uint32_t *ca = counts[0][a];
         float rcost[BVH_BINS];
         __m128 alo = inf, ahi = ninf;
         uint32_t cnt = 0;
-        for (int i = nb - 1; i > 0; i--) {
-            alo = _mm_min_ps(alo, bins[a][i].lo);
-            ahi = _mm_max_ps(ahi, bins[a][i].hi);
-            cnt += counts[a][i];
-            rcost[i] = s_half_area4(alo, ahi) * s_blocks(cnt, B->pack);
+        for (int b = nb - 1; b > 0; b--) {
+            alo = _mm_min_ps(alo, ba[b].lo);
+            ahi = _mm_max_ps(ahi, ba[b].hi);
+            cnt += ca[b];
+            rcost[b] = s_half_area4(alo, ahi) * s_blocks(cnt, B->pack);
         }
         alo = inf, ahi = ninf;
         cnt = 0;
-        for (int i = 0; i < nb - 1; i++) {
-            alo = _mm_min_ps(alo, bins[a][i].lo);
-            ahi = _mm_max_ps(ahi, bins[a][i].hi);
-            cnt += counts[a][i];
+        for (int b = 0; b < nb - 1; b++) {
+            alo = _mm_min_ps(alo, ba[b].lo);
+            ahi = _mm_max_ps(ahi, ba[b].hi);
+            cnt += ca[b];
             if (cnt == 0 || cnt == n)
                 continue;
-            float c = s_half_area4(alo, ahi) * s_blocks(cnt, B->pack) + rcost[i + 1];
+            float c = s_half_area4(alo, ahi) * s_blocks(cnt, B->pack) + rcost[b + 1];
             if (c < best) {
                 best = c;
                 best_axis = a;
-                best_bin = i;
+                best_bin = b;
             }
         }
     }
@@ -255,36 +295,44 @@ static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aab
     }
     if (best_axis < 0)
         return 0;
-    /* partition (bin index <= best_bin goes left), gathering both sides'
-     * boxes and centroid boxes on the way */
-    uint32_t i = begin, j = end;
-    int a = best_axis;
-    __m128 llo = inf, lhi = ninf, lclo = inf, lchi = ninf;
-    __m128 rlo = inf, rhi = ninf, rclo = inf, rchi = ninf;
-    while (i < j) {
-        __m128 lo = s_load_lo(&p[i]), hi = s_load_hi(&p[i]), c = _mm_add_ps(lo, hi);
-        int bi[4] __attribute__((aligned(16)));
-        _mm_store_si128((__m128i *)bi, s_bin_of(c, clo, kv, nb));
-        if (bi[a] <= best_bin) {
-            llo = _mm_min_ps(llo, lo), lhi = _mm_max_ps(lhi, hi);
-            lclo = _mm_min_ps(lclo, c), lchi = _mm_max_ps(lchi, c);
-            i++;
-        } else {
-            rlo = _mm_min_ps(rlo, lo), rhi = _mm_max_ps(rhi, hi);
-            rclo = _mm_min_ps(rclo, c), rchi = _mm_max_ps(rchi, c);
-            j--;
-            struct s_prim t = p[i];
-            p[i] = p[j];
-            p[j] = t;
-        }
+    /* partition: bin index <= best_bin goes left */
+    const int a = best_axis;
+    const float clo_a = vec3_comp(cbox.lo, a), k_a = k[a], top = (float)(nb - 1);
+    uint32_t mid = begin;
+    __m128 lclo = inf, lchi = ninf, rclo = inf, rchi = ninf;
+    for (uint32_t j = begin; j < end; j++) {
+        __m128 lo = s_load_lo(&p[j]), hi = s_load_hi(&p[j]), c = _mm_add_ps(lo, hi);
+        /* the bin of s_bin_of, one lane: the same operations on the same floats */
+        float f = (p[j].lo[a] + p[j].hi[a] - clo_a) * k_a;
+        f = f > 0.0f ? f : 0.0f;
+        f = f < top ? f : top;
+        uint32_t left = (int)f <= best_bin;
+        __m128 m = _mm_castsi128_ps(_mm_set1_epi32(-(int32_t)left));
+        __m128 cl = _mm_and_ps(m, c), cr = _mm_andnot_ps(m, c);
+        lclo = _mm_min_ps(lclo, _mm_or_ps(cl, _mm_andnot_ps(m, inf)));
+        lchi = _mm_max_ps(lchi, _mm_or_ps(cl, _mm_andnot_ps(m, ninf)));
+        rclo = _mm_min_ps(rclo, _mm_or_ps(cr, _mm_and_ps(m, inf)));
+        rchi = _mm_max_ps(rchi, _mm_or_ps(cr, _mm_and_ps(m, ninf)));
+        struct s_prim t = p[j];
+        p[j] = p[mid];
+        p[mid] = t;
+        mid += left;
     }
-    if (i == begin || i == end)
+    if (mid == begin || mid == end)
         return 0;
+    __m128 llo = inf, lhi = ninf, rlo = inf, rhi = ninf;
+    for (int b = 0; b < nb; b++) {
+        const struct s_bin *x = &bins[0][a][b];
+        if (b <= best_bin)
+            llo = _mm_min_ps(llo, x->lo), lhi = _mm_max_ps(lhi, x->hi);
+        else
+            rlo = _mm_min_ps(rlo, x->lo), rhi = _mm_max_ps(rhi, x->hi);
+    }
     l->box = s_aabb_of(llo, lhi);
     l->cbox = s_aabb_of(lclo, lchi);
     r->box = s_aabb_of(rlo, rhi);
     r->cbox = s_aabb_of(rclo, rchi);
-    return i;
+    return mid;
 }
 
 static void s_push_task(struct s_build *B, const struct s_task *t)
@@ -374,7 +422,7 @@ static void *s_worker(void *arg)
 /* Builds the binary tree over B->prims[0, n); returns the node count. */
 static uint32_t s_build_binary(struct s_build *B, uint32_t n)
 {
-    B->nodes = xmallocarray(2 * (size_t)n, sizeof *B->nodes);
+    B->nodes = xbig(2 * (size_t)n, sizeof *B->nodes);
     atomic_store(&B->nnodes, 1);
     struct s_task root = {0, 0, n, 0, aabb_empty(), aabb_empty()};
     s_bounds_of(B->prims, 0, n, &root.box, &root.cbox);
@@ -550,6 +598,13 @@ static void s_collapse(struct s_build *B, uint32_t nbin, struct bvh *out, const 
     out->bounds.hi = vec3_make(root->hi[0], root->hi[1], root->hi[2]);
 }
 
+static void s_build_free(struct s_build *B, uint32_t m)
+{
+    xbig_free(B->prims, B->cap_prims, sizeof *B->prims);
+    if (B->nodes)
+        xbig_free(B->nodes, 2 * (size_t)m, sizeof *B->nodes);
+}
+
 static struct bvh *s_bvh_new(void)
 {
     struct bvh *b = xcalloc(1, sizeof *b);
@@ -565,7 +620,8 @@ struct bvh *bvh_build_triangles(const vec3 *pos, const uint32_t *tris, uint32_t 
         return out;
     struct s_build B;
     memset(&B, 0, sizeof B);
-    B.prims = xaligned(ntris, sizeof *B.prims);
+    B.prims = xbig(ntris, sizeof *B.prims);
+    B.cap_prims = ntris;
     uint32_t m = 0;
     for (uint32_t i = 0; i < ntris; i++) {
         vec3 a = pos[tris[3 * (size_t)i]], b = pos[tris[3 * (size_t)i + 1]],
@@ -586,7 +642,7 @@ struct bvh *bvh_build_triangles(const vec3 *pos, const uint32_t *tris, uint32_t 
         p->pad = 0;
     }
     if (m == 0) {
-        free(B.prims);
+        s_build_free(&B, 0);
         return out;
     }
     B.pack = 2;
@@ -599,8 +655,7 @@ struct bvh *bvh_build_triangles(const vec3 *pos, const uint32_t *tris, uint32_t 
     out->tris = xhuge(max_packs, sizeof *out->tris);
     s_collapse(&B, nbin, out, pos, tris);
     out->nprims = m;
-    free(B.prims);
-    free(B.nodes);
+    s_build_free(&B, m);
     return out;
 }
 
@@ -609,7 +664,8 @@ struct bvh *bvh_build_boxes(const aabb *boxes, uint32_t n, int max_leaf, int nth
     struct bvh *out = s_bvh_new();
     struct s_build B;
     memset(&B, 0, sizeof B);
-    B.prims = xaligned(n ? n : 1, sizeof *B.prims);
+    B.prims = xbig(n ? n : 1, sizeof *B.prims);
+    B.cap_prims = n ? n : 1;
     uint32_t m = 0;
     for (uint32_t i = 0; i < n; i++) {
         aabb b = boxes[i];
@@ -622,7 +678,7 @@ struct bvh *bvh_build_boxes(const aabb *boxes, uint32_t n, int max_leaf, int nth
         p->pad = 0;
     }
     if (m == 0) {
-        free(B.prims);
+        s_build_free(&B, 0);
         return out;
     }
     B.pack = 0;
@@ -633,8 +689,7 @@ struct bvh *bvh_build_boxes(const aabb *boxes, uint32_t n, int max_leaf, int nth
     out->items = xmallocarray(m, sizeof *out->items);
     s_collapse(&B, nbin, out, NULL, NULL);
     out->nprims = m;
-    free(B.prims);
-    free(B.nodes);
+    s_build_free(&B, m);
     return out;
 }
 
