@@ -1,7 +1,17 @@
 /* core/bufpool.c: see bufpool.h. */
 #include "core/bufpool.h"
 
+#include <stdlib.h>
+
 #include "core/xmalloc.h"
+
+static void s_free(const struct bufpool *b, void *p, size_t cap)
+{
+    if (b->partial)
+        free(p);
+    else
+        xbig_free(p, cap, 1);
+}
 
 void *bufpool_take(struct bufpool *b, size_t need, size_t *cap)
 {
@@ -19,7 +29,11 @@ void *bufpool_take(struct bufpool *b, size_t need, size_t *cap)
         b->cap[best] = b->cap[b->n];
     }
     pthread_mutex_unlock(&b->mu);
-    if (!p) {
+    if (!p && b->partial) {
+        size_t n = (need + BUFPOOL_PARTIAL_STEP - 1) / BUFPOOL_PARTIAL_STEP * BUFPOOL_PARTIAL_STEP;
+        p = xmalloc(n);
+        *cap = n;
+    } else if (!p) {
         p = xbig(need, 1);
         *cap = xbig_capacity(need, 1); /* all of it: a later, larger need fits */
     }
@@ -47,14 +61,15 @@ void bufpool_give(struct bufpool *b, void *p, size_t cap)
         }
     }
     pthread_mutex_unlock(&b->mu);
-    xbig_free(p, cap, 1);
+    if (p)
+        s_free(b, p, cap);
 }
 
 void bufpool_drain(struct bufpool *b)
 {
     pthread_mutex_lock(&b->mu);
     for (int i = 0; i < b->n; i++)
-        xbig_free(b->p[i], b->cap[i], 1);
+        s_free(b, b->p[i], b->cap[i]);
     b->n = 0;
     pthread_mutex_unlock(&b->mu);
 }
