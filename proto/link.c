@@ -232,34 +232,60 @@ static void s_free_buf(void *data, void *hint)
         bufpool_give(&s_pool, data, cap);
 }
 
-int link_send(void *sock, const uint8_t *peer, size_t peer_len, const struct msg *m,
-              struct diag *d)
+void link_frame_encode(const struct msg *m, struct link_frame *f)
 {
-    if (peer) {
-        if (zmq_send(sock, peer, peer_len, ZMQ_SNDMORE | ZMQ_DONTWAIT) < 0) {
-            int e = errno;
-            return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(e));
-        }
-    }
     struct wire_w w;
     wire_w_init(&w);
     size_t bound = msg_encode_bound(m);
     int pooled = s_pool_take(&w, bound);
     msg_encode(m, &w); /* within the bound: a pooled buffer is never realloc'ed */
     assert(!pooled || w.len <= bound);
+    f->buf = w.buf;
+    f->len = w.len;
+    f->cap = pooled ? w.cap : 0;
+}
+
+void link_frame_free(struct link_frame *f)
+{
+    if (f->buf)
+        s_free_buf(f->buf, (void *)(uintptr_t)f->cap);
+    f->buf = NULL;
+    f->len = f->cap = 0;
+}
+
+int link_send_frame(void *sock, const uint8_t *peer, size_t peer_len, struct link_frame *fr,
+                    struct diag *d)
+{
+    if (peer) {
+        if (zmq_send(sock, peer, peer_len, ZMQ_SNDMORE | ZMQ_DONTWAIT) < 0) {
+            int e = errno;
+            link_frame_free(fr);
+            return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(e));
+        }
+    }
     zmq_msg_t f;
-    void *hint = pooled ? (void *)(uintptr_t)w.cap : NULL;
-    if (zmq_msg_init_data(&f, w.buf, w.len, s_free_buf, hint) != 0) {
-        s_free_buf(w.buf, hint);
+    void *hint = (void *)(uintptr_t)fr->cap;
+    if (zmq_msg_init_data(&f, fr->buf, fr->len, s_free_buf, hint) != 0) {
+        link_frame_free(fr);
         return diag_set(d, DIAG_EIO, NULL, 0, "cannot queue a message: %s", zmq_strerror(errno));
     }
-    /* ownership of w.buf passed to the frame */
+    /* ownership of the buffer passed to the frame */
+    fr->buf = NULL;
+    fr->len = fr->cap = 0;
     if (zmq_msg_send(&f, sock, ZMQ_DONTWAIT) < 0) {
         int e = errno;
         zmq_msg_close(&f);
         return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(e));
     }
     return 0;
+}
+
+int link_send(void *sock, const uint8_t *peer, size_t peer_len, const struct msg *m,
+              struct diag *d)
+{
+    struct link_frame f;
+    link_frame_encode(m, &f);
+    return link_send_frame(sock, peer, peer_len, &f, d);
 }
 
 int link_send_raw(void *sock, const uint8_t *peer, size_t peer_len, const void *buf, size_t len,

@@ -98,6 +98,21 @@ int link_in_property(const struct link_in *in, const char *name, char *out, size
 int link_send(void *sock, const uint8_t *peer, size_t peer_len, const struct msg *m,
               struct diag *d);
 
+/* A message encoded ahead of its send, on any thread (a RESULT on the render
+ * thread that made its pixels, while they are in its cache), then sent
+ * without a copy by link_send_frame on the socket's thread, or dropped by
+ * link_frame_free. link_send is the two at once. */
+struct link_frame {
+    uint8_t *buf;
+    size_t len;
+    size_t cap; /* of a pooled buffer (link.c's pool), else 0 */
+};
+void link_frame_encode(const struct msg *m, struct link_frame *f);
+/* Sends f (its buffer passes to ZeroMQ, f is emptied) like link_send. */
+int link_send_frame(void *sock, const uint8_t *peer, size_t peer_len, struct link_frame *f,
+                    struct diag *d);
+void link_frame_free(struct link_frame *f);
+
 /* Sends bytes already encoded by msg_encode (copied). */
 int link_send_raw(void *sock, const uint8_t *peer, size_t peer_len, const void *buf, size_t len,
                   struct diag *d);

@@ -52,6 +52,8 @@ static void *s_thread(void *arg)
         j->render_ms = s_now_ms() - t0;
         j->stats = st;
         j->next = NULL;
+        if (j->after)
+            j->after(j);
 
         pthread_mutex_lock(&p->mu);
         if (p->done_tail)

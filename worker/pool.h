@@ -21,6 +21,10 @@ struct pool_job {
     float *rgb;                  /* caller's buffer: 3 * tile.w * tile.h floats */
     struct integrator_stats stats; /* rays traced for this job (filled by the pool) */
     double render_ms;
+    /* called on the render thread once the tile is rendered (render_ms and
+     * stats set), before the job is handed back; may be NULL. For work on the
+     * pixels best done while they are in this thread's cache. */
+    void (*after)(struct pool_job *job);
     void *user;
     struct pool_job *next;       /* queue link, owned by the pool while queued */
 };

@@ -161,7 +161,9 @@ static void *s_loader_main(void *arg)
 
 struct s_job {
     struct pool_job pj;
-    size_t rgb_cap; /* bytes pj.rgb holds (W->spares) */
+    size_t rgb_cap;         /* bytes pj.rgb holds (W->spares) */
+    struct bufpool *spares; /* W->spares, where the render thread gives pj.rgb back */
+    struct link_frame result; /* the RESULT, encoded on the render thread (s_encode_result) */
     uint64_t lease;
     uint64_t session;
     uint8_t scene[PROTO_HASH_SIZE];
@@ -371,6 +373,34 @@ static void s_warm_up(struct s_worker *W)
     }
 }
 
+/* pool_job.after, on the render thread: the RESULT is encoded while the tile's
+ * pixels are in this thread's cache (the loop thread, on another core, only
+ * sends it), and the pixel buffer goes back to the spares at once. The loop
+ * thread drops the RESULT if its session has ended meanwhile. */
+static void s_encode_result(struct pool_job *pj)
+{
+    struct s_job *j = pj->user;
+    size_t n = (size_t)3 * j->w * j->h;
+    /* the protocol carries finite, non-negative radiance; these map to the
+     * same 8-bit values the originals would */
+    for (size_t i = 0; i < n; i++) { /* branch-free: it vectorises */
+        float f = pj->rgb[i];
+        f = f >= 0.0f ? f : 0.0f;                /* negative, -0 and NaN */
+        pj->rgb[i] = f < INFINITY ? f : 3.0e38f; /* +inf */
+    }
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_RESULT;
+    m.u.result.lease = j->lease;
+    m.u.result.x = j->x, m.u.result.y = j->y, m.u.result.w = j->w, m.u.result.h = j->h;
+    m.u.result.rays = pj->stats.primary_rays + pj->stats.secondary_rays + pj->stats.shadow_rays;
+    m.u.result.render_us = (uint32_t)(pj->render_ms * 1e3);
+    m.u.result.pixels = pj->rgb;
+    link_frame_encode(&m, &j->result);
+    bufpool_give(j->spares, pj->rgb, j->rgb_cap);
+    pj->rgb = NULL;
+}
+
 static void s_submit(struct s_worker *W, const struct msg *t, struct scene *s)
 {
     size_t n = (size_t)3 * t->u.tile.w * t->u.tile.h;
@@ -385,6 +415,8 @@ static void s_submit(struct s_worker *W, const struct msg *t, struct scene *s)
     j->pj.tile.h = (int)t->u.tile.h;
     j->pj.tile.flags = t->u.tile.flags & PROTO_TILE_CULL ? INTEGRATOR_CULL_BACK : 0;
     j->pj.user = j;
+    j->pj.after = s_encode_result;
+    j->spares = &W->spares;
     j->lease = t->u.tile.lease;
     j->session = W->session;
     memcpy(j->scene, t->u.tile.scene, PROTO_HASH_SIZE);
@@ -743,28 +775,16 @@ static void s_on_results(struct s_worker *W)
         if (j->session == W->session && W->in_flight_session > 0)
             W->in_flight_session--;
         if (W->welcomed && j->session == W->session) {
-            size_t n = (size_t)3 * j->w * j->h;
-            /* the protocol carries finite, non-negative radiance; these map
-             * to the same 8-bit values the originals would */
-            for (size_t i = 0; i < n; i++) { /* branch-free: it vectorises */
-                float f = pj->rgb[i];
-                f = f >= 0.0f ? f : 0.0f;     /* negative, -0 and NaN */
-                pj->rgb[i] = f < INFINITY ? f : 3.0e38f; /* +inf */
-            }
-            struct msg m;
-            memset(&m, 0, sizeof m);
-            m.type = MSG_RESULT;
-            m.u.result.lease = j->lease;
-            m.u.result.x = j->x, m.u.result.y = j->y, m.u.result.w = j->w, m.u.result.h = j->h;
-            m.u.result.rays =
-                pj->stats.primary_rays + pj->stats.secondary_rays + pj->stats.shadow_rays;
-            m.u.result.render_us = (uint32_t)(pj->render_ms * 1e3);
-            m.u.result.pixels = pj->rgb;
-            s_send(W, &m);
+            struct diag d;
+            diag_clear(&d);
+            if (link_send_frame(W->sock, NULL, 0, &j->result, &d) == 0)
+                W->last_send = s_now_ms();
             s_adapt_credit(W, pj->render_ms);
         }
+        link_frame_free(&j->result); /* not sent: another session's */
         cache_scene_release(W->cache, j->scene);
-        bufpool_give(&W->spares, pj->rgb, j->rgb_cap);
+        if (pj->rgb)
+            bufpool_give(&W->spares, pj->rgb, j->rgb_cap);
         free(j);
     }
 }
@@ -1027,7 +1047,9 @@ out:
         struct s_job *j = pj->user;
         W.in_flight--;
         cache_scene_release(W.cache, j->scene);
-        bufpool_give(&W.spares, pj->rgb, j->rgb_cap);
+        link_frame_free(&j->result);
+        if (pj->rgb)
+            bufpool_give(&W.spares, pj->rgb, j->rgb_cap);
         free(j);
     }
     pool_destroy(&W.pool);
