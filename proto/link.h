@@ -69,6 +69,12 @@ int link_set_max_message(void *sock, size_t bytes);
 /* The endpoint the socket bound last, as text (to report a "*" port). */
 int link_last_endpoint(void *sock, char *out, size_t n);
 int link_connect(void *sock, const char *endpoint, struct diag *d);
+/* Whether the TCP connection on fd (a monitor's ZMQ_EVENT_CONNECTED value)
+ * is connected to itself: a connect to a port of this machine's ephemeral
+ * range where nothing listens can be given that very port as its own, and
+ * the two ends meet (TCP's simultaneous open). Such a socket talks to itself
+ * forever and holds the port its coordinator means to bind. */
+int link_self_connected(int fd);
 void link_close(void **sock);
 
 struct link_in {

@@ -45,6 +45,12 @@
 #      included), the failing one is blocklisted, the job finishes, identical.
 #   9. a HELLO repeated before anything else (evil_peer rehello): WELCOME twice, one
 #      session (sessions == 3 with two honest workers), no "said HELLO again".
+#  10. a connection that meets itself: a worker connecting to a port of the ephemeral
+#      range where nothing listens yet may get that very port as its own and talk to
+#      itself (it held the port, and a coordinator could not bind it). Forced with a
+#      source address (tcp://127.0.0.1:P;127.0.0.1:P): the worker logs it, drops the
+#      connection, receives none of its own HELLOs, stays under 0.5 s of CPU in 2 s (no
+#      reconnect loop) and exits 0 on SIGTERM.
 #
 # Run from the repository root:
 #   tests/e2e_faults.sh
@@ -840,6 +846,26 @@ case_rehello() {
     INFO="$(sed 's/^evil_peer: //' "$CD/evil_rehello.out"); sessions $(fs sessions)"
 }
 
+# ---- 10. a connection that meets itself ------------------------------------------
+case_self_connect() {
+    start_proc w_self "$BIN" worker --connect "tcp://127.0.0.1:$PORT;127.0.0.1:$PORT" -j 1 -v
+    local w=$SPID ticks
+    sleep 2
+    alive "$w" || {
+        WHY+="the worker exited: $(oneline "$CD/w_self.err"); "
+        return
+    }
+    ticks=$(awk '{print $14 + $15}' "/proc/$w/stat" 2>/dev/null)
+    stop_worker "$w"
+    grep -q "met itself" "$CD/w_self.err" ||
+        WHY+="no 'met itself' in its log: $(oneline "$CD/w_self.err"); "
+    ! grep -q "unexpected HELLO" "$CD/w_self.err" ||
+        WHY+="it received its own HELLOs (the connection to itself stayed); "
+    [ "${ticks:-0}" -lt $(($(getconf CLK_TCK) / 2)) ] ||
+        WHY+="it used ${ticks} ticks of CPU in 2 s: connecting again in a loop; "
+    INFO="CPU ${ticks:-?} ticks in 2 s; meetings logged: $(grep -c 'met itself' "$CD/w_self.err")"
+}
+
 echo "== faults over tcp://127.0.0.1 ($(nproc 2>/dev/null || echo ?) cores, time scale x$SCALE, peer $PEER)"
 run_case "1. $KILLS SIGKILLs of workers at random moments: every job exits 0, identical, no tile lost or doubled" case_sigkill
 run_case "2. a worker frozen (SIGSTOP) past the deadline, then SIGCONT: identical, no fault, it keeps its session and works on" case_sigstop
@@ -850,6 +876,7 @@ run_case "6. CURVE keys and the allow-list: refused workers exit 1 in one line, 
 run_case "7. a worker never opens a path from a scene (../canary.ply, an absolute path): ERROR, and it keeps running" case_no_paths
 run_case "8. a worker failing every tile and staying beside an honest one: the honest one keeps working, the job ends" case_failstay
 run_case "9. a HELLO repeated before anything else: the same handshake, one session, no reconnect" case_rehello
+run_case "10. a worker's connection that meets itself is dropped: no talking to itself, no loop" case_self_connect
 
 echo "wall times: ${TIMES[*]}"
 for f in "${FIGURES[@]}"; do

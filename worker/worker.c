@@ -207,6 +207,8 @@ struct s_worker {
     /* the connection's handshake, watched to tell a refused worker */
     void *monitor;
     int connecting; /* connected, handshake not yet done */
+    double reconnect_at; /* connect again then (a connection met itself), or 0 */
+    uint64_t self_met;   /* connections that met themselves */
     int hs_counted; /* this connection's failure is counted */
     double hs_last_failure;
     int hs_failures; /* in a row */
@@ -820,6 +822,17 @@ static void s_on_monitor(struct s_worker *W)
                               "is not a Tessera coordinator";
         switch (event) {
         case ZMQ_EVENT_CONNECTED:
+            if (link_self_connected((int)value)) {
+                /* a coordinator not there yet on a port of the ephemeral
+                 * range: the connect may have met itself (link.h); the
+                 * port is freed now, the connect made again soon */
+                if (W->self_met++ % 100 == 0) /* the first, and then now and then */
+                    s_log(W, "worker %s: its connection to %s met itself (nothing listens there "
+                             "yet): connecting again%s\n", W->o->endpoint, NULL);
+                zmq_disconnect(W->sock, W->o->endpoint);
+                W->reconnect_at = s_now_ms() + WORKER_SELF_RECONNECT_MS;
+                break;
+            }
             W->connecting = 1;
             W->hs_counted = 0;
             break;
@@ -968,6 +981,15 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
         }
         if (W.welcomed && now - W.last_recv > W.timeout_ms)
             s_reset_session(&W, "the coordinator went silent");
+        if (W.reconnect_at && now >= W.reconnect_at) {
+            struct diag rd;
+            diag_clear(&rd);
+            W.reconnect_at = 0;
+            if (link_connect(W.sock, o->endpoint, &rd) != 0) {
+                W.failed = 1;
+                W.fail = rd;
+            }
+        }
         zmq_pollitem_t items[4] = {
             {W.sock, 0, ZMQ_POLLIN, 0},
             {NULL, pool_fd(W.pool), ZMQ_POLLIN, 0},
