@@ -5,7 +5,8 @@
 #
 # For every renderable HW2 scene of ../shared, the wall time of:
 #   plain   bench/plain -j 2: the render-tile function from two plain threads,
-#           no ZeroMQ (the baseline of a plain multi-threaded renderer)
+#           no ZeroMQ (the baseline of a plain multi-threaded renderer); plain and
+#           render alternate at going first from one run to the next
 #   render  tessera render -j 2 (coordinator + in-process worker over inproc://)
 #   farm    tessera coordinator over TCP loopback with two `tessera worker -j 1`
 #           (fresh worker processes per run, started first, so nothing is cached;
@@ -63,9 +64,13 @@ done
 raw=$work/raw.txt
 mkdir -p "$work/plain" "$work/render" "$work/farm"
 for run in $(seq 1 "$RUNS"); do
-    # the whole scene set as one job: throughput, start-up paid once
-    t0=$(date +%s%N); "$P" -j 2 --tile 64 -o "$work/plain" "${scenes[@]}" > "$work/plain.txt"; tp=$(ms "$t0")
-    t0=$(date +%s%N); "$T" render -q -j 2 -o "$work/render" --stats "$work/rs.json" "${scenes[@]}"; tr=$(ms "$t0")
+    # the whole scene set as one job: throughput, start-up paid once. plain and
+    # render take turns at going first: whichever follows the previous run's farm
+    # processes is slower (plain measured 1.56 s back to back with render, 1.62-1.66 s
+    # when it always went first)
+    run_plain() { t0=$(date +%s%N); "$P" -j 2 --tile 64 -o "$work/plain" "${scenes[@]}" > "$work/plain.txt"; tp=$(ms "$t0"); }
+    run_render() { t0=$(date +%s%N); "$T" render -q -j 2 -o "$work/render" --stats "$work/rs.json" "${scenes[@]}"; tr=$(ms "$t0"); }
+    if [ $((run % 2)) -eq 1 ]; then run_plain; run_render; else run_render; run_plain; fi
     tf=$(farm_run "$work/farm" --stats "$work/fs.json" "${scenes[@]}")
     echo "ALL $tp $tr $tf" >> "$raw"
     # per scene: render time (first tile out to last image written), from --stats
