@@ -992,17 +992,24 @@ static void s_on_error(struct s_coord *C, struct s_worker *w, const struct msg *
  * when a worker's tiles change scene): a worker that lacks the scene takes it
  * as the answer to the FETCH it would have sent, and asks for the blobs at
  * once, a round trip sooner; one that has it ignores it (PROTOCOL.md). */
-static int s_offer_manifest(struct s_coord *C, struct s_worker *w, int scene)
+static int s_send_manifest(struct s_coord *C, struct s_worker *w, int scene)
 {
-    if (w->offered == scene + 1)
-        return 0;
     const struct assets_scene *sc = assets_scene(C->assets, scene);
     struct diag d;
     diag_clear(&d);
     if (link_send_raw(C->sock, w->id, w->idlen, sc->manifest, sc->manifest_len, &d) != 0)
         return -1;
-    w->offered = scene + 1;
     w->last_send = s_now_ms();
+    return 0;
+}
+
+static int s_offer_manifest(struct s_coord *C, struct s_worker *w, int scene)
+{
+    if (w->offered == scene + 1)
+        return 0;
+    if (s_send_manifest(C, w, scene) != 0)
+        return -1;
+    w->offered = scene + 1;
     return 0;
 }
 
@@ -1012,9 +1019,7 @@ static void s_on_fetch(struct s_coord *C, struct s_worker *w, const struct msg *
     struct diag d;
     diag_clear(&d);
     if (si >= 0) {
-        const struct assets_scene *sc = assets_scene(C->assets, si);
-        if (link_send_raw(C->sock, w->id, w->idlen, sc->manifest, sc->manifest_len, &d) == 0)
-            w->last_send = s_now_ms();
+        s_send_manifest(C, w, si);
         return;
     }
     const struct assets_blob *b = assets_blob(C->assets, m->u.fetch.hash);
