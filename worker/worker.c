@@ -229,14 +229,22 @@ static void s_log(struct s_worker *W, const char *fmt, const char *a, const char
         fprintf(stderr, fmt, W->name, a ? a : "", b ? b : "");
 }
 
-static int s_send(struct s_worker *W, const struct msg *m)
+/* Sends an encoded frame (emptied either way). */
+static int s_send_frame(struct s_worker *W, struct link_frame *f)
 {
     struct diag d;
     diag_clear(&d);
-    int rc = link_send(W->sock, NULL, 0, m, &d);
+    int rc = link_send_frame(W->sock, NULL, 0, f, &d);
     if (rc == 0)
         W->last_send = s_now_ms();
     return rc;
+}
+
+static int s_send(struct s_worker *W, const struct msg *m)
+{
+    struct link_frame f;
+    link_frame_encode(m, &f);
+    return s_send_frame(W, &f);
 }
 
 static void s_send_hello(struct s_worker *W)
@@ -777,16 +785,13 @@ static void s_on_results(struct s_worker *W)
         if (j->session == W->session && W->in_flight_session > 0)
             W->in_flight_session--;
         if (W->welcomed && j->session == W->session) {
-            struct diag d;
-            diag_clear(&d);
-            if (link_send_frame(W->sock, NULL, 0, &j->result, &d) == 0)
-                W->last_send = s_now_ms();
+            s_send_frame(W, &j->result);
             s_adapt_credit(W, pj->render_ms);
+        } else {
+            link_frame_free(&j->result); /* another session's */
         }
-        link_frame_free(&j->result); /* not sent: another session's */
+        /* its pixel buffer went back to the spares on the render thread */
         cache_scene_release(W->cache, j->scene);
-        if (pj->rgb)
-            bufpool_give(&W->spares, pj->rgb, j->rgb_cap);
         free(j);
     }
 }
@@ -1070,8 +1075,6 @@ out:
         W.in_flight--;
         cache_scene_release(W.cache, j->scene);
         link_frame_free(&j->result);
-        if (pj->rgb)
-            bufpool_give(&W.spares, pj->rgb, j->rgb_cap);
         free(j);
     }
     pool_destroy(&W.pool);
