@@ -23,14 +23,14 @@ void *xaligned(size_t count, size_t size);
  * megabytes is walked in no order a 4 KiB-page TLB can follow. Released with
  * free(). */
 void *xhuge(size_t count, size_t size);
-/* A large buffer (a film, a span's pixels, an encoded RESULT): from 256 KiB
+/* A large buffer written whole (a film, a span's pixels): from 256 KiB
  * on, rounded up to whole 2 MiB pages, 2 MiB-aligned and madvised for
  * transparent huge pages, because the first write to each 4 KiB page is what
  * costs (measured in this VM: 4-8 us a page, MAP_POPULATE or not, against
  * 0.2 us a page when huge pages back the buffer), mapped on their own, not
  * from malloc's heap; smaller ones come from calloc. Zeroed either way.
- * Released with xbig_free and the same count and size, or with any count and
- * size whose product is up to xbig_capacity of them. */
+ * Released with xbig_free and the same count and size, or with a size
+ * between that asked for and its xbig_capacity (what core/bufpool.h keeps). */
 void *xbig(size_t count, size_t size);
 void xbig_free(void *p, size_t count, size_t size);
 /* The bytes an xbig(count, size) block can hold: the rounded-up mapping, so a
