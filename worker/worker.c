@@ -966,7 +966,13 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
         W.L.t[k].started = 1;
     }
     double last_turn = s_now_ms();
+    int monitor_ready = 0;
     while (!W.done && !W.failed && !(o->stop && *o->stop)) {
+        /* the connection's events before anything is sent: a connection that
+         * met itself is dropped before a HELLO can go out on it */
+        if (monitor_ready)
+            s_on_monitor(&W);
+        monitor_ready = 0;
         double now = s_now_ms();
         if (now - last_turn > WORKER_STALL_MS) {
             /* this process was not running (SIGSTOP, a suspended machine):
@@ -1007,8 +1013,7 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
         if (timeout > 100)
             timeout = 100; /* bounds the delay before noticing *stop */
         zmq_poll(items, W.monitor ? 4 : 3, timeout);
-        if (W.monitor && (items[3].revents & ZMQ_POLLIN))
-            s_on_monitor(&W);
+        monitor_ready = W.monitor && (items[3].revents & ZMQ_POLLIN);
         if (W.hs_failures && !W.connecting && !W.failed &&
             s_now_ms() - W.hs_last_failure > WORKER_HANDSHAKE_RETRY_MS) {
             /* a failed handshake that ZeroMQ does not retry */
