@@ -29,7 +29,7 @@ enum { S_FETCH_MANIFEST, S_FETCH_BLOBS, S_LOADING, S_READY, S_FAILED };
 
 struct s_pscene {
     uint8_t hash[PROTO_HASH_SIZE];
-    int state;
+    int state; /* the loop thread's alone: a loader reports in loaded_rc */
     uint8_t *manifest_bytes; /* our copy of the MANIFEST frame */
     size_t manifest_len;
     struct msg manifest; /* decoded from manifest_bytes */
@@ -39,6 +39,7 @@ struct s_pscene {
     struct s_pscene *next_load; /* loader queue link */
     struct s_pscene *next_done; /* finished list link, while in_done */
     int in_done;
+    int loaded_rc; /* the loader's result, under s_loader.mu; state follows it in s_on_loaded */
     int held; /* the cache holds its scene for the tiles that wait (cache_build_scene) */
 };
 
@@ -139,7 +140,7 @@ static void *s_loader_main(void *arg)
         clock_gettime(CLOCK_MONOTONIC, &t1);
         p->build_ms = (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) * 1e-6;
         pthread_mutex_lock(&L->mu);
-        p->state = rc ? S_FAILED : S_READY;
+        p->loaded_rc = rc;
         if (rc == 0 && p->held)
             cache_scene_release(L->cache, p->hash); /* already held once */
         else if (rc == 0)
@@ -625,6 +626,7 @@ static void s_on_loaded(struct s_worker *W)
         done = xreallocarray(done, (size_t)ndone + 1, sizeof *done);
         done[ndone++] = p;
         p->in_done = 0;
+        p->state = p->loaded_rc ? S_FAILED : S_READY;
     }
     W->L.done_head = NULL;
     pthread_mutex_unlock(&W->L.mu);
