@@ -1269,7 +1269,9 @@ static void s_status(struct s_coord *C, double now, int final)
     double el = (now - C->t0) / 1e3;
     uint64_t done = jobs_tiles_done(C->jobs), total = jobs_tile_count(C->jobs);
     double rate = el > 0 ? (double)C->rays / el : 0.0;
-    double eta = done > 0 && done < total ? el * (double)(total - done) / (double)done : 0.0;
+    /* tiles a resume restored took no time: the rate is this run's own */
+    long long base = (long long)C->rep->tiles_restored;
+    double eta = progress_eta_s(el, base, (long long)done, (long long)total);
     /* images a resume found complete count as done: the totals are the job's */
     uint32_t skipped = (uint32_t)C->rep->skipped;
     uint32_t images_done = jobs_images_done(C->jobs) + skipped;
@@ -1277,7 +1279,7 @@ static void s_status(struct s_coord *C, double now, int final)
     char extra[160];
     snprintf(extra, sizeof extra, "%u/%u images  %u workers  %.1f Mrays/s", images_done,
              images_total, s_alive(C), rate / 1e6);
-    progress_update(&C->pg, "", (long long)done, (long long)total, "tiles", extra);
+    progress_update(&C->pg, "", base, (long long)done, (long long)total, "tiles", extra);
     if (!C->o->status_path || (!final && now - C->last_status < COORD_STATUS_MS))
         return;
     C->last_status = now;
@@ -1286,12 +1288,15 @@ static void s_status(struct s_coord *C, double now, int final)
     diag_clear(&d);
     if (fileio_tmp_open(&t, C->o->status_path, &d) != 0)
         return;
+    char etas[32] = "null"; /* no rate yet */
+    if (eta >= 0)
+        snprintf(etas, sizeof etas, "%.3f", eta);
     fprintf(t.f,
             "{\"elapsed_s\": %.3f, \"tiles_done\": %llu, \"tiles_total\": %llu, "
             "\"images_done\": %u, \"images_total\": %u, \"workers\": %u, "
-            "\"rays_per_s\": %.0f, \"eta_s\": %.3f, \"finished\": %s}\n",
+            "\"rays_per_s\": %.0f, \"eta_s\": %s, \"finished\": %s}\n",
             el, (unsigned long long)done, (unsigned long long)total, images_done, images_total,
-            s_alive(C), rate, eta, final ? "true" : "false");
+            s_alive(C), rate, etas, final ? "true" : "false");
     fileio_tmp_commit(&t, &d);
 }
 

@@ -33,8 +33,17 @@ static void s_fmt_time(char *buf, size_t n, double s)
         snprintf(buf, n, "%dh%02dm", (int)(s / 3600), ((int)s % 3600) / 60);
 }
 
-void progress_update(struct progress *p, const char *label, long long done, long long total,
-                     const char *unit, const char *extra)
+double progress_eta_s(double elapsed_s, long long base, long long done, long long total)
+{
+    if (done >= total)
+        return 0.0;
+    if (done <= base)
+        return -1.0;
+    return elapsed_s * (double)(total - done) / (double)(done - base);
+}
+
+void progress_update(struct progress *p, const char *label, long long base, long long done,
+                     long long total, const char *unit, const char *extra)
 {
     if (!p->enabled)
         return;
@@ -51,10 +60,9 @@ void progress_update(struct progress *p, const char *label, long long done, long
     double el = (now - p->t0_ms) / 1e3;
     char els[32], etas[32] = "-";
     s_fmt_time(els, sizeof els, el);
-    if (done > 0 && done < total)
-        s_fmt_time(etas, sizeof etas, el * (double)(total - done) / (double)done);
-    else if (done >= total)
-        snprintf(etas, sizeof etas, "0s");
+    double eta = progress_eta_s(el, base, done, total);
+    if (eta >= 0)
+        s_fmt_time(etas, sizeof etas, eta);
     fprintf(stderr, "\r\033[K%s [%s] %lld/%lld %s  %s  ETA %s%s%s", label ? label : "", bar, done,
             total, unit, els, etas, extra && *extra ? "  " : "", extra ? extra : "");
     fflush(stderr);
