@@ -21,12 +21,16 @@ OUT := build/asan
 BINDIR := $(OUT)/bin
 OPTFLAGS := -O1 -g -fno-math-errno -fno-omit-frame-pointer -fsanitize=address,undefined \
             -fno-sanitize-recover=all
+else ifeq ($(V),tsan)
+OUT := build/tsan
+BINDIR := $(OUT)/bin
+OPTFLAGS := -O1 -g -fno-math-errno -fno-omit-frame-pointer -fsanitize=thread
 else ifeq ($(V),release)
 OUT := build/release
 BINDIR := bin
 OPTFLAGS := -O2 -g -fno-math-errno
 else
-$(error V must be release or asan)
+$(error V must be release, asan or tsan)
 endif
 
 # Baseline x86-64 for everything; the ray kernels also get AVX2 and AVX-512

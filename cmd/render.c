@@ -36,7 +36,7 @@
 #define RENDER_MAX_BINDS 16
 #define COORD_DEFAULT_BIND "tcp://127.0.0.1:5555"
 
-static volatile sig_atomic_t s_stop;
+static atomic_int s_stop; /* lock-free: a signal handler may set it */
 
 static void s_on_signal(int sig)
 {
@@ -500,7 +500,7 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
         binds[nb++] = jo->binds[i];
     if (nb == 0)
         binds[nb++] = COORD_DEFAULT_BIND;
-    static volatile sig_atomic_t worker_stop;
+    static atomic_int worker_stop;
     worker_stop = 0;
     struct s_worker_thread wt;
     memset(&wt, 0, sizeof wt);

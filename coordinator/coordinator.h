@@ -14,7 +14,7 @@
 #ifndef TESSERA_COORDINATOR_COORDINATOR_H
 #define TESSERA_COORDINATOR_COORDINATOR_H
 
-#include <signal.h>
+#include <stdatomic.h>
 #include <stdint.h>
 
 #include "coordinator/jobs.h"
@@ -110,7 +110,7 @@ struct coord_opts {
      * the workers allowed in; NULL for plain text */
     const struct security_keypair *server_key;
     const struct security_allow *allow;
-    volatile sig_atomic_t *stop; /* set to abandon the job; may be NULL */
+    atomic_int *stop; /* set (by a signal handler, a thread) to abandon the job; may be NULL */
 };
 
 /* Per scene figures, for --stats. */

@@ -14,6 +14,21 @@
 #include "core/bufpool.h"
 #include "core/xmalloc.h"
 
+/* ThreadSanitizer (make V=tsan) cannot see inside libzmq, which is not built
+ * with it: a message handed from one thread to another over inproc:// would
+ * look like a race on its bytes. Every send releases and every receive
+ * acquires one sync point, which is the order libzmq gives them. */
+#if defined(__SANITIZE_THREAD__)
+void __tsan_acquire(void *addr);
+void __tsan_release(void *addr);
+static char s_handoff;
+#define S_SENDING() __tsan_release(&s_handoff)
+#define S_RECEIVED() __tsan_acquire(&s_handoff)
+#else
+#define S_SENDING() ((void)0)
+#define S_RECEIVED() ((void)0)
+#endif
+
 static int s_opt(void *sock, int opt, int v) { return zmq_setsockopt(sock, opt, &v, sizeof v); }
 
 void *link_socket(void *zctx, int kind, struct diag *d)
@@ -175,6 +190,7 @@ int link_recv(void *sock, int kind, struct link_in *in, struct diag *d)
             return 0;
         return diag_set(d, DIAG_EIO, NULL, 0, "receive failed: %s", zmq_strerror(e));
     }
+    S_RECEIVED();
     in->bytes = zmq_msg_size(f);
     if (zmq_msg_more(f)) {
         s_drain(sock);
@@ -295,6 +311,7 @@ int link_send_frame(void *sock, const uint8_t *peer, size_t peer_len, struct lin
     /* ownership of the buffer passed to the frame */
     fr->buf = NULL;
     fr->len = fr->cap = 0;
+    S_SENDING();
     if (zmq_msg_send(&f, sock, ZMQ_DONTWAIT) < 0) {
         int e = errno;
         zmq_msg_close(&f);
@@ -316,6 +333,7 @@ int link_send_raw(void *sock, const uint8_t *peer, size_t peer_len, const void *
 {
     if (peer && zmq_send(sock, peer, peer_len, ZMQ_SNDMORE | ZMQ_DONTWAIT) < 0)
         return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(errno));
+    S_SENDING();
     if (zmq_send(sock, buf, len, ZMQ_DONTWAIT) < 0)
         return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(errno));
     return 0;

@@ -14,7 +14,7 @@
 #ifndef TESSERA_WORKER_WORKER_H
 #define TESSERA_WORKER_WORKER_H
 
-#include <signal.h>
+#include <stdatomic.h>
 
 #include "core/diag.h"
 #include "proto/security.h"
@@ -100,7 +100,7 @@ struct worker_opts {
      * workers were 4.5 ms slower than two that had rendered a job before. */
     int warm;
     int verbose;          /* one line per session event on stderr */
-    volatile sig_atomic_t *stop; /* set (by a signal handler) to stop; may be NULL */
+    atomic_int *stop; /* set (by a signal handler, another thread) to stop; may be NULL */
 };
 
 /* Pixel buffers a warm worker writes ahead, per render thread (the leases it
