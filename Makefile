@@ -112,8 +112,8 @@ scenes/meshes/%.ply: bin/tessera-meshgen
 	@mkdir -p $(dir $@)
 	bin/tessera-meshgen $* $@
 
-# a hostile peer for tests/e2e_faults.sh
-PEER_BIN := $(OUT)/tests/evil_peer
+# a hostile peer and a thread freezer for tests/e2e_faults.sh
+PEER_BIN := $(OUT)/tests/evil_peer $(OUT)/tests/freeze_thread
 tests: $(TEST_BIN) $(PEER_BIN) $(BINDIR)/tessera $(TOOL_BIN)
 
 bench: $(BENCH_BIN) $(BINDIR)/tessera

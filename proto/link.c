@@ -44,9 +44,11 @@ void *link_socket(void *zctx, int kind, struct diag *d)
     rc |= s_opt(s, ZMQ_SNDHWM, hwm);
     rc |= s_opt(s, ZMQ_RCVHWM, kind == LINK_ROUTER ? LINK_ROUTER_RCVHWM : hwm);
     rc |= s_opt(s, ZMQ_LINGER, 0);
-    rc |= s_opt(s, ZMQ_HEARTBEAT_IVL, LINK_ZMQ_HEARTBEAT_MS);
-    rc |= s_opt(s, ZMQ_HEARTBEAT_TIMEOUT, LINK_ZMQ_HEARTBEAT_TIMEOUT_MS);
-    rc |= s_opt(s, ZMQ_HEARTBEAT_TTL, LINK_ZMQ_HEARTBEAT_TIMEOUT_MS);
+    rc |= s_opt(s, ZMQ_TCP_KEEPALIVE, 1);
+    rc |= s_opt(s, ZMQ_TCP_KEEPALIVE_IDLE, LINK_TCP_KEEPALIVE_IDLE_S);
+    rc |= s_opt(s, ZMQ_TCP_KEEPALIVE_INTVL, LINK_TCP_KEEPALIVE_INTVL_S);
+    rc |= s_opt(s, ZMQ_TCP_KEEPALIVE_CNT, LINK_TCP_KEEPALIVE_CNT);
+    rc |= s_opt(s, ZMQ_TCP_MAXRT, LINK_TCP_MAXRT_MS);
     if (kind == LINK_ROUTER) {
         rc |= s_opt(s, ZMQ_ROUTER_MANDATORY, 1);
         rc |= s_opt(s, ZMQ_BACKLOG, LINK_BACKLOG);

@@ -31,9 +31,20 @@
  * (TCP back-pressure): nothing is dropped, and credit keeps an honest worker
  * far below it. */
 #define LINK_ROUTER_RCVHWM 64
-/* ZeroMQ's own heartbeats (transport hygiene; liveness is the protocol's). */
-#define LINK_ZMQ_HEARTBEAT_MS 2000
-#define LINK_ZMQ_HEARTBEAT_TIMEOUT_MS 10000
+/* Transport hygiene (liveness is the protocol's HEARTBEATs): the kernel drops
+ * a TCP connection whose peer vanished, idle (keepalive: first probe after
+ * LINK_TCP_KEEPALIVE_IDLE_S, then every LINK_TCP_KEEPALIVE_INTVL_S, dead after
+ * LINK_TCP_KEEPALIVE_CNT unanswered) or with data unacknowledged for
+ * LINK_TCP_MAXRT_MS (TCP_USER_TIMEOUT); ZeroMQ then reconnects a worker.
+ * Not ZeroMQ's heartbeats: libzmq 4.3.4 aborts the process ("Assertion
+ * failed: !_io_error", stream_engine_base.cpp) when a heartbeat falls due on a
+ * connection that ended while its receive queue was full, which a stalled
+ * loop thread and a flooding peer bring about (tests/e2e_faults.sh case 11).
+ * No ZMQ_HEARTBEAT_IVL here, so neither side sends ZeroMQ PINGs either. */
+#define LINK_TCP_KEEPALIVE_IDLE_S 10
+#define LINK_TCP_KEEPALIVE_INTVL_S 2
+#define LINK_TCP_KEEPALIVE_CNT 5
+#define LINK_TCP_MAXRT_MS 30000
 /* How often a DEALER whose peer is not there retries (ms): first after
  * LINK_RECONNECT_MS, doubling up to LINK_RECONNECT_MAX_MS and staying there.
  * A worker waiting for long finds a coordinator within 25 ms of its coming

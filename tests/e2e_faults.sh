@@ -51,6 +51,17 @@
 #      source address (tcp://127.0.0.1:P;127.0.0.1:P): the worker logs it, drops the
 #      connection, receives none of its own HELLOs, stays under 0.5 s of CPU in 2 s (no
 #      reconnect loop) and exits 0 on SIGTERM.
+#  11. the coordinator's loop stalls: its loop thread frozen for 6 s (tests/freeze_thread,
+#      ptrace; the ZeroMQ I/O thread keeps reading) while evil_peer floods it and hangs
+#      up. libzmq 4.3.4 aborts ("Assertion failed: !_io_error") when a heartbeat falls due
+#      on a connection that ended while its queue was full; the coordinator sends no
+#      ZeroMQ heartbeats, so it stays up, then an honest worker renders the job,
+#      identical. Skipped (with a note) where ptrace is not allowed.
+#  12. the coordinator frozen (SIGSTOP) for 2.5 x --timeout-ms while two workers render,
+#      then SIGCONT: each worker ends its session ("the coordinator went silent") and
+#      makes a new connection (ZeroMQ's heartbeats used to drop the dead one; now the
+#      worker does), says HELLO again, and the job finishes: exit 0, identical,
+#      tiles_rendered == tiles_total, four sessions.
 #
 # Run from the repository root:
 #   tests/e2e_faults.sh
@@ -81,6 +92,7 @@ if [ ! -x "$BIN" ]; then
     exit 1
 fi
 PEER="$OUTV/tests/evil_peer"
+FREEZE="$OUTV/tests/freeze_thread"
 if [ ! -x "$PEER" ]; then
     echo "e2e_faults: no evil peer at '$PEER' (make tests, or set TESSERA_OUT)"
     exit 1
@@ -866,6 +878,98 @@ case_self_connect() {
     INFO="CPU ${ticks:-?} ticks in 2 s; meetings logged: $(grep -c 'met itself' "$CD/w_self.err")"
 }
 
+# ---- 11. the coordinator's loop stalls while a peer floods it and hangs up ------------
+case_loop_stall() {
+    [ -x "$FREEZE" ] || {
+        WHY+="no $FREEZE (make tests); "
+        return
+    }
+    start_proc coord "$BIN" coordinator --bind "$EP" -o "$CD/out" --stats "$CD/stats.json" \
+        -q -v "$OKSCENE"
+    local c=$SPID f e i
+    for i in $(seq 100); do # bound (or failed to), so the flood meets the I/O thread
+        grep -q 'cannot bind' "$CD/coord.err" && break
+        ss -Hltn "sport = :$PORT" 2>/dev/null | grep -q . && break
+        sleep 0.05
+    done
+    start_proc freeze "$FREEZE" "$c" 6000
+    f=$SPID
+    for i in $(seq 100); do
+        grep -q frozen "$CD/freeze.out" && break
+        alive "$f" || break
+        sleep 0.02
+    done
+    if ! grep -q frozen "$CD/freeze.out"; then
+        wait_pid "$f" 5
+        if [ "$RC" = 77 ]; then
+            echo "note: 11: skipped: ptrace is not allowed here ($(oneline "$CD/freeze.err"))"
+            INFO="skipped: no ptrace"
+        else
+            WHY+="(setup) the loop thread was not frozen: $(oneline "$CD/freeze.err"); "
+        fi
+        kill_hard "$c"
+        return
+    fi
+    start_proc evil_flood "$PEER" "$EP" flood
+    e=$SPID
+    wait_pid "$e" "$T_PEER" || { WHY+="the peer did not finish; "; kill_hard "$e"; }
+    wait_pid "$f" 20 || { WHY+="(setup) the freeze did not end; "; kill_hard "$f"; }
+    sleep 0.5
+    if ! alive "$c"; then
+        kill_hard "$c"
+        WHY+="the coordinator died (status $RC): $(grep -v 'fault\|flood' "$CD/coord.err" | tail -2 | tr '\n' '|'); "
+        return
+    fi
+    start_worker w1 -j 2
+    coord_finish "$c" coord 0 "$T_JOB" || return
+    check_same "$CD/out" "$REF/ok"
+    check_worker_logs "$CD"/w*.err
+    INFO="$(sed 's/^evil_peer: //' "$CD/evil_flood.out"); $(grep -c . "$CD/freeze.out") freeze lines"
+}
+
+# ---- 12. the coordinator frozen past the workers' deadline -----------------------------
+case_coord_stop() {
+    local c n t_stop
+    start_proc coord "$BIN" coordinator --bind "$EP" -o "$CD/out" --tile 32 --stats "$CD/stats.json" \
+        "${LIVE[@]}" -q -v "$SC/big.xml"
+    c=$SPID
+    start_worker w1 -j 1
+    start_worker w2 -j 1
+    local deadline=$(($(now_ms) + T_START * 1000))
+    while alive "$c" && [ "$(now_ms)" -lt "$deadline" ]; do
+        n=$(find "$CD/out" -maxdepth 1 -name 'faults_*.png' 2>/dev/null | wc -l)
+        [ "$n" -ge 1 ] && [ "$(count_lines 'worker w[12] joined' "$CD/coord.err")" -ge 2 ] && break
+        sleep 0.02
+    done
+    if ! alive "$c"; then
+        coord_finish "$c" coord 0 1
+        WHY+="the job ended before the coordinator could be frozen: make it bigger; "
+        return
+    fi
+    kill -STOP "$c"
+    t_stop=$(now_ms)
+    while [ $(($(now_ms) - t_stop)) -lt "$FREEZE_MS" ]; do sleep 0.02; done
+    kill -CONT "$c"
+    alive "$c" || WHY+="the job ended while the coordinator was frozen: make it bigger; "
+    coord_finish "$c" coord 0 "$T_JOB" || return
+    check_same "$CD/out" "$REF/big"
+    local w
+    for w in w1 w2; do
+        grep -q "worker $w: session ended (the coordinator went silent)" "$CD/$w.err" ||
+            WHY+="$w did not end its session: $(oneline "$CD/$w.err"); "
+        grep -q "worker $w: connecting to $EP again" "$CD/$w.err" ||
+            WHY+="$w did not make a new connection: $(oneline "$CD/$w.err"); "
+    done
+    if read_farm "$CD/stats.json"; then
+        farm_exact
+        farm_is duplicates_differing -eq 0
+        farm_is violations -eq 0
+        farm_is sessions -eq 4
+    fi
+    check_worker_logs "$CD"/w*.err
+    INFO="frozen ${FREEZE_MS} ms; tiles_requeued $(fs tiles_requeued); results_dropped $(fs results_dropped); sessions $(fs sessions)"
+}
+
 echo "== faults over tcp://127.0.0.1 ($(nproc 2>/dev/null || echo ?) cores, time scale x$SCALE, peer $PEER)"
 run_case "1. $KILLS SIGKILLs of workers at random moments: every job exits 0, identical, no tile lost or doubled" case_sigkill
 run_case "2. a worker frozen (SIGSTOP) past the deadline, then SIGCONT: identical, no fault, it keeps its session and works on" case_sigstop
@@ -877,6 +981,8 @@ run_case "7. a worker never opens a path from a scene (../canary.ply, an absolut
 run_case "8. a worker failing every tile and staying beside an honest one: the honest one keeps working, the job ends" case_failstay
 run_case "9. a HELLO repeated before anything else: the same handshake, one session, no reconnect" case_rehello
 run_case "10. a worker's connection that meets itself is dropped: no talking to itself, no loop" case_self_connect
+run_case "11. the coordinator's loop thread frozen while a peer floods it and hangs up: it stays up, the job ends" case_loop_stall
+run_case "12. the coordinator frozen (SIGSTOP) past the workers' deadline: they reconnect, the job ends, identical" case_coord_stop
 
 echo "wall times: ${TIMES[*]}"
 for f in "${FIGURES[@]}"; do

@@ -837,7 +837,7 @@ static void s_on_monitor(struct s_worker *W)
                     s_log(W, "worker %s: its connection to %s met itself (nothing listens there "
                              "yet): connecting again%s\n", W->o->endpoint, NULL);
                 zmq_disconnect(W->sock, W->o->endpoint);
-                W->reconnect_at = s_now_ms() + WORKER_SELF_RECONNECT_MS;
+                W->reconnect_at = s_now_ms() + WORKER_RECONNECT_MS;
                 break;
             }
             W->connecting = 1;
@@ -992,8 +992,16 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
             hb.type = MSG_HEARTBEAT;
             s_send(&W, &hb);
         }
-        if (W.welcomed && now - W.last_recv > W.timeout_ms)
+        if (W.welcomed && now - W.last_recv > W.timeout_ms) {
             s_reset_session(&W, "the coordinator went silent");
+            /* and a fresh connection: the old one may be dead without TCP knowing
+             * yet (the coordinator's machine went away; link.h) */
+            if (!W.reconnect_at) {
+                s_log(&W, "worker %s: connecting to %s again\n", o->endpoint, NULL);
+                zmq_disconnect(W.sock, o->endpoint);
+                W.reconnect_at = now + WORKER_RECONNECT_MS;
+            }
+        }
         if (W.reconnect_at && now >= W.reconnect_at) {
             struct diag rd;
             diag_clear(&rd);

@@ -50,10 +50,11 @@
  * of at the next WORKER_HELLO_MS tick. */
 #define WORKER_HELLO_FAST_MS 1
 #define WORKER_HELLO_FAST_WINDOW_MS 100
-/* A connection that met itself (link_self_connected) is dropped at once and
- * made again this much later (ms): soon, since the coordinator may be about to
- * bind the port, but not in a loop if the same local port comes back. */
-#define WORKER_SELF_RECONNECT_MS 25
+/* A connection that met itself (link_self_connected), or whose coordinator
+ * went silent past its deadline, is dropped at once and made again this much
+ * later (ms): soon, since the coordinator may be about to bind the port, but
+ * not in a loop if the same local port comes back. */
+#define WORKER_RECONNECT_MS 25
 /* Consecutive undecodable messages before the worker resets its session. */
 #define WORKER_MAX_BAD 16
 /* After a GOODBYE, wait this long before saying HELLO again (ms). */
