@@ -3,15 +3,7 @@
 
 #include <stdlib.h>
 
-#include "core/xmalloc.h"
-
-static void s_free(const struct bufpool *b, void *p, size_t cap)
-{
-    if (b->partial)
-        free(p);
-    else
-        xbig_free(p, cap, 1);
-}
+#include "core/xmalloc.h" /* xmalloc */
 
 void *bufpool_take(struct bufpool *b, size_t need, size_t *cap)
 {
@@ -29,47 +21,41 @@ void *bufpool_take(struct bufpool *b, size_t need, size_t *cap)
         b->cap[best] = b->cap[b->n];
     }
     pthread_mutex_unlock(&b->mu);
-    if (!p && b->partial) {
-        size_t n = (need + BUFPOOL_PARTIAL_STEP - 1) / BUFPOOL_PARTIAL_STEP * BUFPOOL_PARTIAL_STEP;
-        p = xmalloc(n);
-        *cap = n;
-    } else if (!p) {
-        p = xbig(need, 1);
-        *cap = xbig_capacity(need, 1); /* all of it: a later, larger need fits */
+    if (!p) {
+        size_t n = (need + BUFPOOL_STEP - 1) / BUFPOOL_STEP * BUFPOOL_STEP;
+        p = xmalloc(n ? n : BUFPOOL_STEP);
+        *cap = n ? n : BUFPOOL_STEP;
     }
     return p;
 }
 
 void bufpool_give(struct bufpool *b, void *p, size_t cap)
 {
+    void *drop = p; /* what is not kept */
     pthread_mutex_lock(&b->mu);
     if (b->n < BUFPOOL_MAX) {
         b->p[b->n] = p;
         b->cap[b->n++] = cap;
-        p = NULL;
+        drop = NULL;
     } else {
         int small = 0;
         for (int i = 1; i < b->n; i++)
             small = b->cap[i] < b->cap[small] ? i : small;
         if (b->cap[small] < cap) {
-            void *q = b->p[small];
-            size_t qc = b->cap[small];
+            drop = b->p[small];
             b->p[small] = p;
             b->cap[small] = cap;
-            p = q;
-            cap = qc;
         }
     }
     pthread_mutex_unlock(&b->mu);
-    if (p)
-        s_free(b, p, cap);
+    free(drop);
 }
 
 void bufpool_drain(struct bufpool *b)
 {
     pthread_mutex_lock(&b->mu);
     for (int i = 0; i < b->n; i++)
-        s_free(b, b->p[i], b->cap[i]);
+        free(b->p[i]);
     b->n = 0;
     pthread_mutex_unlock(&b->mu);
 }

@@ -30,11 +30,12 @@ void *xhuge(size_t count, size_t size);
  * 0.2 us a page when huge pages back the buffer), mapped on their own, not
  * from malloc's heap; smaller ones come from calloc. Zeroed either way.
  * Released with xbig_free and the same count and size, or with a size
- * between that asked for and its xbig_capacity (what core/bufpool.h keeps). */
+ * between that asked for and its xbig_capacity (what worker/pool.c keeps). */
 void *xbig(size_t count, size_t size);
 void xbig_free(void *p, size_t count, size_t size);
 /* The bytes an xbig(count, size) block can hold: the rounded-up mapping, so a
- * pool of such blocks (core/bufpool.h) can reuse one for a larger need. */
+ * render thread's buffer (worker/pool.c) serves a larger need without a new
+ * mapping. */
 size_t xbig_capacity(size_t count, size_t size);
 char *xstrdup(const char *s);
 

@@ -242,15 +242,15 @@ void link_in_release(struct link_in *in)
  * fresh worker's page faults during a job (a fault costs microseconds in a
  * VM). So a RESULT of LINK_POOL_MIN to LINK_POOL_MAX_CAP bytes (its bound,
  * msg_encode_bound) is encoded into a buffer from a pool of the process's
- * (core/bufpool.h), which ZeroMQ's free gives back, for the next one. The pool
- * is a partial one (malloc, not huge pages): a RESULT whose tiles are runs
+ * (core/bufpool.h), which ZeroMQ's free gives back, for the next one. Its
+ * buffers come from malloc, not huge pages: a RESULT whose tiles are runs
  * fills a fraction of its bound, and a huge page would be zeroed whole for
  * it, 2 MiB for a few hundred bytes (9 ms of a fresh worker's loop thread on
  * simple_transform). */
 #define LINK_POOL_MIN ((size_t)64 << 10)
 #define LINK_POOL_MAX_CAP ((size_t)2 << 20)
 
-static struct bufpool s_pool = BUFPOOL_INIT_PARTIAL;
+static struct bufpool s_pool = BUFPOOL_INIT;
 
 /* A pooled buffer of at least `need` bytes into w; 0 (w left empty, to grow
  * by malloc) when `need` is outside the pool's sizes. */

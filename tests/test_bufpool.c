@@ -1,6 +1,6 @@
-/* tests/test_bufpool.c: core/bufpool.h and the xbig blocks it pools
- * (core/xmalloc.h): big blocks are zeroed and 2 MiB-aligned, their capacity is
- * the whole mapping, and the pool hands a kept block to any need it can hold,
+/* tests/test_bufpool.c: core/bufpool.h, and the xbig blocks of
+ * core/xmalloc.h: big blocks are zeroed and 2 MiB-aligned and their capacity
+ * is the whole mapping; the pool hands a kept block to any need it can hold,
  * keeps at most BUFPOOL_MAX of them and the largest. */
 #include <stdint.h>
 #include <string.h>
@@ -39,22 +39,23 @@ TEST(bufpool_reuses_a_block_for_any_need_it_holds)
     struct bufpool b = BUFPOOL_INIT;
     size_t cap1 = 0, cap2 = 0;
     void *p = bufpool_take(&b, 300 << 10, &cap1);
-    CHECK(cap1 == 2 * MIB); /* what the block holds, not what was asked */
+    CHECK(cap1 == 320 << 10); /* what the block holds: rounded up to BUFPOOL_STEP */
+    memset(p, 0xab, cap1);    /* all of it is writable */
     bufpool_give(&b, p, cap1);
-    /* a larger need than the first still fits the same block: no new mapping,
-     * no page written for the first time */
-    void *q = bufpool_take(&b, 1500 << 10, &cap2);
+    /* a need other than the first still gets the same block if it fits: no
+     * new allocation, no page written for the first time */
+    void *q = bufpool_take(&b, 310 << 10, &cap2);
     CHECK(q == p);
     CHECK(cap2 == cap1);
     bufpool_give(&b, q, cap2);
     /* one it cannot hold gets a block of its own */
     size_t cap3 = 0;
-    void *r = bufpool_take(&b, 3 * MIB, &cap3);
+    void *r = bufpool_take(&b, 1 * MIB, &cap3);
     CHECK(r != p);
-    CHECK(cap3 == 4 * MIB);
+    CHECK(cap3 == 1 * MIB);
     bufpool_give(&b, r, cap3);
-    /* the smallest block that holds the need: the 2 MiB one */
-    void *s = bufpool_take(&b, 1 * MIB, &cap2);
+    /* the smallest block that holds the need: the 320 KiB one */
+    void *s = bufpool_take(&b, 100 << 10, &cap2);
     CHECK(s == p);
     bufpool_give(&b, s, cap2);
     bufpool_drain(&b);
@@ -66,15 +67,15 @@ TEST(bufpool_keeps_the_largest_blocks)
     struct bufpool b = BUFPOOL_INIT;
     void *p[BUFPOOL_MAX + 1];
     size_t cap[BUFPOOL_MAX + 1];
-    for (int i = 0; i <= BUFPOOL_MAX; i++) /* 2, 4, ... MiB */
-        p[i] = bufpool_take(&b, (size_t)(i + 1) * 2 * MIB, &cap[i]);
+    for (int i = 0; i <= BUFPOOL_MAX; i++) /* 1, 2, ... steps */
+        p[i] = bufpool_take(&b, (size_t)(i + 1) * BUFPOOL_STEP, &cap[i]);
     for (int i = 0; i <= BUFPOOL_MAX; i++)
         bufpool_give(&b, p[i], cap[i]);
     CHECK_INT(b.n, BUFPOOL_MAX);
     size_t smallest = SIZE_MAX;
     for (int i = 0; i < b.n; i++)
         smallest = b.cap[i] < smallest ? b.cap[i] : smallest;
-    CHECK(smallest == 4 * MIB); /* the 2 MiB block was the one let go */
+    CHECK(smallest == 2 * BUFPOOL_STEP); /* the one-step block was the one let go */
     bufpool_drain(&b);
 }
 

@@ -34,6 +34,10 @@ static void *s_thread(void *arg)
 {
     struct pool *p = arg;
     pthread_setname_np(pthread_self(), "tessera-render");
+    /* this thread's pixel buffer (pool_job.rgb NULL): xbig, so its pages are
+     * faulted in once, not for every job (core/xmalloc.h) */
+    float *own = NULL;
+    size_t own_cap = 0; /* bytes */
     pthread_mutex_lock(&p->mu);
     for (;;) {
         while (!p->todo_head && !p->stop)
@@ -46,6 +50,17 @@ static void *s_thread(void *arg)
             p->todo_tail = NULL;
         pthread_mutex_unlock(&p->mu);
 
+        int lend = j->rgb == NULL;
+        if (lend) {
+            size_t need = (size_t)3 * j->tile.w * j->tile.h * sizeof(float);
+            if (need > own_cap) {
+                if (own)
+                    xbig_free(own, own_cap, 1);
+                own = xbig(need, 1);
+                own_cap = xbig_capacity(need, 1);
+            }
+            j->rgb = own;
+        }
         struct integrator_stats st = {0, 0, 0};
         double t0 = s_now_ms();
         integrator_render_tile(j->scene, &j->tile, j->rgb, &st);
@@ -54,6 +69,8 @@ static void *s_thread(void *arg)
         j->next = NULL;
         if (j->after)
             j->after(j);
+        if (lend)
+            j->rgb = NULL;
 
         pthread_mutex_lock(&p->mu);
         if (p->done_tail)
@@ -67,6 +84,8 @@ static void *s_thread(void *arg)
         pthread_cond_signal(&p->done_cv);
     }
     pthread_mutex_unlock(&p->mu);
+    if (own)
+        xbig_free(own, own_cap, 1);
     return NULL;
 }
 

@@ -18,7 +18,11 @@
 struct pool_job {
     const struct scene *scene;   /* borrowed; must stay alive until the job is popped */
     struct integrator_tile tile;
-    float *rgb;                  /* caller's buffer: 3 * tile.w * tile.h floats */
+    /* 3 * tile.w * tile.h floats: the caller's buffer, or NULL for the render
+     * thread's own, which is valid until `after` returns and NULL again when
+     * the job is popped (a buffer per thread, reused for every job: no job
+     * holds one while it waits in the queue) */
+    float *rgb;
     struct integrator_stats stats; /* rays traced for this job (filled by the pool) */
     double render_ms;
     /* called on the render thread once the tile is rendered (render_ms and

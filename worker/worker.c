@@ -13,7 +13,6 @@
 #include <unistd.h>
 #include <zmq.h>
 
-#include "core/bufpool.h"
 #include "core/integrator.h"
 #include "core/scene_xml.h"
 #include "core/xmalloc.h"
@@ -162,8 +161,6 @@ static void *s_loader_main(void *arg)
 
 struct s_job {
     struct pool_job pj;
-    size_t rgb_cap;         /* bytes pj.rgb holds (W->spares) */
-    struct bufpool *spares; /* W->spares, where the render thread gives pj.rgb back */
     struct link_frame result; /* the RESULT, encoded on the render thread (s_encode_result) */
     uint64_t lease;
     uint64_t session;
@@ -197,7 +194,6 @@ struct s_worker {
     int nwaits;
     /* pixel buffers of finished tiles, for the next ones (a span's is up to
      * 768 KB, and the render thread's first write to a fresh page costs) */
-    struct bufpool spares;
     int in_flight; /* jobs in the pool */
     int in_flight_session; /* of them, this session's (what its credit covers) */
     uint32_t credit; /* tiles granted to the coordinator this session */
@@ -339,7 +335,8 @@ static int s_forget_a_scene(struct s_worker *W)
 }
 
 /* worker_opts.warm, on the render threads: the built-in scene in row bands,
- * two per thread, and spare pixel buffers mapped for the first leases. */
+ * two per thread, into the threads' own pixel buffers (pool.h), which are
+ * thereby mapped for the first leases. */
 static void s_warm_up(struct s_worker *W)
 {
     double t0 = s_now_ms();
@@ -359,23 +356,13 @@ static void s_warm_up(struct s_worker *W)
             j->scene = s;
             j->tile.x = 0, j->tile.y = k * bh, j->tile.w = c->width;
             j->tile.h = c->height - k * bh < bh ? c->height - k * bh : bh;
-            j->rgb = xmallocarray((size_t)3 * j->tile.w * j->tile.h, sizeof(float));
             pool_push(W->pool, j);
             pushed++;
         }
         for (int k = 0; k < pushed; k++)
             (void)pool_pop(W->pool, -1);
-        for (int k = 0; k < pushed; k++)
-            free(jobs[k].rgb);
         free(jobs);
         scene_destroy(&s);
-    }
-    /* written once now: the first write to a page is what costs (xbig) */
-    size_t bytes = (size_t)3 * WORKER_WARM_PIXELS * sizeof(float);
-    for (int k = 0; k < WORKER_WARM_BUFFERS_PER_THREAD * n && k < BUFPOOL_MAX; k++) {
-        void *b = xbig(bytes, 1);
-        memset(b, 0, bytes);
-        bufpool_give(&W->spares, b, xbig_capacity(bytes, 1));
     }
     if (warmed) {
         char ms[32];
@@ -386,8 +373,9 @@ static void s_warm_up(struct s_worker *W)
 
 /* pool_job.after, on the render thread: the RESULT is encoded while the tile's
  * pixels are in this thread's cache (the loop thread, on another core, only
- * sends it), and the pixel buffer goes back to the spares at once. The loop
- * thread drops the RESULT if its session has ended meanwhile. */
+ * sends it) and in the thread's own buffer (pool.h), which the next job
+ * reuses. The loop thread drops the RESULT if its session has ended
+ * meanwhile. */
 static void s_encode_result(struct pool_job *pj)
 {
     struct s_job *j = pj->user;
@@ -408,16 +396,13 @@ static void s_encode_result(struct pool_job *pj)
     m.u.result.render_us = (uint32_t)(pj->render_ms * 1e3);
     m.u.result.pixels = pj->rgb;
     link_frame_encode(&m, &j->result);
-    bufpool_give(j->spares, pj->rgb, j->rgb_cap);
-    pj->rgb = NULL;
 }
 
 static void s_submit(struct s_worker *W, const struct msg *t, struct scene *s)
 {
-    size_t n = (size_t)3 * t->u.tile.w * t->u.tile.h;
     struct s_job *j = xmalloc(sizeof *j);
     memset(j, 0, sizeof *j);
-    j->pj.rgb = bufpool_take(&W->spares, n * sizeof(float), &j->rgb_cap);
+    j->pj.rgb = NULL; /* the render thread's own */
     j->pj.scene = s;
     j->pj.tile.camera = (int)t->u.tile.camera;
     j->pj.tile.x = (int)t->u.tile.x;
@@ -427,7 +412,6 @@ static void s_submit(struct s_worker *W, const struct msg *t, struct scene *s)
     j->pj.tile.flags = t->u.tile.flags & PROTO_TILE_CULL ? INTEGRATOR_CULL_BACK : 0;
     j->pj.user = j;
     j->pj.after = s_encode_result;
-    j->spares = &W->spares;
     j->lease = t->u.tile.lease;
     j->session = W->session;
     memcpy(j->scene, t->u.tile.scene, PROTO_HASH_SIZE);
@@ -792,7 +776,6 @@ static void s_on_results(struct s_worker *W)
         } else {
             link_frame_free(&j->result); /* another session's */
         }
-        /* its pixel buffer went back to the spares on the render thread */
         cache_scene_release(W->cache, j->scene);
         free(j);
     }
@@ -923,7 +906,6 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
     struct s_worker W;
     memset(&W, 0, sizeof W);
     W.o = o;
-    W.spares = (struct bufpool)BUFPOOL_INIT;
     if (o->name)
         snprintf(W.name, sizeof W.name, "%s", o->name);
     else
@@ -1102,7 +1084,6 @@ out:
     free(W.pscenes);
     free(W.requested);
     free(W.waits);
-    bufpool_drain(&W.spares);
     cache_destroy(&W.cache);
     return rc;
 }

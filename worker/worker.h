@@ -104,12 +104,6 @@ struct worker_opts {
     atomic_int *stop; /* set (by a signal handler, another thread) to stop; may be NULL */
 };
 
-/* Pixel buffers a warm worker writes ahead, per render thread (the leases it
- * holds, and one being sent), and their size: the coordinator's largest lease,
- * COORD_SPAN_MAX_PIXELS. At most BUFPOOL_MAX (8) are kept in all. */
-#define WORKER_WARM_BUFFERS_PER_THREAD 4
-#define WORKER_WARM_PIXELS 65536
-
 /* Runs until *stop is set or, with `once`, the job is done. Uses its own
  * socket in zctx. Returns 0, or a DIAG code (*d set) when it cannot start. */
 int worker_run(void *zctx, const struct worker_opts *o, struct diag *d);
