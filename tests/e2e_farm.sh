@@ -24,7 +24,10 @@
 #      files, each holding those bytes; decoy files named like the scenes' PLY
 #      paths in the worker's working folder are never read; a second job on the
 #      same worker, and a third on a restarted worker with the same DIR (which
-#      fetches nothing again), render the same bytes;
+#      fetches nothing again), render the same bytes; then one blob file is
+#      damaged (bytes overwritten in place) and a fourth job on a new worker with
+#      that DIR renders the same bytes: it logs "fetching again", and the file
+#      holds the right bytes afterwards;
 #   7. a worker pointed at a port where nothing listens, the coordinator
 #      started there seconds later: the job completes;
 #   8. a bad scene among good ones (a parse error, a missing PLY, a missing
@@ -600,6 +603,7 @@ case_cache() {
     PROC_CWD=$wd
     start_worker wb -j 2 --cache "$cache"
     PROC_CWD=""
+    local wb=$SPID
     start_proc coord3 "$BIN" coordinator --bind "$EP" -o "$CD/out3" -q -v "${CACHESET[@]}"
     c=$SPID
     if coord_finish "$c" coord3 0 "$T_RENDER"; then
@@ -609,6 +613,28 @@ case_cache() {
         [ "$WHY" = "$before" ] || WHY+="(those of job 3, restarted worker); "
         snap2=$(cd "$cache" && stat -c '%n %i %s %Y' -- * 2>/dev/null | sort)
         [ "$snap1" = "$snap2" ] || WHY+="the restarted worker rewrote its cache (fetched again?); "
+    fi
+    # job 4: a blob damaged on disk is found out by the loader, fetched again, rewritten
+    if [ -z "$WHY" ]; then
+        stop_worker "$wb" TERM
+        local victim
+        victim=$(ls -S "$cache"/*.blob | head -1)
+        printf 'damaged' | dd of="$victim" bs=1 seek=100 conv=notrunc status=none
+        PROC_CWD=$wd
+        start_worker wc -j 2 --cache "$cache"
+        PROC_CWD=""
+        start_proc coord4 "$BIN" coordinator --bind "$EP" -o "$CD/out4" -q -v "${CACHESET[@]}"
+        c=$SPID
+        if coord_finish "$c" coord4 0 "$T_RENDER"; then
+            local before=$WHY
+            # shellcheck disable=SC2086
+            check_same "$CD/out4" $names
+            [ "$WHY" = "$before" ] || WHY+="(those of job 4, a blob damaged on disk); "
+            grep -q "worker wc: fetching again" "$CD/wc.err" ||
+                WHY+="the damaged blob was not fetched again: $(oneline "$CD/wc.err"); "
+            INFO+="; after job 4: "
+            blob_check "$cache" "${CACHESET[@]}"
+        fi
     fi
     [ "$decoys" = "$(cd "$wd" && find . | sort)" ] || WHY+="files appeared in the worker's folder; "
     check_worker_logs "$CD"/w*.err
@@ -674,7 +700,7 @@ run_case "2. workers started after the coordinator, which waits: identical to re
 run_case "3. a worker joining mid-render: status shows progress, then workers == 2; identical" case_join_mid_render
 run_case "4. identical across render --tile 8/32/100 x -j 1/2 and coordinator --tile 16 with 1 and 2 workers (spans of cheap tiles)" case_modes
 run_case "5. one of two workers SIGKILLed mid-render: the job still finishes, identical" case_kill_worker
-run_case "6. worker --cache DIR: only <64 hex>.blob files, no scene path used; jobs 2 and 3 identical" case_cache
+run_case "6. worker --cache DIR: only <64 hex>.blob files, no scene path used; jobs 2-4 identical, a damaged blob fetched again" case_cache
 run_case "7. worker started first on a dead port, coordinator later: the job completes" case_reconnect
 run_case "8. a bad scene among good ones: exit 2, one line naming it, good images identical" case_bad_scene
 run_case "9. --min-workers 2: no tile goes out with one worker in; the second starts the job; identical" case_min_workers

@@ -4,6 +4,8 @@
 #include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "core/fileio.h"
 #include "core/mesh.h"
@@ -16,7 +18,11 @@ struct s_blob {
     int used;
     uint8_t *data; /* NULL once parsed into `mesh`, or when only on disk */
     size_t size;
-    int on_disk;
+    int on_disk;   /* its file is there (its content is checked when read: s_bytes) */
+    int dirty;     /* held in memory, not yet written to disk (s_persist, on a loader) */
+    int readers;   /* holds of `data` (s_bytes): it is freed only when none is left */
+    int drop_data; /* parsed: free `data` when the last reader lets go */
+    int parsing;   /* a loader is parsing it into `mesh`; another waits (cache.cv) */
     struct mesh *mesh; /* parsed PLY, shared by the scenes that use it */
 };
 
@@ -35,6 +41,7 @@ struct s_baked {
 
 struct cache {
     pthread_mutex_t mu;
+    pthread_cond_t cv; /* a blob's parse ended (s_blob.parsing) */
     struct s_baked baked[CACHE_MAX_BAKED];
     int nbaked;
     struct scene_bake_cache bake_iface;
@@ -93,6 +100,7 @@ struct cache *cache_new(const char *dir, struct diag *d)
         return NULL;
     struct cache *c = xcalloc(1, sizeof *c);
     pthread_mutex_init(&c->mu, NULL);
+    pthread_cond_init(&c->cv, NULL);
     c->dir = dir ? xstrdup(dir) : NULL;
     c->bake_iface.ctx = c;
     c->bake_iface.hash = s_hash;
@@ -118,6 +126,7 @@ void cache_destroy(struct cache **cp)
         mesh_destroy(&c->baked[i].mesh);
     free(c->dir);
     pthread_mutex_destroy(&c->mu);
+    pthread_cond_destroy(&c->cv);
     free(c);
     *cp = NULL;
 }
@@ -183,19 +192,12 @@ int cache_has_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE])
     pthread_mutex_unlock(&c->mu);
     if (have || !c->dir)
         return have;
-    /* a blob kept on disk by an earlier run: check its content */
+    /* a blob kept on disk by an earlier run: its content is checked by the
+     * loader that reads it (s_bytes), not here on the worker's loop */
     char path[4096];
     s_disk_path(c, hash, path, sizeof path);
-    char *buf;
-    size_t len;
-    struct diag d;
-    diag_clear(&d);
-    if (fileio_read_all(path, PROTO_MAX_BLOB, &buf, &len, &d) != 0)
-        return 0;
-    uint8_t h[PROTO_HASH_SIZE];
-    msg_hash(buf, len, h);
-    free(buf);
-    if (memcmp(h, hash, PROTO_HASH_SIZE))
+    struct stat st;
+    if (stat(path, &st) != 0 || !S_ISREG(st.st_mode) || (uint64_t)st.st_size > PROTO_MAX_BLOB)
         return 0;
     pthread_mutex_lock(&c->mu);
     b = s_find(c, hash);
@@ -215,20 +217,6 @@ int cache_put_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE], const v
         return diag_set(d, DIAG_EINPUT, NULL, 0, "a blob's bytes do not match its hash");
     uint8_t *copy = xmalloc(size ? size : 1);
     memcpy(copy, data, size);
-    int on_disk = 0;
-    if (c->dir) {
-        char path[4096];
-        s_disk_path(c, hash, path, sizeof path);
-        struct fileio_tmp t;
-        struct diag wd;
-        diag_clear(&wd);
-        if (fileio_tmp_open(&t, path, &wd) == 0) {
-            if (fwrite(copy, 1, size, t.f) == size && fileio_tmp_commit(&t, &wd) == 0)
-                on_disk = 1;
-            else
-                fileio_tmp_abort(&t);
-        }
-    }
     pthread_mutex_lock(&c->mu);
     struct s_blob *b = s_find(c, hash);
     if (!b)
@@ -236,17 +224,74 @@ int cache_put_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE], const v
     if (!b->data && !b->mesh) {
         b->data = copy;
         b->size = size;
+        b->drop_data = 0;
+        b->dirty = c->dir && !b->on_disk; /* written by the loader that builds with it */
         c->bytes += size;
         copy = NULL;
     }
-    b->on_disk |= on_disk;
     pthread_mutex_unlock(&c->mu);
     free(copy);
     return 0;
 }
 
-/* The bytes of a blob for the loader: from memory, else from disk (a new
- * buffer the caller frees; *owned says which). NULL if neither has it. */
+/* Under c->mu: a blob's data goes once its mesh replaced it and no one
+ * reads it. */
+static void s_drop_if_unread(struct cache *c, struct s_blob *b)
+{
+    if (b->readers == 0 && b->drop_data && b->data) {
+        c->bytes -= b->size;
+        free(b->data);
+        b->data = NULL;
+        b->drop_data = 0;
+    }
+}
+
+/* Under c->mu: a reader's hold of a blob's data ends. */
+static void s_unhold(struct cache *c, struct s_blob *b)
+{
+    b->readers--;
+    s_drop_if_unread(c, b);
+}
+
+/* Writes a blob held only in memory to the cache directory (on a loader
+ * thread: a large file's write and fsync would stall the worker's loop). Once
+ * per blob; a failed write leaves it in memory only. */
+static void s_persist(struct cache *c, const uint8_t *hash)
+{
+    pthread_mutex_lock(&c->mu);
+    struct s_blob *b = s_find(c, hash);
+    if (!b || !b->dirty || !b->data) {
+        pthread_mutex_unlock(&c->mu);
+        return;
+    }
+    b->dirty = 0; /* claimed */
+    b->readers++;
+    const uint8_t *data = b->data;
+    size_t size = b->size;
+    pthread_mutex_unlock(&c->mu);
+    char path[4096];
+    s_disk_path(c, hash, path, sizeof path);
+    struct fileio_tmp t;
+    struct diag wd;
+    diag_clear(&wd);
+    int ok = 0;
+    if (fileio_tmp_open(&t, path, &wd) == 0) {
+        if (fwrite(data, 1, size, t.f) == size && fileio_tmp_commit(&t, &wd) == 0)
+            ok = 1;
+        else
+            fileio_tmp_abort(&t);
+    }
+    pthread_mutex_lock(&c->mu);
+    b = s_find(c, hash); /* records are never removed; the table may have grown */
+    b->on_disk |= ok;
+    s_unhold(c, b);
+    pthread_mutex_unlock(&c->mu);
+}
+
+/* The bytes of a blob for the loader: from memory (held until s_bytes_done),
+ * else from its file (a new buffer, *owned, checked against its hash: a file
+ * that does not hold those bytes is removed). NULL if neither has it: the
+ * blob must be fetched again. */
 static const uint8_t *s_bytes(struct cache *c, const uint8_t *hash, size_t *size, uint8_t **owned)
 {
     *owned = NULL;
@@ -255,25 +300,58 @@ static const uint8_t *s_bytes(struct cache *c, const uint8_t *hash, size_t *size
     const uint8_t *p = b ? b->data : NULL;
     *size = b ? b->size : 0;
     int disk = b && b->on_disk;
+    if (p)
+        b->readers++;
     pthread_mutex_unlock(&c->mu);
     if (p || !disk || !c->dir)
         return p;
     char path[4096];
     s_disk_path(c, hash, path, sizeof path);
-    char *buf;
-    size_t len;
+    char *buf = NULL;
+    size_t len = 0;
     struct diag d;
     diag_clear(&d);
-    if (fileio_read_all(path, PROTO_MAX_BLOB, &buf, &len, &d) != 0)
+    int ok = fileio_read_all(path, PROTO_MAX_BLOB, &buf, &len, &d) == 0;
+    if (ok) {
+        uint8_t h[PROTO_HASH_SIZE];
+        msg_hash(buf, len, h);
+        ok = !memcmp(h, hash, PROTO_HASH_SIZE);
+    }
+    if (!ok) { /* gone, or damaged since it was written */
+        free(buf);
+        (void)unlink(path);
+        pthread_mutex_lock(&c->mu);
+        b = s_find(c, hash);
+        if (b)
+            b->on_disk = 0;
+        pthread_mutex_unlock(&c->mu);
         return NULL;
+    }
     *owned = (uint8_t *)buf;
     *size = len;
     return *owned;
 }
 
+/* Ends what s_bytes gave. */
+static void s_bytes_done(struct cache *c, const uint8_t *hash, uint8_t *owned, const uint8_t *p)
+{
+    if (owned) {
+        free(owned);
+        return;
+    }
+    if (!p)
+        return;
+    pthread_mutex_lock(&c->mu);
+    struct s_blob *b = s_find(c, hash);
+    if (b)
+        s_unhold(c, b);
+    pthread_mutex_unlock(&c->mu);
+}
+
 struct s_resolve {
     struct cache *c;
     const struct msg *manifest;
+    int gone; /* a blob was neither in memory nor on disk intact */
 };
 
 /* plyFile names resolve through the manifest to cached meshes: no path from
@@ -294,36 +372,43 @@ static struct mesh *s_resolve(void *ctx, const char *name, struct diag *d)
                  name);
         return NULL;
     }
+    /* one loader parses a PLY; one that needs it meanwhile waits for its mesh */
     pthread_mutex_lock(&c->mu);
     struct s_blob *b = s_find(c, f->hash);
+    while (b && b->parsing) {
+        pthread_cond_wait(&c->cv, &c->mu);
+        b = s_find(c, f->hash);
+    }
     struct mesh *m = b && b->mesh ? mesh_retain(b->mesh) : NULL;
+    if (b && !m)
+        b->parsing = 1;
     pthread_mutex_unlock(&c->mu);
     if (m)
         return m;
-    size_t size;
-    uint8_t *owned;
-    const uint8_t *bytes = s_bytes(c, f->hash, &size, &owned);
+    size_t size = 0;
+    uint8_t *owned = NULL;
+    const uint8_t *bytes = b ? s_bytes(c, f->hash, &size, &owned) : NULL;
     if (!bytes) {
-        diag_set(d, DIAG_EINTERNAL, NULL, 0, "the blob of '%s' is missing from the cache", name);
-        return NULL;
+        R->gone = 1;
+        diag_set(d, DIAG_ENOENT, NULL, 0, "the blob of '%s' is missing from the cache", name);
+    } else {
+        struct ply_mesh pm;
+        if (ply_parse(bytes, size, name, &pm, d) == 0)
+            m = mesh_from_ply(&pm);
     }
-    struct ply_mesh pm;
-    int rc = ply_parse(bytes, size, name, &pm, d);
-    free(owned);
-    if (rc)
-        return NULL;
-    m = mesh_from_ply(&pm);
+    s_bytes_done(c, f->hash, owned, bytes);
     pthread_mutex_lock(&c->mu);
     b = s_find(c, f->hash);
-    if (b && !b->mesh) {
-        b->mesh = mesh_retain(m);
-        /* the parsed mesh replaces the bytes in memory */
-        if (b->data) {
-            c->bytes -= b->size;
-            free(b->data);
-            b->data = NULL;
+    if (b) {
+        b->parsing = 0;
+        if (m && !b->mesh) {
+            b->mesh = mesh_retain(m);
+            /* the parsed mesh replaces the bytes in memory, once no one reads them */
+            b->drop_data = 1;
+            s_drop_if_unread(c, b);
         }
     }
+    pthread_cond_broadcast(&c->cv);
     pthread_mutex_unlock(&c->mu);
     return m;
 }
@@ -351,16 +436,25 @@ int cache_build_scene(struct cache *c, const struct msg *manifest, int nthreads,
     char name[PROTO_MAX_STRING + 1];
     snprintf(name, sizeof name, "%.*s", (int)manifest->u.manifest.name.len,
              manifest->u.manifest.name.p);
+    /* blobs that came over the network go to the cache directory first, here
+     * on the loader (each once) */
+    if (c->dir) {
+        s_persist(c, manifest->u.manifest.xml);
+        for (uint32_t i = 0; i < manifest->u.manifest.count; i++)
+            s_persist(c, manifest->u.manifest.files[i].hash);
+    }
     size_t size;
     uint8_t *owned;
     const uint8_t *xml = s_bytes(c, manifest->u.manifest.xml, &size, &owned);
-    if (!xml)
-        return diag_set(d, DIAG_EINTERNAL, name, 0, "the scene's XML is missing from the cache");
-    struct s_resolve R = {c, manifest};
+    if (!xml) {
+        diag_set(d, DIAG_ENOENT, name, 0, "the scene's XML is missing from the cache");
+        return CACHE_REFETCH;
+    }
+    struct s_resolve R = {c, manifest, 0};
     struct scene *s = scene_xml_parse((const char *)xml, size, name, s_resolve, &R, d);
-    free(owned);
+    s_bytes_done(c, manifest->u.manifest.xml, owned, xml);
     if (!s)
-        return d->code;
+        return R.gone ? CACHE_REFETCH : d->code;
     s->bake_cache = &c->bake_iface;
     if (scene_commit(s, nthreads, d) != 0) {
         scene_destroy(&s);

@@ -14,7 +14,7 @@
  * render job uses are dropped, least recently used first, and a PLY blob's
  * bytes are dropped once its mesh is parsed.
  *
- * Thread-safe: the worker's loop stores blobs while its loader thread builds
+ * Thread-safe: the worker's loop stores blobs while its loader threads build
  * scenes.
  *
  * Not here: the protocol (worker.c), rendering (pool.c). */
@@ -41,7 +41,9 @@ struct cache;
 struct cache *cache_new(const char *dir, struct diag *d);
 void cache_destroy(struct cache **c);
 
-/* 1 if the blob is held (in memory, or on disk), else 0. */
+/* 1 if the blob is held (in memory, or on disk: a file of its name, whose
+ * content the loader checks when it reads it), else 0. Cheap: no file is
+ * read. */
 int cache_has_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE]);
 /* Stores a copy of the bytes after checking they hash to `hash`. Returns 0,
  * or DIAG_EINPUT when they do not (the blob is then dropped). */
@@ -53,13 +55,21 @@ int cache_put_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE], const v
 struct scene *cache_scene_get(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE]);
 void cache_scene_release(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE]);
 
-/* Builds the scene of a decoded MANIFEST whose blobs are all held: parses the
- * XML (plyFile names resolve through the manifest to cached meshes), commits
- * it on nthreads and stores it. Returns 0 or a DIAG code with *d set (the
- * message names the scene). On success the scene (built now or found) is held
- * once for the caller, who releases it (cache_scene_release) once the tiles
- * that waited for it hold it themselves: a scene just built is never evicted
- * before they start. Called from the loader thread. */
+/* cache_build_scene's answer when a blob it needs is gone: its file was
+ * removed, or no longer holds the bytes of its hash (then it is deleted), so
+ * cache_has_blob says no now and the worker fetches it again. */
+#define CACHE_REFETCH 1
+
+/* Builds the scene of a decoded MANIFEST whose blobs are all held: writes
+ * those that came over the network to the cache directory (here, not on the
+ * worker's loop: a large file's write and fsync take long), parses the XML
+ * (plyFile names resolve through the manifest to cached meshes; a PLY that two
+ * loaders need at once is parsed once), commits it on nthreads and stores it.
+ * Returns 0, CACHE_REFETCH, or a DIAG code with *d set (the message names the
+ * scene). On success the scene (built now or found) is held once for the
+ * caller, who releases it (cache_scene_release) once the tiles that waited for
+ * it hold it themselves: a scene just built is never evicted before they
+ * start. Called from the loader threads. */
 int cache_build_scene(struct cache *c, const struct msg *manifest, int nthreads, struct diag *d);
 
 /* Counters for status output. */

@@ -39,6 +39,7 @@ struct s_pscene {
     struct s_pscene *next_done; /* finished list link, while in_done */
     int in_done;
     int loaded_rc; /* the loader's result, under s_loader.mu; state follows it in s_on_loaded */
+    int refetches; /* times its blobs were found gone (CACHE_REFETCH) and fetched again */
     int held; /* the cache holds its scene for the tiles that wait (cache_build_scene) */
 };
 
@@ -610,12 +611,24 @@ static void s_on_loaded(struct s_worker *W)
         done = xreallocarray(done, (size_t)ndone + 1, sizeof *done);
         done[ndone++] = p;
         p->in_done = 0;
-        p->state = p->loaded_rc ? S_FAILED : S_READY;
+        if (p->loaded_rc == CACHE_REFETCH && p->refetches < WORKER_MAX_REFETCH) {
+            p->refetches++;
+            p->state = S_FETCH_BLOBS; /* what is gone is fetched again, below */
+        } else {
+            p->state = p->loaded_rc ? S_FAILED : S_READY;
+        }
     }
     W->L.done_head = NULL;
     pthread_mutex_unlock(&W->L.mu);
     for (int i = 0; i < ndone; i++) {
         struct s_pscene *p = done[i];
+        if (p->state == S_FETCH_BLOBS) {
+            char msg[DIAG_FILE_MAX + DIAG_MSG_MAX];
+            diag_format(&p->err, msg, sizeof msg);
+            s_log(W, "worker %s: fetching again: %s%s\n", msg, NULL);
+            s_advance(W, p);
+            continue;
+        }
         if (p->state == S_FAILED) {
             char msg[DIAG_FILE_MAX + DIAG_MSG_MAX];
             diag_format(&p->err, msg, sizeof msg);

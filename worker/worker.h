@@ -55,6 +55,9 @@
  * later (ms): soon, since the coordinator may be about to bind the port, but
  * not in a loop if the same local port comes back. */
 #define WORKER_RECONNECT_MS 25
+/* Times a scene's blobs may be found gone from the cache (a file removed or
+ * damaged on disk: CACHE_REFETCH) and fetched again before the scene fails. */
+#define WORKER_MAX_REFETCH 2
 /* Consecutive undecodable messages before the worker resets its session. */
 #define WORKER_MAX_BAD 16
 /* After a GOODBYE, wait this long before saying HELLO again (ms). */
