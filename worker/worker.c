@@ -193,8 +193,6 @@ struct s_worker {
     int nrequested;
     struct s_wait *waits;
     int nwaits;
-    /* pixel buffers of finished tiles, for the next ones (a span's is up to
-     * 768 KB, and the render thread's first write to a fresh page costs) */
     int in_flight; /* jobs in the pool */
     int in_flight_session; /* of them, this session's (what its credit covers) */
     uint32_t credit; /* tiles granted to the coordinator this session */
