@@ -567,6 +567,19 @@ PY
     fi
 }
 
+# s_cache_job N WHAT (in case_cache): job N of CACHESET into $CD/outN on the worker
+# running; 0 when the coordinator exited 0 (the images then checked, WHAT naming
+# the job in a difference).
+s_cache_job() {
+    start_proc "coord$1" "$BIN" coordinator --bind "$EP" -o "$CD/out$1" -q -v "${CACHESET[@]}"
+    coord_finish "$SPID" "coord$1" 0 "$T_RENDER" || return 1
+    local before=$WHY
+    # shellcheck disable=SC2046 # image names: one word each
+    check_same "$CD/out$1" $(images_of "${CACHESET[@]}")
+    [ "$WHY" = "$before" ] || WHY+="(those of job $1, $2); "
+    return 0
+}
+
 case_cache() {
     local c w names snap1 snap2 cache="$CD/cache" wd="$CD/wcwd"
     names=$(images_of "${CACHESET[@]}")
@@ -604,13 +617,7 @@ case_cache() {
     start_worker wb -j 2 --cache "$cache"
     PROC_CWD=""
     local wb=$SPID
-    start_proc coord3 "$BIN" coordinator --bind "$EP" -o "$CD/out3" -q -v "${CACHESET[@]}"
-    c=$SPID
-    if coord_finish "$c" coord3 0 "$T_RENDER"; then
-        local before=$WHY
-        # shellcheck disable=SC2086
-        check_same "$CD/out3" $names
-        [ "$WHY" = "$before" ] || WHY+="(those of job 3, restarted worker); "
+    if s_cache_job 3 "restarted worker"; then
         snap2=$(cd "$cache" && stat -c '%n %i %s %Y' -- * 2>/dev/null | sort)
         [ "$snap1" = "$snap2" ] || WHY+="the restarted worker rewrote its cache (fetched again?); "
     fi
@@ -618,18 +625,12 @@ case_cache() {
     if [ -z "$WHY" ]; then
         stop_worker "$wb" TERM
         local victim
-        victim=$(ls -S "$cache"/*.blob | head -1)
+        victim=$(find "$cache" -name '*.blob' -printf '%s %p\n' | sort -n | tail -1 | cut -d' ' -f2)
         printf 'damaged' | dd of="$victim" bs=1 seek=100 conv=notrunc status=none
         PROC_CWD=$wd
         start_worker wc -j 2 --cache "$cache"
         PROC_CWD=""
-        start_proc coord4 "$BIN" coordinator --bind "$EP" -o "$CD/out4" -q -v "${CACHESET[@]}"
-        c=$SPID
-        if coord_finish "$c" coord4 0 "$T_RENDER"; then
-            local before=$WHY
-            # shellcheck disable=SC2086
-            check_same "$CD/out4" $names
-            [ "$WHY" = "$before" ] || WHY+="(those of job 4, a blob damaged on disk); "
+        if s_cache_job 4 "a blob damaged on disk"; then
             grep -q "worker wc: fetching again" "$CD/wc.err" ||
                 WHY+="the damaged blob was not fetched again: $(oneline "$CD/wc.err"); "
             INFO+="; after job 4: "

@@ -363,6 +363,25 @@ case_sigkill() {
     INFO="seed $seed; $kills SIGKILLs survived in $job job(s) (kills per job $perjob); images identical $same/$want; tiles_requeued $requeued; results_dropped $dropped"
 }
 
+# wait_working COORD_PID WHAT: waits (at most T_START s) until both workers w1 and w2
+# joined and a first image of big.xml is written. 0 when the job is still running
+# then; otherwise the job ended too soon to freeze WHAT in it (noted in WHY), 1.
+wait_working() {
+    local c=$1 what=$2 n deadline=$(($(now_ms) + T_START * 1000))
+    while alive "$c" && [ "$(now_ms)" -lt "$deadline" ]; do
+        n=$(find "$CD/out" -maxdepth 1 -name 'faults_*.png' 2>/dev/null | wc -l)
+        [ "$n" -ge 1 ] && [ "$(count_lines 'worker w[12] joined' "$CD/coord.err")" -ge 2 ] && break
+        sleep 0.02
+    done
+    if ! alive "$c"; then
+        coord_finish "$c" coord 0 1
+        WHY+="the job ended before $what could be frozen: make it bigger; "
+        return 1
+    fi
+    [ "$(count_lines 'worker w[12] joined' "$CD/coord.err")" -ge 2 ] || WHY+="the workers did not both join within $T_START s; "
+    return 0
+}
+
 # ---- 2. SIGSTOP ------------------------------------------------------------
 case_sigstop() {
     local c w1 w2 t_stop silent_s="" n
@@ -373,19 +392,7 @@ case_sigstop() {
     w1=$SPID
     start_worker w2 -j 1
     w2=$SPID
-    # both at work, a first image written
-    local deadline=$(($(now_ms) + T_START * 1000))
-    while alive "$c" && [ "$(now_ms)" -lt "$deadline" ]; do
-        n=$(find "$CD/out" -maxdepth 1 -name 'faults_*.png' 2>/dev/null | wc -l)
-        [ "$n" -ge 1 ] && [ "$(count_lines 'worker w[12] joined' "$CD/coord.err")" -ge 2 ] && break
-        sleep 0.02
-    done
-    if ! alive "$c"; then
-        coord_finish "$c" coord 0 1
-        WHY+="the job ended before a worker could be frozen: make it bigger; "
-        return
-    fi
-    [ "$(count_lines 'worker w[12] joined' "$CD/coord.err")" -ge 2 ] || WHY+="the workers did not both join within $T_START s; "
+    wait_working "$c" "a worker" || return
     kill -STOP "$w1"
     t_stop=$(now_ms)
     while [ $(($(now_ms) - t_stop)) -lt "$FREEZE_MS" ]; do
@@ -929,23 +936,13 @@ case_loop_stall() {
 
 # ---- 12. the coordinator frozen past the workers' deadline -----------------------------
 case_coord_stop() {
-    local c n t_stop
+    local c t_stop
     start_proc coord "$BIN" coordinator --bind "$EP" -o "$CD/out" --tile 32 --stats "$CD/stats.json" \
         "${LIVE[@]}" -q -v "$SC/big.xml"
     c=$SPID
     start_worker w1 -j 1
     start_worker w2 -j 1
-    local deadline=$(($(now_ms) + T_START * 1000))
-    while alive "$c" && [ "$(now_ms)" -lt "$deadline" ]; do
-        n=$(find "$CD/out" -maxdepth 1 -name 'faults_*.png' 2>/dev/null | wc -l)
-        [ "$n" -ge 1 ] && [ "$(count_lines 'worker w[12] joined' "$CD/coord.err")" -ge 2 ] && break
-        sleep 0.02
-    done
-    if ! alive "$c"; then
-        coord_finish "$c" coord 0 1
-        WHY+="the job ended before the coordinator could be frozen: make it bigger; "
-        return
-    fi
+    wait_working "$c" "the coordinator" || return
     kill -STOP "$c"
     t_stop=$(now_ms)
     while [ $(($(now_ms) - t_stop)) -lt "$FREEZE_MS" ]; do sleep 0.02; done

@@ -3,6 +3,7 @@
  * renders into its thread's own, which `after` sees, which the next job on
  * that thread reuses (no buffer per queued job), and which is NULL again when
  * the job is popped. */
+#include <stdio.h>
 #include <string.h>
 
 #include "core/integrator.h"
@@ -40,13 +41,23 @@ static void s_after(struct pool_job *j)
     memcpy(seen->copy, j->rgb, sizeof seen->copy);
 }
 
-TEST(jobs_without_a_buffer_use_the_threads_own)
+/* The test scene, committed; NULL (with a message) on failure. */
+static struct scene *s_scene(void)
 {
     struct diag d;
     diag_clear(&d);
     struct scene *s = scene_xml_parse(s_xml, sizeof s_xml - 1, "test", NULL, NULL, &d);
+    if (s && scene_commit(s, 1, &d) != 0)
+        scene_destroy(&s);
+    if (!s)
+        fprintf(stderr, "  test scene: %s\n", d.msg);
+    return s;
+}
+
+TEST(jobs_without_a_buffer_use_the_threads_own)
+{
+    struct scene *s = s_scene();
     REQUIRE(s != NULL);
-    REQUIRE(scene_commit(s, 1, &d) == 0);
     struct pool *p = pool_new(1); /* one thread: every job runs on it */
     REQUIRE(p != NULL);
     struct pool_job jobs[NJOBS];
@@ -78,11 +89,8 @@ TEST(jobs_without_a_buffer_use_the_threads_own)
 
 TEST(a_callers_buffer_is_kept)
 {
-    struct diag d;
-    diag_clear(&d);
-    struct scene *s = scene_xml_parse(s_xml, sizeof s_xml - 1, "test", NULL, NULL, &d);
+    struct scene *s = s_scene();
     REQUIRE(s != NULL);
-    REQUIRE(scene_commit(s, 1, &d) == 0);
     struct pool *p = pool_new(2);
     REQUIRE(p != NULL);
     static float mine[3 * W * H], want[3 * W * H];
