@@ -5,6 +5,8 @@
 #                        suite under AddressSanitizer + UndefinedBehaviorSanitizer
 #   make test-fast       the suite once, optimised build only
 #   make V=asan          the sanitizer build in build/asan/
+#   make V=tsan          a ThreadSanitizer build in build/tsan/ (not run by make test:
+#                        libzmq is not built with it, so its I/O threads' copies show up)
 #   make bench           benchmark programs (bench/), never run by the tests
 #   make fuzz-run        fuzz the protocol decoder for FUZZ_SECONDS (clang + libFuzzer)
 #   make clean
