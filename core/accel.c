@@ -185,7 +185,9 @@ void accel_surface_at(const struct accel *a, const ray *r, const struct hit *h,
     vec3 ng = h->ng; /* e1 x e2, as from the vertices */
     uint32_t owner = mesh->tri_owner ? mesh->tri_owner[h->prim] : in->owner;
     vec3 ns = ng;
-    if (mesh->normals && (owner & ACCEL_OWNER_SMOOTH)) {
+    /* the flag first: a flat mesh's normals may be made meanwhile for another
+     * scene that shares the mesh (mesh.h) */
+    if ((owner & ACCEL_OWNER_SMOOTH) && mesh->normals) {
         const uint32_t *tri = &mesh->tris[3 * (size_t)h->prim];
         float w0 = 1.0f - h->u - h->v;
         vec3 n0 = mesh->normals[tri[0]], n1 = mesh->normals[tri[1]], n2 = mesh->normals[tri[2]];

@@ -10,6 +10,7 @@ struct mesh *mesh_new(uint32_t nverts, uint32_t ntris)
 {
     struct mesh *m = xcalloc(1, sizeof *m);
     m->refs = 1;
+    pthread_mutex_init(&m->mu, NULL);
     m->nverts = nverts;
     m->ntris = ntris;
     m->pos = xmallocarray(nverts ? nverts : 1, sizeof *m->pos);
@@ -21,6 +22,7 @@ struct mesh *mesh_from_ply(struct ply_mesh *pm)
 {
     struct mesh *m = xcalloc(1, sizeof *m);
     m->refs = 1;
+    pthread_mutex_init(&m->mu, NULL);
     m->nverts = pm->nverts;
     m->ntris = pm->ntris;
     /* float[3] triples and vec3 share one layout */
@@ -56,13 +58,17 @@ void mesh_destroy(struct mesh **mp)
     free(m->normals);
     free(m->tri_owner);
     bvh_destroy(&m->bvh);
+    pthread_mutex_destroy(&m->mu);
     free(m);
 }
 
 void mesh_compute_normals(struct mesh *m)
 {
-    if (m->normals)
+    pthread_mutex_lock(&m->mu);
+    if (m->normals) {
+        pthread_mutex_unlock(&m->mu);
         return;
+    }
     vec3 *n = xcalloc(m->nverts ? m->nverts : 1, sizeof *n);
     for (uint32_t i = 0; i < m->ntris; i++) {
         const uint32_t *t = &m->tris[3 * (size_t)i];
@@ -75,17 +81,26 @@ void mesh_compute_normals(struct mesh *m)
     for (uint32_t i = 0; i < m->nverts; i++)
         n[i] = vec3_normalize(n[i]);
     m->normals = n;
+    pthread_mutex_unlock(&m->mu);
 }
 
 void mesh_commit(struct mesh *m, int nthreads)
 {
+    pthread_mutex_lock(&m->mu);
     if (!m->bvh)
         m->bvh = bvh_build_triangles(m->pos, m->tris, m->ntris, nthreads);
-    m->view.pos = m->pos;
-    m->view.tris = m->tris;
-    m->view.normals = m->normals;
-    m->view.tri_owner = m->tri_owner;
-    m->view.bvh = m->bvh;
+    /* written only while different: an earlier commit's readers are rendering */
+    if (m->view.pos != m->pos)
+        m->view.pos = m->pos;
+    if (m->view.tris != m->tris)
+        m->view.tris = m->tris;
+    if (m->view.normals != m->normals)
+        m->view.normals = m->normals; /* read only for smooth triangles (accel.c) */
+    if (m->view.tri_owner != m->tri_owner)
+        m->view.tri_owner = m->tri_owner;
+    if (m->view.bvh != m->bvh)
+        m->view.bvh = m->bvh;
+    pthread_mutex_unlock(&m->mu);
 }
 
 size_t mesh_bytes(const struct mesh *m)
@@ -102,6 +117,7 @@ const uint8_t *mesh_content_key(struct mesh *m,
                                 void (*hash)(void *ctx, const void *p, size_t n, uint8_t out[32]),
                                 void *ctx)
 {
+    pthread_mutex_lock(&m->mu);
     if (!m->has_key) {
         /* positions then triangles, as one byte string */
         size_t np = (size_t)m->nverts * sizeof *m->pos, nt = (size_t)m->ntris * 3 * sizeof *m->tris;
@@ -114,5 +130,6 @@ const uint8_t *mesh_content_key(struct mesh *m,
         free(buf);
         m->has_key = 1;
     }
+    pthread_mutex_unlock(&m->mu);
     return m->key;
 }
