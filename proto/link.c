@@ -224,6 +224,21 @@ int link_in_property(const struct link_in *in, const char *name, char *out, size
     return 0;
 }
 
+void *link_in_keep(struct link_in *in)
+{
+    void *f = in->frame_;
+    in->frame_ = NULL;
+    return f;
+}
+
+void link_kept_free(void *kept)
+{
+    if (kept) {
+        zmq_msg_close(kept);
+        free(kept);
+    }
+}
+
 void link_in_release(struct link_in *in)
 {
     if (in->decoded)

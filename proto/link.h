@@ -97,6 +97,12 @@ struct link_in {
     void *frame_; /* the zmq_msg_t holding the frame (opaque) */
 };
 
+/* Takes the received frame out of `in`: the decoded message's pointers into
+ * it (a BLOB's bytes) stay valid after link_in_release, until
+ * link_kept_free(the result), which any one thread may call. */
+void *link_in_keep(struct link_in *in);
+void link_kept_free(void *kept);
+
 /* Receives one message. Returns 1 when one was received and decoded into
  * in->m, 0 when none is waiting (non-blocking), and DIAG_EINPUT when a
  * message arrived but does not decode or has extra frames (*d says why; for a

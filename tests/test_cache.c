@@ -1,10 +1,11 @@
-/* tests/test_cache.c: worker/cache.h with a cache directory: blobs are
- * checked against their hash; building a scene writes the blobs that came over
- * the network to the directory (named by their hex hash, holding their bytes)
- * and drops a PLY's bytes for its mesh; a restarted worker finds the files
- * without reading them, and a file damaged meanwhile makes the build answer
- * CACHE_REFETCH and goes, so the blob is fetched again; two loaders building
- * scenes that share a PLY at once both succeed. */
+/* tests/test_cache.c: worker/cache.h. Building a scene checks the bytes that
+ * came for its blobs against their hashes (bytes that do not match make it
+ * answer CACHE_REFETCH and go, so the blob is fetched again), writes them to
+ * the cache directory (named by their hex hash, holding their bytes) and
+ * drops a PLY's bytes for its mesh; a restarted worker finds the files without
+ * reading them, and a file damaged meanwhile is found out and removed the
+ * same way; two loaders building scenes that share a PLY at once both
+ * succeed. */
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -45,6 +46,16 @@ static void s_load(struct s_blobs *b)
     msg_manifest_hash(&b->manifest, b->manifest.u.manifest.scene);
 }
 
+/* cache_put_blob of a copy (the cache frees it) */
+static void s_put(struct cache *c, const uint8_t *hash, const char *p, size_t n)
+{
+    uint8_t *copy = malloc(n ? n : 1);
+    if (!copy)
+        abort();
+    memcpy(copy, p, n);
+    cache_put_blob(c, hash, copy, n, free, copy);
+}
+
 static void s_path(const char *dir, const uint8_t *hash, char *out, size_t n)
 {
     char hex[2 * PROTO_HASH_SIZE + 1];
@@ -77,19 +88,21 @@ TEST(blobs_go_to_disk_when_built_and_damage_is_refetched)
     struct cache *c = cache_new(dir, &d);
     REQUIRE(c != NULL);
     CHECK(cache_has_blob(c, b.xml_hash) == 0);
-    uint8_t wrong[PROTO_HASH_SIZE];
-    memcpy(wrong, b.xml_hash, sizeof wrong);
-    wrong[0] ^= 1;
-    CHECK(cache_put_blob(c, wrong, b.xml, b.xml_len, &d) == DIAG_EINPUT);
-    CHECK(cache_has_blob(c, wrong) == 0);
-    REQUIRE(cache_put_blob(c, b.xml_hash, b.xml, b.xml_len, &d) == 0);
-    REQUIRE(cache_put_blob(c, b.ply_hash, b.ply, b.ply_len, &d) == 0);
-    CHECK(cache_has_blob(c, b.ply_hash) == 1);
-    CHECK(cache_blob_bytes(c) == b.xml_len + b.ply_len);
+    s_put(c, b.xml_hash, b.xml, b.xml_len);
+    /* bytes that are not the PLY's came for it: found out when building */
+    s_put(c, b.ply_hash, b.xml, b.xml_len);
+    CHECK(cache_has_blob(c, b.ply_hash) == 1); /* held, not yet checked */
     char xml_path[4096], ply_path[4096];
     s_path(dir, b.xml_hash, xml_path, sizeof xml_path);
     s_path(dir, b.ply_hash, ply_path, sizeof ply_path);
-    CHECK(access(xml_path, F_OK) != 0); /* not yet: the loader writes them */
+    CHECK_INT(cache_build_scene(c, &b.manifest, 1, &d), CACHE_REFETCH);
+    CHECK(strstr(d.msg, "do not match") != NULL);
+    CHECK(cache_has_blob(c, b.ply_hash) == 0); /* gone: fetched again */
+    CHECK(access(ply_path, F_OK) != 0);        /* and never written */
+    CHECK(cache_blob_bytes(c) == b.xml_len);
+    s_put(c, b.ply_hash, b.ply, b.ply_len);
+    CHECK(cache_blob_bytes(c) == b.xml_len + b.ply_len);
+    diag_clear(&d);
     REQUIRE(cache_build_scene(c, &b.manifest, 1, &d) == 0);
     CHECK(s_holds(xml_path, b.xml, b.xml_len));
     CHECK(s_holds(ply_path, b.ply, b.ply_len));
@@ -118,7 +131,7 @@ TEST(blobs_go_to_disk_when_built_and_damage_is_refetched)
     CHECK(cache_has_blob(c, b.ply_hash) == 0);
     CHECK(cache_has_blob(c, b.xml_hash) == 1);
     /* fetched again: built, and the file is right again */
-    REQUIRE(cache_put_blob(c, b.ply_hash, b.ply, b.ply_len, &d) == 0);
+    s_put(c, b.ply_hash, b.ply, b.ply_len);
     REQUIRE(cache_build_scene(c, &b.manifest, 1, &d) == 0);
     CHECK(s_holds(ply_path, b.ply, b.ply_len));
     cache_scene_release(c, b.manifest.u.manifest.scene);
@@ -165,9 +178,10 @@ TEST(two_loaders_share_a_ply)
     for (int round = 0; round < 20; round++) {
         struct cache *c = cache_new(NULL, &d);
         REQUIRE(c != NULL);
-        REQUIRE(cache_put_blob(c, b.xml_hash, b.xml, b.xml_len, &d) == 0);
-        REQUIRE(cache_put_blob(c, b2.xml_hash, xml2, len2, &d) == 0);
-        REQUIRE(cache_put_blob(c, b.ply_hash, b.ply, b.ply_len, &d) == 0);
+        s_put(c, b.xml_hash, b.xml, b.xml_len);
+        s_put(c, b2.xml_hash, xml2, len2);
+        s_put(c, b.ply_hash, b.ply, b.ply_len);
+        s_put(c, b.ply_hash, b.ply, b.ply_len); /* a second copy: let go at once */
         struct s_build B1 = {c, &b.manifest, -99}, B2 = {c, &b2.manifest, -99};
         pthread_t t1, t2;
         REQUIRE(pthread_create(&t1, NULL, s_builder, &B1) == 0);

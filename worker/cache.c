@@ -16,8 +16,12 @@
 struct s_blob {
     uint8_t hash[PROTO_HASH_SIZE];
     int used;
-    uint8_t *data; /* NULL once parsed into `mesh`, or when only on disk */
+    const uint8_t *data; /* NULL once parsed into `mesh`, or when only on disk */
     size_t size;
+    void (*release)(void *owner); /* how `data` goes (cache_put_blob) */
+    void *owner;
+    int unverified; /* `data` not yet checked against the hash (s_verify, on a loader) */
+    int checking;   /* a loader is hashing it; another waits (cache.cv) */
     int on_disk;   /* its file is there (its content is checked when read: s_bytes) */
     int dirty;     /* held in memory, not yet written to disk (s_persist, on a loader) */
     int readers;   /* holds of `data` (s_bytes): it is freed only when none is left */
@@ -41,7 +45,7 @@ struct s_baked {
 
 struct cache {
     pthread_mutex_t mu;
-    pthread_cond_t cv; /* a blob's parse ended (s_blob.parsing) */
+    pthread_cond_t cv; /* a blob's parse or check ended (s_blob.parsing, .checking) */
     struct s_baked baked[CACHE_MAX_BAKED];
     int nbaked;
     struct scene_bake_cache bake_iface;
@@ -109,13 +113,22 @@ struct cache *cache_new(const char *dir, struct diag *d)
     return c;
 }
 
+/* A blob's bytes go (their owner's release). */
+static void s_free_data(struct s_blob *b)
+{
+    if (b->data)
+        b->release(b->owner);
+    b->data = NULL;
+    b->owner = NULL;
+}
+
 void cache_destroy(struct cache **cp)
 {
     if (!cp || !*cp)
         return;
     struct cache *c = *cp;
     for (size_t i = 0; i < c->cap; i++) {
-        free(c->blobs[i].data);
+        s_free_data(&c->blobs[i]);
         mesh_destroy(&c->blobs[i].mesh);
     }
     free(c->blobs);
@@ -208,30 +221,27 @@ int cache_has_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE])
     return 1;
 }
 
-int cache_put_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE], const void *data,
-                   size_t size, struct diag *d)
+void cache_put_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE], const uint8_t *data,
+                    size_t size, void (*release)(void *owner), void *owner)
 {
-    uint8_t h[PROTO_HASH_SIZE];
-    msg_hash(data, size, h);
-    if (memcmp(h, hash, PROTO_HASH_SIZE))
-        return diag_set(d, DIAG_EINPUT, NULL, 0, "a blob's bytes do not match its hash");
-    uint8_t *copy = xmalloc(size ? size : 1);
-    memcpy(copy, data, size);
     pthread_mutex_lock(&c->mu);
     struct s_blob *b = s_find(c, hash);
     if (!b)
         b = s_insert(c, hash);
-    if (!b->data && !b->mesh) {
-        b->data = copy;
+    int take = !b->data && !b->mesh;
+    if (take) {
+        b->data = data;
         b->size = size;
+        b->release = release;
+        b->owner = owner;
+        b->unverified = 1;
         b->drop_data = 0;
         b->dirty = c->dir && !b->on_disk; /* written by the loader that builds with it */
         c->bytes += size;
-        copy = NULL;
     }
     pthread_mutex_unlock(&c->mu);
-    free(copy);
-    return 0;
+    if (!take)
+        release(owner);
 }
 
 /* Under c->mu: a blob's data goes once its mesh replaced it and no one
@@ -240,8 +250,7 @@ static void s_drop_if_unread(struct cache *c, struct s_blob *b)
 {
     if (b->readers == 0 && b->drop_data && b->data) {
         c->bytes -= b->size;
-        free(b->data);
-        b->data = NULL;
+        s_free_data(b);
         b->drop_data = 0;
     }
 }
@@ -253,6 +262,45 @@ static void s_unhold(struct cache *c, struct s_blob *b)
     s_drop_if_unread(c, b);
 }
 
+/* Checks a blob's bytes that came over the network against its hash, on a
+ * loader (hashing a large file would stall the worker's loop): once, while
+ * another loader that needs them waits. Bytes that do not match go (the blob
+ * is fetched again): 1 then, else 0. */
+static int s_verify(struct cache *c, const uint8_t *hash)
+{
+    pthread_mutex_lock(&c->mu);
+    struct s_blob *b = s_find(c, hash);
+    while (b && b->checking) {
+        pthread_cond_wait(&c->cv, &c->mu);
+        b = s_find(c, hash);
+    }
+    if (!b || !b->data || !b->unverified) {
+        pthread_mutex_unlock(&c->mu);
+        return 0;
+    }
+    b->checking = 1;
+    const uint8_t *data = b->data;
+    size_t size = b->size;
+    pthread_mutex_unlock(&c->mu);
+    uint8_t h[PROTO_HASH_SIZE];
+    msg_hash(data, size, h);
+    int ok = !memcmp(h, hash, PROTO_HASH_SIZE);
+    pthread_mutex_lock(&c->mu);
+    b = s_find(c, hash); /* records are never removed; the table may have grown */
+    b->checking = 0;
+    if (ok) {
+        b->unverified = 0;
+    } else { /* no one reads unchecked bytes: they go now */
+        c->bytes -= b->size;
+        s_free_data(b);
+        b->unverified = 0;
+        b->dirty = 0;
+    }
+    pthread_cond_broadcast(&c->cv);
+    pthread_mutex_unlock(&c->mu);
+    return !ok;
+}
+
 /* Writes a blob held only in memory to the cache directory (on a loader
  * thread: a large file's write and fsync would stall the worker's loop). Once
  * per blob; a failed write leaves it in memory only. */
@@ -260,7 +308,7 @@ static void s_persist(struct cache *c, const uint8_t *hash)
 {
     pthread_mutex_lock(&c->mu);
     struct s_blob *b = s_find(c, hash);
-    if (!b || !b->dirty || !b->data) {
+    if (!b || !b->dirty || !b->data || b->unverified) {
         pthread_mutex_unlock(&c->mu);
         return;
     }
@@ -295,9 +343,10 @@ static void s_persist(struct cache *c, const uint8_t *hash)
 static const uint8_t *s_bytes(struct cache *c, const uint8_t *hash, size_t *size, uint8_t **owned)
 {
     *owned = NULL;
+    (void)s_verify(c, hash); /* bytes that came over the network: checked first */
     pthread_mutex_lock(&c->mu);
     struct s_blob *b = s_find(c, hash);
-    const uint8_t *p = b ? b->data : NULL;
+    const uint8_t *p = b && !b->unverified ? b->data : NULL;
     *size = b ? b->size : 0;
     int disk = b && b->on_disk;
     if (p)
@@ -436,8 +485,15 @@ int cache_build_scene(struct cache *c, const struct msg *manifest, int nthreads,
     char name[PROTO_MAX_STRING + 1];
     snprintf(name, sizeof name, "%.*s", (int)manifest->u.manifest.name.len,
              manifest->u.manifest.name.p);
-    /* blobs that came over the network go to the cache directory first, here
-     * on the loader (each once) */
+    /* blobs that came over the network are checked against their hashes, then
+     * go to the cache directory, here on the loader (each once) */
+    int bad = s_verify(c, manifest->u.manifest.xml);
+    for (uint32_t i = 0; i < manifest->u.manifest.count; i++)
+        bad |= s_verify(c, manifest->u.manifest.files[i].hash);
+    if (bad) {
+        diag_set(d, DIAG_EINPUT, name, 0, "a file came with bytes that do not match its hash");
+        return CACHE_REFETCH;
+    }
     if (c->dir) {
         s_persist(c, manifest->u.manifest.xml);
         for (uint32_t i = 0; i < manifest->u.manifest.count; i++)

@@ -45,24 +45,29 @@ void cache_destroy(struct cache **c);
  * content the loader checks when it reads it), else 0. Cheap: no file is
  * read. */
 int cache_has_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE]);
-/* Stores a copy of the bytes after checking they hash to `hash`. Returns 0,
- * or DIAG_EINPUT when they do not (the blob is then dropped). */
-int cache_put_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE], const void *data,
-                   size_t size, struct diag *d);
+/* Takes a blob's bytes as they came, without a copy: release(owner) is called
+ * when the cache lets them go (at once if it holds the blob already). They
+ * are checked against `hash` by the loader that first needs them
+ * (cache_build_scene), not here: the worker's loop never reads a blob's
+ * bytes. */
+void cache_put_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE], const uint8_t *data,
+                    size_t size, void (*release)(void *owner), void *owner);
 
 /* A committed scene by its hash (a new reference that the caller returns with
  * cache_scene_release), or NULL. */
 struct scene *cache_scene_get(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE]);
 void cache_scene_release(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE]);
 
-/* cache_build_scene's answer when a blob it needs is gone: its file was
- * removed, or no longer holds the bytes of its hash (then it is deleted), so
- * cache_has_blob says no now and the worker fetches it again. */
+/* cache_build_scene's answer when a blob it needs is gone: the bytes that
+ * came for it do not match its hash, or its file was removed or no longer
+ * holds them (then it is deleted), so cache_has_blob says no now and the
+ * worker fetches it again. */
 #define CACHE_REFETCH 1
 
-/* Builds the scene of a decoded MANIFEST whose blobs are all held: writes
- * those that came over the network to the cache directory (here, not on the
- * worker's loop: a large file's write and fsync take long), parses the XML
+/* Builds the scene of a decoded MANIFEST whose blobs are all held: checks
+ * those that came over the network against their hashes and writes them to
+ * the cache directory (here, not on the worker's loop: hashing, writing and
+ * fsyncing a large file take long), parses the XML
  * (plyFile names resolve through the manifest to cached meshes; a PLY that two
  * loaders need at once is parsed once), commits it on nthreads and stores it.
  * Returns 0, CACHE_REFETCH, or a DIAG code with *d set (the message names the

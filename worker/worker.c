@@ -579,18 +579,16 @@ static void s_on_manifest(struct s_worker *W, const struct link_in *in, const st
     s_advance(W, p);
 }
 
-static void s_on_blob(struct s_worker *W, const struct msg *m)
+/* A BLOB's bytes go to the cache as they came, in their frame: checked
+ * against their hash, written to disk and parsed on a loader. */
+static void s_on_blob(struct s_worker *W, struct link_in *in, const struct msg *m)
 {
     if (!s_requested(W, m->u.blob.hash, 1)) {
         s_log(W, "worker %s: dropped a BLOB it did not ask for%s%s\n", NULL, NULL);
         return;
     }
-    struct diag d;
-    diag_clear(&d);
-    if (cache_put_blob(W->cache, m->u.blob.hash, m->u.blob.data, m->u.blob.size, &d) != 0) {
-        s_log(W, "worker %s: dropped a BLOB: %s%s\n", d.msg, NULL);
-        return;
-    }
+    cache_put_blob(W->cache, m->u.blob.hash, m->u.blob.data, m->u.blob.size, link_kept_free,
+                   link_in_keep(in));
     for (int i = 0; i < W->npscenes; i++)
         s_advance(W, W->pscenes[i]);
 }
@@ -673,7 +671,7 @@ static void s_on_loaded(struct s_worker *W)
     free(done);
 }
 
-static void s_on_message(struct s_worker *W, const struct link_in *in)
+static void s_on_message(struct s_worker *W, struct link_in *in)
 {
     const struct msg *m = &in->m;
     W->last_recv = s_now_ms();
@@ -716,7 +714,7 @@ static void s_on_message(struct s_worker *W, const struct link_in *in)
         break;
     case MSG_BLOB:
         if (W->welcomed)
-            s_on_blob(W, m);
+            s_on_blob(W, in, m);
         break;
     case MSG_HEARTBEAT:
         break;
