@@ -39,7 +39,9 @@
 #      ERROR (a control scene without plyFile gets a RESULT) and keeps running. The
 #      control scene again with its MANIFEST sent ahead of the TILE (what the coordinator
 #      does): RESULT with no FETCH of the manifest; with a mismatched one sent ahead: the
-#      worker drops it, fetches the real one (one FETCH) and answers RESULT.
+#      worker drops it, fetches the real one (one FETCH) and answers RESULT; with its
+#      XML's BLOB served once with wrong bytes: the worker finds out on its loader, fetches
+#      it again (two FETCHes) and answers RESULT.
 #   8. a worker that fails every tile and stays (evil_peer failstay=W, heartbeating)
 #      next to an honest worker: the honest worker keeps getting tiles (the failed ones
 #      included), the failing one is blocklisted, the job finishes, identical.
@@ -733,14 +735,15 @@ case_no_paths() {
     # the control scene under other hashes (the worker has ctl cached once it ran)
     { cat "$CD/ctl.xml"; echo '<!-- offered -->'; } >"$CD/offer.xml"
     { cat "$CD/ctl.xml"; echo '<!-- offered, mismatched -->'; } >"$CD/badoffer.xml"
+    { cat "$CD/ctl.xml"; echo '<!-- its bytes wrong once -->'; } >"$CD/badblob.xml"
     PROC_CWD="$CD/wd"
     start_worker w1 -j 1
     PROC_CWD=""
     w=$SPID
     local answers="" fetches offer
-    for s in ctl rel abs offer badoffer; do
+    for s in ctl rel abs offer badoffer badblob; do
         offer=""
-        case "$s" in offer | badoffer) offer=$s ;; esac
+        case "$s" in offer | badoffer | badblob) offer=$s ;; esac
         start_proc "evil_coord_$s" "$PEER" --coordinator "$EP" "$CD/$s.xml" $offer
         if ! wait_pid "$SPID" "$T_PEER"; then
             WHY+="the evil coordinator ($s) did not finish within $T_PEER s; "
@@ -759,6 +762,11 @@ case_no_paths() {
         ctl) [ "$out" = RESULT ] && [ "$fetches" = 1 ] || WHY+="the control scene (no plyFile) got '$out' after ${fetches:-?} manifest fetches, expected RESULT after 1: the check proves nothing; " ;;
         offer) [ "$out" = RESULT ] && [ "$fetches" = 0 ] || WHY+="the control scene with its MANIFEST sent ahead got '$out' after ${fetches:-?} manifest fetches, expected RESULT after 0; " ;;
         badoffer) [ "$out" = RESULT ] && [ "$fetches" = 1 ] || WHY+="the control scene after a mismatched MANIFEST got '$out' after ${fetches:-?} manifest fetches, expected RESULT after 1; " ;;
+        badblob)
+            local bf
+            bf=$(sed -n 's/^blob fetches: //p' "$CD/evil_coord_$s.out")
+            answers+="blob fetches ${bf:-?}; "
+            [ "$out" = RESULT ] && [ "$bf" = 2 ] || WHY+="the control scene whose BLOB came with wrong bytes once got '$out' after ${bf:-?} blob fetches, expected RESULT after 2; " ;;
         rel) [[ $out == "ERROR: "*"../canary.ply"* ]] || WHY+="plyFile=\"../canary.ply\": the worker answered '$out', expected ERROR naming it; " ;;
         abs) [[ $out == "ERROR: "*"$CD/abs/canary.ply"* ]] || WHY+="plyFile absolute: the worker answered '$out', expected ERROR naming it; " ;;
         esac

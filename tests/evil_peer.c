@@ -36,7 +36,9 @@
  * scene's MANIFEST), and exits 0 when it got an answer. With a last argument `offer`
  * the MANIFEST goes ahead of the TILE unasked, as the real coordinator sends it; with
  * `badoffer` what goes ahead is a MANIFEST whose content does not match its scene hash
- * (the worker must drop it and fetch the real one). */
+ * (the worker must drop it and fetch the real one). With `badblob` the first BLOB it
+ * serves holds other bytes than its hash says (the worker must find out and fetch it
+ * again); it then also prints "blob fetches: N". */
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -574,7 +576,8 @@ static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path, con
     struct msg bad = man; /* the scene's hash over other content */
     bad.u.manifest.name.p = "evil2.xml";
     bad.u.manifest.name.len = 9;
-    int manifest_fetches = 0;
+    int manifest_fetches = 0, blob_fetches = 0;
+    int badblob = offer && !strcmp(offer, "badblob");
     int rc = 1;
     uint8_t id[256];
     int idlen = -1;
@@ -631,6 +634,9 @@ static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path, con
                 memcpy(out.u.blob.hash, man.u.manifest.xml, PROTO_HASH_SIZE);
                 out.u.blob.size = (uint32_t)xlen;
                 out.u.blob.data = (const uint8_t *)xml;
+                if (badblob && blob_fetches == 0)
+                    out.u.blob.size = (uint32_t)(xlen / 2); /* not the bytes of the hash */
+                blob_fetches++;
             }
         } else if (m.type == MSG_ERROR && m.u.error.lease) {
             printf("ERROR: %.*s\n", (int)m.u.error.text.len, m.u.error.text.p);
@@ -651,6 +657,8 @@ static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path, con
             break;
     }
     printf("manifest fetches: %d\n", manifest_fetches);
+    if (badblob)
+        printf("blob fetches: %d\n", blob_fetches);
     if (idlen > 0) { /* let the worker go */
         struct msg g;
         memset(&g, 0, sizeof g);
@@ -669,7 +677,7 @@ int main(int argc, char **argv)
 {
     if (argc < 3) {
         fprintf(stderr, "usage: evil_peer ENDPOINT MODE... | evil_peer --coordinator EP XML "
-                        "[offer|badoffer]\n");
+                        "[offer|badoffer|badblob]\n");
         return 2;
     }
     void *ctx = zmq_ctx_new();
