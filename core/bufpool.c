@@ -3,7 +3,7 @@
 
 #include <stdlib.h>
 
-#include "core/xmalloc.h" /* xmalloc */
+#include "core/xmalloc.h"
 
 void *bufpool_take(struct bufpool *b, size_t need, size_t *cap)
 {
@@ -23,8 +23,8 @@ void *bufpool_take(struct bufpool *b, size_t need, size_t *cap)
     pthread_mutex_unlock(&b->mu);
     if (!p) {
         size_t n = (need + BUFPOOL_STEP - 1) / BUFPOOL_STEP * BUFPOOL_STEP;
-        p = xmalloc(n ? n : BUFPOOL_STEP);
         *cap = n ? n : BUFPOOL_STEP;
+        p = xmalloc(*cap);
     }
     return p;
 }

@@ -113,13 +113,23 @@ struct cache *cache_new(const char *dir, struct diag *d)
     return c;
 }
 
-/* A blob's bytes go (their owner's release). */
-static void s_free_data(struct s_blob *b)
+/* Under c->mu (or at the end): a blob's bytes go (their owner's release). */
+static void s_free_data(struct cache *c, struct s_blob *b)
 {
-    if (b->data)
+    if (b->data) {
+        c->bytes -= b->size;
         b->release(b->owner);
+    }
     b->data = NULL;
     b->owner = NULL;
+}
+
+/* 1 if the bytes are those of `hash`. */
+static int s_hash_is(const uint8_t *p, size_t n, const uint8_t *hash)
+{
+    uint8_t h[PROTO_HASH_SIZE];
+    msg_hash(p, n, h);
+    return !memcmp(h, hash, PROTO_HASH_SIZE);
 }
 
 void cache_destroy(struct cache **cp)
@@ -128,7 +138,7 @@ void cache_destroy(struct cache **cp)
         return;
     struct cache *c = *cp;
     for (size_t i = 0; i < c->cap; i++) {
-        s_free_data(&c->blobs[i]);
+        s_free_data(c, &c->blobs[i]);
         mesh_destroy(&c->blobs[i].mesh);
     }
     free(c->blobs);
@@ -249,8 +259,7 @@ void cache_put_blob(struct cache *c, const uint8_t hash[PROTO_HASH_SIZE], const 
 static void s_drop_if_unread(struct cache *c, struct s_blob *b)
 {
     if (b->readers == 0 && b->drop_data && b->data) {
-        c->bytes -= b->size;
-        s_free_data(b);
+        s_free_data(c, b);
         b->drop_data = 0;
     }
 }
@@ -282,17 +291,14 @@ static int s_verify(struct cache *c, const uint8_t *hash)
     const uint8_t *data = b->data;
     size_t size = b->size;
     pthread_mutex_unlock(&c->mu);
-    uint8_t h[PROTO_HASH_SIZE];
-    msg_hash(data, size, h);
-    int ok = !memcmp(h, hash, PROTO_HASH_SIZE);
+    int ok = s_hash_is(data, size, hash);
     pthread_mutex_lock(&c->mu);
     b = s_find(c, hash); /* records are never removed; the table may have grown */
     b->checking = 0;
     if (ok) {
         b->unverified = 0;
     } else { /* no one reads unchecked bytes: they go now */
-        c->bytes -= b->size;
-        s_free_data(b);
+        s_free_data(c, b);
         b->unverified = 0;
         b->dirty = 0;
     }
@@ -361,12 +367,7 @@ static const uint8_t *s_bytes(struct cache *c, const uint8_t *hash, size_t *size
     struct diag d;
     diag_clear(&d);
     int ok = fileio_read_all(path, PROTO_MAX_BLOB, &buf, &len, &d) == 0;
-    if (ok) {
-        uint8_t h[PROTO_HASH_SIZE];
-        msg_hash(buf, len, h);
-        ok = !memcmp(h, hash, PROTO_HASH_SIZE);
-    }
-    if (!ok) { /* gone, or damaged since it was written */
+    if (!ok || !s_hash_is((const uint8_t *)buf, len, hash)) { /* gone, or damaged since it was written */
         free(buf);
         (void)unlink(path);
         pthread_mutex_lock(&c->mu);
