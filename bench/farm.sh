@@ -15,7 +15,15 @@
 # and the throughput ratios render/plain (target >= 0.97) and farm/render
 # (target >= 0.95), per scene within that job and with every scene as a job
 # of its own (scenes that render in under SHORT_MS, default 200 ms, SHORT_REPS
-# times a run, default 4, for more samples where the noise weighs most). Then
+# times a run, default 4, for more samples where the noise weighs most; render
+# and farm alternate at going first). A single image of a short scene measures
+# mostly latency (the scene's fetch and load, the last tiles' tail), so each
+# scene's throughput is measured too: copies of it as one job (each copy names
+# its images apart, so its content hash differs and every copy is fetched,
+# parsed and built afresh, in both modes), as many as make THRU_MS (default
+# 1000 ms) of rendering, at most 16, in images per second over the job's
+# render_ms (--stats: first tile out to last image written), THRU_PAIRS
+# (default 2) render/farm pairs a run, alternating who goes first. Then
 # the dispatch capacity: 8x8 tiles of a 4K frame with one sphere (129,600
 # tiles) through render and through the farm, in tiles/s (target >= 20,000),
 # and in leases/s (such cheap tiles go out in spans of several,
@@ -25,6 +33,8 @@ set -eu
 RUNS=${1:-5}
 SHORT_MS=${SHORT_MS:-200}
 SHORT_REPS=${SHORT_REPS:-4}
+THRU_MS=${THRU_MS:-1000}
+THRU_PAIRS=${THRU_PAIRS:-2}
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/.." && pwd)
 SHARED=${SHARED:-$root/../shared}
@@ -58,8 +68,24 @@ farm_run() { # out scene... : coordinator + 2 fresh workers, prints wall ms
 }
 
 scenes=()
+copies=()
 for s in $(find "$SHARED/scenes/hw2/inputs" -name '*.xml' | sort); do
-    "$T" render -q -o "$work/probe" "$s" 2>/dev/null && scenes+=("$s")
+    "$T" render -q -o "$work/probe" --stats "$work/probe.json" "$s" 2>/dev/null || continue
+    scenes+=("$s")
+    # the copies of it for the throughput runs, next to links to its folder's
+    # files (its PLY paths are relative to it)
+    k=$(python3 -c 'import json, math, sys
+ms = json.load(open(sys.argv[1]))["scenes"][0]["render_ms"]
+print(max(1, min(16, math.ceil(float(sys.argv[2]) / max(ms, 1)))))' "$work/probe.json" "$THRU_MS")
+    c=$work/copies/$(basename "$s" .xml)
+    mkdir -p "$c"
+    for f in "$(dirname "$s")"/*; do [ "${f%.xml}" != "$f" ] || ln -s "$f" "$c/"; done
+    list=
+    for i in $(seq 1 "$k"); do
+        sed "s#<ImageName>\([^<]*\)\.png</ImageName>#<ImageName>\1_copy$i.png</ImageName>#" "$s" > "$c/copy$i.xml"
+        list="$list $c/copy$i.xml"
+    done
+    copies+=("$list")
 done
 raw=$work/raw.txt
 mkdir -p "$work/plain" "$work/render" "$work/farm"
@@ -94,8 +120,9 @@ print(*(json.load(open(p))["farm"]["leases"] for p in sys.argv[1:]))' "$work/ds.
         reps=1
         for rep in $(seq 1 "$SHORT_REPS"); do
             [ "$rep" -le "$reps" ] || break
-            "$T" render -q -j 2 -o "$work/alone_r" --stats "$work/as.json" "$s"
-            farm_run "$work/alone_f" --stats "$work/afs.json" "$s" > /dev/null
+            alone_r() { "$T" render -q -j 2 -o "$work/alone_r" --stats "$work/as.json" "$s"; }
+            alone_f() { farm_run "$work/alone_f" --stats "$work/afs.json" "$s" > /dev/null; }
+            if [ $(((run + rep) % 2)) -eq 0 ]; then alone_r; alone_f; else alone_f; alone_r; fi
             python3 - "$work/as.json" "$work/afs.json" "$SHARED/scenes/" >> "$work/alone.txt" <<'PY'
 import json, sys
 r, f = (json.load(open(p))['scenes'][0] for p in sys.argv[1:3])
@@ -106,6 +133,24 @@ print(int(sys.argv[3]) if json.load(open(sys.argv[1]))["scenes"][0]["render_ms"]
                 "$work/as.json" "$SHORT_MS" "$SHORT_REPS")
         done
     done
+    # each scene's throughput: its copies as one job
+    for i in "${!scenes[@]}"; do
+        for pair in $(seq 1 "$THRU_PAIRS"); do
+            # shellcheck disable=SC2086 # the list of copies, split on purpose
+            thru_r() { "$T" render -q -j 2 -o "$work/thru_r" --stats "$work/ts.json" ${copies[$i]}; }
+            # shellcheck disable=SC2086
+            thru_f() { farm_run "$work/thru_f" --stats "$work/tfs.json" ${copies[$i]} > /dev/null; }
+            if [ $(((run + pair) % 2)) -eq 0 ]; then thru_r; thru_f; else thru_f; thru_r; fi
+            python3 - "$work/ts.json" "$work/tfs.json" "${scenes[$i]#"$SHARED/scenes/"}" >> "$work/thru.txt" <<'PY'
+import json, sys
+r, f = (json.load(open(p)) for p in sys.argv[1:3])
+print(sys.argv[3], len(r['scenes']), r['farm']['render_ms'], f['farm']['render_ms'])
+PY
+        done
+    done
+done
+for f in "$work"/thru_r/*.png; do
+    cmp -s "$f" "$work/thru_f/$(basename "$f")" || { echo "DIFFERENT: throughput farm $(basename "$f")"; exit 1; }
 done
 for f in "$work"/alone_r/*.png; do
     cmp -s "$f" "$work/alone_f/$(basename "$f")" || { echo "DIFFERENT: alone farm $(basename "$f")"; exit 1; }
@@ -116,7 +161,7 @@ for f in "$work"/plain/*.png; do
     cmp -s "$f" "$work/farm/$b" || { echo "DIFFERENT: farm $b"; exit 1; }
 done
 cmp -s "$work/render/sphere_4k.png" "$work/farm/sphere_4k.png" || { echo "DIFFERENT: sphere_4k"; exit 1; }
-python3 - "$raw" "$work/dispatch.txt" "$RUNS" "$work/alone.txt" <<'PY'
+python3 - "$raw" "$work/dispatch.txt" "$RUNS" "$work/alone.txt" "$work/thru.txt" <<'PY'
 import sys, statistics as st, collections
 rows = collections.defaultdict(list)
 for line in open(sys.argv[1]):
@@ -145,6 +190,19 @@ for n in sorted(alone):
     r, f = (st.median(x[i] for x in alone[n]) for i in range(2))
     paired = st.median(x[0] / x[1] for x in alone[n])
     print(f'| {n} | {len(alone[n])} | {r/1e3:.3f} | {f/1e3:.3f} | {r/f:.3f} | {paired:.3f} |')
+thru = collections.defaultdict(list)
+for line in open(sys.argv[5]):
+    f = line.split(); thru[f[0]].append((int(f[1]), float(f[2]), float(f[3])))
+print('\nEach scene\'s throughput: copies of it as one job, each copy fetched, parsed and built')
+print('afresh (images/s over the job\'s first tile out to last image written, from --stats;')
+print('render and farm alternate at going first, "paired" is the median of the pairs\' ratios):\n')
+print('| scene | copies | pairs | render (images/s) | farm (images/s) | farm / render | paired |')
+print('|---|---|---|---|---|---|---|')
+for n in sorted(thru):
+    k = thru[n][0][0]
+    r, f = (st.median(x[i] for x in thru[n]) for i in (1, 2))
+    paired = st.median(x[1] / x[2] for x in thru[n])
+    print(f'| {n} | {k} | {len(thru[n])} | {k/(r/1e3):.2f} | {k/(f/1e3):.2f} | {r/f:.3f} | {paired:.3f} |')
 d = [[float(x) for x in l.split()[1:]] for l in open(sys.argv[2])]
 tiles = 480 * 270
 dr, df, lr, lf = (st.median(x[i] for x in d) for i in range(4))

@@ -254,7 +254,7 @@ static int s_write_stats(const char *path, const struct coord_report *rep, int t
             "\"duplicates_differing\": %llu, \"tile_errors\": %llu, \"worker_faults\": %llu, "
             "\"violations\": %llu, \"sessions\": %u, \"workers_blocklisted\": %u, "
             "\"images_failed\": %u, \"images_skipped\": %d, \"auth_refused\": %lu, "
-            "\"scene_loads\": %llu}\n}\n",
+            "\"scene_loads\": %llu, \"render_ms\": %.3f}\n}\n",
             (unsigned long long)rep->tiles_total, (unsigned long long)rep->tiles_restored,
             (unsigned long long)rep->tiles_rendered, (unsigned long long)rep->leases,
             (unsigned long long)rep->tiles_requeued,
@@ -262,7 +262,7 @@ static int s_write_stats(const char *path, const struct coord_report *rep, int t
             (unsigned long long)rep->duplicates_differing, (unsigned long long)rep->tile_errors,
             (unsigned long long)rep->worker_faults, (unsigned long long)rep->violations,
             rep->sessions, rep->workers_blocklisted, rep->images_failed, rep->skipped,
-            rep->auth_refused, (unsigned long long)rep->scene_loads);
+            rep->auth_refused, (unsigned long long)rep->scene_loads, rep->render_ms);
     return fileio_tmp_commit(&t, d);
 }
 

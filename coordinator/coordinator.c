@@ -70,6 +70,7 @@ struct s_coord {
     struct coord_report *rep;
     int *scene_of_assets; /* assets scene index -> report index */
     double *scene_first_tile_ms;
+    double job_first_tile_ms; /* the job's first tile out (0: none yet) */
     double *scene_tile_us; /* mean render time of a tile, for spans (0: none yet) */
     int started;           /* tiles go out (see coord_opts.min_workers) */
     int *scene_images_left;
@@ -651,6 +652,17 @@ static void s_write_image(struct s_coord *C, uint32_t image)
     writer_submit(C->writer, im->film, im->path, image);
 }
 
+/* One of scene ri's images is written or has failed: the scene's render time,
+ * and the job's, run to the last of them. */
+static void s_image_settled(struct s_coord *C, int ri)
+{
+    double now = s_now_ms();
+    if (--C->scene_images_left[ri] == 0)
+        C->rep->scenes[ri].render_ms = now - C->scene_first_tile_ms[ri];
+    if (C->job_first_tile_ms > 0.0)
+        C->rep->render_ms = now - C->job_first_tile_ms;
+}
+
 /* The writer's result for an image: the journal learns that it is on disk
  * (its tile records are then dead) and the film goes. */
 static void s_image_written(struct s_coord *C, uint32_t image, int rc, const struct diag *wd)
@@ -676,8 +688,7 @@ static void s_image_written(struct s_coord *C, uint32_t image, int rc, const str
         s_journal_maybe_compact(C);
     }
     s_film_put(C, &im->film);
-    if (--C->scene_images_left[ri] == 0)
-        C->rep->scenes[ri].render_ms = s_now_ms() - C->scene_first_tile_ms[ri];
+    s_image_settled(C, ri);
 }
 
 static void s_fail_image(struct s_coord *C, uint32_t image, int code, const char *why)
@@ -704,8 +715,7 @@ static void s_fail_image(struct s_coord *C, uint32_t image, int code, const char
     if (C->journal)
         journal_forget(C->journal, im->journal_bytes);
     im->journal_bytes = 0;
-    if (--C->scene_images_left[ri] == 0)
-        C->rep->scenes[ri].render_ms = s_now_ms() - C->scene_first_tile_ms[ri];
+    s_image_settled(C, ri);
 }
 
 /* Every worker connected now has failed the tile (and at least one is). */
@@ -1186,8 +1196,11 @@ static void s_dispatch_worker(struct s_coord *C, struct s_worker *w, uint32_t th
         const struct jobs_image *ji = jobs_image(C->jobs, t->image);
         const struct assets_scene *sc = assets_scene(C->assets, (int)ji->scene);
         int ri = C->scene_of_assets[ji->scene];
-        if (C->scene_first_tile_ms[ri] == 0.0)
+        if (C->scene_first_tile_ms[ri] == 0.0) {
             C->scene_first_tile_ms[ri] = s_now_ms();
+            if (C->job_first_tile_ms == 0.0)
+                C->job_first_tile_ms = C->scene_first_tile_ms[ri];
+        }
         struct msg m;
         memset(&m, 0, sizeof m);
         m.type = MSG_TILE;

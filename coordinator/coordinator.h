@@ -134,6 +134,7 @@ struct coord_report {
     char **images;
     int nimages;
     int skipped; /* images resume found complete */
+    double render_ms; /* the job's first tile out to its last image written or failed */
     /* what happened to the tiles and the workers (docs/RELIABILITY.md) */
     uint64_t tiles_total;      /* of the images this run had to make */
     uint64_t tiles_restored;   /* taken from the journal (--resume) */

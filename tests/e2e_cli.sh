@@ -4,7 +4,8 @@
 #   - usage errors exit 2 with exactly one line on stderr and create nothing;
 #   - --help exits 0 and documents every option;
 #   - -o creates nested folders; an -o that cannot be a folder exits 1 in one line;
-#   - --stats writes valid JSON with per-scene parse/build/render ms, triangles, rays;
+#   - --stats writes valid JSON with per-scene parse/build/render ms, triangles, rays,
+#     and the job's render_ms;
 #   - the same scene gives byte-identical PNGs for --tile 1/7/32/4096 and -j 1/2;
 #   - an image carries its final name only when complete, and no ".*.tmp.*" is
 #     ever left behind, not even when the final rename fails;
@@ -284,6 +285,10 @@ assert ok, "no scene rendered"
 for s in ok:
     rays = s["rays"]["total"] if isinstance(s["rays"], dict) else s["rays"]
     assert s["triangles"] > 0 and rays >= 64 * 48 * 2, "%s: triangles %s rays %s" % (s.get("file"), s["triangles"], rays)
+# the job's window holds every scene's: first tile out to last image written
+job = doc["farm"]["render_ms"]
+assert isinstance(job, num) and job > 0, "no job render_ms"
+assert job >= max(s["render_ms"] for s in ok) - 0.002, "job render_ms %s below a scene's" % job
 PY
         WHY+="stats content: $(tail -n1 "$TMP/py"); "
     fi
