@@ -8,7 +8,8 @@
 #   make V=tsan          a ThreadSanitizer build in build/tsan/ (not run by make test:
 #                        libzmq is not built with it, so its I/O threads' copies show up)
 #   make bench           benchmark programs (bench/), never run by the tests
-#   make fuzz-run        fuzz the protocol decoder for FUZZ_SECONDS (clang + libFuzzer)
+#   make fuzz-run        fuzz the protocol decoder, the PLY reader and the scene parser,
+#                        FUZZ_SECONDS each (clang + libFuzzer)
 #   make clean
 #
 # Dependencies by pkg-config: libxml-2.0, libpng, libzmq, libsodium.
@@ -129,19 +130,25 @@ test: test-fast
 	$(MAKE) V=asan tests
 	TESSERA_SANITIZE=1 tests/run.sh build/asan build/asan/bin
 
-# libFuzzer on the protocol codec (clang only): fuzz builds build/fuzz/fuzz_msg; fuzz-run
-# seeds a corpus with a valid encoding of every message type, fuzzes for FUZZ_SECONDS and
-# prints libFuzzer's final stats line (the log and any crash input stay in build/fuzz/).
+# libFuzzer (clang only) on what reads outside input: the protocol codec (fuzz_msg), the PLY
+# reader (fuzz_ply) and the scene parser with commit and a pixel of every camera
+# (fuzz_scene). fuzz builds them into build/fuzz/; fuzz-run seeds each corpus (every
+# message type's valid encoding; the PLY and XML files of tests/data and scenes), fuzzes
+# each for FUZZ_SECONDS and prints libFuzzer's final stats lines (the logs and any crash
+# input stay in build/fuzz/).
 FUZZ_CC ?= clang
 FUZZ_SECONDS ?= 30
 FUZZ_DIR := build/fuzz
 FUZZ_SRC := proto/msg.c proto/wire.c core/diag.c core/xmalloc.c
-FUZZ_CFLAGS := -std=c11 -D_GNU_SOURCE -I. $(WARN) -g -O1 -fno-sanitize-recover=all \
+FUZZ_CFLAGS := -std=c11 -D_GNU_SOURCE -I. $(WARN) -g -O1 -fno-math-errno -fno-sanitize-recover=all \
                $(shell $(PKG_CONFIG) --cflags libsodium)
 FUZZ_LIBS := $(shell $(PKG_CONFIG) --libs libsodium) -lm
 FUZZ_DEPS := $(FUZZ_SRC) $(wildcard proto/*.h core/*.h)
+# the tracer core, instrumented, for fuzz_ply and fuzz_scene
+FUZZ_CORE_OBJ := $(CORE_SRC:%.c=$(FUZZ_DIR)/obj/%.o)
+FUZZ_CORE_FLAGS := $(FUZZ_CFLAGS) $(PKG_CFLAGS) -pthread -fsanitize=fuzzer-no-link,address,undefined
 
-fuzz: $(FUZZ_DIR)/fuzz_msg $(FUZZ_DIR)/fuzz_seeds
+fuzz: $(FUZZ_DIR)/fuzz_msg $(FUZZ_DIR)/fuzz_seeds $(FUZZ_DIR)/fuzz_ply $(FUZZ_DIR)/fuzz_scene
 
 $(FUZZ_DIR)/fuzz_msg: tests/fuzz_msg.c $(FUZZ_DEPS)
 	@mkdir -p $(dir $@)
@@ -151,13 +158,38 @@ $(FUZZ_DIR)/fuzz_seeds: tests/fuzz_seeds.c $(FUZZ_DEPS)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) -fsanitize=address,undefined -o $@ $< $(FUZZ_SRC) $(FUZZ_LIBS)
 
+$(FUZZ_DIR)/obj/%_avx2.o: %_avx2.c $(wildcard core/*.h core/*.inc)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CORE_FLAGS) $(ISA_AVX2) -c -o $@ $<
+
+$(FUZZ_DIR)/obj/%_avx512.o: %_avx512.c $(wildcard core/*.h core/*.inc)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CORE_FLAGS) $(ISA_AVX512) -c -o $@ $<
+
+$(FUZZ_DIR)/obj/%.o: %.c $(wildcard core/*.h core/*.inc)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CORE_FLAGS) -c -o $@ $<
+
+$(FUZZ_DIR)/fuzz_ply $(FUZZ_DIR)/fuzz_scene: $(FUZZ_DIR)/%: tests/%.c $(FUZZ_CORE_OBJ)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CORE_FLAGS) -fsanitize=fuzzer -o $@ $< $(FUZZ_CORE_OBJ) $(PKG_LIBS) -lm
+
+# fuzz_one TARGET MAX_LEN SEED_FILES: one target's corpus, run and stats line
+define fuzz_one
+	@mkdir -p $(FUZZ_DIR)/corpus_$(1)
+	@cp $(3) $(FUZZ_DIR)/corpus_$(1)/ 2>/dev/null || true
+	@$(FUZZ_DIR)/fuzz_$(1) -max_total_time=$(FUZZ_SECONDS) -max_len=$(2) -timeout=10 \
+	    -artifact_prefix=$(FUZZ_DIR)/$(1)- $(FUZZ_DIR)/corpus_$(1) 2>$(FUZZ_DIR)/fuzz_$(1).log; st=$$?; \
+	    printf 'fuzz_$(1): '; grep '^Done ' $(FUZZ_DIR)/fuzz_$(1).log; \
+	    if [ $$st -ne 0 ]; then tail -n 30 $(FUZZ_DIR)/fuzz_$(1).log; fi; exit $$st
+endef
+
 fuzz-run: fuzz
-	@mkdir -p $(FUZZ_DIR)/corpus
-	$(FUZZ_DIR)/fuzz_seeds $(FUZZ_DIR)/corpus
-	@$(FUZZ_DIR)/fuzz_msg -max_total_time=$(FUZZ_SECONDS) -max_len=4096 \
-	    -artifact_prefix=$(FUZZ_DIR)/ $(FUZZ_DIR)/corpus 2>$(FUZZ_DIR)/fuzz.log; st=$$?; \
-	    grep '^Done ' $(FUZZ_DIR)/fuzz.log; \
-	    if [ $$st -ne 0 ]; then tail -n 30 $(FUZZ_DIR)/fuzz.log; fi; exit $$st
+	@mkdir -p $(FUZZ_DIR)/corpus_msg
+	$(FUZZ_DIR)/fuzz_seeds $(FUZZ_DIR)/corpus_msg
+	$(call fuzz_one,msg,4096,)
+	$(call fuzz_one,ply,16384,tests/data/*.ply)
+	$(call fuzz_one,scene,16384,tests/data/*.xml scenes/*.xml)
 
 clean:
 	rm -rf build bin scenes/meshes
