@@ -82,11 +82,12 @@ static int s_usage_error(const char *cmd, const char *fmt, const char *arg)
 enum {
     O_TILE = 256, O_STATS, O_ROUND, O_BACKFACES, O_BIND, O_STATUS, O_CONNECT, O_NAME, O_CACHE,
     O_RESUME, O_VIDEO, O_FPS, O_KEY, O_ALLOW, O_INSECURE, O_HEARTBEAT, O_TIMEOUT, O_SERVER_KEY,
-    O_MIN_WORKERS
+    O_MIN_WORKERS, O_PATIENCE
 };
 #define RENDER_MAX_INTERVAL_MS 3600000
 #define RENDER_MAX_FPS 240
 #define RENDER_MAX_MIN_WORKERS COORD_MAX_SESSIONS
+#define RENDER_MAX_PATIENCE_S 86400
 
 /* Parses the options of render/coordinator; returns -1 to go on, else an
  * exit status (help printed, or a usage error). */
@@ -678,6 +679,8 @@ static void s_worker_help(FILE *f)
             "                     worker talks to nobody else; all traffic is encrypted\n"
             "      --insecure     plain text to a coordinator on another machine (not needed\n"
             "                     for 127.0.0.1, ipc:// and inproc://)\n"
+            "      --patience S   after S seconds with no coordinator (default 30), try to\n"
+            "                     connect 2-4 times a second instead of 40\n"
             "  -v, --verbose      log session events\n"
             "  -h, --help         this text\n",
             cmd_cpu_count());
@@ -692,6 +695,7 @@ int cmd_worker(int argc, char **argv)
         {"key", required_argument, NULL, O_KEY},
         {"server-key", required_argument, NULL, O_SERVER_KEY},
         {"insecure", no_argument, NULL, O_INSECURE},
+        {"patience", required_argument, NULL, O_PATIENCE},
         {NULL, 0, NULL, 0},
     };
     const char *key_path = NULL, *server_key = NULL;
@@ -726,6 +730,14 @@ int cmd_worker(int argc, char **argv)
         case O_INSECURE:
             insecure = 1;
             break;
+        case O_PATIENCE: {
+            long sec;
+            if (cmd_parse_int(optarg, 1, RENDER_MAX_PATIENCE_S, &sec))
+                return s_usage_error("worker", "--patience takes seconds 1..86400, not '%s'",
+                                     optarg);
+            wo.patient_after_ms = (double)sec * 1e3;
+            break;
+        }
         case 'v':
             wo.verbose = 1;
             break;

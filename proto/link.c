@@ -138,6 +138,14 @@ int link_connect(void *sock, const char *endpoint, struct diag *d)
     return 0;
 }
 
+int link_set_patient(void *sock, int patient)
+{
+    int rc = s_opt(sock, ZMQ_RECONNECT_IVL, patient ? LINK_RECONNECT_PATIENT_MS : LINK_RECONNECT_MS);
+    rc |= s_opt(sock, ZMQ_RECONNECT_IVL_MAX,
+                patient ? LINK_RECONNECT_PATIENT_MS : LINK_RECONNECT_MAX_MS);
+    return rc ? -1 : 0;
+}
+
 void link_close(void **sock)
 {
     if (sock && *sock) {

@@ -165,6 +165,9 @@ usage "--round bad" "--round" render --round bad -o out "$S"
 usage "--backfaces bad" "--backfaces" render --backfaces bad -o out "$S"
 usage "--min-workers 0" "--min-workers" coordinator --min-workers 0 -o out "$S"
 usage "--min-workers 4097" "--min-workers" coordinator --min-workers 4097 -o out "$S"
+usage "worker --patience 0" "--patience" worker --connect tcp://127.0.0.1:1 --patience 0
+usage "worker --patience 86401" "--patience" worker --connect tcp://127.0.0.1:1 --patience 86401
+usage "worker --patience 2s" "--patience" worker --connect tcp://127.0.0.1:1 --patience 2s
 usage "unknown subcommand" "unknown command 'frobnicate'" frobnicate "$S"
 usage "missing value: -o last" "-o" render "$S" -o
 usage "missing value: -j last" "-j" render "$S" -j

@@ -32,7 +32,15 @@
 #      started there seconds later: the job completes;
 #   8. a bad scene among good ones (a parse error, a missing PLY, a missing
 #      file): exit 2, one line on stderr naming the file, the good scenes'
-#      images written and identical; only bad scenes: exit 2 without waiting.
+#      images written and identical; only bad scenes: exit 2 without waiting;
+#   9. --min-workers 2: no tile before the second worker;
+#  10. a worker with --patience 2 on a dead port: in its first second it
+#      tries to connect more than 15 times a second, past its patience fewer
+#      than 8 (2-4 expected; the kernel's count of connection attempts,
+#      /proc/net/snmp ActiveOpens, which is all this worker's while it runs
+#      alone), and logs so once; a coordinator started then gets it and the
+#      job completes; once that coordinator is gone it tries quickly again,
+#      and a second coordinator's job completes too.
 # Every process started is killed on exit, even on failure; every wait is
 # bounded. Each case gets a random port below the kernel's ephemeral range on
 # 127.0.0.1 (so a connecting worker can never end up connected to itself) and
@@ -659,6 +667,54 @@ case_reconnect() {
     INFO="job done $(since "$t0") s after the coordinator started"
 }
 
+# active_opens: the kernel's count of TCP connection attempts so far.
+active_opens() {
+    awk '$1 == "Tcp:" { if (!n) { for (i = 2; i <= NF; i++) if ($i == "ActiveOpens") n = i }
+                        else { print $n; exit } }' /proc/net/snmp
+}
+
+# attempts_per_s SECONDS: connection attempts a second over the next SECONDS.
+attempts_per_s() {
+    local a b
+    a=$(active_opens)
+    sleep "$1"
+    b=$(active_opens)
+    echo $(((b - a) / $1))
+}
+
+case_patience() {
+    local w c quick patient again n
+    if [ -z "$(active_opens)" ]; then
+        INFO="skipped: no ActiveOpens in /proc/net/snmp"
+        return
+    fi
+    port_listened "$PORT" && WHY+="port $PORT is in use already; "
+    start_worker w1 -j 2 --patience 2
+    w=$SPID
+    sleep 0.2
+    quick=$(attempts_per_s 1)
+    sleep 1.3
+    patient=$(attempts_per_s 2)
+    alive "$w" || { WHY+="the worker exited with nothing to connect to; "; return; }
+    [ "$quick" -gt 15 ] || WHY+="$quick connection attempts a second before its patience ran out, expected over 15; "
+    [ "$patient" -lt 8 ] || WHY+="$patient connection attempts a second after its patience ran out, expected under 8; "
+    start_proc coord1 "$BIN" coordinator --bind "$EP" -o "$CD/out1" -q "${QUICKSET[@]}"
+    coord_finish "$SPID" coord1 0 "$T_RENDER" || return
+    # shellcheck disable=SC2046
+    check_same "$CD/out1" $(images_of "${QUICKSET[@]}")
+    again=$(attempts_per_s 1)
+    [ "$again" -gt 15 ] || WHY+="$again connection attempts a second once its coordinator was gone, expected over 15; "
+    start_proc coord2 "$BIN" coordinator --bind "$EP" -o "$CD/out2" -q "${QUICKSET[@]}"
+    coord_finish "$SPID" coord2 0 "$T_RENDER" || return
+    # shellcheck disable=SC2046
+    check_same "$CD/out2" $(images_of "${QUICKSET[@]}")
+    n=$(grep -c 'for a while: trying every' "$CD/w1.err")
+    [ "$n" -eq 1 ] || WHY+="the worker logged its patience $n times, expected once; "
+    stop_worker "$w" TERM
+    check_worker_logs "$CD"/w*.err
+    INFO="attempts a second: $quick quick, $patient patient, $again after a job"
+}
+
 # bad_run LOG BAD GOOD...: a coordinator with GOOD scenes and BAD among them.
 bad_run() {
     local log=$1 bad=$2 c n
@@ -705,6 +761,7 @@ run_case "6. worker --cache DIR: only <64 hex>.blob files, no scene path used; j
 run_case "7. worker started first on a dead port, coordinator later: the job completes" case_reconnect
 run_case "8. a bad scene among good ones: exit 2, one line naming it, good images identical" case_bad_scene
 run_case "9. --min-workers 2: no tile goes out with one worker in; the second starts the job; identical" case_min_workers
+run_case "10. a worker past --patience tries 2-4 times a second, not 40, then joins; quick again after the job" case_patience
 
 echo "case 1 wall time (coordinator start to exit): ${CASE1_S} s"
 echo "e2e_farm: $npass passed, $nfail failed, $(since "$T_BEGIN") s in all ($BIN)"

@@ -204,6 +204,9 @@ struct s_worker {
     void *monitor;
     int connecting; /* connected, handshake not yet done */
     double reconnect_at; /* connect again then (a connection met itself), or 0 */
+    double alone_since;  /* no connection since then (0: one is up; see WORKER_PATIENT_AFTER_MS) */
+    int patient;         /* connections made now retry slowly (link_set_patient) */
+    int patient_link;    /* the connection that is up was made patient */
     uint64_t self_met;   /* connections that met themselves */
     int hs_counted; /* this connection's failure is counted */
     double hs_last_failure;
@@ -218,6 +221,9 @@ static double s_now_ms(void)
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
+
+#define S_STR2(x) #x
+#define S_STR(x) S_STR2(x)
 
 static void s_log(struct s_worker *W, const char *fmt, const char *a, const char *b)
 {
@@ -838,6 +844,12 @@ static void s_on_monitor(struct s_worker *W)
         case ZMQ_EVENT_HANDSHAKE_SUCCEEDED:
             W->connecting = 0;
             W->hs_failures = 0;
+            W->alone_since = 0;
+            if (W->patient) { /* the next connections quick again; this one stays as made */
+                link_set_patient(W->sock, 0);
+                W->patient = 0;
+                W->patient_link = 1;
+            }
             if (!W->welcomed) /* say HELLO now, not at the next tick */
                 W->hello_fast_until = s_now_ms() + WORKER_HELLO_FAST_WINDOW_MS;
             break;
@@ -860,6 +872,14 @@ static void s_on_monitor(struct s_worker *W)
                                   "handshake: is --server-key the coordinator's public key?"
                                 : keyless;
             W->connecting = 0;
+            if (!W->alone_since)
+                W->alone_since = s_now_ms();
+            if (W->patient_link && !W->reconnect_at) {
+                /* it would retry slowly: made again, quick */
+                zmq_disconnect(W->sock, W->o->endpoint);
+                W->reconnect_at = s_now_ms() + WORKER_RECONNECT_MS;
+            }
+            W->patient_link = 0;
             break;
         default:
             break;
@@ -959,6 +979,9 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
         W.L.t[k].started = 1;
     }
     double last_turn = s_now_ms();
+    const double patient_after =
+        o->patient_after_ms > 0.0 ? o->patient_after_ms : WORKER_PATIENT_AFTER_MS;
+    W.alone_since = last_turn;
     int monitor_ready = 0;
     while (!W.done && !W.failed && !(o->stop && *o->stop)) {
         /* the connection's events before anything is sent: a connection that
@@ -991,7 +1014,28 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
                 s_log(&W, "worker %s: connecting to %s again\n", o->endpoint, NULL);
                 zmq_disconnect(W.sock, o->endpoint);
                 W.reconnect_at = now + WORKER_RECONNECT_MS;
+                W.patient_link = 0;
+                if (!W.alone_since)
+                    W.alone_since = now;
             }
+        }
+        if (W.monitor && !W.patient && !W.reconnect_at && !W.connecting && W.alone_since &&
+            now - W.alone_since >= patient_after) {
+            /* no coordinator for a while: try less often (WORKER_PATIENT_AFTER_MS) */
+            s_log(&W,
+                  "worker %s: nothing at %s for a while: trying every " S_STR(
+                      LINK_RECONNECT_PATIENT_MS) " ms\n",
+                  o->endpoint, NULL);
+            struct diag pd;
+            diag_clear(&pd);
+            zmq_disconnect(W.sock, o->endpoint);
+            if (link_set_patient(W.sock, 1) != 0 || link_connect(W.sock, o->endpoint, &pd) != 0) {
+                W.failed = 1;
+                W.fail = pd;
+                if (!pd.code)
+                    diag_set(&W.fail, DIAG_EIO, NULL, 0, "cannot configure a ZeroMQ socket");
+            }
+            W.patient = 1;
         }
         if (W.reconnect_at && now >= W.reconnect_at) {
             struct diag rd;
@@ -1009,6 +1053,8 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
             {W.monitor, 0, ZMQ_POLLIN, 0},
         };
         long timeout = W.welcomed ? (long)(W.heartbeat_ms / 2) : WORKER_HELLO_MS / 2;
+        if (W.patient && W.alone_since) /* the monitor wakes it when a connection is up */
+            timeout = WORKER_PATIENT_POLL_MS;
         if (!W.welcomed && s_now_ms() < W.hello_fast_until)
             timeout = WORKER_HELLO_FAST_MS;
         if (timeout > 100)

@@ -58,6 +58,16 @@
 /* Times a scene's blobs may be found gone from the cache (a file removed or
  * damaged on disk: CACHE_REFETCH) and fetched again before the scene fails. */
 #define WORKER_MAX_REFETCH 2
+/* A worker that has had no connection to its coordinator for this long
+ * (ms; since it started or its last connection ended) retries every
+ * LINK_RECONNECT_PATIENT_MS (plus jitter) instead of every
+ * LINK_RECONNECT_MAX_MS, and its loop wakes only every WORKER_PATIENT_POLL_MS:
+ * it may wait for hours, and need not cost 0.7% of a core meanwhile. Once
+ * connected it is quick again, for the next time its coordinator goes away
+ * (a restart with --resume is found within 25 ms). worker_opts.patient_after_ms
+ * overrides it (tessera worker --patience). */
+#define WORKER_PATIENT_AFTER_MS 30000.0
+#define WORKER_PATIENT_POLL_MS 100
 /* Consecutive undecodable messages before the worker resets its session. */
 #define WORKER_MAX_BAD 16
 /* After a GOODBYE, wait this long before saying HELLO again (ms). */
@@ -104,6 +114,7 @@ struct worker_opts {
      * workers were 4.5 ms slower than two that had rendered a job before. */
     int warm;
     int verbose;          /* one line per session event on stderr */
+    double patient_after_ms; /* 0: WORKER_PATIENT_AFTER_MS */
     atomic_int *stop; /* set (by a signal handler, another thread) to stop; may be NULL */
 };
 
