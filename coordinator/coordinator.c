@@ -1574,6 +1574,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     s_status(&C, s_now_ms(), 1);
     progress_clear(&C.pg);
     /* the job is over: let every worker know */
+    int goodbyes = 0;
     for (uint32_t i = 0; i < C.nworkers; i++)
         if (C.workers[i].alive) {
             struct msg m;
@@ -1581,6 +1582,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
             m.type = MSG_GOODBYE;
             s_text(&m.u.goodbye.reason, "job done");
             s_send(&C, &C.workers[i], &m);
+            goodbyes = 1;
         }
     for (uint32_t i = 0; i < jobs_image_count(C.jobs); i++)
         film_destroy(&C.images[i].film);
@@ -1603,7 +1605,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     free(C.intake);
     jobs_destroy(&C.jobs);
     assets_destroy(&C.assets);
-    link_close(&C.sock);
+    link_close_flush(&C.sock, goodbyes ? COORD_GOODBYE_LINGER_MS : 0);
     if (zap)
         rep->auth_refused = security_zap_refused(zap);
     security_zap_stop(&zap);

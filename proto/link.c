@@ -154,6 +154,13 @@ void link_close(void **sock)
     }
 }
 
+void link_close_flush(void **sock, int linger_ms)
+{
+    if (sock && *sock)
+        (void)s_opt(*sock, ZMQ_LINGER, linger_ms); /* failing, it closes at once as before */
+    link_close(sock);
+}
+
 static void s_drain(void *sock)
 {
     int more = 1;

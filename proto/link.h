@@ -100,6 +100,11 @@ int link_set_patient(void *sock, int patient);
  * forever and holds the port its coordinator means to bind. */
 int link_self_connected(int fd);
 void link_close(void **sock);
+/* Closes the socket after giving what it still has queued up to linger_ms
+ * to go out (ZMQ_LINGER; every socket is made with 0, so that closing never
+ * waits on a dead peer): for last words, such as a coordinator's GOODBYEs at
+ * the end of a job. The wait happens in zmq_ctx_term. */
+void link_close_flush(void **sock, int linger_ms);
 
 struct link_in {
     uint8_t peer[LINK_MAX_PEER_ID];

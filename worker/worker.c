@@ -207,6 +207,7 @@ struct s_worker {
     double alone_since;  /* no connection since then (0: one is up; see WORKER_PATIENT_AFTER_MS) */
     int patient;         /* connections made now retry slowly (link_set_patient) */
     int patient_link;    /* the connection that is up was made patient */
+    int drop_first;      /* at reconnect_at, drop the connection before making it again */
     uint64_t self_met;   /* connections that met themselves */
     int hs_counted; /* this connection's failure is counted */
     double hs_last_failure;
@@ -875,8 +876,9 @@ static void s_on_monitor(struct s_worker *W)
             if (!W->alone_since)
                 W->alone_since = s_now_ms();
             if (W->patient_link && !W->reconnect_at) {
-                /* it would retry slowly: made again, quick */
-                zmq_disconnect(W->sock, W->o->endpoint);
+                /* it would retry slowly: made again, quick, once what it
+                 * brought (a GOODBYE) is read; dropped now, that is lost */
+                W->drop_first = 1;
                 W->reconnect_at = s_now_ms() + WORKER_RECONNECT_MS;
             }
             W->patient_link = 0;
@@ -1041,6 +1043,9 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
             struct diag rd;
             diag_clear(&rd);
             W.reconnect_at = 0;
+            if (W.drop_first)
+                zmq_disconnect(W.sock, o->endpoint);
+            W.drop_first = 0;
             if (link_connect(W.sock, o->endpoint, &rd) != 0) {
                 W.failed = 1;
                 W.fail = rd;
