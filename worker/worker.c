@@ -847,7 +847,7 @@ static void s_on_monitor(struct s_worker *W)
             W->hs_failures = 0;
             W->alone_since = 0;
             if (W->patient) { /* the next connections quick again; this one stays as made */
-                link_set_patient(W->sock, 0);
+                (void)link_set_patient(W->sock, 0);
                 W->patient = 0;
                 W->patient_link = 1;
             }
@@ -1028,16 +1028,10 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
                   "worker %s: nothing at %s for a while: trying every " S_STR(
                       LINK_RECONNECT_PATIENT_MS) " ms\n",
                   o->endpoint, NULL);
-            struct diag pd;
-            diag_clear(&pd);
-            zmq_disconnect(W.sock, o->endpoint);
-            if (link_set_patient(W.sock, 1) != 0 || link_connect(W.sock, o->endpoint, &pd) != 0) {
-                W.failed = 1;
-                W.fail = pd;
-                if (!pd.code)
-                    diag_set(&W.fail, DIAG_EIO, NULL, 0, "cannot configure a ZeroMQ socket");
-            }
+            (void)link_set_patient(W.sock, 1); /* as link_socket set them: it cannot fail */
             W.patient = 1;
+            W.drop_first = 1; /* made again just below, patient */
+            W.reconnect_at = now;
         }
         if (W.reconnect_at && now >= W.reconnect_at) {
             struct diag rd;
