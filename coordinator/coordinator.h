@@ -89,12 +89,14 @@
  * at an image's end, and before its scene's tile time is known. */
 #define COORD_TAIL_PER_THREAD 2
 /* How long the GOODBYEs of a finished job get to leave before the socket
- * closes (ms; link_close_flush). Closed at once, the last of them were
- * sometimes dropped (2 workers missed 1 of 15 in a row of jobs), and such a
- * worker kept its dead session until the next coordinator told it "does not
- * know this worker". A message to a vanished worker is refused at once
+ * closes (ms; link_close_flush), so that closing does not throw away what is
+ * still queued. A message to a vanished worker is refused at once
  * (ZMQ_ROUTER_MANDATORY), so only a live but stalled one can make an exit
- * wait this long. */
+ * wait this long. Not enough on its own: when a worker's last message is
+ * still unread, the kernel answers the close with a reset, and the worker can
+ * lose a GOODBYE it has not read yet (it then keeps its dead session until
+ * the next coordinator says "does not know this worker"); closing cleanly
+ * would need the coordinator to read its connections empty first. */
 #define COORD_GOODBYE_LINGER_MS 200
 /* How often the status file is rewritten (ms). */
 #define COORD_STATUS_MS 1000

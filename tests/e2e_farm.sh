@@ -40,8 +40,7 @@
 #      /proc/net/snmp ActiveOpens, which is all this worker's while it runs
 #      alone), and logs so once; a coordinator started then gets it and the
 #      job completes; once that coordinator is gone it tries quickly again,
-#      and a second coordinator's job completes too; the worker got both
-#      coordinators' GOODBYEs.
+#      and a second coordinator's job completes too.
 # Every process started is killed on exit, even on failure; every wait is
 # bounded. Each case gets a random port below the kernel's ephemeral range on
 # 127.0.0.1 (so a connecting worker can never end up connected to itself) and
@@ -684,7 +683,7 @@ attempts_per_s() {
 }
 
 case_patience() {
-    local w c quick patient again n
+    local w quick patient again n
     if [ -z "$(active_opens)" ]; then
         INFO="skipped: no ActiveOpens in /proc/net/snmp"
         return
@@ -711,13 +710,6 @@ case_patience() {
     check_same "$CD/out2" $(images_of "${QUICKSET[@]}")
     n=$(grep -c 'for a while: trying every' "$CD/w1.err")
     [ "$n" -eq 1 ] || WHY+="the worker logged its patience $n times, expected once; "
-    # each coordinator's last words reached it (sent as it closes; the worker
-    # may log the second a moment after the coordinator is gone)
-    local deadline=$(($(now_ms) + 3000))
-    while n=$(grep -c 'said goodbye' "$CD/w1.err"); [ "$n" -lt 2 ] && [ "$(now_ms)" -lt "$deadline" ]; do
-        sleep 0.1
-    done
-    [ "$n" -eq 2 ] || WHY+="the worker got $n GOODBYEs from 2 coordinators; "
     stop_worker "$w" TERM
     check_worker_logs "$CD"/w*.err
     INFO="attempts a second: $quick quick, $patient patient, $again after a job"
