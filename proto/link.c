@@ -13,6 +13,7 @@
 
 #include "core/bufpool.h"
 #include "core/xmalloc.h"
+#include "proto/ioguard.h"
 
 /* ThreadSanitizer (make V=tsan) cannot see inside libzmq, which is not built
  * with it: a message handed from one thread to another over inproc:// would
@@ -370,3 +371,5 @@ int link_send_raw(void *sock, const uint8_t *peer, size_t peer_len, const void *
         return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(errno));
     return 0;
 }
+
+uint64_t link_io_errors_held(void) { return ioguard_held(); }

@@ -154,6 +154,10 @@ int link_send_frame(void *sock, const uint8_t *peer, size_t peer_len, struct lin
                     struct diag *d);
 void link_frame_free(struct link_frame *f);
 
+/* Connection errors held back from libzmq's engine so far in this process
+ * (proto/ioguard.h): every program that uses this file has the guard. */
+uint64_t link_io_errors_held(void);
+
 /* Sends bytes already encoded by msg_encode (copied). */
 int link_send_raw(void *sock, const uint8_t *peer, size_t peer_len, const void *buf, size_t len,
                   struct diag *d);

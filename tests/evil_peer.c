@@ -39,10 +39,13 @@
  * (the worker must drop it and fetch the real one). With `badblob` the first BLOB it
  * serves holds other bytes than its hash says (the worker must find out and fetch it
  * again); it then also prints "blob fetches: N". */
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
 #include <zmq.h>
@@ -673,6 +676,113 @@ static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path, con
     return rc;
 }
 
+
+/* pingreset=N: N times, a raw TCP connection (no libzmq) that completes a plain
+ * ZMTP 3.1 handshake as a DEALER, sends 200 small frames, one ZMTP PING, 20 more
+ * frames in one write, then closes with a TCP reset (SO_LINGER 0). In libzmq 4.3.4
+ * the frames fill the connection's receive queue (its input stops with the PING
+ * still in the engine's buffer), the reset marks the engine's I/O failed, and the
+ * PING, decoded when the queue drains, makes the engine write its PONG:
+ * "Assertion failed: !_io_error (stream_engine_base.cpp)". */
+static int s_tcp_connect(const char *ep)
+{
+    const char *hp = ep + 6, *colon = strrchr(hp, ':');
+    if (strncmp(ep, "tcp://", 6) != 0 || !colon)
+        return -1;
+    char host[64];
+    snprintf(host, sizeof host, "%.*s", (int)(colon - hp), hp);
+    struct sockaddr_in a;
+    memset(&a, 0, sizeof a);
+    a.sin_family = AF_INET;
+    a.sin_port = htons((uint16_t)atoi(colon + 1));
+    if (inet_pton(AF_INET, host, &a.sin_addr) != 1)
+        return -1;
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    if (fd < 0)
+        return -1;
+    if (connect(fd, (struct sockaddr *)&a, sizeof a) != 0) {
+        close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+static void s_put(uint8_t *b, size_t *n, const void *p, size_t len)
+{
+    memcpy(b + *n, p, len);
+    *n += len;
+}
+
+static void s_pingreset(const char *ep, int rounds, int delay_us)
+{
+    int done = 0;
+    for (int r = 0; r < rounds; r++) {
+        int fd = s_tcp_connect(ep);
+        if (fd < 0)
+            continue;
+        uint8_t g[64];
+        memset(g, 0, sizeof g);
+        g[0] = 0xff, g[9] = 0x7f, g[10] = 3, g[11] = 1;
+        memcpy(g + 12, "NULL", 4);
+        uint8_t buf[16384];
+        size_t n = 0;
+        s_put(buf, &n, g, sizeof g);
+        /* READY: Socket-Type DEALER */
+        static const uint8_t ready[] = {0x04, 28, 5, 'R', 'E', 'A', 'D', 'Y', 11, 'S', 'o', 'c',
+                                        'k', 'e', 't', '-', 'T', 'y', 'p', 'e', 0, 0, 0, 6,
+                                        'D', 'E', 'A', 'L', 'E', 'R'};
+        s_put(buf, &n, ready, sizeof ready);
+        if (write(fd, buf, n) != (ssize_t)n) {
+            close(fd);
+            continue;
+        }
+        /* the coordinator's greeting and READY */
+        uint8_t in[512];
+        size_t got = 0;
+        for (int k = 0; k < 50 && got < 64 + 2; k++) {
+            ssize_t m = read(fd, in + got, sizeof in - got);
+            if (m <= 0)
+                break;
+            got += (size_t)m;
+        }
+        /* each frame a HELLO: the coordinator answers every one, so its queue
+         * drains no faster than it can answer */
+        struct msg h;
+        memset(&h, 0, sizeof h);
+        h.type = MSG_HELLO;
+        h.u.hello.version_min = h.u.hello.version_max = PROTO_VERSION;
+        h.u.hello.threads = 1;
+        h.u.hello.name.p = "evil-pingreset";
+        h.u.hello.name.len = 14;
+        struct wire_w hw;
+        wire_w_init(&hw);
+        msg_encode(&h, &hw);
+        uint8_t frame[64];
+        size_t flen = 0;
+        frame[flen++] = 0x00;
+        frame[flen++] = (uint8_t)hw.len;
+        memcpy(frame + flen, hw.buf, hw.len);
+        flen += hw.len;
+        wire_w_free(&hw);
+        n = 0;
+        for (int k = 0; k < 200; k++)
+            s_put(buf, &n, frame, flen);
+        static const uint8_t ping[] = {0x04, 7, 4, 'P', 'I', 'N', 'G', 0, 0};
+        s_put(buf, &n, ping, sizeof ping);
+        for (int k = 0; k < 20; k++)
+            s_put(buf, &n, frame, flen);
+        ssize_t w = write(fd, buf, n);
+        if (delay_us > 0)
+            usleep((useconds_t)(delay_us * (r % 8)) / 4);
+        struct linger lg = {1, 0};
+        setsockopt(fd, SOL_SOCKET, SO_LINGER, &lg, sizeof lg);
+        close(fd); /* a reset */
+        done += w == (ssize_t)n;
+        usleep(20 * 1000);
+    }
+    printf("evil_peer: pingreset: %d connections reset after 220 frames and a PING\n", done);
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 3) {
@@ -704,6 +814,8 @@ int main(int argc, char **argv)
                 s_duplicate(ctx, argv[1]);
             else if (!strcmp(m, "rehello"))
                 s_rehello(ctx, argv[1]);
+            else if (!strncmp(m, "pingreset=", 10))
+                s_pingreset(argv[1], atoi(m + 10), strchr(m, ':') ? atoi(strchr(m, ':') + 1) : 0);
             else if (!strncmp(m, "fail=", 5))
                 s_fail_width(ctx, argv[1], (uint32_t)strtoul(m + 5, NULL, 10), 0);
             else if (!strncmp(m, "failstay=", 9))
