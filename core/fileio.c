@@ -14,30 +14,59 @@
 
 #include "core/xmalloc.h"
 
-int fileio_read_all(const char *path, size_t max_bytes, char **buf, size_t *len, struct diag *d)
+/* What a file that is not a regular one is, for a message. */
+static const char *s_kind(mode_t m)
 {
-    *buf = NULL;
-    *len = 0;
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    return S_ISDIR(m)    ? "a directory"
+           : S_ISFIFO(m) ? "a FIFO"
+           : S_ISCHR(m)  ? "a character device"
+           : S_ISBLK(m)  ? "a block device"
+           : S_ISSOCK(m) ? "a socket"
+                         : "not a regular file";
+}
+
+int fileio_open_regular(const char *path, struct stat *st, struct diag *d)
+{
+    /* O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer */
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
     if (fd < 0) {
         int e = errno;
-        return diag_set(d, e == ENOENT || e == ENOTDIR ? DIAG_ENOENT : DIAG_EIO, NULL, 0,
-                        "cannot open %s: %s", path, strerror(e));
+        int code = e == ENOENT || e == ENOTDIR ? DIAG_ENOENT
+                   : e == EIO || e == ENOMEM || e == EMFILE || e == ENFILE ? DIAG_EIO
+                                                                             : DIAG_EINPUT;
+        return diag_set(d, code, NULL, 0, "cannot open %s: %s", path, strerror(e));
     }
-    struct stat st;
-    if (fstat(fd, &st) != 0) {
+    if (fstat(fd, st) != 0) {
         int e = errno;
         close(fd);
         return diag_set(d, DIAG_EIO, NULL, 0, "cannot stat %s: %s", path, strerror(e));
     }
-    if (S_ISDIR(st.st_mode)) {
+    if (!S_ISREG(st->st_mode)) {
         close(fd);
-        return diag_set(d, DIAG_EINPUT, NULL, 0, "%s is a directory, not a file", path);
+        if (S_ISDIR(st->st_mode))
+            return diag_set(d, DIAG_EINPUT, NULL, 0, "%s is a directory, not a file", path);
+        return diag_set(d, DIAG_EINPUT, NULL, 0, "%s is %s, not a regular file", path,
+                        s_kind(st->st_mode));
     }
-    /* Regular files: read exactly st_size. Others (pipes, /dev/...) grow up to
+    int fl = fcntl(fd, F_GETFL);
+    if (fl >= 0)
+        (void)fcntl(fd, F_SETFL, fl & ~O_NONBLOCK);
+    return fd;
+}
+
+int fileio_read_all(const char *path, size_t max_bytes, char **buf, size_t *len, struct diag *d)
+{
+    *buf = NULL;
+    *len = 0;
+    struct stat st;
+    int fd = fileio_open_regular(path, &st, d);
+    if (fd < 0)
+        return fd;
+    /* Read exactly st_size; a regular file that says it is empty may be one
+     * the kernel makes as it is read (/proc, /sys): read it to its end, up to
      * max_bytes, and one byte past it tells "exactly at the limit" from "over". */
-    int regular = S_ISREG(st.st_mode);
-    if (regular && (size_t)st.st_size > max_bytes) {
+    int regular = st.st_size > 0;
+    if ((size_t)st.st_size > max_bytes) {
         close(fd);
         return diag_set(d, DIAG_ELIMIT, NULL, 0, "%s is %lld bytes, more than the limit of %zu",
                         path, (long long)st.st_size, max_bytes);

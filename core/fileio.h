@@ -17,10 +17,22 @@
 /* Largest file fileio_read_all accepts by default (4 GiB). */
 #define FILEIO_MAX_READ ((size_t)4 << 30)
 
+struct stat;
+
+/* Opens `path` for reading if it is a regular file: a FIFO, a device, a
+ * socket or a directory is refused (DIAG_EINPUT, "PATH is a FIFO, not a regular
+ * file") without waiting for a writer or reading a byte. Returns the
+ * descriptor (the caller closes it) with *st filled, or a negative DIAG code.
+ * A missing file is DIAG_ENOENT; other failures to open (permissions, a
+ * symbolic link loop) DIAG_EINPUT, and the system's own trouble (EIO, no
+ * descriptors left) DIAG_EIO. */
+int fileio_open_regular(const char *path, struct stat *st, struct diag *d);
+
 /* Reads all of `path` into a new buffer (NUL-terminated one past *len, so text
  * parsers may rely on a terminator). Caller frees *buf. A missing file gives
- * DIAG_ENOENT "cannot open PATH: No such file or directory"; a directory or a
- * file larger than `max_bytes` gives DIAG_EINPUT / DIAG_ELIMIT. */
+ * DIAG_ENOENT "cannot open PATH: No such file or directory"; anything but a
+ * regular file is refused as fileio_open_regular says, and a file larger
+ * than `max_bytes` gives DIAG_ELIMIT. */
 int fileio_read_all(const char *path, size_t max_bytes, char **buf, size_t *len,
                     struct diag *d);
 

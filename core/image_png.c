@@ -3,9 +3,12 @@
  * setjmp in our code. */
 #include "core/image_png.h"
 
+#include <errno.h>
 #include <png.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "core/fileio.h"
 #include "core/xmalloc.h"
@@ -27,8 +30,15 @@ int image_png_write(const char *path, const uint8_t *rgb, int w, int h, struct d
     /* favour speed over size: zlib at default settings took ~6% of a small
      * scene's render; the files are ~10% larger and decode the same */
     img.flags = PNG_IMAGE_FLAG_FAST;
+    errno = 0;
     if (!png_image_write_to_stdio(&img, t.f, 0, rgb, (png_int_32)(3 * w), NULL)) {
-        diag_set(d, DIAG_EIO, path, 0, "cannot write PNG: %s", img.message);
+        /* a failed fwrite is libpng's "Write Error": the system's reason
+         * (errno of the failed write, which glibc's free keeps) says more */
+        int e = errno;
+        if (ferror(t.f))
+            diag_set(d, DIAG_EIO, NULL, 0, "cannot write %s: %s", path, strerror(e ? e : EIO));
+        else
+            diag_set(d, DIAG_EIO, path, 0, "cannot write PNG: %s", img.message);
         png_image_free(&img);
         fileio_tmp_abort(&t);
         return DIAG_EIO;
@@ -44,9 +54,15 @@ int image_png_read(const char *path, uint8_t **rgb, int *w, int *h, struct diag 
     png_image img;
     memset(&img, 0, sizeof img);
     img.version = PNG_IMAGE_VERSION;
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return diag_set(d, DIAG_ENOENT, NULL, 0, "cannot open %s", path);
+    struct stat st;
+    int fd = fileio_open_regular(path, &st, d);
+    if (fd < 0)
+        return fd;
+    FILE *f = fdopen(fd, "rb");
+    if (!f) {
+        close(fd);
+        return diag_set(d, DIAG_EIO, NULL, 0, "cannot open %s", path);
+    }
     if (!png_image_begin_read_from_stdio(&img, f)) {
         fclose(f);
         return diag_set(d, DIAG_EINPUT, path, 0, "not a readable PNG: %s", img.message);

@@ -10,7 +10,8 @@
 #   - print no sanitizer report, write nothing to stdout,
 #   - leave the output folder empty: no PNG, no temporary.
 # Then: a few large or deep files generated here at run time (50 MB token,
-# 20 million lines, 100000-deep nesting), two scenes on one command line where
+# 20 million lines, 100000-deep nesting), special files as the scene or its plyFile
+# (FIFOs, /dev/zero, a symbolic link loop, /proc/self/environ), two scenes on one command line where
 # one is bad, a check that the committed binary fixtures match their
 # generator, and a check that every fixture in tests/data is in the manifest.
 #
@@ -278,6 +279,24 @@ hostile_case "deep_100k.xml (100000-deep chain)" "$G/deep_100k.xml" 2 \
 hostile_case "deep_unclosed_1m.xml (1000000 unclosed tags)" "$G/deep_unclosed_1m.xml" 2 \
     "deep_unclosed_1m.xml:1: malformed XML"
 rm -f "$G"/*.xml
+
+echo "== special files as the scene or its plyFile"
+# Anything but a regular file is refused before a byte is read (a FIFO without a
+# writer would wait forever; /dev/zero would be read to the size limit).
+mkfifo "$G/fifo.xml" "$G/fifo.ply"
+hostile_case "a FIFO as the scene" "$G/fifo.xml" 2 "fifo.xml is a FIFO, not a regular file"
+sed 's|<Faces plyFile="ok_tetra.ply"/>|<Faces plyFile="fifo.ply"/>|' tests/data/ok_scene.xml >"$G/ply_fifo.xml"
+grep -q 'plyFile="fifo.ply"' "$G/ply_fifo.xml" || echo "note: tests/data/ok_scene.xml changed: no plyFile to replace"
+hostile_case "a FIFO as the plyFile" "$G/ply_fifo.xml" 2 "fifo.ply is a FIFO, not a regular file"
+sed 's|<Faces plyFile="ok_tetra.ply"/>|<Faces plyFile="/dev/zero"/>|' tests/data/ok_scene.xml >"$G/ply_zero.xml"
+hostile_case "/dev/zero as the plyFile" "$G/ply_zero.xml" 2 "/dev/zero is a character device, not a regular file"
+hostile_case "/dev/zero as the scene" /dev/zero 2 "/dev/zero is a character device, not a regular file"
+ln -s "$G/loop_b.xml" "$G/loop_a.xml"
+ln -s "$G/loop_a.xml" "$G/loop_b.xml"
+hostile_case "a symbolic link loop as the scene" "$G/loop_a.xml" 2 "loop_a.xml: Too many levels of symbolic links"
+# a file the kernel makes as it is read: st_size 0, but not empty
+hostile_case "/proc/self/environ as the scene" /proc/self/environ 2 "/proc/self/environ:1: malformed XML"
+rm -f "$G"/fifo.* "$G"/loop_*.xml "$G"/ply_*.xml
 
 echo "== several scenes on one command line"
 # bad then good: exit 2, the bad one reported in one line, the good one's PNGs written
