@@ -93,15 +93,9 @@ WORKER_TIMEOUT_S=10
 SHARED=${TESSERA_SHARED:-../shared}
 
 PROCS_NAME=e2e_farm
+PROCS_CASES=${TESSERA_FARM_CASES:-}
 # shellcheck source=tests/procs.sh
 . "$(dirname "$0")/procs.sh"
-
-
-# ---- checks ---------------------------------------------------------------
-npass=0
-nfail=0
-failed=()
-
 
 
 # images_of SCENE...: the ImageName of every camera, one a line.
@@ -110,23 +104,6 @@ images_of() {
     for s in "$@"; do
         sed -n 's:.*<ImageName>[[:space:]]*\([^<[:space:]]*\)[[:space:]]*</ImageName>.*:\1:p' "$s"
     done
-}
-
-# check_same OUTDIR NAME...: every NAME in OUTDIR is byte-identical to $REF/NAME,
-# and OUTDIR holds nothing else (no temporary, no stray file).
-check_same() {
-    local dir=$1 f extra
-    shift
-    for f in "$@"; do
-        if [ ! -f "$dir/$f" ]; then
-            WHY+="$f missing; "
-        elif ! cmp -s "$REF/$f" "$dir/$f"; then
-            WHY+="$f differs from render; "
-        fi
-    done
-    # shellcheck disable=SC2010  # names here are ours, plain ASCII
-    extra=$(ls -A "$dir" 2>/dev/null | grep -vxF "$(printf '%s\n' "$@")" | head -3 | tr '\n' ' ')
-    [ -z "$extra" ] || WHY+="unexpected files in $(basename "$dir"): $extra; "
 }
 
 # wait_status FILE PID SECONDS CONDITION: polls until CONDITION (a shell
@@ -140,48 +117,6 @@ wait_status() {
         sleep 0.05
     done
     read_status "$f" && eval "$cond"
-}
-
-report() {
-    if [ -z "$WHY" ]; then
-        npass=$((npass + 1))
-        printf 'ok   %s\n' "$1"
-    else
-        nfail=$((nfail + 1))
-        failed+=("$1")
-        printf 'FAIL %s: %s\n' "$1" "${WHY%; }"
-    fi
-}
-
-# run_case TITLE FUNCTION: runs FUNCTION (which fills WHY and may set INFO) in
-# its own folder $CD with a fresh port; retried on another port (at most
-# three times) if its coordinator could not bind.
-CASE_N=0
-run_case() {
-    local title=$1 fn=$2 attempt t0
-    if [ -n "${TESSERA_FARM_CASES:-}" ] && [[ " $TESSERA_FARM_CASES " != *" ${title%%.*} "* ]]; then
-        return
-    fi
-    for attempt in 1 2 3; do
-        CASE_N=$((CASE_N + 1))
-        CD="$TMP/case$CASE_N"
-        mkdir -p "$CD"
-        WHY=""
-        INFO=""
-        BIND_FAILED=0
-        pick_port
-        t0=$(now_ms)
-        "$fn"
-        stop_case_procs
-        check_sanitizers "$CD"
-        if [ "$BIND_FAILED" = 1 ] && [ "$attempt" -lt 3 ]; then
-            echo "note: $title: cannot bind port $PORT, retrying on another"
-            continue
-        fi
-        [ "$BIND_FAILED" = 1 ] && WHY+="could not bind a port in three attempts; "
-        break
-    done
-    report "$title [$(since "$t0") s${INFO:+; $INFO}]"
 }
 
 # ---- scenes ---------------------------------------------------------------
@@ -241,20 +176,13 @@ elif [ "$RC" -ne 0 ]; then
     WHY+="render exit status $RC (stderr: $(oneline "$CD/render.err")); "
 fi
 # shellcheck disable=SC2046
-check_same "$REF" $(images_of "${MULTI[@]}" "${SLOW[@]}")
+check_same "$REF" "$REF" $(images_of "${MULTI[@]}" "${SLOW[@]}")
 check_sanitizers "$CD"
 report "reference render of ${#MULTI[@]} scenes + 2 generated [$(since "$t0") s]"
 if [ -n "$WHY" ]; then
     echo "e2e_farm: no reference images, nothing to compare with"
     exit 1
 fi
-
-# start_worker NAME ARGS...: a worker on $EP at -v with extra ARGS; sets SPID.
-start_worker() {
-    local name=$1
-    shift
-    start_proc "$name" "$BIN" worker --connect "$EP" --name "$name" -v "$@"
-}
 
 # ---- the cases ------------------------------------------------------------
 
@@ -273,7 +201,7 @@ case_workers_first() {
     coord_finish "$c" coord 0 "$T_RENDER" || return
     CASE1_S=$(since "$t0")
     # shellcheck disable=SC2046
-    check_same "$CD/out" $(images_of "${MULTI[@]}")
+    check_same "$CD/out" "$REF" $(images_of "${MULTI[@]}")
     grep -q 'w1' "$CD/coord.err" && grep -q 'w2' "$CD/coord.err" ||
         WHY+="the coordinator did not log both workers (stderr: $(oneline "$CD/coord.err")); "
     # a standalone worker warms up before it connects (worker_opts.warm)
@@ -330,7 +258,7 @@ case_workers_after() {
     start_worker w2 -j 1
     coord_finish "$c" coord 0 "$T_RENDER" || return
     # shellcheck disable=SC2046
-    check_same "$CD/out" $(images_of "${MULTI[@]}")
+    check_same "$CD/out" "$REF" $(images_of "${MULTI[@]}")
     read_status "$CD/status.json" && [ "$ST_FINISHED" = true ] && [ "$ST_DONE" -eq "$ST_TOTAL" ] ||
         WHY+="final status not finished: $(oneline "$CD/status.json"); "
     check_worker_logs "$CD"/w*.err
@@ -373,7 +301,7 @@ case_join_mid_render() {
     fi
     [ "$maxw" -eq 2 ] || WHY+="the status never showed workers == 2 (at most $maxw); "
     # shellcheck disable=SC2046
-    check_same "$CD/out" $(images_of "${SLOW[@]}")
+    check_same "$CD/out" "$REF" $(images_of "${SLOW[@]}")
     check_worker_logs "$CD"/w*.err
     INFO="second worker joined at $at_join tiles; status showed up to $maxw workers"
 }
@@ -407,7 +335,7 @@ case_min_workers() {
     start_worker w2 -j 1
     coord_finish "$c" coord 0 "$T_RENDER" || return
     # shellcheck disable=SC2046
-    check_same "$CD/out" $(images_of "${TILESET[@]}")
+    check_same "$CD/out" "$REF" $(images_of "${TILESET[@]}")
     check_worker_logs "$CD"/w*.err
     if read_farm "$CD/mw.json"; then
         farm_is sessions -eq 2
@@ -438,7 +366,7 @@ case_modes() {
             [ "$RC" -eq 0 ] || WHY+="render --tile $t -j $j exit status $RC; "
             local before=$WHY
             # shellcheck disable=SC2086
-            check_same "$CD/r_t${t}_j$j" $names
+            check_same "$CD/r_t${t}_j$j" "$REF" $names
             [ "$WHY" = "$before" ] || WHY+="(those from render --tile $t -j $j); "
             # 8-pixel tiles are cheap: leased in spans of several (jobs.h)
             read_farm "$CD/r_t${t}_j$j.json" || continue
@@ -465,7 +393,7 @@ case_modes() {
         coord_finish "$c" "coord$w" 0 "$T_RENDER" || return
         local before=$WHY
         # shellcheck disable=SC2086
-        check_same "$CD/c$w" $names
+        check_same "$CD/c$w" "$REF" $names
         [ "$WHY" = "$before" ] || WHY+="(those from the coordinator with $w worker(s)); "
         if read_farm "$CD/c$w.json"; then
             expect_spans "coordinator --tile 16, $w worker(s)"
@@ -507,7 +435,7 @@ case_kill_worker() {
     local after
     after=$(since "$t_kill")
     # shellcheck disable=SC2046
-    check_same "$CD/out" $(images_of "${SLOW[@]}")
+    check_same "$CD/out" "$REF" $(images_of "${SLOW[@]}")
     alive "$w2" || WHY+="the surviving worker exited; "
     check_worker_logs "$CD"/w*.err
     local left
@@ -583,7 +511,7 @@ s_cache_job() {
     coord_finish "$SPID" "coord$1" 0 "$T_RENDER" || return 1
     local before=$WHY
     # shellcheck disable=SC2046 # image names: one word each
-    check_same "$CD/out$1" $(images_of "${CACHESET[@]}")
+    check_same "$CD/out$1" "$REF" $(images_of "${CACHESET[@]}")
     [ "$WHY" = "$before" ] || WHY+="(those of job $1, $2); "
     return 0
 }
@@ -610,7 +538,7 @@ case_cache() {
         coord_finish "$c" "coord$job" 0 "$T_RENDER" || break
         local before=$WHY
         # shellcheck disable=SC2086
-        check_same "$CD/out$job" $names
+        check_same "$CD/out$job" "$REF" $names
         [ "$WHY" = "$before" ] || WHY+="(those of job $job); "
         if [ "$job" = 1 ]; then
             blob_check "$cache" "${CACHESET[@]}"
@@ -662,7 +590,7 @@ case_reconnect() {
     t0=$(now_ms)
     coord_finish "$c" coord 0 "$T_RENDER" || return
     # shellcheck disable=SC2046
-    check_same "$CD/out" $(images_of "${QUICKSET[@]}")
+    check_same "$CD/out" "$REF" $(images_of "${QUICKSET[@]}")
     check_worker_logs "$CD"/w*.err
     INFO="job done $(since "$t0") s after the coordinator started"
 }
@@ -701,13 +629,13 @@ case_patience() {
     start_proc coord1 "$BIN" coordinator --bind "$EP" -o "$CD/out1" -q "${QUICKSET[@]}"
     coord_finish "$SPID" coord1 0 "$T_RENDER" || return
     # shellcheck disable=SC2046
-    check_same "$CD/out1" $(images_of "${QUICKSET[@]}")
+    check_same "$CD/out1" "$REF" $(images_of "${QUICKSET[@]}")
     again=$(attempts_per_s 1)
     [ "$again" -gt 15 ] || WHY+="$again connection attempts a second once its coordinator was gone, expected over 15; "
     start_proc coord2 "$BIN" coordinator --bind "$EP" -o "$CD/out2" -q "${QUICKSET[@]}"
     coord_finish "$SPID" coord2 0 "$T_RENDER" || return
     # shellcheck disable=SC2046
-    check_same "$CD/out2" $(images_of "${QUICKSET[@]}")
+    check_same "$CD/out2" "$REF" $(images_of "${QUICKSET[@]}")
     n=$(grep -c 'for a while: trying every' "$CD/w1.err")
     [ "$n" -eq 1 ] || WHY+="the worker logged its patience $n times, expected once; "
     stop_worker "$w" TERM
@@ -729,7 +657,7 @@ bad_run() {
     grep -q '^tessera: ' "$CD/$log.err" || WHY+="$log: the error does not start 'tessera: '; "
     local before=$WHY
     # shellcheck disable=SC2046
-    check_same "$CD/$log" $(images_of "$@")
+    check_same "$CD/$log" "$REF" $(images_of "$@")
     [ "$WHY" = "$before" ] || WHY+="(with $bad); "
 }
 
@@ -764,9 +692,4 @@ run_case "9. --min-workers 2: no tile goes out with one worker in; the second st
 run_case "10. a worker past --patience tries 2-4 times a second, not 40, then joins; quick again after the job" case_patience
 
 echo "case 1 wall time (coordinator start to exit): ${CASE1_S} s"
-echo "e2e_farm: $npass passed, $nfail failed, $(since "$T_BEGIN") s in all ($BIN)"
-if [ "$nfail" -ne 0 ]; then
-    printf '  failed: %s\n' "${failed[@]}"
-    exit 1
-fi
-exit 0
+procs_summary

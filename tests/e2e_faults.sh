@@ -139,53 +139,10 @@ RSS_MAX_KB=$((256 * 1024))
 [ "$SCALE" = 1 ] || RSS_MAX_KB=$((2048 * 1024))
 
 PROCS_NAME=e2e_faults
+PROCS_CASES=${TESSERA_FAULTS_CASES:-}
 # shellcheck source=tests/procs.sh
 . "$(dirname "$0")/procs.sh"
 
-
-# start_worker NAME ARGS...: a worker on $EP at -v; sets SPID.
-start_worker() {
-    local name=$1
-    shift
-    start_proc "$name" "$BIN" worker --connect "$EP" --name "$name" -v "$@"
-}
-
-# ---- checks ---------------------------------------------------------------
-npass=0
-nfail=0
-failed=()
-TIMES=()
-FIGURES=()
-
-
-
-# check_same DIR REFDIR [NAME...]: every NAME (default: every file of REFDIR) in DIR is
-# byte-identical to REFDIR/NAME, and DIR holds nothing else (no journal, no temporary,
-# no stray file). Sets NSAME and NWANT; at most three differences are spelled out.
-check_same() {
-    local dir=$1 ref=$2 f extra nbad=0
-    shift 2
-    local names=("$@")
-    if [ "${#names[@]}" = 0 ]; then
-        mapfile -t names < <(ls -A "$ref")
-    fi
-    NSAME=0
-    NWANT=${#names[@]}
-    for f in "${names[@]}"; do
-        if [ -f "$dir/$f" ] && cmp -s "$ref/$f" "$dir/$f"; then
-            NSAME=$((NSAME + 1))
-            continue
-        fi
-        nbad=$((nbad + 1))
-        if [ "$nbad" -le 3 ]; then
-            if [ -f "$dir/$f" ]; then WHY+="$f differs from render; "; else WHY+="$f missing; "; fi
-        fi
-    done
-    [ "$nbad" -le 3 ] || WHY+="($nbad of $NWANT images missing or different); "
-    # shellcheck disable=SC2010  # names here are ours, plain ASCII
-    extra=$(ls -A "$dir" 2>/dev/null | grep -vxF "$(printf '%s\n' "${names[@]}")" | head -3 | tr '\n' ' ')
-    [ -z "$extra" ] || WHY+="unexpected files in $(basename "$dir"): $extra; "
-}
 
 # No tile lost, none accepted twice.
 farm_exact() {
@@ -207,52 +164,6 @@ vm_hwm() {
             return
         fi
     done <"/proc/$1/status" 2>/dev/null
-}
-
-report() {
-    if [ -z "$WHY" ]; then
-        npass=$((npass + 1))
-        printf 'ok   %s\n' "$1"
-    else
-        nfail=$((nfail + 1))
-        failed+=("$1")
-        printf 'FAIL %s: %s\n' "$1" "${WHY%; }"
-    fi
-}
-
-# run_case TITLE FUNCTION: runs FUNCTION (which fills WHY and may set INFO) in its own
-# folder $CD with a fresh port; retried on another port (at most three times) if its
-# coordinator could not bind.
-CASE_N=0
-run_case() {
-    local title=$1 fn=$2 attempt t0 n=${1%%.*}
-    if [ -n "${TESSERA_FAULTS_CASES:-}" ] && [[ " $TESSERA_FAULTS_CASES " != *" $n "* ]]; then
-        return
-    fi
-    for attempt in 1 2 3; do
-        CASE_N=$((CASE_N + 1))
-        CD="$TMP/case$CASE_N"
-        mkdir -p "$CD"
-        WHY=""
-        INFO=""
-        BIND_FAILED=0
-        pick_port
-        t0=$(now_ms)
-        "$fn"
-        stop_case_procs
-        check_sanitizers "$CD"
-        if [ "$BIND_FAILED" = 1 ] && [ "$attempt" -lt 3 ]; then
-            echo "note: $title: cannot bind port $PORT, retrying on another"
-            continue
-        fi
-        [ "$BIND_FAILED" = 1 ] && WHY+="could not bind a port in three attempts; "
-        break
-    done
-    local secs
-    secs=$(since "$t0")
-    TIMES+=("$n=${secs}s")
-    [ -z "$INFO" ] || FIGURES+=("$n. $INFO")
-    report "$title [$secs s${INFO:+; $INFO}]"
 }
 
 # ---- scenes ---------------------------------------------------------------
@@ -989,13 +900,4 @@ run_case "10. a worker's connection that meets itself is dropped: no talking to 
 run_case "11. the coordinator's loop thread frozen while a peer floods it and hangs up: it stays up, the job ends" case_loop_stall
 run_case "12. the coordinator frozen (SIGSTOP) past the workers' deadline: they reconnect, the job ends, identical" case_coord_stop
 
-echo "wall times: ${TIMES[*]}"
-for f in "${FIGURES[@]}"; do
-    echo "figures $f"
-done
-echo "e2e_faults: $npass passed, $nfail failed, $(since "$T_BEGIN") s in all ($BIN)"
-if [ "$nfail" -ne 0 ]; then
-    printf '  failed: %s\n' "${failed[@]}"
-    exit 1
-fi
-exit 0
+procs_summary

@@ -11,9 +11,17 @@
 #                                seconds (sets STOP_S); stop_case_procs: that for every
 #                                worker (names w*) still running, SIGKILL for the rest
 #   pick_port                    PORT and EP: a free port on 127.0.0.1 below the
-#                                ephemeral range
+#                                ephemeral range; wait_listen S: until it is listened on
 #   read_status FILE             ST_* from a coordinator's --status file
 #   oneline FILE [N], check_sanitizers DIR, check_worker_logs FILE...
+#   start_worker NAME ARGS...    a worker ($BIN) on $EP, named NAME, at -v
+#   check_same DIR REFDIR [NAME...]  DIR holds exactly NAME... (default: what REFDIR
+#                                holds), each byte-identical to REFDIR's
+#   run_case TITLE FUNCTION      one case in its own folder $CD on a fresh port (retried
+#                                on another if its coordinator could not bind), then
+#                                report; the cases run are those whose number is in
+#                                $PROCS_CASES (all when it is empty)
+#   report TITLE, procs_summary  one ok/FAIL line; the script's last lines and exit
 # Failures are appended to WHY (the caller's per-case verdict).
 # On exit every tracked process still running gets SIGTERM (and SIGCONT, in case it is
 # frozen), then SIGKILL after 3 s.
@@ -197,6 +205,16 @@ pick_port() {
     EP="tcp://127.0.0.1:$PORT"
 }
 
+# wait_listen SECONDS: waits until something listens on $PORT (a coordinator that has
+# bound it), at most SECONDS; fails if nothing did.
+wait_listen() {
+    local deadline=$(($(now_ms) + $1 * 1000))
+    until port_listened "$PORT"; do
+        [ "$(now_ms)" -lt "$deadline" ] || return 1
+        sleep 0.02
+    done
+}
+
 # ---- checks ---------------------------------------------------------------
 oneline() {
     head -c "${2:-300}" "$1" 2>/dev/null | tr '\n' '|'
@@ -295,4 +313,108 @@ farm_is() {
     local v
     v=$(fs "$1")
     test "$v" "$2" "$3" || WHY+="stats: $1 is $v, expected $2 $3; "
+}
+
+# start_worker NAME ARGS...: a worker on $EP at -v with extra ARGS; sets SPID.
+start_worker() {
+    local name=$1
+    shift
+    start_proc "$name" "$BIN" worker --connect "$EP" --name "$name" -v "$@"
+}
+
+# check_same DIR REFDIR [NAME...]: every NAME (default: every file of REFDIR) in DIR is
+# byte-identical to REFDIR/NAME, and DIR holds nothing else (no journal, no temporary,
+# no stray file). Sets NSAME and NWANT; at most three differences are spelled out.
+check_same() {
+    local dir=$1 ref=$2 f extra nbad=0
+    shift 2
+    local names=("$@")
+    if [ "${#names[@]}" = 0 ]; then
+        mapfile -t names < <(ls -A "$ref")
+    fi
+    NSAME=0
+    NWANT=${#names[@]}
+    for f in "${names[@]}"; do
+        if [ -f "$dir/$f" ] && cmp -s "$ref/$f" "$dir/$f"; then
+            NSAME=$((NSAME + 1))
+            continue
+        fi
+        nbad=$((nbad + 1))
+        if [ "$nbad" -le 3 ]; then
+            if [ -f "$dir/$f" ]; then WHY+="$f differs from render; "; else WHY+="$f missing; "; fi
+        fi
+    done
+    [ "$nbad" -le 3 ] || WHY+="($nbad of $NWANT images missing or different); "
+    # shellcheck disable=SC2010  # names here are ours, plain ASCII
+    extra=$(ls -A "$dir" 2>/dev/null | grep -vxF "$(printf '%s\n' "${names[@]}")" | head -3 | tr '\n' ' ')
+    [ -z "$extra" ] || WHY+="unexpected files in $(basename "$dir"): $extra; "
+}
+
+# ---- cases ----------------------------------------------------------------
+npass=0
+nfail=0
+failed=()
+TIMES=()
+FIGURES=()
+
+report() {
+    if [ -z "$WHY" ]; then
+        npass=$((npass + 1))
+        printf 'ok   %s\n' "$1"
+    else
+        nfail=$((nfail + 1))
+        failed+=("$1")
+        printf 'FAIL %s: %s\n' "$1" "${WHY%; }"
+    fi
+}
+
+# run_case TITLE FUNCTION: runs FUNCTION (which fills WHY and may set INFO) in its own
+# folder $CD with a fresh port; retried on another port (at most three times) if its
+# coordinator could not bind. TITLE starts with the case's number and a dot.
+CASE_N=0
+run_case() {
+    local title=$1 fn=$2 attempt t0 n=${1%%.*}
+    if [ -n "${PROCS_CASES:-}" ] && [[ " $PROCS_CASES " != *" $n "* ]]; then
+        return
+    fi
+    for attempt in 1 2 3; do
+        CASE_N=$((CASE_N + 1))
+        CD="$TMP/case$CASE_N"
+        mkdir -p "$CD"
+        WHY=""
+        INFO=""
+        BIND_FAILED=0
+        pick_port
+        t0=$(now_ms)
+        "$fn"
+        stop_case_procs
+        check_sanitizers "$CD"
+        if [ "$BIND_FAILED" = 1 ] && [ "$attempt" -lt 3 ]; then
+            echo "note: $title: cannot bind port $PORT, retrying on another"
+            continue
+        fi
+        [ "$BIND_FAILED" = 1 ] && WHY+="could not bind a port in three attempts; "
+        break
+    done
+    local secs
+    secs=$(since "$t0")
+    TIMES+=("$n=${secs}s")
+    [ -z "$INFO" ] || FIGURES+=("$n. $INFO")
+    report "$title [$secs s${INFO:+; $INFO}]"
+}
+
+# procs_summary: the wall times and figures of the cases, the verdict line, and the exit
+# status (1 if any case failed).
+procs_summary() {
+    local f
+    echo "wall times: ${TIMES[*]}"
+    for f in "${FIGURES[@]}"; do
+        echo "figures $f"
+    done
+    echo "$PROCS_NAME: $npass passed, $nfail failed, $(since "$T_BEGIN") s in all ($BIN)"
+    if [ "$nfail" -ne 0 ]; then
+        printf '  failed: %s\n' "${failed[@]}"
+        exit 1
+    fi
+    exit 0
 }
