@@ -115,6 +115,8 @@ static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job
     while ((c = getopt_long(argc, argv, ":o:j:qvh", opts, NULL)) != -1) {
         switch (c) {
         case 'o':
+            if (!*optarg)
+                return s_usage_error(cmd, "-o takes a folder name, and '' is none%s", "");
             jo->outdir = optarg;
             break;
         case 'j':
@@ -126,9 +128,13 @@ static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job
                 return s_usage_error(cmd, "--tile takes a size 1..4096, not '%s'", optarg);
             break;
         case O_STATS:
+            if (!*optarg)
+                return s_usage_error(cmd, "--stats takes a file name, and '' is none%s", "");
             jo->stats_path = optarg;
             break;
         case O_STATUS:
+            if (!*optarg)
+                return s_usage_error(cmd, "--status takes a file name, and '' is none%s", "");
             jo->status_path = optarg;
             break;
         case O_ROUND:
@@ -156,6 +162,8 @@ static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job
             jo->resume = 1;
             break;
         case O_VIDEO:
+            if (!*optarg)
+                return s_usage_error(cmd, "--video takes a file name, and '' is none%s", "");
             jo->video_path = optarg;
             break;
         case O_FPS:
@@ -255,7 +263,7 @@ static int s_write_stats(const char *path, const struct coord_report *rep, int t
             "\"duplicates_differing\": %llu, \"tile_errors\": %llu, \"worker_faults\": %llu, "
             "\"violations\": %llu, \"sessions\": %u, \"workers_blocklisted\": %u, "
             "\"images_failed\": %u, \"images_skipped\": %d, \"auth_refused\": %lu, "
-            "\"scene_loads\": %llu, \"render_ms\": %.3f}\n}\n",
+            "\"scene_loads\": %llu, \"io_errors_held\": %llu, \"render_ms\": %.3f}\n}\n",
             (unsigned long long)rep->tiles_total, (unsigned long long)rep->tiles_restored,
             (unsigned long long)rep->tiles_rendered, (unsigned long long)rep->leases,
             (unsigned long long)rep->tiles_requeued,
@@ -263,7 +271,8 @@ static int s_write_stats(const char *path, const struct coord_report *rep, int t
             (unsigned long long)rep->duplicates_differing, (unsigned long long)rep->tile_errors,
             (unsigned long long)rep->worker_faults, (unsigned long long)rep->violations,
             rep->sessions, rep->workers_blocklisted, rep->images_failed, rep->skipped,
-            rep->auth_refused, (unsigned long long)rep->scene_loads, rep->render_ms);
+            rep->auth_refused, (unsigned long long)rep->scene_loads,
+            (unsigned long long)rep->io_errors_held, rep->render_ms);
     return fileio_tmp_commit(&t, d);
 }
 

@@ -1,12 +1,14 @@
 /* coordinator/coordinator.c: see coordinator.h and proto/PROTOCOL.md. */
 #include "coordinator/coordinator.h"
 
+#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sodium.h>
 #include <sys/random.h>
 #include <time.h>
+#include <unistd.h>
 #include <zmq.h>
 
 #include "coordinator/assets.h"
@@ -73,6 +75,8 @@ struct s_coord {
     double job_first_tile_ms; /* the job's first tile out (0: none yet) */
     double *scene_tile_us; /* mean render time of a tile, for spans (0: none yet) */
     int started;           /* tiles go out (see coord_opts.min_workers) */
+    int halted;            /* an image could not be written: the job stops */
+    uint32_t images_written; /* by this run */
     int *scene_images_left;
     struct s_worker *workers;
     uint32_t nworkers, cap_workers;
@@ -381,11 +385,14 @@ static void s_on_hello(struct s_coord *C, const struct link_in *in)
 
 /* ---- the journal --------------------------------------------------------------- */
 
+/* The journal cannot be written: one line, and the job goes on without it. */
 static void s_journal_lost(struct s_coord *C, const struct diag *d)
 {
-    s_report_line(C, d);
-    fprintf(stderr, "tessera: continuing without a journal: a restarted coordinator would "
-                    "render this job's unfinished images again\n");
+    char line[DIAG_FILE_MAX + DIAG_MSG_MAX + 16];
+    diag_format(d, line, sizeof line);
+    progress_clear(&C->pg);
+    fprintf(stderr, "tessera: %s; continuing without a journal (a restarted coordinator would "
+                    "render this job's unfinished images again)\n", line);
     journal_close(&C->journal, 0);
 }
 
@@ -400,9 +407,7 @@ static void s_journal_append(struct s_coord *C, const struct journal_entry *e, s
         /* made with the first record: a job that never starts leaves no file */
         C->journal_pending = 0;
         if (s_journal_rewrite(C, 0, &d) != 0) { /* the first: nothing to replace */
-            s_report_line(C, &d);
-            fprintf(stderr, "tessera: continuing without a journal: a restarted coordinator "
-                            "would render this job's unfinished images again\n");
+            s_journal_lost(C, &d);
             return;
         }
         /* the new journal holds every accepted tile, this one included (its
@@ -501,7 +506,8 @@ static void s_journal_maybe_compact(struct s_coord *C)
     if (!C->journal)
         return;
     uint64_t all = journal_bytes(C->journal), live = journal_live_bytes(C->journal);
-    if (all < JOURNAL_COMPACT_BYTES || live * 4 > all)
+    uint64_t dead = all > live ? all - live : 0;
+    if (dead < JOURNAL_COMPACT_BYTES || dead < live)
         return;
     struct diag d;
     diag_clear(&d);
@@ -636,11 +642,8 @@ static void s_journal_start(struct s_coord *C, int nscenes, int complete_before)
         C->journal_pending = 1;
         return;
     }
-    if (s_journal_rewrite(C, 1, &d) != 0) {
-        s_report_line(C, &d);
-        fprintf(stderr, "tessera: continuing without a journal: a restarted coordinator would "
-                        "render this job's unfinished images again\n");
-    }
+    if (s_journal_rewrite(C, 1, &d) != 0)
+        s_journal_lost(C, &d);
 }
 
 /* A complete image goes to the writer thread; the loop carries on handing
@@ -673,10 +676,23 @@ static void s_image_written(struct s_coord *C, uint32_t image, int rc, const str
     int ri = C->scene_of_assets[ji->scene];
     im->writing = 0;
     if (rc != 0) {
-        s_report_line(C, &d);
+        /* the output folder cannot take the images (full, read-only, gone):
+         * the job stops at the first, keeping what is written and journaled
+         * for --resume, instead of rendering every frame to fail it too */
+        if (!C->halted) {
+            char line[DIAG_FILE_MAX + DIAG_MSG_MAX + 16];
+            diag_format(&d, line, sizeof line);
+            progress_clear(&C->pg);
+            fprintf(stderr, "tessera: %s; stopping the job (%u of %u images written; "
+                            "--resume renders the rest)\n",
+                    line, C->images_written + (uint32_t)C->rep->skipped,
+                    jobs_image_count(C->jobs) + (uint32_t)C->rep->skipped);
+            C->halted = 1;
+        }
         s_fail(C, 1);
         C->rep->scenes[ri].ok = 0;
     } else {
+        C->images_written++;
         im->written = 1;
         C->rep->scenes[ri].images++;
         struct journal_entry e = {.type = JOURNAL_IMAGE, .scene = (uint32_t)ri,
@@ -1277,7 +1293,9 @@ static uint32_t s_alive(const struct s_coord *C)
     return n;
 }
 
-static void s_status(struct s_coord *C, double now, int final)
+/* The status line (and the file, at most every COORD_STATUS_MS); `final` at
+ * the job's end, `stopped` if it ended before every image was settled. */
+static void s_status(struct s_coord *C, double now, int final, int stopped)
 {
     double el = (now - C->t0) / 1e3;
     uint64_t done = jobs_tiles_done(C->jobs), total = jobs_tile_count(C->jobs);
@@ -1307,9 +1325,10 @@ static void s_status(struct s_coord *C, double now, int final)
     fprintf(t.f,
             "{\"elapsed_s\": %.3f, \"tiles_done\": %llu, \"tiles_total\": %llu, "
             "\"images_done\": %u, \"images_total\": %u, \"workers\": %u, "
-            "\"rays_per_s\": %.0f, \"eta_s\": %s, \"finished\": %s}\n",
+            "\"rays_per_s\": %.0f, \"eta_s\": %s, \"finished\": %s, \"stopped\": %s}\n",
             el, (unsigned long long)done, (unsigned long long)total, images_done, images_total,
-            s_alive(C), rate, etas, final ? "true" : "false");
+            s_alive(C), rate, etas, final && !stopped ? "true" : "false",
+            final && stopped ? "true" : "false");
     fileio_tmp_commit(&t, &d);
 }
 
@@ -1335,6 +1354,19 @@ void coord_report_release(struct coord_report *rep)
     free(rep->images);
     rep->images = NULL;
     rep->nimages = 0;
+}
+
+/* Whether an image name is one the coordinator keeps for its own files in
+ * the output folder: the journal and anything else named COORD_OWN_PREFIX...,
+ * and the temporaries every output is written under before its rename
+ * (".NAME.tmp.PID.N", core/fileio.h), which --resume removes. An image under
+ * such a name would be renamed onto the journal, or removed as a stale
+ * temporary. */
+static int s_name_reserved(const char *name)
+{
+    if (!strncmp(name, COORD_OWN_PREFIX, strlen(COORD_OWN_PREFIX)))
+        return 1;
+    return name[0] == '.' && strstr(name, ".tmp.") != NULL;
 }
 
 /* Loads every scene and lays out its images; a bad scene is reported and
@@ -1379,6 +1411,16 @@ static int s_plan(struct s_coord *C, char *const *scenes, int nscenes)
                     clash = 1;
                 }
         }
+        for (int c = 0; c < sc->ncameras && !clash; c++)
+            if (s_name_reserved(sc->cameras[c].image_name)) {
+                diag_set(&d, DIAG_EINPUT, scenes[i], sc->cameras[c].line,
+                         "ImageName '%s' of Camera %d is a name Tessera keeps for its own files "
+                         "in the output folder (the journal, temporaries)",
+                         sc->cameras[c].image_name, sc->cameras[c].id);
+                s_report_line(C, &d);
+                s_fail(C, 2);
+                clash = 1;
+            }
         if (clash)
             continue;
         C->scene_of_assets[si] = i;
@@ -1441,6 +1483,9 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     progress_init(&C.pg, o->progress ? 0 : -1);
     if (fileio_mkdirs(o->outdir, d) != 0)
         return d->code;
+    if (access(o->outdir, W_OK | X_OK) != 0)
+        return diag_set(d, DIAG_EUSAGE, NULL, 0, "cannot write in the output folder %s: %s",
+                        o->outdir, strerror(errno));
     if (getrandom(&C.session, sizeof C.session, 0) != (ssize_t)sizeof C.session)
         C.session = (uint64_t)time(NULL);
     struct security_zap *zap = NULL;
@@ -1510,7 +1555,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     double last_turn = s_now_ms();
     /* the loop ends when every tile is in and every image on disk */
     while ((!jobs_finished(C.jobs) || C.intake_n || writer_pending(C.writer)) &&
-           !(o->stop && *o->stop)) {
+           !(o->stop && *o->stop) && !C.halted) {
         zmq_pollitem_t it[2] = {{C.sock, 0, ZMQ_POLLIN, 0},
                                 {NULL, writer_fd(C.writer), ZMQ_POLLIN, 0}};
         zmq_poll(it, 2, C.intake_n ? 0 : 100);
@@ -1548,7 +1593,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
         double now = s_now_ms();
         last_turn = now;
         s_timers(&C, now);
-        s_status(&C, now, 0);
+        s_status(&C, now, 0, 0);
         if (C.journal) {
             struct diag jd;
             diag_clear(&jd);
@@ -1571,8 +1616,17 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
             journal_sync(C.journal, s_now_ms(), 1, &jd);
         journal_close(&C.journal, finished);
     }
-    s_status(&C, s_now_ms(), 1);
+    int stopped = !jobs_finished(C.jobs);
+    s_status(&C, s_now_ms(), 1, stopped);
     progress_clear(&C.pg);
+    if (stopped && o->stop && *o->stop && !C.halted)
+        fprintf(stderr,
+                "tessera: stopped: %llu of %llu tiles and %u of %u images done; --resume "
+                "renders the rest\n",
+                (unsigned long long)jobs_tiles_done(C.jobs),
+                (unsigned long long)jobs_tile_count(C.jobs),
+                C.images_written + (uint32_t)rep->skipped,
+                jobs_image_count(C.jobs) + (uint32_t)rep->skipped);
     /* the job is over: let every worker know */
     int goodbyes = 0;
     for (uint32_t i = 0; i < C.nworkers; i++)
@@ -1587,7 +1641,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     for (uint32_t i = 0; i < jobs_image_count(C.jobs); i++)
         film_destroy(&C.images[i].film);
     film_destroy(&C.spare_film);
-    if (o->stop && *o->stop && !jobs_finished(C.jobs))
+    if (stopped)
         s_fail(&C, 1);
     free(C.images);
     free(C.workers);
@@ -1608,6 +1662,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     link_close_flush(&C.sock, goodbyes ? COORD_GOODBYE_LINGER_MS : 0);
     if (zap)
         rep->auth_refused = security_zap_refused(zap);
+    rep->io_errors_held = link_io_errors_held();
     security_zap_stop(&zap);
     return 0;
 }

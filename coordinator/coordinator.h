@@ -98,6 +98,9 @@
  * the next coordinator says "does not know this worker"); closing cleanly
  * would need the coordinator to read its connections empty first. */
 #define COORD_GOODBYE_LINGER_MS 200
+/* Names in the output folder that begin with this are the coordinator's own
+ * (the journal is JOURNAL_NAME): no image may be called so. */
+#define COORD_OWN_PREFIX ".tessera-"
 /* How often the status file is rewritten (ms). */
 #define COORD_STATUS_MS 1000
 
@@ -160,6 +163,10 @@ struct coord_report {
     uint32_t workers_blocklisted;
     uint32_t images_failed;
     unsigned long auth_refused; /* connections the allow-list refused */
+    /* connection errors held back from libzmq's engine while it was not
+     * reading (proto/ioguard.h): each one a connection that, unguarded,
+     * could have aborted the process */
+    uint64_t io_errors_held;
     int stale_removed;          /* temporaries of killed runs removed (--resume) */
 };
 

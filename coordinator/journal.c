@@ -311,6 +311,14 @@ void journal_forget(struct journal *j, uint64_t record_bytes)
     j->live = record_bytes > j->live ? 0 : j->live - record_bytes;
 }
 
+/* Whether `path` names the file open as fd (same device and inode). */
+static int s_holds(const char *path, int fd)
+{
+    struct stat a, b;
+    return fstat(fd, &a) == 0 && lstat(path, &b) == 0 && a.st_dev == b.st_dev &&
+           a.st_ino == b.st_ino;
+}
+
 void journal_close(struct journal **jp, int remove)
 {
     struct journal *j = *jp;
@@ -321,13 +329,12 @@ void journal_close(struct journal **jp, int remove)
         diag_clear(&d);
         s_flush(j, &d); /* best effort: the caller synced if it cared */
     }
+    const char *name = !j->committed ? j->tmp : remove ? j->path : NULL;
+    if (name && j->fd >= 0 && s_holds(name, j->fd))
+        unlink(name);
     if (j->fd >= 0)
         close(j->fd);
     free(j->buf);
-    if (!j->committed)
-        unlink(j->tmp);
-    else if (remove)
-        unlink(j->path);
     free(j);
     *jp = NULL;
 }

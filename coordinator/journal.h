@@ -42,9 +42,13 @@
 #define JOURNAL_FINGERPRINT_SIZE 32
 /* Longest time between fdatasync calls while records are being written (ms). */
 #define JOURNAL_SYNC_MS 1000
-/* Rewrite the journal when it is larger than this and less than a quarter of
- * it is live. */
-#define JOURNAL_COMPACT_BYTES ((uint64_t)64 << 20)
+/* The journal is rewritten with its live records alone once an image is
+ * written and the records no longer needed (those of written images) are at
+ * least JOURNAL_COMPACT_BYTES and at least as many bytes as the live ones: it
+ * then stays within about twice what a restart needs plus this much, and the
+ * rewrites copy no more bytes than the appends wrote. 1 MiB: a few frames of
+ * a small animation between rewrites, one rewrite per frame of a large one. */
+#define JOURNAL_COMPACT_BYTES ((uint64_t)1 << 20)
 /* Largest tile a record may hold (pixels): the protocol's own limit. */
 #define JOURNAL_MAX_TILE_PIXELS (1u << 20)
 
@@ -107,7 +111,9 @@ void journal_forget(struct journal *j, uint64_t record_bytes);
 /* The size of a record for `e` in the file. */
 uint64_t journal_record_bytes(const struct journal_entry *e);
 
-/* Closes; with `remove` the file is deleted (the job finished). */
+/* Closes; with `remove` the file is deleted (the job finished), but only if
+ * the name still holds the file this journal wrote: a file put in its place
+ * by anyone else is left alone. */
 void journal_close(struct journal **j, int remove);
 
 #endif

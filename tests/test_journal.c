@@ -3,7 +3,8 @@
  * back every record before the cut and none after; a flipped byte ends the replay at its
  * record; another job's journal (other fingerprint), one of an older format and files that
  * are not journals replay nothing; a journal appears under its name only when committed
- * (synced or not); and a rewrite replaces the old journal only on commit. */
+ * (synced or not); a rewrite replaces the old journal only on commit; and closing removes
+ * only the file the journal wrote, never one put under its name by someone else. */
 #include "coordinator/journal.h"
 
 #include <fcntl.h>
@@ -382,9 +383,51 @@ TEST(journal_appears_only_when_committed_and_a_rewrite_replaces_it_on_commit)
     CHECK_INT(rmdir(dir), 0);
 }
 
+/* A file put under the journal's name (or its temporary's) by anyone else is not the
+ * journal's to remove: closing leaves it in place. */
+TEST(journal_close_removes_only_the_file_it_wrote)
+{
+    s_make_records();
+    char dir[64], path[128], other[160];
+    s_dir(dir, sizeof dir);
+    snprintf(path, sizeof path, "%s/%s", dir, JOURNAL_NAME);
+    snprintf(other, sizeof other, "%s/other", dir);
+    uint8_t fp[JOURNAL_FINGERPRINT_SIZE];
+    s_fp(fp, 9);
+    struct diag d;
+    diag_clear(&d);
+    struct journal *j = journal_create(path, fp, &d);
+    REQUIRE(j != NULL);
+    CHECK_INT(journal_append(j, &s_rec[0], &d), 0);
+    CHECK_INT(journal_commit(j, 1, &d), 0);
+    /* an image renamed onto the journal's name */
+    FILE *f = fopen(other, "w");
+    REQUIRE(f != NULL);
+    fputs("an image\n", f);
+    fclose(f);
+    REQUIRE(rename(other, path) == 0);
+    journal_close(&j, 1);
+    CHECK(access(path, F_OK) == 0);
+    CHECK_INT(unlink(path), 0);
+    /* the same for an uncommitted journal's temporary */
+    j = journal_create(path, fp, &d);
+    REQUIRE(j != NULL);
+    char tmp[200];
+    snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid());
+    f = fopen(other, "w");
+    REQUIRE(f != NULL);
+    fclose(f);
+    REQUIRE(rename(other, tmp) == 0);
+    journal_close(&j, 0);
+    CHECK(access(tmp, F_OK) == 0);
+    CHECK_INT(unlink(tmp), 0);
+    CHECK_INT(rmdir(dir), 0);
+}
+
 TEST_MAIN(RUN(journal_replay_gives_back_every_record_in_order);
           RUN(journal_records_synced_before_a_kill_survive_it);
           RUN(journal_cut_at_any_byte_replays_the_records_before_the_cut);
           RUN(journal_a_flipped_byte_ends_the_replay_at_its_record);
           RUN(journal_of_another_job_or_not_a_journal_replays_nothing);
-          RUN(journal_appears_only_when_committed_and_a_rewrite_replaces_it_on_commit))
+          RUN(journal_appears_only_when_committed_and_a_rewrite_replaces_it_on_commit);
+          RUN(journal_close_removes_only_the_file_it_wrote))
