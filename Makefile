@@ -49,12 +49,13 @@ LDLIBS_ALL := $(PKG_LIBS) -lm -pthread $(LDLIBS)
 ISA_AVX2 := -mavx2 -mfma -mbmi -mbmi2 -mlzcnt -mpopcnt
 ISA_AVX512 := $(ISA_AVX2) -mavx512f -mavx512vl -mavx512dq -mavx512bw
 
+BASE_SRC := $(wildcard base/*.c)
 CORE_SRC := $(wildcard core/*.c)
 PROTO_SRC := $(wildcard proto/*.c)
 COORD_SRC := $(wildcard coordinator/*.c)
 WORKER_SRC := $(wildcard worker/*.c)
 CMD_SRC := $(wildcard cmd/*.c)
-LIB_SRC := $(CORE_SRC) $(PROTO_SRC) $(COORD_SRC) $(WORKER_SRC)
+LIB_SRC := $(BASE_SRC) $(CORE_SRC) $(PROTO_SRC) $(COORD_SRC) $(WORKER_SRC)
 LIB_OBJ := $(LIB_SRC:%.c=$(OUT)/%.o)
 CMD_OBJ := $(CMD_SRC:%.c=$(OUT)/%.o)
 LIB := $(OUT)/libtessera.a
@@ -139,13 +140,13 @@ test: test-fast
 FUZZ_CC ?= clang
 FUZZ_SECONDS ?= 30
 FUZZ_DIR := build/fuzz
-FUZZ_SRC := proto/msg.c proto/wire.c core/diag.c core/xmalloc.c
+FUZZ_SRC := proto/msg.c proto/wire.c base/diag.c base/xmalloc.c
 FUZZ_CFLAGS := -std=c11 -D_GNU_SOURCE -I. $(WARN) -g -O1 -fno-math-errno -fno-sanitize-recover=all \
                $(shell $(PKG_CONFIG) --cflags libsodium)
 FUZZ_LIBS := $(shell $(PKG_CONFIG) --libs libsodium) -lm
-FUZZ_DEPS := $(FUZZ_SRC) $(wildcard proto/*.h core/*.h)
+FUZZ_DEPS := $(FUZZ_SRC) $(wildcard proto/*.h base/*.h)
 # the tracer core, instrumented, for fuzz_ply and fuzz_scene
-FUZZ_CORE_OBJ := $(CORE_SRC:%.c=$(FUZZ_DIR)/obj/%.o)
+FUZZ_CORE_OBJ := $(BASE_SRC:%.c=$(FUZZ_DIR)/obj/%.o) $(CORE_SRC:%.c=$(FUZZ_DIR)/obj/%.o)
 FUZZ_CORE_FLAGS := $(FUZZ_CFLAGS) $(PKG_CFLAGS) -pthread -fsanitize=fuzzer-no-link,address,undefined
 
 fuzz: $(FUZZ_DIR)/fuzz_msg $(FUZZ_DIR)/fuzz_seeds $(FUZZ_DIR)/fuzz_ply $(FUZZ_DIR)/fuzz_scene
@@ -158,15 +159,15 @@ $(FUZZ_DIR)/fuzz_seeds: tests/fuzz_seeds.c $(FUZZ_DEPS)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) -fsanitize=address,undefined -o $@ $< $(FUZZ_SRC) $(FUZZ_LIBS)
 
-$(FUZZ_DIR)/obj/%_avx2.o: %_avx2.c $(wildcard core/*.h core/*.inc)
+$(FUZZ_DIR)/obj/%_avx2.o: %_avx2.c $(wildcard base/*.h core/*.h core/*.inc)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CORE_FLAGS) $(ISA_AVX2) -c -o $@ $<
 
-$(FUZZ_DIR)/obj/%_avx512.o: %_avx512.c $(wildcard core/*.h core/*.inc)
+$(FUZZ_DIR)/obj/%_avx512.o: %_avx512.c $(wildcard base/*.h core/*.h core/*.inc)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CORE_FLAGS) $(ISA_AVX512) -c -o $@ $<
 
-$(FUZZ_DIR)/obj/%.o: %.c $(wildcard core/*.h core/*.inc)
+$(FUZZ_DIR)/obj/%.o: %.c $(wildcard base/*.h core/*.h core/*.inc)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CORE_FLAGS) -c -o $@ $<
 

@@ -41,7 +41,7 @@
 #include "core/bvh.h"
 #include "core/mesh.h"
 #include "core/ply.h"
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 #define BENCH_MAX_THREADS 64
 

@@ -20,7 +20,7 @@
 #include "core/integrator.h"
 #include "core/scene.h"
 #include "core/scene_xml.h"
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 struct s_tile {
     int camera, x, y, w, h;

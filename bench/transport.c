@@ -21,7 +21,7 @@
 #include <time.h>
 #include <zmq.h>
 
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 #define TRANSPORT_MAX_RUNS 99
 

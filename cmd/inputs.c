@@ -8,7 +8,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 int inputs_natural_cmp(const char *a, const char *b)
 {

@@ -11,7 +11,7 @@
 #ifndef TESSERA_CMD_INPUTS_H
 #define TESSERA_CMD_INPUTS_H
 
-#include "core/diag.h"
+#include "base/diag.h"
 
 /* Fills *out with n_out new strings (free with inputs_free). Returns 0, or
  * DIAG_EUSAGE with *d set when a directory or pattern matches nothing. */

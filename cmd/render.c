@@ -20,10 +20,10 @@
 #include "cmd/inputs.h"
 #include "coordinator/coordinator.h"
 #include "core/accel.h"
-#include "core/diag.h"
-#include "core/fileio.h"
+#include "base/diag.h"
+#include "base/fileio.h"
 #include "core/film.h"
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 #include "proto/msg.h"
 #include "worker/worker.h"
 

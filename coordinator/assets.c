@@ -5,12 +5,13 @@
 #include <string.h>
 #include <time.h>
 
-#include "core/fileio.h"
+#include "base/fileio.h"
+#include "base/hashmap.h"
 #include "core/mesh.h"
 #include "core/ply.h"
 #include "core/scene.h"
 #include "core/scene_xml.h"
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 /* Largest scene XML or PLY a coordinator ships (a blob's limit). */
 #define ASSETS_MAX_FILE ((size_t)PROTO_MAX_BLOB)
@@ -21,24 +22,26 @@ struct s_blob {
     struct mesh *mesh; /* parsed once, for validation and reuse (PLY blobs) */
 };
 
-/* A file read from disk: its full path and blob (a later scene naming the
- * same file does not read it again). */
-struct s_path {
-    char *path;
-    uint8_t hash[PROTO_HASH_SIZE];
-};
-
 struct assets {
     struct assets_scene *scenes;
     int nscenes;
-    struct s_blob *blobs; /* open addressing by hash; size is a power of two */
-    size_t cap_blobs, nblobs;
-    struct s_path *paths;
-    size_t npaths;
+    struct hashmap *scene_of; /* scene hash -> index of its latest scene */
+    struct s_blob **blobs;    /* each allocated once: pointers to them stay valid */
+    size_t nblobs;
+    struct hashmap *blob_of;  /* content hash -> index in blobs */
+    struct hashmap *path_of;  /* a file read from disk, by full path -> index in blobs (a
+                                 later scene naming the same file does not read it again) */
     uint64_t blob_bytes;
 };
 
-struct assets *assets_new(void) { return xcalloc(1, sizeof(struct assets)); }
+struct assets *assets_new(void)
+{
+    struct assets *a = xcalloc(1, sizeof(struct assets));
+    a->scene_of = hashmap_new();
+    a->blob_of = hashmap_new();
+    a->path_of = hashmap_new();
+    return a;
+}
 
 void assets_destroy(struct assets **ap)
 {
@@ -51,36 +54,23 @@ void assets_destroy(struct assets **ap)
         free(a->scenes[i].cameras);
     }
     free(a->scenes);
-    for (size_t i = 0; i < a->cap_blobs; i++) {
-        free(a->blobs[i].owned);
-        mesh_destroy(&a->blobs[i].mesh);
+    for (size_t i = 0; i < a->nblobs; i++) {
+        free(a->blobs[i]->owned);
+        mesh_destroy(&a->blobs[i]->mesh);
+        free(a->blobs[i]);
     }
     free(a->blobs);
-    for (size_t i = 0; i < a->npaths; i++)
-        free(a->paths[i].path);
-    free(a->paths);
+    hashmap_destroy(&a->scene_of);
+    hashmap_destroy(&a->blob_of);
+    hashmap_destroy(&a->path_of);
     free(a);
     *ap = NULL;
 }
 
-static size_t s_slot_of(const uint8_t *h, size_t cap)
-{
-    uint64_t k;
-    memcpy(&k, h, sizeof k);
-    return (size_t)(k & (cap - 1));
-}
-
 static struct s_blob *s_find(const struct assets *a, const uint8_t hash[PROTO_HASH_SIZE])
 {
-    if (!a->cap_blobs)
-        return NULL;
-    for (size_t i = s_slot_of(hash, a->cap_blobs);; i = (i + 1) & (a->cap_blobs - 1)) {
-        struct s_blob *b = &a->blobs[i];
-        if (!b->owned)
-            return NULL;
-        if (!memcmp(b->b.hash, hash, PROTO_HASH_SIZE))
-            return b;
-    }
+    uint64_t i;
+    return hashmap_get(a->blob_of, hash, PROTO_HASH_SIZE, &i) ? a->blobs[i] : NULL;
 }
 
 /* Adds bytes (taking ownership) unless the same content is stored; returns
@@ -94,29 +84,14 @@ static struct s_blob *s_add_blob(struct assets *a, uint8_t *data, size_t size)
         free(data);
         return old;
     }
-    if (2 * (a->nblobs + 1) > a->cap_blobs) {
-        size_t cap = a->cap_blobs ? 2 * a->cap_blobs : 64;
-        struct s_blob *nb = xcalloc(cap, sizeof *nb);
-        for (size_t i = 0; i < a->cap_blobs; i++)
-            if (a->blobs[i].owned) {
-                size_t j = s_slot_of(a->blobs[i].b.hash, cap);
-                while (nb[j].owned)
-                    j = (j + 1) & (cap - 1);
-                nb[j] = a->blobs[i];
-            }
-        free(a->blobs);
-        a->blobs = nb;
-        a->cap_blobs = cap;
-    }
-    size_t i = s_slot_of(hash, a->cap_blobs);
-    while (a->blobs[i].owned)
-        i = (i + 1) & (a->cap_blobs - 1);
-    struct s_blob *b = &a->blobs[i];
+    struct s_blob *b = xcalloc(1, sizeof *b);
     memcpy(b->b.hash, hash, PROTO_HASH_SIZE);
     b->b.data = data;
     b->b.size = (uint32_t)size;
     b->owned = data;
-    b->mesh = NULL;
+    a->blobs = xreallocarray(a->blobs, a->nblobs + 1, sizeof *a->blobs);
+    a->blobs[a->nblobs] = b;
+    hashmap_put(a->blob_of, hash, PROTO_HASH_SIZE, a->nblobs);
     a->nblobs++;
     a->blob_bytes += size;
     return b;
@@ -142,19 +117,19 @@ static struct mesh *s_resolve_ply(void *ctx, const char *rel, struct diag *d)
     else
         snprintf(path, sizeof path, "%s/%s", L->dir, rel);
     struct s_blob *b = NULL;
-    for (size_t i = 0; i < a->npaths && !b; i++)
-        if (!strcmp(a->paths[i].path, path))
-            b = s_find(a, a->paths[i].hash);
+    size_t plen = strlen(path);
+    uint64_t at;
+    if (hashmap_get(a->path_of, path, plen, &at))
+        b = a->blobs[at];
     if (!b) {
         char *buf;
         size_t len;
         if (fileio_read_all(path, ASSETS_MAX_FILE, &buf, &len, d) != 0)
             return NULL;
         b = s_add_blob(a, (uint8_t *)buf, len);
-        a->paths = xreallocarray(a->paths, a->npaths + 1, sizeof *a->paths);
-        a->paths[a->npaths].path = xstrdup(path);
-        memcpy(a->paths[a->npaths].hash, b->b.hash, PROTO_HASH_SIZE);
-        a->npaths++;
+        uint64_t bi;
+        hashmap_get(a->blob_of, b->b.hash, PROTO_HASH_SIZE, &bi);
+        hashmap_put(a->path_of, path, plen, bi);
     }
     if (!b->mesh) {
         struct ply_mesh pm;
@@ -252,6 +227,7 @@ int assets_add_scene(struct assets *a, const char *path, struct diag *d)
     sc->manifest = w.buf;
     sc->manifest_len = w.len;
     sc->parse_ms = s_now_ms() - t0;
+    hashmap_put(a->scene_of, sc->hash, PROTO_HASH_SIZE, (uint64_t)a->nscenes);
     rc = a->nscenes++;
     scene_destroy(&s);
 out:
@@ -271,10 +247,8 @@ int assets_scene_count(const struct assets *a) { return a->nscenes; }
 
 int assets_find_scene(const struct assets *a, const uint8_t hash[PROTO_HASH_SIZE])
 {
-    for (int i = a->nscenes - 1; i >= 0; i--)
-        if (!memcmp(a->scenes[i].hash, hash, PROTO_HASH_SIZE))
-            return i;
-    return -1;
+    uint64_t i;
+    return hashmap_get(a->scene_of, hash, PROTO_HASH_SIZE, &i) ? (int)i : -1;
 }
 
 const struct assets_blob *assets_blob(const struct assets *a, const uint8_t hash[PROTO_HASH_SIZE])

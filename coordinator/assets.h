@@ -16,7 +16,7 @@
 #include <stdint.h>
 
 #include "core/camera.h"
-#include "core/diag.h"
+#include "base/diag.h"
 #include "proto/msg.h"
 
 struct assets_camera {

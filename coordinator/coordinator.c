@@ -16,11 +16,11 @@
 #include "coordinator/journal.h"
 #include "coordinator/progress.h"
 #include "coordinator/writer.h"
-#include "core/digest.h"
-#include "core/fileio.h"
+#include "base/digest.h"
+#include "base/fileio.h"
 #include "core/film.h"
 #include "core/image_png.h"
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 #include "proto/link.h"
 #include "proto/msg.h"
 
@@ -792,7 +792,7 @@ static int s_rect_matches(const struct s_coord *C, const struct msg *m)
  * not NULL) at its lease's place, and into the digest of each of the lease's
  * n tiles t[0..n) (sum[n]), chained a row at a time, so that a tile's digest
  * is the same whatever the width of the lease it came in. What a duplicate is
- * compared by: a worker that crafts a collision (core/digest.h) only hides a
+ * compared by: a worker that crafts a collision (base/digest.h) only hides a
  * differing duplicate, which is dropped anyway; accepted pixels never depend
  * on it. */
 static void s_result_rows(struct s_coord *C, const struct msg *m, const struct jobs_tile *t,
@@ -1359,7 +1359,7 @@ void coord_report_release(struct coord_report *rep)
 /* Whether an image name is one the coordinator keeps for its own files in
  * the output folder: the journal and anything else named COORD_OWN_PREFIX...,
  * and the temporaries every output is written under before its rename
- * (".NAME.tmp.PID.N", core/fileio.h), which --resume removes. An image under
+ * (".NAME.tmp.PID.N", base/fileio.h), which --resume removes. An image under
  * such a name would be renamed onto the journal, or removed as a stale
  * temporary. */
 static int s_name_reserved(const char *name)

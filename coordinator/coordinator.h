@@ -18,7 +18,7 @@
 #include <stdint.h>
 
 #include "coordinator/jobs.h"
-#include "core/diag.h"
+#include "base/diag.h"
 #include "proto/security.h"
 
 /* Liveness defaults: a side that sent nothing for HEARTBEAT_MS sends a

@@ -5,7 +5,7 @@
 #include <assert.h>
 #include <stdlib.h>
 
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 struct jobs {
     struct jobs_tile *tiles;

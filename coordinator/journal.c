@@ -11,9 +11,9 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "core/digest.h"
-#include "core/fileio.h"
-#include "core/xmalloc.h"
+#include "base/digest.h"
+#include "base/fileio.h"
+#include "base/xmalloc.h"
 
 #define J_MAGIC "TSRJ"
 #define J_VERSION 2u /* 1: BLAKE2b-128 checksums */
@@ -51,7 +51,7 @@ static uint32_t s_get32(const uint8_t *p)
 }
 
 /* A record's checksum: the 8 bytes before its payload, its fixed fields and
- * its pixels (core/digest.h), little endian. */
+ * its pixels (base/digest.h), little endian. */
 static void s_sum(const uint8_t *head, const uint8_t *fixed, size_t nfixed, const uint8_t *rgb,
                   size_t nrgb, uint8_t out[J_SUM])
 {

@@ -8,7 +8,7 @@
  * coordinator (kill -9) loses at most the tiles of that turn (they are
  * rendered again); the file is fdatasync'ed at most JOURNAL_SYNC_MS apart,
  * so a power cut loses at most that much. Records carry a length and a
- * checksum (core/digest.h): a torn last record is detected and dropped on
+ * checksum (base/digest.h): a torn last record is detected and dropped on
  * replay.
  *
  * The header holds the job's fingerprint (the scenes' content hashes, tile
@@ -22,7 +22,7 @@
  *   record: u32 payload_len u32 type payload[payload_len] u8 checksum[8]
  *     type 1 TILE:  u32 scene u32 camera u32 x y w h  u8 rgb[w*h*3]
  *     type 2 IMAGE: u32 scene u32 camera
- *   checksum: digest64 (core/digest.h) of the 8 bytes before the payload,
+ *   checksum: digest64 (base/digest.h) of the 8 bytes before the payload,
  *     then of the fixed fields, then of the pixels, chained; little endian.
  * A journal of version 1 (BLAKE2b-128 checksums, 16 bytes) is another job's:
  * not replayed.
@@ -36,7 +36,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 
 #define JOURNAL_NAME ".tessera-journal"
 #define JOURNAL_FINGERPRINT_SIZE 32

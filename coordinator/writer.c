@@ -11,7 +11,7 @@
 #include <sys/eventfd.h>
 #include <unistd.h>
 
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 struct s_item {
     struct s_item *next;

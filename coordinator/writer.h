@@ -18,7 +18,7 @@
 
 #include <stdint.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 #include "core/film.h"
 
 struct writer;

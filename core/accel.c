@@ -8,7 +8,7 @@
 #include <string.h>
 
 #include "core/accel_impl.h"
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 /* Instances per top-level leaf. An instance test costs a ray transform and a
  * bottom-level traversal, far more than a node visit, so leaves hold one. */

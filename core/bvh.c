@@ -16,7 +16,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 /* SAH constants, relative: the cost of visiting one 8-wide node against the
  * cost of one 4-wide triangle (or one instance) test. Embree uses 1:1 with leaf
@@ -53,7 +53,7 @@ struct s_task {
 
 /* The builder's own arrays (primitive references, binary nodes) are xbig
  * blocks: in a fresh worker process they are new memory, and a first write
- * to each 4 KiB page cost more than the build itself (core/xmalloc.h). */
+ * to each 4 KiB page cost more than the build itself (base/xmalloc.h). */
 struct s_build {
     struct s_prim *prims;
     uint32_t cap_prims; /* xbig_free needs it */

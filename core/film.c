@@ -6,7 +6,7 @@
 #include <string.h>
 
 #include "core/image_png.h"
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 struct film *film_new(int width, int height, int rounding)
 {

@@ -17,7 +17,7 @@
 
 #include <stdint.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 
 enum film_rounding {
     FILM_TRUNCATE, /* floor(L): what the official reference images do */

@@ -10,8 +10,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "core/fileio.h"
-#include "core/xmalloc.h"
+#include "base/fileio.h"
+#include "base/xmalloc.h"
 
 int image_png_write(const char *path, const uint8_t *rgb, int w, int h, struct diag *d)
 {

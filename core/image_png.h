@@ -11,7 +11,7 @@
 
 #include <stdint.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 
 /* Largest image read or written: 2^28 pixels (about 16k x 16k). */
 #define IMAGE_PNG_MAX_PIXELS ((uint64_t)1 << 28)

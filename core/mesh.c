@@ -4,7 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 struct mesh *mesh_new(uint32_t nverts, uint32_t ntris)
 {

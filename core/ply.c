@@ -45,8 +45,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "core/fileio.h"
-#include "core/xmalloc.h"
+#include "base/fileio.h"
+#include "base/xmalloc.h"
 
 /* Most words a header line may have ("property list uchar int vertex_indices" is 5). */
 #define S_MAX_WORDS 8

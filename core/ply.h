@@ -20,7 +20,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 
 /* Limits (named so tests and docs can cite them). A PLY beyond them is refused
  * with DIAG_ELIMIT rather than allowed to exhaust memory. */

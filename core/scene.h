@@ -21,7 +21,7 @@
 
 #include "core/accel.h"
 #include "core/camera.h"
-#include "core/diag.h"
+#include "base/diag.h"
 #include "core/material.h"
 #include "core/mesh.h"
 #include "core/xform.h"

@@ -21,71 +21,31 @@
 #include <libxml/parser.h>
 #include <libxml/tree.h>
 
-#include "core/fileio.h"
+#include "base/fileio.h"
+#include "base/hashmap.h"
 #include "core/ply.h"
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 /* Largest scene file accepted: inline vertex data of the largest course
  * scenes is under 5 MB; 1 GiB leaves room and still bounds memory. */
 #define SCENE_XML_MAX_BYTES ((size_t)1 << 30)
 
-/* ---- id maps: open addressing, int key -> int value ---------------------- */
+/* ---- id maps: int key -> int value (base/hashmap.h) ---------------------- */
 
-struct s_idmap {
-    int *keys, *vals;
-    size_t cap, n;
-};
-
-static void s_idmap_free(struct s_idmap *m)
+/* Value for key, or -1. A map not made yet is empty. */
+static int s_idmap_get(struct hashmap *const *m, int key)
 {
-    free(m->keys);
-    free(m->vals);
-    memset(m, 0, sizeof *m);
-}
-
-static size_t s_hash(int k) { return (size_t)((uint32_t)k * 2654435761u); }
-
-/* Value for key, or -1. */
-static int s_idmap_get(const struct s_idmap *m, int key)
-{
-    if (!m->cap)
+    uint64_t v;
+    if (!*m || !hashmap_get_u64(*m, (uint32_t)key, &v))
         return -1;
-    for (size_t i = s_hash(key) & (m->cap - 1);; i = (i + 1) & (m->cap - 1)) {
-        if (m->vals[i] == -1)
-            return -1;
-        if (m->keys[i] == key)
-            return m->vals[i];
-    }
+    return (int)(int64_t)v;
 }
 
-static void s_idmap_put(struct s_idmap *m, int key, int val)
+static void s_idmap_put(struct hashmap **m, int key, int val)
 {
-    if (2 * (m->n + 1) > m->cap) {
-        struct s_idmap old = *m;
-        m->cap = old.cap ? 2 * old.cap : 64;
-        m->keys = xmallocarray(m->cap, sizeof *m->keys);
-        m->vals = xmallocarray(m->cap, sizeof *m->vals);
-        for (size_t i = 0; i < m->cap; i++)
-            m->vals[i] = -1;
-        m->n = 0;
-        for (size_t i = 0; i < old.cap; i++)
-            if (old.vals[i] != -1)
-                s_idmap_put(m, old.keys[i], old.vals[i]);
-        free(old.keys);
-        free(old.vals);
-    }
-    for (size_t i = s_hash(key) & (m->cap - 1);; i = (i + 1) & (m->cap - 1)) {
-        if (m->vals[i] == -1) {
-            m->keys[i] = key;
-            m->vals[i] = val;
-            m->n++;
-            return;
-        }
-        if (m->keys[i] == key) {
-            m->vals[i] = val;
-            return;
-        }
-    }
+    if (!*m)
+        *m = hashmap_new();
+    hashmap_put_u64(*m, (uint32_t)key, (uint64_t)(int64_t)val);
 }
 
 /* ---- parse state ------------------------------------------------------------ */
@@ -125,16 +85,16 @@ struct s_parse {
     scene_xml_ply_fn ply;
     void *ply_ctx;
     struct s_xf *xf[S_XF_KINDS];
-    struct s_idmap xf_ids[S_XF_KINDS];
+    struct hashmap *xf_ids[S_XF_KINDS];
     int nxf[S_XF_KINDS];
-    struct s_idmap mat_ids; /* material id -> index */
+    struct hashmap *mat_ids; /* material id -> index */
     long *mat_lines;
     vec3 *verts;
     uint32_t nverts;
     int have_vertex_data;
     struct s_base *bases;
     int nbases;
-    struct s_idmap base_ids; /* id -> index in bases, -2 when ambiguous */
+    struct hashmap *base_ids; /* id -> index in bases, -2 when ambiguous */
     int32_t *remap;          /* scratch: global vertex -> local index, -1 */
 };
 
@@ -1644,10 +1604,10 @@ static void s_parse_free(struct s_parse *P)
 {
     for (int k = 0; k < S_XF_KINDS; k++) {
         free(P->xf[k]);
-        s_idmap_free(&P->xf_ids[k]);
+        hashmap_destroy(&P->xf_ids[k]);
     }
-    s_idmap_free(&P->mat_ids);
-    s_idmap_free(&P->base_ids);
+    hashmap_destroy(&P->mat_ids);
+    hashmap_destroy(&P->base_ids);
     free(P->mat_lines);
     free(P->verts);
     free(P->bases);

@@ -25,7 +25,7 @@
 
 #include <stddef.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 #include "core/mesh.h"
 #include "core/scene.h"
 

@@ -1,7 +1,7 @@
 /* proto/ioguard.c: see ioguard.h.
  *
  * A table keyed by each registration's epoll_data (libzmq puts its poll entry's
- * address there) holds the events its owner asked for. epoll_wait filters what
+ * address there; base/hashmap.h) holds the events its owner asked for. epoll_wait filters what
  * the kernel returns: EPOLLERR and EPOLLHUP of a registration without EPOLLIN
  * are taken out, and the registration is made edge-triggered so the kernel does
  * not report the same error at every wait (level-triggered errors would spin
@@ -20,82 +20,34 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
-#include "core/xmalloc.h"
+#include "base/hashmap.h"
+#include "base/xmalloc.h"
 
 struct s_reg {
-    uint64_t key; /* epoll_data, as the owner gave it */
     int fd;
     uint32_t events; /* what the owner registered */
-    uint8_t used;    /* 0 empty, 1 in use, 2 removed (a tombstone for probing) */
     uint8_t edge;    /* made edge-triggered here while an error is held */
     uint8_t reader;  /* it has registered EPOLLIN: a reader (an engine, a listener) */
 };
 
 static pthread_mutex_t s_mu = PTHREAD_MUTEX_INITIALIZER;
-static struct s_reg *s_tab;
-static size_t s_cap, s_live, s_dead; /* slots, in use, tombstones */
+static struct hashmap *s_regs; /* epoll_data as the owner gave it -> struct s_reg * */
 static atomic_uint_fast64_t s_held;
 static atomic_int s_active;
 
-static size_t s_hash(uint64_t k)
-{
-    k ^= k >> 33;
-    k *= 0xff51afd7ed558ccdu;
-    k ^= k >> 33;
-    return (size_t)k;
-}
-
-/* The slot of key, or NULL; with `add`, a slot for it (made if missing). */
+/* The registration of key, or NULL; with `add`, made if missing. Under s_mu. */
 static struct s_reg *s_find(uint64_t key, int add)
 {
-    if (add && (s_live + s_dead + 1) * 2 > s_cap) {
-        size_t ncap = s_cap ? s_cap * 2 : 256;
-        while ((s_live + 1) * 4 > ncap)
-            ncap *= 2;
-        struct s_reg *old = s_tab;
-        size_t ocap = s_cap;
-        s_tab = xcalloc(ncap, sizeof *s_tab);
-        s_cap = ncap;
-        s_live = s_dead = 0;
-        for (size_t i = 0; i < ocap; i++)
-            if (old[i].used == 1) {
-                struct s_reg *r = s_find(old[i].key, 1);
-                *r = old[i];
-            }
-        free(old);
-    }
-    if (!s_cap)
+    uint64_t v;
+    if (s_regs && hashmap_get_u64(s_regs, key, &v))
+        return (struct s_reg *)(uintptr_t)v;
+    if (!add)
         return NULL;
-    struct s_reg *tomb = NULL;
-    for (size_t i = s_hash(key) & (s_cap - 1), n = 0; n < s_cap; i = (i + 1) & (s_cap - 1), n++) {
-        struct s_reg *r = &s_tab[i];
-        if (r->used == 1 && r->key == key)
-            return r;
-        if (r->used == 2 && !tomb)
-            tomb = r;
-        if (r->used == 0) {
-            if (!add)
-                return NULL;
-            if (tomb) {
-                r = tomb;
-                s_dead--;
-            }
-            memset(r, 0, sizeof *r);
-            r->used = 1;
-            r->key = key;
-            s_live++;
-            return r;
-        }
-    }
-    if (add && tomb) {
-        memset(tomb, 0, sizeof *tomb);
-        tomb->used = 1;
-        tomb->key = key;
-        s_dead--;
-        s_live++;
-        return tomb;
-    }
-    return NULL;
+    if (!s_regs)
+        s_regs = hashmap_new();
+    struct s_reg *r = xcalloc(1, sizeof *r);
+    hashmap_put_u64(s_regs, key, (uint64_t)(uintptr_t)r);
+    return r;
 }
 
 int epoll_ctl(int epfd, int op, int fd, struct epoll_event *ev);
@@ -109,12 +61,9 @@ int epoll_ctl(int epfd, int op, int fd, struct epoll_event *ev)
     atomic_store_explicit(&s_active, 1, memory_order_relaxed);
     pthread_mutex_lock(&s_mu);
     if (op == EPOLL_CTL_DEL) {
-        struct s_reg *r = s_find(ev->data.u64, 0);
-        if (r) {
-            r->used = 2;
-            s_live--;
-            s_dead++;
-        }
+        uint64_t v;
+        if (s_regs && hashmap_remove_u64(s_regs, ev->data.u64, &v))
+            free((struct s_reg *)(uintptr_t)v);
     } else {
         struct s_reg *r = s_find(ev->data.u64, 1);
         if (op == EPOLL_CTL_ADD)

@@ -11,8 +11,8 @@
 #include <sys/socket.h>
 #include <zmq.h>
 
-#include "core/bufpool.h"
-#include "core/xmalloc.h"
+#include "base/bufpool.h"
+#include "base/xmalloc.h"
 #include "proto/ioguard.h"
 
 /* ThreadSanitizer (make V=tsan) cannot see inside libzmq, which is not built
@@ -273,7 +273,7 @@ void link_in_release(struct link_in *in)
  * fresh worker's page faults during a job (a fault costs microseconds in a
  * VM). So a RESULT of LINK_POOL_MIN to LINK_POOL_MAX_CAP bytes (its bound,
  * msg_encode_bound) is encoded into a buffer from a pool of the process's
- * (core/bufpool.h), which ZeroMQ's free gives back, for the next one. Its
+ * (base/bufpool.h), which ZeroMQ's free gives back, for the next one. Its
  * buffers come from malloc, not huge pages: a RESULT whose tiles are runs
  * fills a fraction of its bound, and a huge page would be zeroed whole for
  * it, 2 MiB for a few hundred bytes (9 ms of a fresh worker's loop thread on

@@ -17,7 +17,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 #include "proto/msg.h"
 
 /* Socket queue limits (ZMQ_SNDHWM / ZMQ_RCVHWM), messages. Credit keeps real

@@ -16,7 +16,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 #include "proto/wire.h"
 
 #define PROTO_VERSION 2

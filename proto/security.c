@@ -14,8 +14,8 @@
 #include <unistd.h>
 #include <zmq.h>
 
-#include "core/fileio.h"
-#include "core/xmalloc.h"
+#include "base/fileio.h"
+#include "base/xmalloc.h"
 
 #define S_MAX_KEYFILE (64 * 1024)
 

@@ -22,7 +22,7 @@
 
 #include <stddef.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 
 #define SECURITY_Z85_LEN 40
 #define SECURITY_MAX_ALLOW 65536

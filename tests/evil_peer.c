@@ -50,7 +50,7 @@
 #include <unistd.h>
 #include <zmq.h>
 
-#include "core/fileio.h"
+#include "base/fileio.h"
 #include "proto/msg.h"
 #include "proto/wire.h"
 

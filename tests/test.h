@@ -9,12 +9,17 @@
  *   ./test_foo            run all tests of the module
  *   ./test_foo NAME...    run only the named tests
  *
+ * TEST_NO_LEAK(name) is a TEST followed by LeakSanitizer's check in the sanitizer build
+ * (a forked test ends with _exit(), which skips the check at exit). struct rng and
+ * rng_*() are a small reproducible generator for randomised tests.
+ *
  * Exit status: 0 when every test run passed, 1 otherwise. */
 #ifndef TESSERA_TESTS_TEST_H
 #define TESSERA_TESTS_TEST_H
 
 #include <ftw.h>
 #include <math.h>
+#include <stdint.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -32,6 +37,33 @@ static int test_argc;
 static char **test_argv;
 
 #define TEST(name) static void name(void)
+
+/* ---- LeakSanitizer ------------------------------------------------------ */
+#if defined(__SANITIZE_ADDRESS__)
+#define TEST_LSAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define TEST_LSAN 1
+#endif
+#endif
+#ifndef TEST_LSAN
+#define TEST_LSAN 0
+#endif
+#if TEST_LSAN
+#include <sanitizer/lsan_interface.h>
+#endif
+
+static inline void test_leak_check(void);
+
+/* A TEST whose body is followed by the leak check, even when a REQUIRE returns early. */
+#define TEST_NO_LEAK(name)         \
+    static void name##_body(void); \
+    TEST(name)                     \
+    {                              \
+        name##_body();             \
+        test_leak_check();         \
+    }                              \
+    static void name##_body(void)
 
 #define CHECK(cond)                                                                    \
     do {                                                                               \
@@ -70,6 +102,52 @@ static char **test_argv;
             test_failures_in_this_test++;                                                \
         }                                                                                \
     } while (0)
+
+static inline void test_leak_check(void)
+{
+#if TEST_LSAN
+    if (__lsan_do_recoverable_leak_check()) {
+        fprintf(stderr, "  memory leaked (report above)\n");
+        test_failures_in_this_test++;
+    }
+#endif
+}
+
+/* ---- random numbers ------------------------------------------------------ */
+
+/* xorshift64* (Vigna, "An experimental exploration of Marsaglia's xorshift
+ * generators", 2016): small, fast, and reproducible from one seed. */
+struct rng {
+    uint64_t s;
+};
+
+static inline struct rng rng_seed(uint64_t seed)
+{
+    struct rng r = {(seed + 1) * 0x9E3779B97F4A7C15ull | 1u};
+    return r;
+}
+
+static inline uint64_t rng_u64(struct rng *r)
+{
+    uint64_t x = r->s;
+    x ^= x >> 12;
+    x ^= x << 25;
+    x ^= x >> 27;
+    r->s = x;
+    return x * 0x2545F4914F6CDD1Dull;
+}
+
+static inline double rng_unit(struct rng *r) { return (double)(rng_u64(r) >> 11) * 0x1p-53; }
+
+static inline float rng_range(struct rng *r, float lo, float hi)
+{
+    return lo + (hi - lo) * (float)rng_unit(r);
+}
+
+static inline uint32_t rng_below(struct rng *r, uint32_t n)
+{
+    return (uint32_t)(rng_unit(r) * n);
+}
 
 /* Checks that string `hay` contains `needle`. */
 #define CHECK_CONTAINS(hay, needle)                                                      \

@@ -1,12 +1,12 @@
-/* tests/test_bufpool.c: core/bufpool.h, and the xbig blocks of
- * core/xmalloc.h: big blocks are zeroed and 2 MiB-aligned and their capacity
+/* tests/test_bufpool.c: base/bufpool.h, and the xbig blocks of
+ * base/xmalloc.h: big blocks are zeroed and 2 MiB-aligned and their capacity
  * is the whole mapping; the pool hands a kept block to any need it can hold,
  * keeps at most BUFPOOL_MAX of them and the largest. */
 #include <stdint.h>
 #include <string.h>
 
-#include "core/bufpool.h"
-#include "core/xmalloc.h"
+#include "base/bufpool.h"
+#include "base/xmalloc.h"
 #include "tests/test.h"
 
 #define MIB ((size_t)1 << 20)

@@ -52,37 +52,6 @@ static void *xcalloc_or_die(size_t n, size_t size)
 
 /* ------------------------------------------------------ random numbers */
 
-/* xorshift64* (Vigna, "An experimental exploration of Marsaglia's xorshift
- * generators", 2016): small, fast, and reproducible from one seed. */
-struct rng {
-    uint64_t s;
-};
-
-static struct rng rng_seed(uint64_t seed)
-{
-    struct rng r = {(seed + 1) * 0x9E3779B97F4A7C15ull | 1u};
-    return r;
-}
-
-static uint64_t rng_u64(struct rng *r)
-{
-    uint64_t x = r->s;
-    x ^= x >> 12;
-    x ^= x << 25;
-    x ^= x >> 27;
-    r->s = x;
-    return x * 0x2545F4914F6CDD1Dull;
-}
-
-static double rng_unit(struct rng *r) { return (double)(rng_u64(r) >> 11) * 0x1p-53; }
-
-static float rng_range(struct rng *r, float lo, float hi)
-{
-    return lo + (hi - lo) * (float)rng_unit(r);
-}
-
-static uint32_t rng_below(struct rng *r, uint32_t n) { return (uint32_t)(rng_unit(r) * n); }
-
 static vec3 rng_in_cube(struct rng *r, float h)
 {
     return vec3_make(rng_range(r, -h, h), rng_range(r, -h, h), rng_range(r, -h, h));

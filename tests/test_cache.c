@@ -12,7 +12,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "core/fileio.h"
+#include "base/fileio.h"
 #include "proto/msg.h"
 #include "tests/test.h"
 #include "worker/cache.h"

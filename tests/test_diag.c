@@ -1,7 +1,7 @@
 /* tests/test_diag.c: the diagnostic record: first error wins, diag_set returns its code,
  * messages stay one line and are truncated safely, the three diag_format forms, and the
  * code table's text and exit statuses (including codes not in the table). */
-#include "core/diag.h"
+#include "base/diag.h"
 #include "tests/test.h"
 
 TEST(diag_clear_resets_to_no_error)

@@ -1,10 +1,10 @@
-/* tests/test_digest.c: core/digest.h. The digest is a file format's checksum (the
+/* tests/test_digest.c: base/digest.h. The digest is a file format's checksum (the
  * journal's), so its values are pinned; it changes with every flipped bit and every
  * length, with the seed, and not with the buffer's alignment. */
 #include <stdint.h>
 #include <string.h>
 
-#include "core/digest.h"
+#include "base/digest.h"
 #include "tests/test.h"
 
 static void s_fill(uint8_t *p, size_t n)

@@ -1,5 +1,6 @@
 /* tests/test_fileio.c: whole-file reads (exact bytes, the NUL terminator, missing files,
- * directories, the size cap on regular files, FIFOs and /dev/zero), the temporary-then-
+ * directories, the size cap, FIFOs and devices refused without a byte read or a wait,
+ * /proc files read to their end, a symbolic link loop), the temporary-then-
  * rename protocol (the final name appears only at commit; abort and failures leave
  * nothing), fileio_mkdirs and fileio_dirname. Files go to a fresh mkdtemp directory that
  * each test removes. */
@@ -11,7 +12,7 @@
 #include <sys/types.h>
 #include <sys/wait.h>
 
-#include "core/fileio.h"
+#include "base/fileio.h"
 #include "tests/test.h"
 
 /* Seconds a FIFO or device test may take before it counts as a hang. */
@@ -130,14 +131,6 @@ static int s_read_fifo(size_t n, size_t max, char **buf, size_t *len, struct dia
     return rc;
 }
 
-static int s_is_pattern(const char *buf, size_t n)
-{
-    for (size_t i = 0; i < n; i++)
-        if ((unsigned char)buf[i] != s_pattern(i))
-            return 0;
-    return 1;
-}
-
 /* ------------------------------------------------------------------ fileio_read_all */
 
 TEST(fileio_read_all_reads_exact_bytes_and_terminates)
@@ -228,77 +221,79 @@ TEST(fileio_read_all_regular_file_over_limit_is_elimit)
     test_rmtree(&dir);
 }
 
-TEST(fileio_read_all_dev_zero_stops_at_limit)
+TEST(fileio_read_all_refuses_devices_at_once)
 {
     alarm(PIPE_TEST_TIMEOUT_S);
-    static const size_t maxes[] = {100, 65536, (size_t)1 << 20};
+    static const char *const paths[] = {"/dev/zero", "/dev/null", "/dev/urandom"};
     for (int i = 0; i < 3; i++) {
         struct diag d;
         diag_clear(&d);
         char *buf = (char *)1;
         size_t len = 7;
-        CHECK_INT(fileio_read_all("/dev/zero", maxes[i], &buf, &len, &d), DIAG_ELIMIT);
-        CHECK_CONTAINS(d.msg, "/dev/zero");
+        CHECK_INT(fileio_read_all(paths[i], FILEIO_MAX_READ, &buf, &len, &d), DIAG_EINPUT);
+        CHECK_CONTAINS(d.msg, paths[i]);
+        CHECK_CONTAINS(d.msg, "is a character device, not a regular file");
         CHECK(buf == NULL);
         CHECK_INT(len, 0);
     }
 }
 
-TEST(fileio_read_all_pipe_under_limit_reads_exact_bytes)
+TEST(fileio_read_all_refuses_a_fifo_without_waiting_for_a_writer)
 {
+    /* without a writer, a blocking open would wait forever (the alarm fails the test);
+     * with one, the FIFO is still refused and nothing of it is read */
     alarm(PIPE_TEST_TIMEOUT_S);
-    static const size_t sizes[] = {0, 1000, 65536, 200000}; /* 200000 needs the buffer to grow */
-    for (int i = 0; i < 4; i++) {
-        struct diag d;
-        diag_clear(&d);
-        char *buf = NULL;
-        size_t len = 0;
-        CHECK_INT(s_read_fifo(sizes[i], (size_t)1 << 20, &buf, &len, &d), 0);
-        CHECK_INT(len, sizes[i]);
-        CHECK(buf && s_is_pattern(buf, len) && buf[len] == '\0');
-        free(buf);
-    }
+    char *dir = test_tmpdir("fileio");
+    REQUIRE(dir);
+    char path[4096];
+    s_join(path, sizeof path, dir, "fifo");
+    REQUIRE(mkfifo(path, 0600) == 0);
+    struct diag d;
+    diag_clear(&d);
+    char *buf = NULL;
+    size_t len = 0;
+    CHECK_INT(fileio_read_all(path, FILEIO_MAX_READ, &buf, &len, &d), DIAG_EINPUT);
+    CHECK_CONTAINS(d.msg, "is a FIFO, not a regular file");
+    CHECK(buf == NULL);
+    diag_clear(&d);
+    CHECK_INT(s_read_fifo(1000, FILEIO_MAX_READ, &buf, &len, &d), DIAG_EINPUT);
+    CHECK(buf == NULL);
+    test_rmtree(&dir);
 }
 
-TEST(fileio_read_all_pipe_over_limit_is_elimit)
+TEST(fileio_read_all_reads_a_file_that_reports_size_zero_to_its_end)
 {
-    /* the cap holds for streams as for regular files, whatever their size */
-    alarm(PIPE_TEST_TIMEOUT_S);
-    static const size_t cases[][2] = {{101, 100}, {1000, 100}, {70000, 65536}};
-    for (int i = 0; i < 3; i++) {
-        struct diag d;
-        diag_clear(&d);
-        char *buf = NULL;
-        size_t len = 0;
-        int rc = s_read_fifo(cases[i][0], cases[i][1], &buf, &len, &d);
-        if (rc != DIAG_ELIMIT)
-            fprintf(stderr, "  FIFO of %zu bytes, limit %zu: rc %d, len %zu\n", cases[i][0],
-                    cases[i][1], rc, len);
-        CHECK_INT(rc, DIAG_ELIMIT);
-        CHECK(buf == NULL);
-        free(buf);
-    }
+    /* /proc files report st_size 0 and are made as they are read: read to their end,
+     * within the limit like any file */
+    struct diag d;
+    diag_clear(&d);
+    char *buf = NULL;
+    size_t len = 0;
+    CHECK_INT(fileio_read_all("/proc/self/maps", FILEIO_MAX_READ, &buf, &len, &d), 0);
+    CHECK(len > 0);
+    CHECK(buf && buf[len] == '\0' && strchr(buf, '\n') != NULL);
+    free(buf);
+    buf = NULL;
+    diag_clear(&d);
+    CHECK_INT(fileio_read_all("/proc/self/maps", 16, &buf, &len, &d), DIAG_ELIMIT);
+    CHECK_CONTAINS(d.msg, "larger than the limit of 16 bytes");
+    CHECK(buf == NULL);
 }
 
-TEST(fileio_read_all_pipe_exactly_at_limit_succeeds)
+TEST(fileio_open_regular_says_why_it_cannot_open)
 {
-    /* "larger than max_bytes" fails; exactly max_bytes is accepted, as for regular files */
-    alarm(PIPE_TEST_TIMEOUT_S);
-    static const size_t sizes[] = {100, 65536, 131072};
-    for (int i = 0; i < 3; i++) {
-        struct diag d;
-        diag_clear(&d);
-        char *buf = NULL;
-        size_t len = 0;
-        int rc = s_read_fifo(sizes[i], sizes[i], &buf, &len, &d);
-        if (rc != 0)
-            fprintf(stderr, "  FIFO of %zu bytes, limit %zu: rc %d (%s)\n", sizes[i], sizes[i],
-                    rc, d.msg);
-        CHECK_INT(rc, 0);
-        CHECK_INT(len, sizes[i]);
-        CHECK(buf == NULL || s_is_pattern(buf, len));
-        free(buf);
-    }
+    char *dir = test_tmpdir("fileio");
+    REQUIRE(dir);
+    char a[4096], b[4096];
+    s_join(a, sizeof a, dir, "loop_a");
+    s_join(b, sizeof b, dir, "loop_b");
+    REQUIRE(symlink(b, a) == 0 && symlink(a, b) == 0);
+    struct diag d;
+    diag_clear(&d);
+    struct stat st;
+    CHECK_INT(fileio_open_regular(a, &st, &d), DIAG_EINPUT); /* exit 2, not 1 */
+    CHECK_CONTAINS(d.msg, "Too many levels of symbolic links");
+    test_rmtree(&dir);
 }
 
 /* ------------------------------------------------------------------ temporary files */
@@ -586,10 +581,10 @@ TEST_MAIN(RUN(fileio_read_all_reads_exact_bytes_and_terminates);
           RUN(fileio_read_all_missing_file_is_enoent_naming_path);
           RUN(fileio_read_all_directory_is_einput);
           RUN(fileio_read_all_regular_file_over_limit_is_elimit);
-          RUN(fileio_read_all_dev_zero_stops_at_limit);
-          RUN(fileio_read_all_pipe_under_limit_reads_exact_bytes);
-          RUN(fileio_read_all_pipe_over_limit_is_elimit);
-          RUN(fileio_read_all_pipe_exactly_at_limit_succeeds);
+          RUN(fileio_read_all_refuses_devices_at_once);
+          RUN(fileio_read_all_refuses_a_fifo_without_waiting_for_a_writer);
+          RUN(fileio_read_all_reads_a_file_that_reports_size_zero_to_its_end);
+          RUN(fileio_open_regular_says_why_it_cannot_open);
           RUN(fileio_tmp_final_name_appears_only_at_commit);
           RUN(fileio_tmp_commit_replaces_old_file_only_at_commit);
           RUN(fileio_tmp_abort_leaves_nothing);

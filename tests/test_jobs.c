@@ -10,7 +10,7 @@
 
 #include <stdint.h>
 
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 #include "tests/test.h"
 
 static uint64_t s_rng_state;

@@ -13,8 +13,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "core/fileio.h"
-#include "core/xmalloc.h"
+#include "base/fileio.h"
+#include "base/xmalloc.h"
 #include "tests/test.h"
 
 #define MAXREC 64

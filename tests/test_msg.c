@@ -14,7 +14,7 @@
 #include <sys/mman.h>
 #include <sys/resource.h>
 
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 #include "tests/test.h"
 
 #if defined(__SANITIZE_ADDRESS__)

@@ -8,41 +8,6 @@
 #include "core/xform.h"
 #include "tests/test.h"
 
-/* LeakSanitizer checks at exit, but each test leaves its forked process with _exit(), which
- * skips that check: every test runs it explicitly instead (SC_TEST below). */
-#if defined(__SANITIZE_ADDRESS__)
-#define TEST_LSAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define TEST_LSAN 1
-#endif
-#endif
-#ifndef TEST_LSAN
-#define TEST_LSAN 0
-#endif
-#if TEST_LSAN
-#include <sanitizer/lsan_interface.h>
-#endif
-
-static void s_leak_check(void)
-{
-#if TEST_LSAN
-    if (__lsan_do_recoverable_leak_check()) {
-        fprintf(stderr, "  memory leaked (report above)\n");
-        test_failures_in_this_test++;
-    }
-#endif
-}
-
-/* A TEST whose body is followed by the leak check, even when a REQUIRE returns early. */
-#define SC_TEST(name)              \
-    static void name##_body(void); \
-    TEST(name)                     \
-    {                              \
-        name##_body();             \
-        s_leak_check();            \
-    }                              \
-    static void name##_body(void)
 
 #define CHECK_V3(v, X, Y, Z, tol)     \
     do {                              \
@@ -200,7 +165,7 @@ static mat4 s_mirroring(void)
 
 /* ================================================================ construction */
 
-SC_TEST(scene_new_has_format_defaults)
+TEST_NO_LEAK(scene_new_has_format_defaults)
 {
     struct scene *s = scene_new();
     REQUIRE(s);
@@ -216,7 +181,7 @@ SC_TEST(scene_new_has_format_defaults)
     CHECK(s == NULL);
 }
 
-SC_TEST(adders_return_consecutive_indices_and_copy)
+TEST_NO_LEAK(adders_return_consecutive_indices_and_copy)
 {
     struct scene *s = scene_new();
     struct camera c;
@@ -248,7 +213,7 @@ SC_TEST(adders_return_consecutive_indices_and_copy)
 
 /* ================================================================ baking */
 
-SC_TEST(mesh_placed_once_is_baked_in_world_space)
+TEST_NO_LEAK(mesh_placed_once_is_baked_in_world_space)
 {
     struct scene *s = s_new_with_material();
     int mi = scene_add_mesh(s, s_tri());
@@ -277,7 +242,7 @@ SC_TEST(mesh_placed_once_is_baked_in_world_space)
     scene_destroy(&s);
 }
 
-SC_TEST(loose_triangle_is_baked_in_world_space)
+TEST_NO_LEAK(loose_triangle_is_baked_in_world_space)
 {
     struct scene *s = s_new_with_material();
     mat4 m = xform_translate(0, 0, -3);
@@ -293,7 +258,7 @@ SC_TEST(loose_triangle_is_baked_in_world_space)
     scene_destroy(&s);
 }
 
-SC_TEST(mesh_placed_twice_is_instanced_not_baked)
+TEST_NO_LEAK(mesh_placed_twice_is_instanced_not_baked)
 {
     struct scene *s = s_new_with_material();
     s->bake_budget = 0; /* keep multiply-placed meshes instanced */
@@ -313,7 +278,7 @@ SC_TEST(mesh_placed_twice_is_instanced_not_baked)
 
 /* Within the bake budget, every placement of a multiply-placed mesh is baked
  * into the world-space mesh (one BVH), and nothing is instanced. */
-SC_TEST(mesh_placed_twice_is_baked_within_budget)
+TEST_NO_LEAK(mesh_placed_twice_is_baked_within_budget)
 {
     struct scene *s = s_new_with_material();
     int mi = scene_add_mesh(s, s_square());
@@ -347,7 +312,7 @@ SC_TEST(mesh_placed_twice_is_baked_within_budget)
 }
 
 /* stats.triangles counts every placement; unique_triangles what is stored. */
-SC_TEST(stats_count_every_placement)
+TEST_NO_LEAK(stats_count_every_placement)
 {
     struct scene *s = s_new_with_material();
     s->bake_budget = 0; /* keep multiply-placed meshes instanced */
@@ -378,7 +343,7 @@ SC_TEST(stats_count_every_placement)
 
 /* A mirroring transform (det < 0) reverses the winding of transformed corners; the baked face
  * normal cross(e1, e2) must still point where the inverse transpose sends the object normal. */
-SC_TEST(baked_winding_stays_outward_under_mirroring)
+TEST_NO_LEAK(baked_winding_stays_outward_under_mirroring)
 {
     mat4 ms[2] = {s_mirroring(), xform_mul(xform_translate(0, 1, 0), xform_rotate(50, 0, 1, 1))};
     CHECK(xform_det3(ms[0]) < 0);
@@ -414,7 +379,7 @@ SC_TEST(baked_winding_stays_outward_under_mirroring)
 
 /* Vertex normals of a smooth mesh baked under a mirroring transform follow the inverse
  * transpose too (same side as the baked faces). */
-SC_TEST(baked_smooth_normals_follow_inverse_transpose)
+TEST_NO_LEAK(baked_smooth_normals_follow_inverse_transpose)
 {
     mat4 ms[2] = {s_mirroring(), xform_scale(1, 3, 0.5)};
     for (int k = 0; k < 2; k++) {
@@ -441,7 +406,7 @@ SC_TEST(baked_smooth_normals_follow_inverse_transpose)
 
 /* ================================================================ normals */
 
-SC_TEST(smooth_objects_get_vertex_normals)
+TEST_NO_LEAK(smooth_objects_get_vertex_normals)
 {
     /* placed once (baked) and placed twice (instanced): both get normals */
     struct scene *s = s_new_with_material();
@@ -484,7 +449,7 @@ SC_TEST(smooth_objects_get_vertex_normals)
 /* ================================================================ queries */
 
 /* Every kind of placement answers for its own object index. */
-SC_TEST(committed_scene_queries_hit_the_right_object)
+TEST_NO_LEAK(committed_scene_queries_hit_the_right_object)
 {
     struct scene *s = s_new_with_material();
     int sq = scene_add_mesh(s, s_square());
@@ -545,7 +510,7 @@ SC_TEST(committed_scene_queries_hit_the_right_object)
 
 /* An instance placed by a mirroring transform: its surface normal is the inverse transpose of
  * the object normal, and culling keeps the side that normal faces. */
-SC_TEST(mirrored_instance_normal_follows_inverse_transpose)
+TEST_NO_LEAK(mirrored_instance_normal_follows_inverse_transpose)
 {
     struct scene *s = s_new_with_material();
     s->bake_budget = 0; /* keep multiply-placed meshes instanced */
@@ -567,7 +532,7 @@ SC_TEST(mirrored_instance_normal_follows_inverse_transpose)
     scene_destroy(&s);
 }
 
-SC_TEST(empty_scene_commits_and_misses)
+TEST_NO_LEAK(empty_scene_commits_and_misses)
 {
     struct scene *s = s_new_with_material();
     REQUIRE(s_commit(s) == 0);
@@ -591,7 +556,7 @@ SC_TEST(empty_scene_commits_and_misses)
 
 /* ================================================================ lifecycle */
 
-SC_TEST(commit_twice_is_harmless)
+TEST_NO_LEAK(commit_twice_is_harmless)
 {
     struct scene *s = s_new_with_material();
     int mi = scene_add_mesh(s, s_square());
@@ -615,7 +580,7 @@ SC_TEST(commit_twice_is_harmless)
     scene_destroy(&s);
 }
 
-SC_TEST(destroy_is_safe_on_null)
+TEST_NO_LEAK(destroy_is_safe_on_null)
 {
     scene_destroy(NULL);
     struct scene *s = NULL;
@@ -630,7 +595,7 @@ SC_TEST(destroy_is_safe_on_null)
 
 /* scene_add_mesh takes the caller's reference; destroying the scene drops exactly it, so a
  * mesh shared with another holder (a worker's cache) survives. */
-SC_TEST(scene_releases_exactly_its_mesh_references)
+TEST_NO_LEAK(scene_releases_exactly_its_mesh_references)
 {
     struct mesh *m = s_square();
     struct scene *a = s_new_with_material(), *b = s_new_with_material();
@@ -663,7 +628,7 @@ SC_TEST(scene_releases_exactly_its_mesh_references)
 
 /* A singular instance transform makes commit fail with a diagnostic; the scene can still be
  * destroyed without leaks. */
-SC_TEST(singular_instance_transform_fails_commit)
+TEST_NO_LEAK(singular_instance_transform_fails_commit)
 {
     struct scene *s = s_new_with_material();
     int mi = scene_add_mesh(s, s_tri());

@@ -14,18 +14,6 @@
 #include "core/xform.h"
 #include "tests/test.h"
 
-/* LeakSanitizer checks at exit, but each test leaves its forked process with _exit(), which
- * skips that check: every test runs it explicitly instead (SX_TEST below). */
-#if defined(__SANITIZE_ADDRESS__)
-#define TEST_LSAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define TEST_LSAN 1
-#endif
-#endif
-#ifndef TEST_LSAN
-#define TEST_LSAN 0
-#endif
 /* Sanitizers whose shadow memory needs far more address space than an rlimit allows. */
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define TEST_UNDER_SHADOW_SANITIZER 1
@@ -38,29 +26,6 @@
 #ifndef TEST_UNDER_SHADOW_SANITIZER
 #define TEST_UNDER_SHADOW_SANITIZER 0
 #endif
-#if TEST_LSAN
-#include <sanitizer/lsan_interface.h>
-#endif
-
-static void s_leak_check(void)
-{
-#if TEST_LSAN
-    if (__lsan_do_recoverable_leak_check()) {
-        fprintf(stderr, "  memory leaked (report above)\n");
-        test_failures_in_this_test++;
-    }
-#endif
-}
-
-/* A TEST whose body is followed by the leak check, even when a REQUIRE returns early. */
-#define SX_TEST(name)                \
-    static void name##_body(void);   \
-    TEST(name)                       \
-    {                                \
-        name##_body();               \
-        s_leak_check();              \
-    }                                \
-    static void name##_body(void)
 
 #define NELEM(a) (sizeof(a) / sizeof((a)[0]))
 
@@ -330,7 +295,7 @@ static void s_check_mat(mat4 m, const double want[16], int at)
 
 /* ================================================================ §2 scene-level values */
 
-SX_TEST(scene_level_values_are_read)
+TEST_NO_LEAK(scene_level_values_are_read)
 {
     struct scene *s = s_ok_frag(W_BOTH, "<BackgroundColor>10 20 30.5</BackgroundColor>\n"
                                         "<ShadowRayEpsilon>1e-2</ShadowRayEpsilon>\n"
@@ -344,7 +309,7 @@ SX_TEST(scene_level_values_are_read)
     scene_destroy(&s);
 }
 
-SX_TEST(scene_level_defaults_when_absent)
+TEST_NO_LEAK(scene_level_defaults_when_absent)
 {
     struct scene *s = s_ok_frag(W_BOTH, "");
     REQUIRE(s);
@@ -361,7 +326,7 @@ SX_TEST(scene_level_defaults_when_absent)
 
 /* §1: hw1/inputs/spheres.xml has "<ImageResolution> 720 720 </ImageResolution>" and
  * "<ImageName> spheres.png </ImageName>"; every value is trimmed. */
-SX_TEST(values_with_whitespace_and_newlines_are_trimmed)
+TEST_NO_LEAK(values_with_whitespace_and_newlines_are_trimmed)
 {
     struct scene *s = s_ok_frag(W_MATERIAL, "<Cameras>\n"
                                             "  <Camera id=\" 4 \">\n"
@@ -402,7 +367,7 @@ SX_TEST(values_with_whitespace_and_newlines_are_trimmed)
 
 /* §1: order is not fixed: VertexData after Objects, Radius before Center, Transformations
  * after Objects and before Material inside an object, Materials and Cameras last. */
-SX_TEST(elements_in_any_order)
+TEST_NO_LEAK(elements_in_any_order)
 {
     static const char xml[] =
         "<Scene>\n"
@@ -453,7 +418,7 @@ SX_TEST(elements_in_any_order)
 }
 
 /* §1: empty elements (<TexCoordData />) and elements of later homeworks are ignored. */
-SX_TEST(empty_and_unknown_elements_are_ignored)
+TEST_NO_LEAK(empty_and_unknown_elements_are_ignored)
 {
     struct scene *s = s_ok_frag(W_BOTH, "<TexCoordData />\n"
                                         "<Lights/>\n"
@@ -468,7 +433,7 @@ SX_TEST(empty_and_unknown_elements_are_ignored)
 
 /* ================================================================ §3 cameras */
 
-SX_TEST(camera_standard_basis_and_near_plane)
+TEST_NO_LEAK(camera_standard_basis_and_near_plane)
 {
     struct scene *s = s_ok_frag(W_MATERIAL,
                                 "<Cameras>\n"
@@ -501,7 +466,7 @@ SX_TEST(camera_standard_basis_and_near_plane)
 
 /* §3.1: Up need not be perpendicular to Gaze (marching_dragons: Gaze 0 -0.55 -1, Up 0 1 0);
  * v is Up re-orthogonalised. */
-SX_TEST(camera_up_not_perpendicular_is_reorthogonalised)
+TEST_NO_LEAK(camera_up_not_perpendicular_is_reorthogonalised)
 {
     char *f = s_camera_frag(CAM_STD, "Gaze", "<Gaze>0 -0.55 -1</Gaze>");
     struct scene *s = s_ok_frag(W_MATERIAL, f);
@@ -516,7 +481,7 @@ SX_TEST(camera_up_not_perpendicular_is_reorthogonalised)
 }
 
 /* §3.1: spheres.xml has NearPlane "-1 1 -1 1 10"; the 5th value is ignored. */
-SX_TEST(camera_near_plane_with_five_values_uses_first_four)
+TEST_NO_LEAK(camera_near_plane_with_five_values_uses_first_four)
 {
     char *f = s_camera_frag(CAM_STD, "NearPlane", "<NearPlane>-2 2 -1 1 10</NearPlane>");
     struct scene *s = s_ok_frag(W_MATERIAL, f);
@@ -532,7 +497,7 @@ SX_TEST(camera_near_plane_with_five_values_uses_first_four)
 }
 
 /* §3.2: Gaze = GazePoint - Position, t = d tan(FovY/2), r = t W/H, l = -r, b = -t. */
-SX_TEST(camera_lookat_uses_fovy_and_aspect)
+TEST_NO_LEAK(camera_lookat_uses_fovy_and_aspect)
 {
     struct scene *s = s_ok_frag(W_MATERIAL,
                                 "<Cameras>\n"
@@ -573,7 +538,7 @@ SX_TEST(camera_lookat_uses_fovy_and_aspect)
 }
 
 /* §2: one image per camera; car_smooth_fixed has two. */
-SX_TEST(several_cameras_kept_in_document_order)
+TEST_NO_LEAK(several_cameras_kept_in_document_order)
 {
     struct scene *s = s_ok_frag(
         W_MATERIAL,
@@ -604,7 +569,7 @@ SX_TEST(several_cameras_kept_in_document_order)
 }
 
 /* §3.3: a camera's Transformations apply to Position as a point, Gaze and Up as directions. */
-SX_TEST(camera_transformations_move_position_gaze_and_up)
+TEST_NO_LEAK(camera_transformations_move_position_gaze_and_up)
 {
     struct scene *s = s_ok_frag(
         W_MATERIAL,
@@ -648,7 +613,7 @@ SX_TEST(camera_transformations_move_position_gaze_and_up)
 }
 
 /* §3.3 zoom (camera_zoom_david): a scaling along the gaze moves the image plane to s*d. */
-SX_TEST(camera_scaling_along_gaze_moves_image_plane)
+TEST_NO_LEAK(camera_scaling_along_gaze_moves_image_plane)
 {
     struct scene *s = s_ok_frag(
         W_MATERIAL,
@@ -668,7 +633,7 @@ SX_TEST(camera_scaling_along_gaze_moves_image_plane)
 }
 
 /* §3.1: NumSamples (bunny.xml, value 1) is ignored. */
-SX_TEST(camera_num_samples_ignored)
+TEST_NO_LEAK(camera_num_samples_ignored)
 {
     char *f1 = s_camera_frag(CAM_STD, "NearDistance",
                              "<NearDistance>1</NearDistance><NumSamples>1</NumSamples>");
@@ -694,7 +659,7 @@ SX_TEST(camera_num_samples_ignored)
 
 /* ================================================================ §4 lights */
 
-SX_TEST(ambient_and_point_lights_read_in_order)
+TEST_NO_LEAK(ambient_and_point_lights_read_in_order)
 {
     struct scene *s = s_ok_frag(
         W_BOTH, "<Lights>\n"
@@ -721,7 +686,7 @@ SX_TEST(ambient_and_point_lights_read_in_order)
 }
 
 /* §4: a PointLight's Transformations (translations, rotations) apply to its Position. */
-SX_TEST(point_light_transformations_move_position)
+TEST_NO_LEAK(point_light_transformations_move_position)
 {
     struct scene *s = s_ok_frag(
         W_BOTH,
@@ -749,7 +714,7 @@ SX_TEST(point_light_transformations_move_position)
 
 /* ================================================================ §5 materials */
 
-SX_TEST(material_types_and_coefficients)
+TEST_NO_LEAK(material_types_and_coefficients)
 {
     struct scene *s = s_ok_frag(
         W_CAMERA,
@@ -801,7 +766,7 @@ SX_TEST(material_types_and_coefficients)
 }
 
 /* §5: cornellbox_recursive materials 1, 2, 3, 5, 6 have no PhongExponent: p = 1. */
-SX_TEST(material_missing_phong_exponent_is_one)
+TEST_NO_LEAK(material_missing_phong_exponent_is_one)
 {
     struct scene *s = s_ok_frag(
         W_CAMERA, "<Materials>\n"
@@ -823,7 +788,7 @@ SX_TEST(material_missing_phong_exponent_is_one)
 }
 
 /* §5: MirrorReflectance of an untyped material must not reflect (Car_smooth reference). */
-SX_TEST(untyped_material_mirror_reflectance_ignored)
+TEST_NO_LEAK(untyped_material_mirror_reflectance_ignored)
 {
     struct scene *s = s_ok_frag(
         W_CAMERA, "<Materials>\n"
@@ -846,7 +811,7 @@ SX_TEST(untyped_material_mirror_reflectance_ignored)
     scene_destroy(&s);
 }
 
-SX_TEST(material_unknown_type_rejected)
+TEST_NO_LEAK(material_unknown_type_rejected)
 {
     EXPECT_ERROR(W_CAMERA,
                  "<Materials>\n"
@@ -858,7 +823,7 @@ SX_TEST(material_unknown_type_rejected)
                  DIAG_EINPUT, 3, "Material 2", "'glass'");
 }
 
-SX_TEST(material_defined_twice_rejected)
+TEST_NO_LEAK(material_defined_twice_rejected)
 {
     EXPECT_ERROR(W_BOTH,
                  "<Materials>\n"
@@ -867,7 +832,7 @@ SX_TEST(material_defined_twice_rejected)
                  DIAG_EINPUT, 2, "Material 1", "line 3");
 }
 
-SX_TEST(material_negative_coefficient_rejected)
+TEST_NO_LEAK(material_negative_coefficient_rejected)
 {
     EXPECT_ERROR(W_CAMERA,
                  "<Materials>\n"
@@ -880,7 +845,7 @@ SX_TEST(material_negative_coefficient_rejected)
 
 /* ================================================================ §7 transformations */
 
-SX_TEST(transformation_primitives_give_their_matrices)
+TEST_NO_LEAK(transformation_primitives_give_their_matrices)
 {
     struct scene *s = s_ok_frag(
         W_BOTH,
@@ -928,7 +893,7 @@ SX_TEST(transformation_primitives_give_their_matrices)
 }
 
 /* §7: "r1 t1 s2" applies R1, then T1, then S2: M = S2 T1 R1 (hand-computed). */
-SX_TEST(transformation_references_apply_left_to_right)
+TEST_NO_LEAK(transformation_references_apply_left_to_right)
 {
     struct scene *s = s_ok_frag(
         W_BOTH,
@@ -960,7 +925,7 @@ SX_TEST(transformation_references_apply_left_to_right)
 
 /* §1: david frames carry two <Transformations> blocks; the second repeats some definitions
  * (identical values, written here in another spelling) and adds others. All are merged. */
-SX_TEST(duplicate_transformations_blocks_merged)
+TEST_NO_LEAK(duplicate_transformations_blocks_merged)
 {
     struct scene *s = s_ok_frag(
         W_BOTH,
@@ -978,7 +943,7 @@ SX_TEST(duplicate_transformations_blocks_merged)
     scene_destroy(&s);
 }
 
-SX_TEST(conflicting_duplicate_transformation_rejected)
+TEST_NO_LEAK(conflicting_duplicate_transformation_rejected)
 {
     char first[32];
     snprintf(first, sizeof first, "line %d", PRE_LINES + 1);
@@ -998,7 +963,7 @@ SX_TEST(conflicting_duplicate_transformation_rejected)
     scene_destroy(&s);
 }
 
-SX_TEST(transformation_wrong_value_count_rejected)
+TEST_NO_LEAK(transformation_wrong_value_count_rejected)
 {
     EXPECT_ERROR(W_BOTH, "<Transformations>\n  <Rotation id=\"1\">90 0 1</Rotation>\n"
                          "</Transformations>\n",
@@ -1039,7 +1004,7 @@ static void s_check_compact(const struct mesh *m, const int *ids, int n, uint32_
     }
 }
 
-SX_TEST(mesh_inline_faces_are_one_based_and_compacted)
+TEST_NO_LEAK(mesh_inline_faces_are_one_based_and_compacted)
 {
     struct scene *s = s_ok_frag(W_BOTH, V6_XML "<Objects><Mesh id=\"3\"><Material>1</Material>"
                                                "<Faces>\n 2 3 6\n 6 3 4\n</Faces></Mesh>"
@@ -1057,7 +1022,7 @@ SX_TEST(mesh_inline_faces_are_one_based_and_compacted)
     scene_destroy(&s);
 }
 
-SX_TEST(meshes_sharing_vertices_are_compacted_independently)
+TEST_NO_LEAK(meshes_sharing_vertices_are_compacted_independently)
 {
     struct scene *s = s_ok_frag(W_BOTH, V6_XML
                                 "<Objects>\n"
@@ -1082,7 +1047,7 @@ SX_TEST(meshes_sharing_vertices_are_compacted_independently)
 
 /* §6, §1: <Faces plyFile="..."/> goes to the callback with the attribute exactly as written
  * (relative to the XML's directory, may start with ..); VertexData may be a placeholder. */
-SX_TEST(mesh_ply_file_goes_to_callback_verbatim)
+TEST_NO_LEAK(mesh_ply_file_goes_to_callback_verbatim)
 {
     struct scene *s = s_ok_frag(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
                                         "<Objects><Mesh id=\"5\" shadingMode=\"smooth\">"
@@ -1111,7 +1076,7 @@ SX_TEST(mesh_ply_file_goes_to_callback_verbatim)
     scene_destroy(&s);
 }
 
-SX_TEST(mesh_with_ply_file_and_inline_faces_rejected)
+TEST_NO_LEAK(mesh_with_ply_file_and_inline_faces_rejected)
 {
     EXPECT_ERROR(W_BOTH, V6_XML
                  "<Objects>\n"
@@ -1123,7 +1088,7 @@ SX_TEST(mesh_with_ply_file_and_inline_faces_rejected)
     CHECK_INT(g_lib.calls, 0);
 }
 
-SX_TEST(mesh_shading_mode_smooth_flat_or_absent)
+TEST_NO_LEAK(mesh_shading_mode_smooth_flat_or_absent)
 {
     struct scene *s = s_ok_frag(
         W_BOTH, V6_XML "<Objects>\n"
@@ -1143,7 +1108,7 @@ SX_TEST(mesh_shading_mode_smooth_flat_or_absent)
     scene_destroy(&s);
 }
 
-SX_TEST(mesh_unknown_shading_mode_rejected)
+TEST_NO_LEAK(mesh_unknown_shading_mode_rejected)
 {
     EXPECT_ERROR(W_BOTH, V6_XML "<Objects>\n"
                                 "  <Mesh id=\"4\" shadingMode=\"phong\">\n"
@@ -1154,7 +1119,7 @@ SX_TEST(mesh_unknown_shading_mode_rejected)
 }
 
 /* §6: 2019 files write <Faces vertexOffset="1"> 0 1 2 ...; the offset is added to each id. */
-SX_TEST(faces_vertex_offset_added_to_indices)
+TEST_NO_LEAK(faces_vertex_offset_added_to_indices)
 {
     struct scene *s = s_ok_frag(W_BOTH, V6_XML
                                 "<Objects>\n"
@@ -1172,7 +1137,7 @@ SX_TEST(faces_vertex_offset_added_to_indices)
     scene_destroy(&s);
 }
 
-SX_TEST(triangle_indices_are_vertex_ids)
+TEST_NO_LEAK(triangle_indices_are_vertex_ids)
 {
     struct scene *s = s_ok_frag(
         W_BOTH, "<Transformations><Translation id=\"1\">0 0 -2</Translation></Transformations>\n"
@@ -1191,7 +1156,7 @@ SX_TEST(triangle_indices_are_vertex_ids)
 }
 
 /* §6: Center is a vertex id, not coordinates. */
-SX_TEST(sphere_center_is_a_vertex_id)
+TEST_NO_LEAK(sphere_center_is_a_vertex_id)
 {
     struct scene *s = s_ok_frag(W_BOTH, "<VertexData>9 9 9  1 2 3</VertexData>\n"
                                         "<Objects><Sphere id=\"4\"><Material>1</Material>"
@@ -1208,7 +1173,7 @@ SX_TEST(sphere_center_is_a_vertex_id)
 }
 
 /* §6: Plane (mirror_room): Point is a vertex id, Normal literal x y z. */
-SX_TEST(plane_point_is_a_vertex_id_and_normal_literal)
+TEST_NO_LEAK(plane_point_is_a_vertex_id_and_normal_literal)
 {
     struct scene *s = s_ok_frag(W_BOTH, "<VertexData>7 7 7  0 -1 0</VertexData>\n"
                                         "<Objects><Plane id=\"1\"><Material>1</Material>"
@@ -1223,7 +1188,7 @@ SX_TEST(plane_point_is_a_vertex_id_and_normal_literal)
 }
 
 /* §1: mirror_room.xml has two <Sphere id="1">; both are objects. */
-SX_TEST(two_spheres_with_the_same_id_both_kept)
+TEST_NO_LEAK(two_spheres_with_the_same_id_both_kept)
 {
     struct scene *s = s_ok_frag(W_BOTH, "<VertexData>1 0 0  2 0 0</VertexData>\n"
                                         "<Objects>\n"
@@ -1252,7 +1217,7 @@ SX_TEST(two_spheres_with_the_same_id_both_kept)
     "</SpecularReflectance></Material></Materials>\n"
 
 /* §6: Material is optional on a MeshInstance: absent, the base's (recursively). */
-SX_TEST(mesh_instance_material_inherited_or_overridden)
+TEST_NO_LEAK(mesh_instance_material_inherited_or_overridden)
 {
     struct scene *s = s_ok_frag(
         W_BOTH, MAT2_XML V6_XML
@@ -1281,7 +1246,7 @@ SX_TEST(mesh_instance_material_inherited_or_overridden)
 }
 
 /* §6: resetTransform false (the default): M = T M_base; true: M = T. */
-SX_TEST(mesh_instance_reset_transform)
+TEST_NO_LEAK(mesh_instance_reset_transform)
 {
     struct scene *s = s_ok_frag(
         W_BOTH, V6_XML
@@ -1314,7 +1279,7 @@ SX_TEST(mesh_instance_reset_transform)
 
 /* §6: an instance of an instance composes: M3 = S1 M2 = S1 R1 T1 (hand-computed), and a
  * marching_dragons-style chain accumulates offsets. */
-SX_TEST(mesh_instance_chain_composes)
+TEST_NO_LEAK(mesh_instance_chain_composes)
 {
     struct scene *s = s_ok_frag(
         W_BOTH, V6_XML
@@ -1349,7 +1314,7 @@ SX_TEST(mesh_instance_chain_composes)
 
 /* §6 grass_desert: instance 5 (base 4, reset, r1) has M = R1; instance 11 (base 5, no
  * reset, t3) has M = T3 R1: the reset cuts the chain below it, not above. */
-SX_TEST(mesh_instance_reset_inside_a_chain)
+TEST_NO_LEAK(mesh_instance_reset_inside_a_chain)
 {
     struct scene *s = s_ok_frag(
         W_BOTH, V6_XML
@@ -1377,7 +1342,7 @@ SX_TEST(mesh_instance_reset_inside_a_chain)
 }
 
 /* §1: references are resolved by id, wherever the base is in the file. */
-SX_TEST(mesh_instance_base_defined_after_the_instance)
+TEST_NO_LEAK(mesh_instance_base_defined_after_the_instance)
 {
     struct scene *s = s_ok_frag(
         W_BOTH, V6_XML
@@ -1402,7 +1367,7 @@ SX_TEST(mesh_instance_base_defined_after_the_instance)
     scene_destroy(&s);
 }
 
-SX_TEST(mesh_instance_cycle_rejected)
+TEST_NO_LEAK(mesh_instance_cycle_rejected)
 {
     EXPECT_ERROR(W_BOTH, V6_XML
                  "<Objects>\n"
@@ -1418,7 +1383,7 @@ SX_TEST(mesh_instance_cycle_rejected)
                  DIAG_EINPUT, 10, "MeshInstance 7", "baseMeshId");
 }
 
-SX_TEST(mesh_instance_undefined_base_rejected)
+TEST_NO_LEAK(mesh_instance_undefined_base_rejected)
 {
     EXPECT_ERROR(W_BOTH, V6_XML
                  "<Objects>\n"
@@ -1443,7 +1408,7 @@ SX_TEST(mesh_instance_undefined_base_rejected)
 
 /* §1 [H2-24]: meshes and instances share one id namespace; a baseMeshId that hits an id used
  * by both is ambiguous. */
-SX_TEST(mesh_instance_ambiguous_base_rejected)
+TEST_NO_LEAK(mesh_instance_ambiguous_base_rejected)
 {
     EXPECT_ERROR(W_BOTH, V6_XML
                  "<Objects>\n"
@@ -1458,7 +1423,7 @@ SX_TEST(mesh_instance_ambiguous_base_rejected)
 /* §6 two_berserkers: s2 = 0.75 -0.75 0.75 mirrors (det < 0); accepted. */
 /* A long chain declared backwards (each instance before its base) is resolved or refused with
  * an error; it must not overflow the C stack (FORMAT §6 chains are resolved recursively). */
-SX_TEST(deep_instance_chain_does_not_overflow_the_stack)
+TEST_NO_LEAK(deep_instance_chain_does_not_overflow_the_stack)
 {
     enum { N = 150000, LINE_MAX_BYTES = 128 };
     size_t cap = (size_t)N * LINE_MAX_BYTES + sizeof CAMERA_LINE + sizeof MATERIAL_LINE + 1024;
@@ -1494,7 +1459,7 @@ SX_TEST(deep_instance_chain_does_not_overflow_the_stack)
     scene_destroy(&s);
 }
 
-SX_TEST(mesh_instance_mirroring_accepted)
+TEST_NO_LEAK(mesh_instance_mirroring_accepted)
 {
     struct scene *s = s_ok_frag(
         W_BOTH, V6_XML
@@ -1518,7 +1483,7 @@ SX_TEST(mesh_instance_mirroring_accepted)
     scene_destroy(&s);
 }
 
-SX_TEST(mesh_instance_bad_reset_transform_rejected)
+TEST_NO_LEAK(mesh_instance_bad_reset_transform_rejected)
 {
     EXPECT_ERROR(W_BOTH, V6_XML
                  "<Objects>\n"
@@ -1530,7 +1495,7 @@ SX_TEST(mesh_instance_bad_reset_transform_rejected)
 
 /* ================================================================ errors, with lines */
 
-SX_TEST(undefined_material_names_material_and_object)
+TEST_NO_LEAK(undefined_material_names_material_and_object)
 {
     static const char frag[] = "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
                                "<Objects>\n"
@@ -1571,7 +1536,7 @@ SX_TEST(undefined_material_names_material_and_object)
                  DIAG_EINPUT, 4, "Material 3 referenced by MeshInstance 4 is not defined", NULL);
 }
 
-SX_TEST(object_without_material_rejected)
+TEST_NO_LEAK(object_without_material_rejected)
 {
     EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
                          "<Objects>\n"
@@ -1585,7 +1550,7 @@ SX_TEST(object_without_material_rejected)
                  DIAG_EINPUT, 3, "Mesh 2", "Material");
 }
 
-SX_TEST(undefined_transformation_rejected)
+TEST_NO_LEAK(undefined_transformation_rejected)
 {
     EXPECT_ERROR(W_BOTH, "<Transformations><Scaling id=\"1\">1 1 1</Scaling></Transformations>\n"
                          "<VertexData>0 0 0</VertexData>\n"
@@ -1622,7 +1587,7 @@ SX_TEST(undefined_transformation_rejected)
                  DIAG_EINPUT, 3, "'t'", "Sphere 1");
 }
 
-SX_TEST(bad_number_rejected_with_its_line)
+TEST_NO_LEAK(bad_number_rejected_with_its_line)
 {
     EXPECT_ERROR(W_BOTH, "<VertexData>\n"
                          "  0 0 0\n"
@@ -1657,7 +1622,7 @@ SX_TEST(bad_number_rejected_with_its_line)
                  DIAG_EINPUT, 3, "Sphere", "id");
 }
 
-SX_TEST(non_finite_and_out_of_range_numbers_rejected)
+TEST_NO_LEAK(non_finite_and_out_of_range_numbers_rejected)
 {
     static const struct {
         const char *frag;
@@ -1693,7 +1658,7 @@ SX_TEST(non_finite_and_out_of_range_numbers_rejected)
 
 /* Float ray arithmetic overflows far out: coordinates beyond SCENE_XML_MAX_COORD, as written or
  * after transforms, are refused on the element that puts them there. */
-SX_TEST(coordinates_beyond_the_supported_range_rejected)
+TEST_NO_LEAK(coordinates_beyond_the_supported_range_rejected)
 {
     EXPECT_ERROR(W_BOTH, "<VertexData>\n0 0 0\n0 2e12 0\n</VertexData>\n", DIAG_EINPUT, 3,
                  "VertexData", "range");
@@ -1722,7 +1687,7 @@ SX_TEST(coordinates_beyond_the_supported_range_rejected)
     scene_destroy(&s);
 }
 
-SX_TEST(vertex_id_zero_or_past_the_end_rejected)
+TEST_NO_LEAK(vertex_id_zero_or_past_the_end_rejected)
 {
     static const struct {
         const char *objects;
@@ -1764,7 +1729,7 @@ SX_TEST(vertex_id_zero_or_past_the_end_rejected)
                  DIAG_EINPUT, 2, "Center of Sphere 1", "vertex 1");
 }
 
-SX_TEST(counts_not_multiple_of_three_rejected)
+TEST_NO_LEAK(counts_not_multiple_of_three_rejected)
 {
     EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
                          "<Objects><Mesh id=\"1\"><Material>1</Material>\n"
@@ -1800,7 +1765,7 @@ static void s_expect_line_either(const char *frag, const char *needle, int a, in
 
 /* A count error on text spanning several lines points at the element or at its last value,
  * not at the closing tag after trailing blank lines. */
-SX_TEST(count_error_on_multiline_text_points_into_the_values)
+TEST_NO_LEAK(count_error_on_multiline_text_points_into_the_values)
 {
     s_expect_line_either("<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
                          "<Objects><Mesh id=\"1\"><Material>1</Material>\n"
@@ -1821,7 +1786,7 @@ SX_TEST(count_error_on_multiline_text_points_into_the_values)
 
 /* Line numbers count the source lines: a comment spanning lines inside a value list must
  * not shift the line of a later error. */
-SX_TEST(error_lines_survive_comments_inside_values)
+TEST_NO_LEAK(error_lines_survive_comments_inside_values)
 {
     EXPECT_ERROR(W_BOTH, "<VertexData>\n"
                          "  0 0 0 <!-- the first\n"
@@ -1831,7 +1796,7 @@ SX_TEST(error_lines_survive_comments_inside_values)
                  DIAG_EINPUT, 4, "VertexData", "'abc'");
 }
 
-SX_TEST(image_resolution_invalid_rejected)
+TEST_NO_LEAK(image_resolution_invalid_rejected)
 {
     static const struct {
         const char *value;
@@ -1858,7 +1823,7 @@ SX_TEST(image_resolution_invalid_rejected)
     }
 }
 
-SX_TEST(camera_missing_children_rejected)
+TEST_NO_LEAK(camera_missing_children_rejected)
 {
     static const char *const std_tags[] = {"Position",     "Gaze",           "Up",
                                            "NearPlane",    "NearDistance",   "ImageResolution",
@@ -1886,7 +1851,7 @@ SX_TEST(camera_missing_children_rejected)
     free(f);
 }
 
-SX_TEST(camera_invalid_values_rejected)
+TEST_NO_LEAK(camera_invalid_values_rejected)
 {
     static const struct {
         const char *const *cam;
@@ -1923,7 +1888,7 @@ SX_TEST(camera_invalid_values_rejected)
 }
 
 /* The output is written under ImageName: it must be a plain file name. */
-SX_TEST(image_name_must_be_a_plain_file_name)
+TEST_NO_LEAK(image_name_must_be_a_plain_file_name)
 {
     static const char *const bad[] = {"a/b.png", "..", ".", "../up.png", "/tmp/x.png", "",
                                       "   ", " .. ", "a\tb.png"};
@@ -1941,7 +1906,7 @@ SX_TEST(image_name_must_be_a_plain_file_name)
     scene_destroy(&s);
 }
 
-SX_TEST(duplicate_image_name_across_cameras_rejected)
+TEST_NO_LEAK(duplicate_image_name_across_cameras_rejected)
 {
     EXPECT_ERROR(W_MATERIAL,
                  "<Cameras>\n"
@@ -1956,7 +1921,7 @@ SX_TEST(duplicate_image_name_across_cameras_rejected)
                  DIAG_EINPUT, 4, "Camera 2", "Camera 1");
 }
 
-SX_TEST(scene_without_camera_rejected)
+TEST_NO_LEAK(scene_without_camera_rejected)
 {
     EXPECT_ERROR(W_MATERIAL, "<Lights><AmbientLight>1 1 1</AmbientLight></Lights>\n", DIAG_EINPUT,
                  -1, "Camera", NULL);
@@ -1964,13 +1929,13 @@ SX_TEST(scene_without_camera_rejected)
     EXPECT_DOC_ERROR("<Scene>\n</Scene>\n", DIAG_EINPUT, 1, "Camera", NULL);
 }
 
-SX_TEST(root_element_must_be_scene)
+TEST_NO_LEAK(root_element_must_be_scene)
 {
     EXPECT_DOC_ERROR("<Scenes><Cameras/></Scenes>\n", DIAG_EINPUT, 1, "<Scene>", NULL);
     EXPECT_DOC_ERROR("\n\n<scene/>\n", DIAG_EINPUT, 3, "<Scene>", NULL);
 }
 
-SX_TEST(malformed_xml_reports_the_line)
+TEST_NO_LEAK(malformed_xml_reports_the_line)
 {
     /* the unclosed <Position> is found at the </Camera> of line 5 */
     EXPECT_DOC_ERROR("<Scene>\n"
@@ -1990,7 +1955,7 @@ SX_TEST(malformed_xml_reports_the_line)
 
 /* The "billion laughs": a few hundred bytes of entity declarations that expand a million-fold
  * (18 MB of VertexData here; two more levels give 1.8 GB) must be refused, not expanded. */
-SX_TEST(entity_expansion_is_bounded)
+TEST_NO_LEAK(entity_expansion_is_bounded)
 {
 #if !TEST_UNDER_SHADOW_SANITIZER
     struct rlimit rl = {(rlim_t)1 << 30, (rlim_t)1 << 30};
@@ -2015,7 +1980,7 @@ SX_TEST(entity_expansion_is_bounded)
     scene_destroy(&s);
 }
 
-SX_TEST(empty_document_rejected)
+TEST_NO_LEAK(empty_document_rejected)
 {
     struct diag d;
     diag_clear(&d);
@@ -2035,7 +2000,7 @@ SX_TEST(empty_document_rejected)
     scene_destroy(&s);
 }
 
-SX_TEST(max_recursion_depth_limits)
+TEST_NO_LEAK(max_recursion_depth_limits)
 {
     char frag[128];
     snprintf(frag, sizeof frag, "<MaxRecursionDepth>%d</MaxRecursionDepth>\n",
@@ -2058,7 +2023,7 @@ SX_TEST(max_recursion_depth_limits)
                  "MaxRecursionDepth", NULL);
 }
 
-SX_TEST(sphere_radius_must_be_positive)
+TEST_NO_LEAK(sphere_radius_must_be_positive)
 {
     EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
                          "<Objects><Sphere id=\"3\"><Material>1</Material><Center>1</Center>\n"
@@ -2075,7 +2040,7 @@ SX_TEST(sphere_radius_must_be_positive)
                  DIAG_EINPUT, 3, "Sphere 3 has no Radius", NULL);
 }
 
-SX_TEST(plane_normal_must_be_non_zero)
+TEST_NO_LEAK(plane_normal_must_be_non_zero)
 {
     EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
                          "<Objects><Plane id=\"2\"><Material>1</Material><Point>1</Point>\n"
@@ -2084,7 +2049,7 @@ SX_TEST(plane_normal_must_be_non_zero)
 }
 
 /* A scaling by zero cannot be inverted (rays are transformed by M^-1): error on the object. */
-SX_TEST(singular_transformation_on_an_object_rejected)
+TEST_NO_LEAK(singular_transformation_on_an_object_rejected)
 {
     static const struct {
         const char *object;
@@ -2128,7 +2093,7 @@ SX_TEST(singular_transformation_on_an_object_rejected)
 
 /* A missing PLY keeps DIAG_ENOENT (exit status, retry policy) and names the path and the
  * Mesh that wanted it. */
-SX_TEST(missing_ply_is_enoent_naming_path_and_mesh)
+TEST_NO_LEAK(missing_ply_is_enoent_naming_path_and_mesh)
 {
     struct diag d;
     struct scene *s = s_parse_frag(W_BOTH,
@@ -2162,7 +2127,7 @@ SX_TEST(missing_ply_is_enoent_naming_path_and_mesh)
 }
 
 /* A PLY that fails to parse keeps the PLY's own location and names the Mesh and scene line. */
-SX_TEST(broken_ply_keeps_its_location_and_names_the_mesh)
+TEST_NO_LEAK(broken_ply_keeps_its_location_and_names_the_mesh)
 {
     struct diag d;
     struct scene *s = s_parse_frag(W_BOTH,
@@ -2183,7 +2148,7 @@ SX_TEST(broken_ply_keeps_its_location_and_names_the_mesh)
     scene_destroy(&s);
 }
 
-SX_TEST(negative_light_values_rejected)
+TEST_NO_LEAK(negative_light_values_rejected)
 {
     EXPECT_ERROR(W_BOTH, "<Lights>\n  <AmbientLight>1 -1 1</AmbientLight>\n</Lights>\n",
                  DIAG_EINPUT, 2, "AmbientLight", NULL);
@@ -2195,7 +2160,7 @@ SX_TEST(negative_light_values_rejected)
                  DIAG_EINPUT, 2, "PointLight 2 has no Position", NULL);
 }
 
-SX_TEST(mesh_without_faces_rejected)
+TEST_NO_LEAK(mesh_without_faces_rejected)
 {
     EXPECT_ERROR(W_BOTH, "<Objects>\n  <Mesh id=\"6\"><Material>1</Material></Mesh>\n</Objects>\n",
                  DIAG_EINPUT, 2, "Mesh 6", "Faces");
@@ -2222,7 +2187,7 @@ static void s_list_cb(void *ctx, const char *rel_path, int line)
     l->n++;
 }
 
-SX_TEST(list_plys_reports_every_ply_file_in_order)
+TEST_NO_LEAK(list_plys_reports_every_ply_file_in_order)
 {
     static const char xml[] = "<Scene>\n"
                               "  <Objects>\n"
@@ -2261,7 +2226,7 @@ static int s_write(const char *path, const char *text)
 }
 
 /* plyFile is resolved against the directory of the XML file (§1). */
-SX_TEST(load_file_resolves_ply_against_the_xml_directory)
+TEST_NO_LEAK(load_file_resolves_ply_against_the_xml_directory)
 {
     char dir[] = "/tmp/tessera_sxml_XXXXXX";
     REQUIRE(mkdtemp(dir));
@@ -2314,7 +2279,7 @@ SX_TEST(load_file_resolves_ply_against_the_xml_directory)
     rmdir(dir);
 }
 
-SX_TEST(load_file_missing_xml_is_enoent)
+TEST_NO_LEAK(load_file_missing_xml_is_enoent)
 {
     struct diag d;
     diag_clear(&d);

@@ -12,7 +12,7 @@
 #include <unistd.h>
 #include <zmq.h>
 
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 #include "tests/test.h"
 
 static void s_dir(char *out, size_t n)

@@ -15,9 +15,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 #include "core/image_png.h"
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 int main(int argc, char **argv)
 {

@@ -60,9 +60,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "core/diag.h"
-#include "core/fileio.h"
-#include "core/xmalloc.h"
+#include "base/diag.h"
+#include "base/fileio.h"
+#include "base/hashmap.h"
+#include "base/xmalloc.h"
 
 #if defined(__clang__)
 #pragma STDC FP_CONTRACT OFF
@@ -395,51 +396,20 @@ static void s_build_terrain(struct meshgen_mesh *m)
 
 /* --- blob ------------------------------------------------------------------------------- */
 
-/* Edge -> midpoint vertex, open addressing over a power-of-two table. The key packs the
- * edge's two vertex indices, smaller first, so both directions of an edge find it. */
-struct meshgen_edges {
-    uint64_t *keys; /* MESHGEN_EDGE_EMPTY or (lo << 32 | hi) */
-    uint32_t *vals;
-    size_t mask;
-};
-#define MESHGEN_EDGE_EMPTY UINT64_MAX
-
-static void s_edges_init(struct meshgen_edges *e, size_t nedges)
-{
-    size_t cap = 16;
-    while (cap < 2 * nedges) /* load factor <= 1/2 */
-        cap *= 2;
-    e->keys = xmallocarray(cap, sizeof *e->keys);
-    e->vals = xmallocarray(cap, sizeof *e->vals);
-    e->mask = cap - 1;
-    for (size_t i = 0; i < cap; i++)
-        e->keys[i] = MESHGEN_EDGE_EMPTY;
-}
-
-static void s_edges_release(struct meshgen_edges *e)
-{
-    free(e->keys);
-    free(e->vals);
-    memset(e, 0, sizeof *e);
-}
-
-/* The vertex at the midpoint of edge (a, b) on the unit sphere, created on first use.
- * Vertex numbering depends only on face order, never on the hash. */
-static uint32_t s_midpoint(struct meshgen_mesh *m, struct meshgen_edges *e, uint32_t a,
+/* The vertex at the midpoint of edge (a, b) on the unit sphere, created on first use and
+ * kept in `edges` (base/hashmap.h) under a key that packs the two vertex indices, smaller
+ * first, so both directions of an edge find it. Vertex numbering depends only on face
+ * order, never on the hash. */
+static uint32_t s_midpoint(struct meshgen_mesh *m, struct hashmap *edges, uint32_t a,
                            uint32_t b)
 {
-    uint64_t key = a < b ? (uint64_t)a << 32 | b : (uint64_t)b << 32 | a;
-    uint64_t h = key * 0x9e3779b97f4a7c15u; /* Fibonacci hashing */
-    size_t slot = (size_t)(h >> 32) & e->mask;
-    while (e->keys[slot] != MESHGEN_EDGE_EMPTY) {
-        if (e->keys[slot] == key)
-            return e->vals[slot];
-        slot = (slot + 1) & e->mask;
-    }
+    uint64_t key = a < b ? (uint64_t)a << 32 | b : (uint64_t)b << 32 | a, v;
+    if (hashmap_get_u64(edges, key, &v))
+        return (uint32_t)v;
     dvec3 mid = s_add(s_mesh_vertex(m, a), s_mesh_vertex(m, b));
-    e->keys[slot] = key;
-    e->vals[slot] = s_mesh_add_vertex(m, s_normalize(mid));
-    return e->vals[slot];
+    uint32_t at = s_mesh_add_vertex(m, s_normalize(mid));
+    hashmap_put_u64(edges, key, at);
+    return at;
 }
 
 /* An icosphere of BLOB_LEVELS subdivisions (10 * 4^L + 2 vertices, 20 * 4^L faces), each
@@ -478,20 +448,19 @@ static void s_build_blob(struct meshgen_mesh *m)
     /* Each level writes its faces into `next`, then the two buffers swap. */
     uint32_t *next = xmallocarray((size_t)ntris * 3, sizeof *next);
     for (int l = 0; l < BLOB_LEVELS; l++) {
-        struct meshgen_edges edges;
-        s_edges_init(&edges, (size_t)m->ntris * 3 / 2);
+        struct hashmap *edges = hashmap_new();
         uint32_t n = 0;
         for (uint32_t f = 0; f < m->ntris; f++) {
             const uint32_t *v = m->tris + (size_t)f * 3;
-            uint32_t ab = s_midpoint(m, &edges, v[0], v[1]);
-            uint32_t bc = s_midpoint(m, &edges, v[1], v[2]);
-            uint32_t ca = s_midpoint(m, &edges, v[2], v[0]);
+            uint32_t ab = s_midpoint(m, edges, v[0], v[1]);
+            uint32_t bc = s_midpoint(m, edges, v[1], v[2]);
+            uint32_t ca = s_midpoint(m, edges, v[2], v[0]);
             const uint32_t quad[4][3] = {
                 {v[0], ab, ca}, {v[1], bc, ab}, {v[2], ca, bc}, {ab, bc, ca}};
             memcpy(next + (size_t)n * 3, quad, sizeof quad);
             n += 4;
         }
-        s_edges_release(&edges);
+        hashmap_destroy(&edges);
         uint32_t *old = m->tris;
         m->tris = next;
         next = old;

@@ -7,15 +7,15 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "core/fileio.h"
+#include "base/fileio.h"
+#include "base/hashmap.h"
 #include "core/mesh.h"
 #include "core/ply.h"
 #include "core/scene_xml.h"
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 struct s_blob {
     uint8_t hash[PROTO_HASH_SIZE];
-    int used;
     const uint8_t *data; /* NULL once parsed into `mesh`, or when only on disk */
     size_t size;
     void (*release)(void *owner); /* how `data` goes (cache_put_blob) */
@@ -50,8 +50,9 @@ struct cache {
     int nbaked;
     struct scene_bake_cache bake_iface;
     char *dir;
-    struct s_blob *blobs;
-    size_t cap, n;
+    struct s_blob **blobs; /* each allocated once: a pointer to one stays valid */
+    size_t n;
+    struct hashmap *blob_of; /* hash -> index in blobs */
     struct s_scene *scenes;
     int nscenes;
     uint64_t clock;
@@ -106,6 +107,7 @@ struct cache *cache_new(const char *dir, struct diag *d)
     pthread_mutex_init(&c->mu, NULL);
     pthread_cond_init(&c->cv, NULL);
     c->dir = dir ? xstrdup(dir) : NULL;
+    c->blob_of = hashmap_new();
     c->bake_iface.ctx = c;
     c->bake_iface.hash = s_hash;
     c->bake_iface.get = s_baked_get;
@@ -137,11 +139,13 @@ void cache_destroy(struct cache **cp)
     if (!cp || !*cp)
         return;
     struct cache *c = *cp;
-    for (size_t i = 0; i < c->cap; i++) {
-        s_free_data(c, &c->blobs[i]);
-        mesh_destroy(&c->blobs[i].mesh);
+    for (size_t i = 0; i < c->n; i++) {
+        s_free_data(c, c->blobs[i]);
+        mesh_destroy(&c->blobs[i]->mesh);
+        free(c->blobs[i]);
     }
     free(c->blobs);
+    hashmap_destroy(&c->blob_of);
     for (int i = 0; i < c->nscenes; i++)
         scene_destroy(&c->scenes[i].scene);
     free(c->scenes);
@@ -154,48 +158,19 @@ void cache_destroy(struct cache **cp)
     *cp = NULL;
 }
 
-static size_t s_slot(const uint8_t *h, size_t cap)
-{
-    uint64_t k;
-    memcpy(&k, h, sizeof k);
-    return (size_t)(k & (cap - 1));
-}
-
 static struct s_blob *s_find(struct cache *c, const uint8_t *hash)
 {
-    if (!c->cap)
-        return NULL;
-    for (size_t i = s_slot(hash, c->cap);; i = (i + 1) & (c->cap - 1)) {
-        if (!c->blobs[i].used)
-            return NULL;
-        if (!memcmp(c->blobs[i].hash, hash, PROTO_HASH_SIZE))
-            return &c->blobs[i];
-    }
+    uint64_t i;
+    return hashmap_get(c->blob_of, hash, PROTO_HASH_SIZE, &i) ? c->blobs[i] : NULL;
 }
 
 static struct s_blob *s_insert(struct cache *c, const uint8_t *hash)
 {
-    if (2 * (c->n + 1) > c->cap) {
-        size_t cap = c->cap ? 2 * c->cap : 64;
-        struct s_blob *nb = xcalloc(cap, sizeof *nb);
-        for (size_t i = 0; i < c->cap; i++)
-            if (c->blobs[i].used) {
-                size_t j = s_slot(c->blobs[i].hash, cap);
-                while (nb[j].used)
-                    j = (j + 1) & (cap - 1);
-                nb[j] = c->blobs[i];
-            }
-        free(c->blobs);
-        c->blobs = nb;
-        c->cap = cap;
-    }
-    size_t i = s_slot(hash, c->cap);
-    while (c->blobs[i].used)
-        i = (i + 1) & (c->cap - 1);
-    struct s_blob *b = &c->blobs[i];
-    memset(b, 0, sizeof *b);
+    struct s_blob *b = xcalloc(1, sizeof *b);
     memcpy(b->hash, hash, PROTO_HASH_SIZE);
-    b->used = 1;
+    c->blobs = xreallocarray(c->blobs, c->n + 1, sizeof *c->blobs);
+    c->blobs[c->n] = b;
+    hashmap_put(c->blob_of, hash, PROTO_HASH_SIZE, c->n);
     c->n++;
     return b;
 }
@@ -293,7 +268,6 @@ static int s_verify(struct cache *c, const uint8_t *hash)
     pthread_mutex_unlock(&c->mu);
     int ok = s_hash_is(data, size, hash);
     pthread_mutex_lock(&c->mu);
-    b = s_find(c, hash); /* records are never removed; the table may have grown */
     b->checking = 0;
     if (ok) {
         b->unverified = 0;
@@ -336,7 +310,6 @@ static void s_persist(struct cache *c, const uint8_t *hash)
             fileio_tmp_abort(&t);
     }
     pthread_mutex_lock(&c->mu);
-    b = s_find(c, hash); /* records are never removed; the table may have grown */
     b->on_disk |= ok;
     s_unhold(c, b);
     pthread_mutex_unlock(&c->mu);

@@ -24,7 +24,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 #include "core/scene.h"
 #include "proto/msg.h"
 

@@ -9,7 +9,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 struct pool {
     pthread_mutex_t mu;
@@ -35,7 +35,7 @@ static void *s_thread(void *arg)
     struct pool *p = arg;
     pthread_setname_np(pthread_self(), "tessera-render");
     /* this thread's pixel buffer (pool_job.rgb NULL): xbig, so its pages are
-     * faulted in once, not for every job (core/xmalloc.h) */
+     * faulted in once, not for every job (base/xmalloc.h) */
     float *own = NULL;
     size_t own_cap = 0; /* bytes */
     pthread_mutex_lock(&p->mu);

@@ -15,7 +15,7 @@
 
 #include "core/integrator.h"
 #include "core/scene_xml.h"
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 #include "proto/link.h"
 #include "proto/msg.h"
 #include "proto/security.h"

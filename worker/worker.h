@@ -16,7 +16,7 @@
 
 #include <stdatomic.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 #include "proto/security.h"
 
 /* Tiles a worker asks for per render thread: enough that no thread waits for

@@ -1,4 +1,4 @@
-/* core/digest.h: a fast 64-bit digest of bytes.
+/* base/digest.h: a fast 64-bit digest of bytes.
  *
  * Owns: the non-cryptographic checksum the coordinator compares duplicate
  * tiles by and the journal guards its records with: four multiply-xorshift
@@ -13,8 +13,8 @@
  * (not the same value as one call over the two, and not meant to be).
  *
  * Not here: content addressing of scenes and blobs (BLAKE2b, proto/). */
-#ifndef TESSERA_CORE_DIGEST_H
-#define TESSERA_CORE_DIGEST_H
+#ifndef TESSERA_BASE_DIGEST_H
+#define TESSERA_BASE_DIGEST_H
 
 #include <stddef.h>
 #include <stdint.h>

@@ -1,9 +1,9 @@
-/* core/bufpool.h: a few large buffers kept for reuse.
+/* base/bufpool.h: a few large buffers kept for reuse.
  *
  * Owns: the rule that a big buffer filled again and again (an encoded RESULT
  * in proto/link.c) is taken from and given back to a small pool instead of
  * being allocated and freed each time: on a virtual machine the first write
- * to a fresh page is what costs (core/xmalloc.h). Buffers come from malloc in
+ * to a fresh page is what costs (base/xmalloc.h). Buffers come from malloc in
  * steps of BUFPOOL_STEP, where only the pages written are paged in: right for
  * buffers sized for the worst case and mostly filled in part (an encoded
  * RESULT is a fraction of its bound when its tiles are runs). The pool keeps
@@ -12,8 +12,8 @@
  *
  * Not here: how large a buffer its user needs; buffers written whole by one
  * thread (a render thread keeps its own, worker/pool.c). */
-#ifndef TESSERA_CORE_BUFPOOL_H
-#define TESSERA_CORE_BUFPOOL_H
+#ifndef TESSERA_BASE_BUFPOOL_H
+#define TESSERA_BASE_BUFPOOL_H
 
 #include <pthread.h>
 #include <stddef.h>

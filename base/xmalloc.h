@@ -1,4 +1,4 @@
-/* core/xmalloc.h: the allocation family that never returns NULL.
+/* base/xmalloc.h: the allocation family that never returns NULL.
  *
  * Owns: the policy that running out of memory is not an error path callers handle
  * one by one: it prints one line and aborts. Sizes are checked for overflow, so a
@@ -6,8 +6,8 @@
  * bound counts against the bytes actually present before allocating).
  *
  * Not here: limits on input sizes (each parser enforces its own). */
-#ifndef TESSERA_CORE_XMALLOC_H
-#define TESSERA_CORE_XMALLOC_H
+#ifndef TESSERA_BASE_XMALLOC_H
+#define TESSERA_BASE_XMALLOC_H
 
 #include <stddef.h>
 

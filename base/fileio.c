@@ -1,5 +1,5 @@
-/* core/fileio.c: see fileio.h. */
-#include "core/fileio.h"
+/* base/fileio.c: see fileio.h. */
+#include "base/fileio.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -12,7 +12,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 /* What a file that is not a regular one is, for a message. */
 static const char *s_kind(mode_t m)

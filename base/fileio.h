@@ -1,4 +1,4 @@
-/* core/fileio.h: whole-file reads and crash-safe writes.
+/* base/fileio.h: whole-file reads and crash-safe writes.
  *
  * Owns: reading a file into one heap buffer (with a size cap, so a hostile path
  * like /dev/zero cannot exhaust memory), and the temporary-name-then-rename
@@ -6,13 +6,13 @@
  * half-written file under its final name.
  *
  * Not here: file formats (ply.c, image_png.c), path policy (scene_xml.c). */
-#ifndef TESSERA_CORE_FILEIO_H
-#define TESSERA_CORE_FILEIO_H
+#ifndef TESSERA_BASE_FILEIO_H
+#define TESSERA_BASE_FILEIO_H
 
 #include <stddef.h>
 #include <stdio.h>
 
-#include "core/diag.h"
+#include "base/diag.h"
 
 /* Largest file fileio_read_all accepts by default (4 GiB). */
 #define FILEIO_MAX_READ ((size_t)4 << 30)

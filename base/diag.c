@@ -1,5 +1,5 @@
-/* core/diag.c: see diag.h. */
-#include "core/diag.h"
+/* base/diag.c: see diag.h. */
+#include "base/diag.h"
 
 #include <stdarg.h>
 #include <stdio.h>

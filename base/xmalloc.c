@@ -1,5 +1,5 @@
-/* core/xmalloc.c: see xmalloc.h. */
-#include "core/xmalloc.h"
+/* base/xmalloc.c: see xmalloc.h. */
+#include "base/xmalloc.h"
 
 #include <stdint.h>
 #include <stdio.h>

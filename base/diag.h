@@ -1,4 +1,4 @@
-/* core/diag.h: error codes and the diagnostic record every parser fills.
+/* base/diag.h: error codes and the diagnostic record every parser fills.
  *
  * Owns: the one table of error codes (DIAG_CODES), their message text and the
  * process exit status each maps to; `struct diag`, the (file, line, message)
@@ -7,8 +7,8 @@
  *
  * Not here: printing policy (cmd/ decides where a diagnostic goes) and exiting
  * (only main() exits). */
-#ifndef TESSERA_CORE_DIAG_H
-#define TESSERA_CORE_DIAG_H
+#ifndef TESSERA_BASE_DIAG_H
+#define TESSERA_BASE_DIAG_H
 
 #include <stddef.h>
 

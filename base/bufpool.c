@@ -1,9 +1,9 @@
-/* core/bufpool.c: see bufpool.h. */
-#include "core/bufpool.h"
+/* base/bufpool.c: see bufpool.h. */
+#include "base/bufpool.h"
 
 #include <stdlib.h>
 
-#include "core/xmalloc.h"
+#include "base/xmalloc.h"
 
 void *bufpool_take(struct bufpool *b, size_t need, size_t *cap)
 {

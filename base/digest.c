@@ -1,5 +1,5 @@
-/* core/digest.c: see digest.h. */
-#include "core/digest.h"
+/* base/digest.c: see digest.h. */
+#include "base/digest.h"
 
 #include <string.h>
 
