@@ -9,26 +9,45 @@ void diag_clear(struct diag *d)
 {
     d->code = DIAG_OK;
     d->line = 0;
+    d->err = 0;
     d->file[0] = '\0';
     d->msg[0] = '\0';
 }
 
-int diag_set(struct diag *d, int code, const char *file, int line, const char *fmt, ...)
+static int s_set(struct diag *d, int code, int err, const char *file, int line, const char *fmt,
+                 va_list ap)
 {
     if (!d || d->code != DIAG_OK)
         return code;
     d->code = code;
     d->line = line;
+    d->err = err;
     snprintf(d->file, sizeof d->file, "%s", file ? file : "");
-    va_list ap;
-    va_start(ap, fmt);
     vsnprintf(d->msg, sizeof d->msg, fmt, ap);
-    va_end(ap);
     /* one line, always: a message built from input text must not break it */
     for (char *p = d->msg; *p; p++)
         if (*p == '\n' || *p == '\r' || *p == '\t')
             *p = ' ';
     return code;
+}
+
+int diag_set(struct diag *d, int code, const char *file, int line, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    int rc = s_set(d, code, 0, file, line, fmt, ap);
+    va_end(ap);
+    return rc;
+}
+
+int diag_set_errno(struct diag *d, int code, int err, const char *file, int line,
+                   const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    int rc = s_set(d, code, err, file, line, fmt, ap);
+    va_end(ap);
+    return rc;
 }
 
 void diag_format(const struct diag *d, char *buf, size_t n)

@@ -35,6 +35,7 @@ enum diag_code {
 struct diag {
     int code;                  /* DIAG_OK or a negative DIAG_E* */
     int line;                  /* 1-based line in file, 0 when none applies */
+    int err;                   /* the system's errno behind it (diag_set_errno), or 0 */
     char file[DIAG_FILE_MAX];  /* "" when the error is not about a file */
     char msg[DIAG_MSG_MAX];
 };
@@ -47,6 +48,11 @@ void diag_clear(struct diag *d);
  * is left unchanged, so the most specific (innermost) message survives. */
 int diag_set(struct diag *d, int code, const char *file, int line, const char *fmt, ...)
     __attribute__((format(printf, 5, 6)));
+
+/* diag_set for a failed system call: also records its errno in d->err, so that a
+ * caller can tell a full disk from a name in the way. */
+int diag_set_errno(struct diag *d, int code, int err, const char *file, int line,
+                   const char *fmt, ...) __attribute__((format(printf, 6, 7)));
 
 /* Writes "file:line: msg", "file: msg" or "msg" into buf (always terminated). */
 void diag_format(const struct diag *d, char *buf, size_t n);

@@ -201,8 +201,8 @@ int fileio_tmp_open(struct fileio_tmp *t, const char *final_path, struct diag *d
      * file (root writing "/dev/null" would destroy the device node) */
     struct stat st;
     if (stat(final_path, &st) == 0 && !S_ISREG(st.st_mode))
-        return diag_set(d, DIAG_EIO, NULL, 0, "cannot write %s: it exists and is not a regular file",
-                        final_path);
+        return diag_set_errno(d, DIAG_EIO, EEXIST, NULL, 0,
+                              "cannot write %s: it exists and is not a regular file", final_path);
     char dir[4096];
     fileio_dirname(final_path, dir, sizeof dir);
     const char *slash = strrchr(final_path, '/');
@@ -217,7 +217,8 @@ int fileio_tmp_open(struct fileio_tmp *t, const char *final_path, struct diag *d
     int fd = open(t->tmp_path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd < 0) {
         int e = errno;
-        return diag_set(d, DIAG_EIO, NULL, 0, "cannot write %s: %s", final_path, strerror(e));
+        return diag_set_errno(d, DIAG_EIO, e, NULL, 0, "cannot write %s: %s", final_path,
+                              strerror(e));
     }
     t->f = fdopen(fd, "wb");
     if (!t->f) {
@@ -239,14 +240,14 @@ int fileio_tmp_commit(struct fileio_tmp *t, struct diag *d)
     t->f = NULL;
     if (bad) {
         unlink(t->tmp_path);
-        return diag_set(d, DIAG_EIO, NULL, 0, "cannot write %s: %s", t->final_path,
-                        strerror(e ? e : EIO));
+        return diag_set_errno(d, DIAG_EIO, e ? e : EIO, NULL, 0, "cannot write %s: %s",
+                              t->final_path, strerror(e ? e : EIO));
     }
     if (rename(t->tmp_path, t->final_path) != 0) {
         e = errno;
         unlink(t->tmp_path);
-        return diag_set(d, DIAG_EIO, NULL, 0, "cannot rename onto %s: %s", t->final_path,
-                        strerror(e));
+        return diag_set_errno(d, DIAG_EIO, e, NULL, 0, "cannot rename onto %s: %s",
+                              t->final_path, strerror(e));
     }
     return 0;
 }

@@ -18,10 +18,12 @@
 
 #include "cmd/cmd.h"
 #include "cmd/inputs.h"
+#include "cmd/progress.h"
 #include "coordinator/coordinator.h"
 #include "core/accel.h"
 #include "base/diag.h"
 #include "base/fileio.h"
+#include "base/log.h"
 #include "core/film.h"
 #include "base/xmalloc.h"
 #include "proto/msg.h"
@@ -259,7 +261,7 @@ static int s_write_stats(const char *path, const struct coord_report *rep, int t
     fprintf(f,
             "  ],\n  \"farm\": {\"tiles_total\": %llu, \"tiles_restored\": %llu, "
             "\"tiles_rendered\": %llu, \"leases\": %llu, \"tiles_requeued\": %llu, "
-            "\"results_dropped\": %llu, "
+            "\"results_dropped\": %llu, \"leases_overdue\": %llu, \"sessions_evicted\": %u, "
             "\"duplicates_differing\": %llu, \"tile_errors\": %llu, \"worker_faults\": %llu, "
             "\"violations\": %llu, \"sessions\": %u, \"workers_blocklisted\": %u, "
             "\"images_failed\": %u, \"images_skipped\": %d, \"auth_refused\": %lu, "
@@ -267,7 +269,8 @@ static int s_write_stats(const char *path, const struct coord_report *rep, int t
             (unsigned long long)rep->tiles_total, (unsigned long long)rep->tiles_restored,
             (unsigned long long)rep->tiles_rendered, (unsigned long long)rep->leases,
             (unsigned long long)rep->tiles_requeued,
-            (unsigned long long)rep->results_dropped,
+            (unsigned long long)rep->results_dropped, (unsigned long long)rep->leases_overdue,
+            rep->sessions_evicted,
             (unsigned long long)rep->duplicates_differing, (unsigned long long)rep->tile_errors,
             (unsigned long long)rep->worker_faults, (unsigned long long)rep->violations,
             rep->sessions, rep->workers_blocklisted, rep->images_failed, rep->skipped,
@@ -494,6 +497,8 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
     if (rc >= 0)
         return rc;
     s_catch_signals();
+    progress_install(!jo->quiet);
+    log_set_level(jo->verbose ? LOG_INFO : LOG_WARN);
     void *zctx = zmq_ctx_new();
     if (!zctx) {
         fprintf(stderr, "tessera %s: cannot create a ZeroMQ context\n", cmd);
@@ -525,8 +530,7 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
     co.rounding = jo->rounding;
     co.tile_flags = jo->cull ? PROTO_TILE_CULL : 0;
     co.status_path = jo->status_path;
-    co.progress = !jo->quiet;
-    co.verbose = jo->verbose;
+    co.on_progress = progress_show;
     co.heartbeat_ms = (uint32_t)jo->heartbeat_ms;
     co.timeout_ms = (uint32_t)jo->timeout_ms;
     co.min_workers = (uint32_t)jo->min_workers;
@@ -553,7 +557,7 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
         wt.wo.threads = (int)jo->threads;
         wt.wo.name = "local";
         wt.wo.once = 1;
-        wt.wo.verbose = jo->verbose;
+
         wt.wo.stop = &worker_stop;
         started = pthread_create(&th, NULL, s_worker_main, &wt) == 0;
         if (!started) {
@@ -708,7 +712,7 @@ int cmd_worker(int argc, char **argv)
         {NULL, 0, NULL, 0},
     };
     const char *key_path = NULL, *server_key = NULL;
-    int insecure = 0;
+    int insecure = 0, verbose = 0;
     struct worker_opts wo;
     memset(&wo, 0, sizeof wo);
     long threads = cmd_cpu_count();
@@ -748,7 +752,7 @@ int cmd_worker(int argc, char **argv)
             break;
         }
         case 'v':
-            wo.verbose = 1;
+            verbose = 1;
             break;
         case 'h':
             s_worker_help(stdout);
@@ -790,6 +794,8 @@ int cmd_worker(int argc, char **argv)
     wo.stop = &s_stop;
     wo.warm = 1; /* a standalone worker: its first job as fast as the rest */
     s_catch_signals();
+    progress_install(0);
+    log_set_level(verbose ? LOG_INFO : LOG_WARN);
     void *zctx = zmq_ctx_new();
     if (!zctx) {
         fprintf(stderr, "tessera worker: cannot create a ZeroMQ context\n");

@@ -1,24 +1,28 @@
 /* coordinator/coordinator.h: the protocol's coordinator side.
  *
- * Owns: one job: every camera image of every scene given, cut into tiles,
- * handed out in order to the workers that ask (credit windows: a worker with
- * more threads, or a faster one, gets more), the pixels taken back exactly
- * once per tile, each image written as its last tile arrives, worker liveness
- * (heartbeats, timeouts: a vanished worker's tiles go back to the queue),
- * progress on a terminal and a JSON status file.
+ * Owns: one job's run: loading its scenes (assets.c), laying out its images
+ * (jobs.c), the conversation with every worker (HELLO, credit, TILE, RESULT,
+ * ERROR, FETCH, heartbeats), who gets which tiles (leases sized by time,
+ * deadlines, backups of overdue leases), what a worker's misbehaviour costs it
+ * (faults, the blocklist: registry.c), and the loop that runs it all until
+ * every image is written (assembly.c) or the job is stopped; progress for a
+ * person (a callback) and a JSON status file.
  *
  * The same code runs as `tessera coordinator` (over TCP) and inside
  * `tessera render` (with its workers on inproc://).
  *
- * Not here: the job table (jobs.c), scene files (assets.c), workers. */
+ * Not here: the job table (jobs.c), workers' sessions (registry.c), images
+ * and the journal (assembly.c), scene files (assets.c), drawing progress
+ * (cmd/). */
 #ifndef TESSERA_COORDINATOR_COORDINATOR_H
 #define TESSERA_COORDINATOR_COORDINATOR_H
 
 #include <stdatomic.h>
 #include <stdint.h>
 
-#include "coordinator/jobs.h"
 #include "base/diag.h"
+#include "coordinator/jobs.h"
+#include "coordinator/registry.h"
 #include "proto/security.h"
 
 /* Liveness defaults: a side that sent nothing for HEARTBEAT_MS sends a
@@ -26,7 +30,7 @@
 #define COORD_HEARTBEAT_MS 1000
 #define COORD_TIMEOUT_MS 10000
 /* A silent worker's session is kept this long (a frozen worker that wakes
- * up carries on), then forgotten (ms). */
+ * up carries on), then forgotten (ms); sooner when the table needs the room. */
 #define COORD_FORGET_MS 600000
 /* A turn of the coordinator's loop takes ~100 ms at most; a longer gap means
  * it was not running (SIGSTOP, a suspended machine), and every worker's
@@ -42,15 +46,10 @@
  * accepted ones, a failed tile that another worker then rendered. A worker
  * is known by its CURVE key, or without CURVE by its name. */
 #define COORD_MAX_WORKER_FAULTS 3
-/* Worker sessions remembered per job; beyond it the slots of departed
- * workers are reused (bounds memory under a flood of connections). */
-#define COORD_MAX_SESSIONS 4096
-#define COORD_MAX_BLOCKED 1024
-#define COORD_IDENT_MAX 160
+#define COORD_MAX_SESSIONS REGISTRY_MAX_SESSIONS
 /* Leases are sized by time. Over TCP every lease costs the two ends about
- * 0.1 ms of CPU (two ZeroMQ I/O threads and a handful of wake-ups, measured),
- * so while tiles are cheap one lease covers several tiles side by side in a
- * row (jobs.h, "span"): about COORD_SPAN_MS of work, at most
+ * 0.1 ms of CPU, so while tiles are cheap one lease covers several tiles side
+ * by side in a row (jobs.h, "span"): about COORD_SPAN_MS of work, at most
  * COORD_SPAN_MAX_TILES tiles and COORD_SPAN_MAX_PIXELS pixels (16 of the
  * default 64 x 64 tiles), the rest of a row in even spans. A lease is also at
  * most 1 / COORD_SPAN_SHARE of a render thread's fair share of its image's
@@ -69,6 +68,21 @@
 #define COORD_SPAN_SHARE 2.0
 #define COORD_QUEUE_MS 16.0
 #define COORD_SPAN_WEIGHT 0.25
+#define COORD_TAIL_PER_THREAD 2
+/* The threads a worker is planned for: what it said, but no more than
+ * COORD_START_THREADS plus the tiles it has answered in its session, so that
+ * a peer that claims thousands of threads and renders nothing holds the tiles
+ * of a few (2 x 8), and an honest large worker reaches its size within a few
+ * round trips. */
+#define COORD_START_THREADS 8
+/* A lease is overdue, and its tiles are issued again (the lease stays valid:
+ * the first result wins), once it has been out for --timeout-ms plus
+ * COORD_LEASE_FACTOR times the time its worker should take for it (its queue
+ * ahead of it and the lease, at the scene's tile time, over its threads), plus
+ * COORD_LOAD_FACTOR times the scene's parse and build time while the worker has
+ * not reported the scene loaded. Generous: a backup costs work, never pixels. */
+#define COORD_LEASE_FACTOR 8.0
+#define COORD_LOAD_FACTOR 4.0
 /* The largest message the coordinator reads (ZMQ_MAXMSGSIZE): a RESULT of
  * one lease, of the job's tile size or a span. With the ROUTER's
  * per-connection high-water mark (LINK_ROUTER_RCVHWM messages) this bounds what
@@ -78,31 +92,34 @@
     ((size_t)12 * (COORD_TILE_PIXELS(tile) > COORD_SPAN_MAX_PIXELS ? COORD_TILE_PIXELS(tile)     \
                                                                    : COORD_SPAN_MAX_PIXELS) +   \
      65536)
-/* Results taken in whose pixels are not yet in their images, at most. A turn
- * of the coordinator's loop takes in every waiting message (settling each
- * lease and handing its worker the next tiles) before it converts the pixels
- * of one result, so that no worker waits for the pixels of another; while
- * this many wait, it takes in no more. With COORD_MAX_IN_MESSAGE it bounds
- * the memory they hold. */
-#define COORD_INTAKE_MAX 32
-/* The fewest tiles a worker may hold per render thread (see COORD_SPAN_MS):
- * at an image's end, and before its scene's tile time is known. */
-#define COORD_TAIL_PER_THREAD 2
+/* What one job may be: at most this many pixels in all (about 530,000 frames
+ * of 1920 x 1080), and JOBS_MAX_IMAGES images and JOBS_MAX_TILES tiles; a
+ * larger job is refused at its start (exit 2), not laid out. */
+#define COORD_MAX_JOB_PIXELS ((uint64_t)1 << 40)
 /* How long the GOODBYEs of a finished job get to leave before the socket
- * closes (ms; link_close_flush), so that closing does not throw away what is
- * still queued. A message to a vanished worker is refused at once
- * (ZMQ_ROUTER_MANDATORY), so only a live but stalled one can make an exit
- * wait this long. Not enough on its own: when a worker's last message is
- * still unread, the kernel answers the close with a reset, and the worker can
- * lose a GOODBYE it has not read yet (it then keeps its dead session until
- * the next coordinator says "does not know this worker"); closing cleanly
- * would need the coordinator to read its connections empty first. */
+ * closes (ms; link_close_flush). A message to a vanished worker is refused at
+ * once (ZMQ_ROUTER_MANDATORY), so only a live but stalled one can make an exit
+ * wait this long. A worker that still misses one keeps its session until the
+ * next coordinator says it does not know it. */
 #define COORD_GOODBYE_LINGER_MS 200
 /* Names in the output folder that begin with this are the coordinator's own
  * (the journal is JOURNAL_NAME): no image may be called so. */
 #define COORD_OWN_PREFIX ".tessera-"
 /* How often the status file is rewritten (ms). */
 #define COORD_STATUS_MS 1000
+/* How often the progress callback is called at most (ms). */
+#define COORD_PROGRESS_MS 100
+
+/* What a person is shown while a job runs (coord_opts.on_progress). */
+struct coord_progress {
+    double elapsed_s;
+    uint64_t tiles_done, tiles_total, tiles_restored;
+    uint32_t images_done, images_total;
+    uint32_t workers;
+    double rays_per_s;
+    double eta_s; /* -1 while there is no rate yet */
+    int final;    /* the last call, at the job's end */
+};
 
 struct coord_opts {
     const char *const *binds; /* endpoints to bind (at least one) */
@@ -112,8 +129,9 @@ struct coord_opts {
     int rounding;        /* enum film_rounding */
     unsigned tile_flags; /* PROTO_TILE_* for every tile */
     const char *status_path; /* JSON status file, or NULL */
-    int progress;        /* draw the progress bar (on a terminal) */
-    int verbose;         /* log worker events on stderr */
+    /* called at most every COORD_PROGRESS_MS, and once at the end; may be NULL */
+    void (*on_progress)(void *ctx, const struct coord_progress *p);
+    void *progress_ctx;
     uint32_t heartbeat_ms, timeout_ms;
     /* no tile goes out until this many workers have joined (0 or 1: the
      * first one starts the job); once started, the job goes on with any */
@@ -154,11 +172,13 @@ struct coord_report {
     uint64_t tiles_rendered;   /* tiles of the results accepted */
     uint64_t leases;           /* TILE messages sent: fewer than tiles while spans go out */
     uint64_t tiles_requeued;   /* tiles taken back (worker gone, error, bad result) */
+    uint64_t leases_overdue;   /* leases past their deadline, their tiles issued again */
     uint64_t results_dropped;  /* late or duplicate results */
     uint64_t duplicates_differing;
     uint64_t tile_errors;      /* ERROR reports on tiles */
     uint64_t worker_faults, violations;
     uint32_t sessions;         /* worker sessions welcomed */
+    uint32_t sessions_evicted; /* unproven or silent sessions ended to make room */
     uint64_t scene_loads;      /* LOADED reports: a worker built (or found) a scene */
     uint32_t workers_blocklisted;
     uint32_t images_failed;

@@ -36,7 +36,8 @@ int image_png_write(const char *path, const uint8_t *rgb, int w, int h, struct d
          * (errno of the failed write, which glibc's free keeps) says more */
         int e = errno;
         if (ferror(t.f))
-            diag_set(d, DIAG_EIO, NULL, 0, "cannot write %s: %s", path, strerror(e ? e : EIO));
+            diag_set_errno(d, DIAG_EIO, e ? e : EIO, NULL, 0, "cannot write %s: %s", path,
+                           strerror(e ? e : EIO));
         else
             diag_set(d, DIAG_EIO, path, 0, "cannot write PNG: %s", img.message);
         png_image_free(&img);

@@ -247,6 +247,11 @@ void *link_in_keep(struct link_in *in)
     return f;
 }
 
+const void *link_in_data(const struct link_in *in)
+{
+    return in->frame_ ? zmq_msg_data(in->frame_) : NULL;
+}
+
 void link_kept_free(void *kept)
 {
     if (kept) {
@@ -325,16 +330,38 @@ void link_frame_free(struct link_frame *f)
     f->len = f->cap = 0;
 }
 
+/* A failed send's return: LINK_BUSY for a full queue, DIAG_EIO otherwise. */
+static int s_send_failed(int e, struct diag *d)
+{
+    if (e == EAGAIN)
+        return LINK_BUSY;
+    return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(e));
+}
+
+/* Whether a DEALER can take a message now (ZMQ_EVENTS says ZMQ_POLLOUT: some
+ * connection is under its ZMQ_SNDHWM). The socket is this thread's alone, so
+ * the answer holds until the send. */
+static int s_writable(void *sock)
+{
+    int ev = 0;
+    size_t sz = sizeof ev;
+    return zmq_getsockopt(sock, ZMQ_EVENTS, &ev, &sz) == 0 && (ev & ZMQ_POLLOUT);
+}
+
 int link_send_frame(void *sock, const uint8_t *peer, size_t peer_len, struct link_frame *fr,
                     struct diag *d)
 {
-    if (peer) {
-        if (zmq_send(sock, peer, peer_len, ZMQ_SNDMORE | ZMQ_DONTWAIT) < 0) {
-            int e = errno;
+    /* a full queue is found before the buffer is handed over, so that it stays
+     * the caller's: a ROUTER checks the peer's queue at the identity frame (and
+     * never refuses the body after it), a DEALER says so in ZMQ_EVENTS */
+    if (peer && zmq_send(sock, peer, peer_len, ZMQ_SNDMORE | ZMQ_DONTWAIT) < 0) {
+        int e = errno;
+        if (e != EAGAIN)
             link_frame_free(fr);
-            return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(e));
-        }
+        return s_send_failed(e, d);
     }
+    if (!peer && !s_writable(sock))
+        return LINK_BUSY;
     zmq_msg_t f;
     void *hint = (void *)(uintptr_t)fr->cap;
     if (zmq_msg_init_data(&f, fr->buf, fr->len, s_free_buf, hint) != 0) {
@@ -365,7 +392,9 @@ int link_send_raw(void *sock, const uint8_t *peer, size_t peer_len, const void *
                   struct diag *d)
 {
     if (peer && zmq_send(sock, peer, peer_len, ZMQ_SNDMORE | ZMQ_DONTWAIT) < 0)
-        return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(errno));
+        return s_send_failed(errno, d);
+    if (!peer && !s_writable(sock))
+        return LINK_BUSY;
     S_SENDING();
     if (zmq_send(sock, buf, len, ZMQ_DONTWAIT) < 0)
         return diag_set(d, DIAG_EIO, NULL, 0, "send failed: %s", zmq_strerror(errno));

@@ -120,6 +120,8 @@ struct link_in {
  * link_kept_free(the result), which any one thread may call. */
 void *link_in_keep(struct link_in *in);
 void link_kept_free(void *kept);
+/* The received frame's bytes (in->bytes of them), valid until link_in_release. */
+const void *link_in_data(const struct link_in *in);
 
 /* Receives one message. Returns 1 when one was received and decoded into
  * in->m, 0 when none is waiting (non-blocking), and DIAG_EINPUT when a
@@ -133,9 +135,14 @@ void link_in_release(struct link_in *in);
  * the value in out, or -1 when there is none. */
 int link_in_property(const struct link_in *in, const char *name, char *out, size_t n);
 
-/* Encodes and sends m (to `peer` on a ROUTER). Returns 0, DIAG_EIO when the
- * peer is gone or the send queue is full (EAGAIN, EHOSTUNREACH), or another
- * DIAG code. Never blocks. */
+/* What a send returns when the peer's send queue is full (ZMQ_SNDHWM, EAGAIN):
+ * nothing was sent and the caller still owns what it meant to send (a frame:
+ * link_send_frame leaves it in place); the peer is there but not reading fast
+ * enough, so the caller keeps it and sends again later. Never a drop. */
+#define LINK_BUSY 1
+
+/* Encodes and sends m (to `peer` on a ROUTER). Returns 0, LINK_BUSY, DIAG_EIO
+ * when the peer is gone (EHOSTUNREACH) or another DIAG code. Never blocks. */
 int link_send(void *sock, const uint8_t *peer, size_t peer_len, const struct msg *m,
               struct diag *d);
 
@@ -149,7 +156,8 @@ struct link_frame {
     size_t cap; /* of a pooled buffer (link.c's pool), else 0 */
 };
 void link_frame_encode(const struct msg *m, struct link_frame *f);
-/* Sends f (its buffer passes to ZeroMQ, f is emptied) like link_send. */
+/* Sends f like link_send: on 0 its buffer passed to ZeroMQ (f is emptied); on
+ * LINK_BUSY f is untouched, to be sent again; on an error it is freed. */
 int link_send_frame(void *sock, const uint8_t *peer, size_t peer_len, struct link_frame *f,
                     struct diag *d);
 void link_frame_free(struct link_frame *f);
@@ -158,7 +166,7 @@ void link_frame_free(struct link_frame *f);
  * (proto/ioguard.h): every program that uses this file has the guard. */
 uint64_t link_io_errors_held(void);
 
-/* Sends bytes already encoded by msg_encode (copied). */
+/* Sends bytes already encoded by msg_encode (copied); returns as link_send. */
 int link_send_raw(void *sock, const uint8_t *peer, size_t peer_len, const void *buf, size_t len,
                   struct diag *d);
 

@@ -1,0 +1,23 @@
+/* coordinator/layout.h: a job's images, laid out from its scenes.
+ *
+ * Owns: loading every scene given (assets.c: a bad one is said in one line
+ * and left out), refusing what no job may be (an image under a name the
+ * coordinator keeps for itself, two scenes writing one file, a job past its
+ * bounds: COORD_MAX_JOB_PIXELS, JOBS_MAX_IMAGES, JOBS_MAX_TILES), skipping the
+ * images --resume finds complete on disk, adding the rest to the job table
+ * and the image assembly, and the job's identity for its journal.
+ *
+ * Not here: rendering them (dispatch.c), writing them (assembly.c). */
+#ifndef TESSERA_COORDINATOR_LAYOUT_H
+#define TESSERA_COORDINATOR_LAYOUT_H
+
+#include "coordinator/farm.h"
+#include "coordinator/journal.h"
+
+/* Returns how many images --resume found complete on disk. */
+int layout_job(struct farm *F, char *const *scenes, int nscenes);
+/* The job's identity: the scenes' content, in order, and everything else that
+ * decides the pixels. */
+void layout_fingerprint(const struct farm *F, int nscenes, uint8_t fp[JOURNAL_FINGERPRINT_SIZE]);
+
+#endif
