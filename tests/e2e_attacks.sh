@@ -13,12 +13,34 @@
 #      on device", leaves no temporary, and every image it wrote is whole; grown
 #      (remount), the same command with --resume writes the rest, identical.
 #      Skipped, with a note, where this script cannot mount (not root).
+#      Then a folder removed under a running job: it stops at the first image it cannot
+#      write, in one line, instead of failing every frame.
+#   3. 4,100 short connections each saying HELLO once (evil_peer hellostorm), then an
+#      honest worker: it gets in (the storm's sessions never said another word and make
+#      room: sessions_evicted), and the job finishes, identical.
 #   4. a peer that completes a plain ZMTP handshake, sends 200 small frames, a ZMTP
 #      PING and 20 more frames, then resets the connection (evil_peer pingreset),
 #      40 times while a job waits for workers: the coordinator stays up (libzmq 4.3.4
 #      aborted it, "Assertion failed: !_io_error"), an honest worker then renders the
 #      job, identical, and the --stats figure io_errors_held shows that the guard
 #      (proto/ioguard.h) held the resets back.
+#   5. tiles held and not rendered: (a) the only worker's render thread frozen (ptrace,
+#      tests/freeze_thread; its loop goes on heartbeating) mid-job with --timeout-ms
+#      2000: the lease it holds is overdue and issued again, the job finishes, identical,
+#      leases_overdue >= 1 (skipped, with a note, without ptrace); (b) evil_peer hoard
+#      (HELLO with 4096 threads, CREDIT 600, heartbeats only) joined first, then an
+#      honest worker: the hoarder holds a few tiles, not 600, they go out again, and the
+#      job finishes, identical.
+#   6. a worker with 512 render threads on a job of 2-pixel tiles (19,200 tiles): its
+#      first credit (1024) is more than a send queue holds; the coordinator waits for
+#      room instead of dropping it, the worker queues RESULTs instead of losing them,
+#      and the job finishes, identical, every tile accepted once.
+#   7. a 3 KB scene asking for 100,000 frames of 16384 x 16384 is refused at once (exit
+#      2, one line, nothing written) under a 4 GiB address-space limit; 100,000 frames of
+#      1920 x 1080 (816 million tiles at --tile 16) start at once and are stopped by
+#      SIGTERM after the first frame is written: exit 1, one line saying what was done,
+#      --status "finished": false, "stopped": true, and the coordinator's memory stays
+#      under 600 MiB (the tiles of the frames in work only).
 #
 # Run from the repository root; TESSERA_BIN, TESSERA_BINDIR and TESSERA_OUT as for
 # tests/e2e_faults.sh, TESSERA_ATTACK_CASES (e.g. "2 4") to run only those cases,
@@ -62,6 +84,8 @@ T_REF=$((90 * SCALE))   # one reference `tessera render`
 T_JOB=$((60 * SCALE))   # one coordinator job
 T_PEER=$((40 * SCALE))  # an evil peer's run
 T_STOP=$((5 * SCALE))   # a worker's exit after SIGTERM
+FREEZE="$OUTV/tests/freeze_thread"
+[ -x "$FREEZE" ] && FREEZE="$(cd "$(dirname "$FREEZE")" && pwd)/$(basename "$FREEZE")"
 
 PROCS_NAME=e2e_attacks
 PROCS_CASES=${TESSERA_ATTACK_CASES:-}
@@ -69,7 +93,8 @@ PROCS_CASES=${TESSERA_ATTACK_CASES:-}
 . "$(dirname "$0")/procs.sh"
 
 # ---- scenes ---------------------------------------------------------------
-# ANIM: orbit.xml with 60 frames (320x240); OK: tests/data/ok_scene.xml. PLY paths absolute.
+# ANIM: orbit.xml with 60 frames (320x240), PLY paths absolute; STILL: scenes/quick.xml
+# (320x240: 19,200 tiles of 2 pixels); OK: tests/data/ok_scene.xml.
 SC="$TMP/scenes"
 mkdir -p "$SC"
 sed -e 's|frames="48"|frames="60"|' -e 's|<ImageName>orbit_%04d.png</ImageName>|<ImageName>attack_%04d.png</ImageName>|' \
@@ -77,6 +102,8 @@ sed -e 's|frames="48"|frames="60"|' -e 's|<ImageName>orbit_%04d.png</ImageName>|
 if ! grep -q 'frames="60"' "$SC/anim.xml" || ! grep -q '<ImageName>attack_' "$SC/anim.xml"; then
     echo "note: anim.xml: scenes/orbit.xml changed; the generated job may be wrong"
 fi
+sed -e 's|<ImageName>quick.png</ImageName>|<ImageName>still.png</ImageName>|' scenes/quick.xml >"$SC/still.xml"
+grep -q '<ImageResolution>320 240<' "$SC/still.xml" || echo "note: still.xml: scenes/quick.xml is no longer 320x240"
 OKSCENE="$ROOT/tests/data/ok_scene.xml"
 
 echo "== reference: tessera render -q -j 2 of the generated scenes ($BIN, time scale x$SCALE)"
@@ -85,7 +112,7 @@ CD="$TMP/refcase"
 mkdir -p "$CD"
 WHY=""
 t0=$(now_ms)
-for s in anim ok; do
+for s in anim still ok; do
     scene="$SC/$s.xml"
     [ "$s" = ok ] && scene=$OKSCENE
     start_proc "render_$s" "$BIN" render -q -j 2 -o "$REF/$s" "$scene"
@@ -96,12 +123,12 @@ for s in anim ok; do
         WHY+="render of $s: exit status $RC (stderr: $(oneline "$CD/render_$s.err")); "
     fi
 done
-for s in anim:60 ok:2; do
+for s in anim:60 still:1 ok:2; do
     n=$(find "$REF/${s%%:*}" -mindepth 1 -maxdepth 1 2>/dev/null | wc -l)
     [ "$n" -eq "${s#*:}" ] || WHY+="render of ${s%%:*} wrote $n images, expected ${s#*:}; "
 done
 check_sanitizers "$CD"
-report "reference renders (60 + 2 images) [$(since "$t0") s]"
+report "reference renders (60 + 1 + 2 images) [$(since "$t0") s]"
 if [ -n "$WHY" ]; then
     echo "e2e_attacks: no reference images, nothing to compare with"
     exit 1
@@ -182,8 +209,25 @@ case_small_disk() {
         WHY+="resume: exit $RC (stderr: $(oneline "$CD/render_resume.err")); "
     fi
     check_same "$CD/half/out" "$REF/anim"
+    local resumed=$NSAME
     unmount_all
-    INFO="${fit}/60 written into PNG + 4 MiB; $written/60 into half, stopped in $lines lines; resumed: $NSAME/60 identical"
+    # 3. the folder removed under the running job
+    start_proc render_gone "$BIN" render -q -j 2 -o "$CD/gone" --status "$CD/gone_status.json" "$SC/anim.xml"
+    local r=$SPID
+    wait_status "$CD/gone_status.json" "$r" "$T_JOB" '[ "$ST_IMAGES_DONE" -ge 1 ]' ||
+        WHY+="(setup) no image written before the folder was to go; "
+    rm -rf "$CD/gone"
+    if ! wait_pid "$r" "$T_JOB"; then
+        WHY+="render into a removed folder did not stop within $T_JOB s; "
+        kill_hard "$r"
+    elif [ "$RC" -ne 1 ]; then
+        WHY+="render into a removed folder: exit $RC, expected 1; "
+    fi
+    local gone_lines
+    gone_lines=$(wc -l <"$CD/render_gone.err")
+    [ "$gone_lines" -le 2 ] && grep -q 'stopping the job' "$CD/render_gone.err" ||
+        WHY+="$gone_lines lines on stderr for a removed folder: $(oneline "$CD/render_gone.err"); "
+    INFO="${fit}/60 written into PNG + 4 MiB; $written/60 into half, stopped in $lines lines; resumed: $resumed/60 identical; folder removed: $gone_lines line"
 }
 
 # ---- 4. PING then reset -------------------------------------------------------
@@ -209,8 +253,164 @@ case_ping_reset() {
     INFO="$(grep -o 'pingreset: [0-9]*' "$CD/peer.out") connections; io_errors_held $(fs io_errors_held)"
 }
 
+
+# ---- 3. a storm of HELLOs ----------------------------------------------------
+case_hello_storm() {
+    start_proc coord "$BIN" coordinator --bind "$EP" -o "$CD/out" --stats "$CD/stats.json" -q "$OKSCENE"
+    local coord=$SPID
+    wait_listen "$T_JOB" || WHY+="the coordinator did not listen on $PORT; "
+    start_proc storm "$PEER" "$EP" hellostorm=4100
+    if ! wait_pid "$SPID" "$T_PEER"; then
+        WHY+="evil_peer did not finish within $T_PEER s; "
+        kill_hard "$SPID"
+    fi
+    start_worker w1 -j 2
+    coord_finish "$coord" coord 0 "$T_JOB" || return
+    check_same "$CD/out" "$REF/ok"
+    read_farm "$CD/stats.json" || return
+    farm_is sessions_evicted -ge 1
+    INFO="$(grep -o 'hellostorm: [0-9]*' "$CD/storm.out") HELLOs; sessions $(fs sessions), evicted $(fs sessions_evicted)"
+}
+
+# ---- 5. tiles held and not rendered -------------------------------------------------
+case_frozen_thread() {
+    if [ ! -x "$FREEZE" ]; then
+        WHY+="no $FREEZE (make tests); "
+        return
+    fi
+    start_proc coord "$BIN" coordinator --bind "$EP" -o "$CD/out" --stats "$CD/stats.json" \
+        --status "$CD/status.json" --heartbeat-ms 200 --timeout-ms 2000 -q "$SC/anim.xml"
+    local coord=$SPID
+    start_worker w1 -j 2
+    local w=$SPID tid="" t
+    wait_status "$CD/status.json" "$coord" "$T_JOB" '[ "$ST_IMAGES_DONE" -ge 2 ]' ||
+        WHY+="(setup) the job did not get going; "
+    for t in /proc/"$w"/task/*; do
+        [ "$(cat "$t/comm" 2>/dev/null)" = tessera-render ] && tid=${t##*/} && break
+    done
+    if [ -z "$tid" ]; then
+        WHY+="(setup) no render thread found in the worker; "
+        return
+    fi
+    start_proc freeze "$FREEZE" "$tid" 120000
+    local f=$SPID i
+    for i in $(seq 100); do
+        grep -q frozen "$CD/freeze.out" && break
+        alive "$f" || break
+        sleep 0.02
+    done
+    if ! grep -q frozen "$CD/freeze.out"; then
+        wait_pid "$f" 5
+        if [ "$RC" = 77 ]; then
+            echo "note: 5a: skipped: ptrace is not allowed here ($(oneline "$CD/freeze.err"))"
+            INFO="skipped: no ptrace"
+        else
+            WHY+="(setup) the render thread was not frozen: $(oneline "$CD/freeze.err"); "
+        fi
+        return
+    fi
+    coord_finish "$coord" coord 0 "$T_JOB"
+    kill_hard "$f" # the thread runs on (ptrace detaches with its tracer)
+    check_same "$CD/out" "$REF/anim"
+    read_farm "$CD/stats.json" || return
+    farm_is leases_overdue -ge 1
+    INFO="render thread $tid frozen; leases overdue $(fs leases_overdue), tiles requeued $(fs tiles_requeued)"
+}
+
+case_hoarder() {
+    start_proc coord "$BIN" coordinator --bind "$EP" -o "$CD/out" --stats "$CD/stats.json" \
+        --status "$CD/status.json" --heartbeat-ms 200 --timeout-ms 2000 -q -v "$SC/anim.xml"
+    local coord=$SPID
+    wait_listen "$T_JOB" || WHY+="the coordinator did not listen on $PORT; "
+    start_proc hoard "$PEER" "$EP" hoard
+    local h=$SPID i
+    for i in $(seq 200); do # the hoarder has its first tiles
+        grep -q 'evil-hoard joined' "$CD/coord.err" && break
+        sleep 0.02
+    done
+    start_worker w1 -j 2
+    coord_finish "$coord" coord 0 "$T_JOB"
+    wait_pid "$h" 10 || kill_hard "$h"
+    check_same "$CD/out" "$REF/anim"
+    local held
+    held=$(grep -o 'held [0-9]* tiles' "$CD/hoard.out" | grep -o '[0-9]*')
+    [ -n "$held" ] && [ "$held" -le 64 ] || WHY+="the hoarder held ${held:-?} tiles; "
+    read_farm "$CD/stats.json" || return
+    farm_is leases_overdue -ge 1
+    INFO="the hoarder held ${held:-?} tiles (credit 600, 4096 threads claimed); leases overdue $(fs leases_overdue)"
+}
+
+# ---- 6. 512 render threads, 2-pixel tiles ----------------------------------------------
+case_many_threads() {
+    start_proc coord "$BIN" coordinator --bind "$EP" -o "$CD/out" --stats "$CD/stats.json" \
+        --tile 2 -q -v "$SC/still.xml"
+    local coord=$SPID
+    start_worker w1 -j 512
+    coord_finish "$coord" coord 0 "$((2 * T_JOB))"
+    check_same "$CD/out" "$REF/still"
+    grep -q 'cannot be reached' "$CD/coord.err" && WHY+="the worker was dropped: $(grep -m1 'cannot be reached' "$CD/coord.err"); "
+    read_farm "$CD/stats.json" || return
+    farm_is tiles_total -eq 19200
+    local want=$(($(fs tiles_total) - $(fs tiles_restored)))
+    farm_is tiles_rendered -eq "$want"
+    INFO="19200 tiles in $(fs leases) leases, sessions $(fs sessions)"
+}
+
+# ---- 7. a job too large, and a long one ---------------------------------------------------
+huge_path() { # huge_path FRAMES WIDTH HEIGHT NAME: orbit's camera path at that size
+    sed -e "s|frames=\"48\"|frames=\"$1\"|" -e "s|<ImageResolution>320 240</ImageResolution>|<ImageResolution>$2 $3</ImageResolution>|" \
+        -e "s|<ImageName>orbit_%04d.png</ImageName>|<ImageName>$4_%06d.png</ImageName>|" \
+        -e "s|plyFile=\"meshes/|plyFile=\"$ROOT/scenes/meshes/|g" "$ROOT/scenes/orbit.xml"
+}
+
+case_huge_jobs() {
+    huge_path 100000 16384 16384 huge >"$CD/huge.xml"
+    huge_path 100000 1920 1080 long >"$CD/long.xml"
+    grep -q 'frames="100000"' "$CD/huge.xml" || WHY+="(setup) orbit.xml changed: no frames to set; "
+    local vmem="ulimit -v 4194304;"
+    [ "$SCALE" = 1 ] || vmem="" # a sanitizer reserves terabytes of shadow address space
+    start_proc huge bash -c "$vmem exec \"\$@\"" huge "$BIN" render -q -j 2 -o "$CD/huge_out" "$CD/huge.xml"
+    if ! wait_pid "$SPID" "$T_JOB"; then
+        WHY+="the huge job was not refused within $T_JOB s; "
+        kill_hard "$SPID"
+    elif [ "$RC" -ne 2 ]; then
+        WHY+="the huge job: exit $RC, expected 2 ($(oneline "$CD/huge.err")); "
+    fi
+    [ "$(wc -l <"$CD/huge.err")" -eq 1 ] && grep -q 'huge.xml: the job would be too large' "$CD/huge.err" ||
+        WHY+="the huge job's message: $(oneline "$CD/huge.err"); "
+    [ -z "$(ls -A "$CD/huge_out" 2>/dev/null)" ] || WHY+="the huge job wrote files; "
+    start_proc long bash -c "$vmem exec \"\$@\"" long "$BIN" coordinator --bind "$EP" -o "$CD/long_out" \
+        --tile 16 --status "$CD/long_status.json" -q "$CD/long.xml"
+    local c=$SPID
+    start_worker w1 -j 2
+    wait_status "$CD/long_status.json" "$c" "$((4 * T_JOB))" '[ "$ST_IMAGES_DONE" -ge 1 ]' ||
+        WHY+="no frame of the long job was written; "
+    local hwm
+    hwm=$(awk '/^VmHWM:/ {print $2}' "/proc/$c/status" 2>/dev/null)
+    kill -TERM "$c"
+    if ! wait_pid "$c" "$T_JOB"; then
+        WHY+="the long job did not stop on SIGTERM; "
+        kill_hard "$c"
+    elif [ "$RC" -ne 1 ]; then
+        WHY+="the long job stopped with exit $RC, expected 1 ($(oneline "$CD/long.err")); "
+    fi
+    [ "$(wc -l <"$CD/long.err")" -eq 1 ] && grep -q 'stopped: .* of 816000000 tiles and [0-9]* of 100000 images done' "$CD/long.err" ||
+        WHY+="the long job's stop line: $(oneline "$CD/long.err"); "
+    read_status "$CD/long_status.json" && [ "$ST_FINISHED" = false ] && [ "$ST_STOPPED" = true ] ||
+        WHY+="the status after SIGTERM: $(oneline "$CD/long_status.json"); "
+    local max_kb=$((600 * 1024))
+    [ "$SCALE" = 1 ] || max_kb=$((3 * 1024 * 1024))
+    [ -n "$hwm" ] && [ "$hwm" -le "$max_kb" ] || WHY+="the coordinator's peak RSS was ${hwm:-?} KiB; "
+    INFO="refused: $(cut -c1-60 "$CD/huge.err")...; long: peak RSS $((${hwm:-0} / 1024)) MiB, $(oneline "$CD/long.err" 120)"
+}
+
 trap 'unmount_all; cleanup' EXIT
 echo "== attacks over tcp://127.0.0.1 ($(nproc 2>/dev/null || echo ?) cores, time scale x$SCALE, peer $PEER)"
 run_case "2. a small disk: every frame fits beside the journal; on a full one the job stops at the first failed write, then resumes" case_small_disk
+run_case "3. 4,100 HELLOs from short connections, then an honest worker: it gets in and the job ends, identical" case_hello_storm
 run_case "4. ZMTP PING then a TCP reset, 40 times: the coordinator stays up and the job ends, identical" case_ping_reset
+run_case "5. the only worker's render thread frozen mid-job: its lease is issued again, the job ends, identical" case_frozen_thread
+run_case "5. a peer that claims 4096 threads, takes credit 600 and renders nothing: it holds a few tiles, the job ends" case_hoarder
+run_case "6. a worker with 512 threads on 2-pixel tiles: no send dropped on either side, the job ends, identical" case_many_threads
+run_case "7. 100,000 frames of 16384^2 refused at once; 100,000 of 1080p start at once, stop on SIGTERM, memory bounded" case_huge_jobs
 procs_summary

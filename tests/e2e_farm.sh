@@ -106,18 +106,6 @@ images_of() {
     done
 }
 
-# wait_status FILE PID SECONDS CONDITION: polls until CONDITION (a shell
-# expression over ST_*) holds, PID exits or SECONDS pass; fails unless it held.
-wait_status() {
-    local f=$1 pid=$2 deadline=$(($(now_ms) + $3 * 1000)) cond=$4
-    while alive "$pid" && [ "$(now_ms)" -lt "$deadline" ]; do
-        if read_status "$f" && eval "$cond"; then
-            return 0
-        fi
-        sleep 0.05
-    done
-    read_status "$f" && eval "$cond"
-}
 
 # ---- scenes ---------------------------------------------------------------
 PROJECT_SCENES=(scenes/quick.xml scenes/showcase.xml scenes/cornell_knot.xml tests/data/ok_scene.xml)

@@ -23,6 +23,11 @@
  *   duplicate   take a tile, stay silent past the coordinator's deadline (its tile
  *               goes to an honest worker), then return it with pixels that differ
  *               (needs --timeout-ms well under EVIL_SILENT_MS on the coordinator)
+ *   pingreset=N[:US]  N raw ZMTP connections, each 200 HELLO frames, a ZMTP PING, 20 more
+ *               frames and a TCP reset (US: up to that many microseconds before it)
+ *   hellostorm=N  N raw ZMTP connections, each saying HELLO once and hanging up
+ *   hoard       HELLO with 4096 threads, CREDIT 600, then heartbeats only: it holds what
+ *               it is given and renders nothing (60 s, or until GOODBYE)
  *   rehello     two HELLOs back to back (what a worker sends when WORKER_HELLO_MS
  *               pass unanswered, say while the coordinator plans its job), then it
  *               waits for the WELCOMEs and says GOODBYE
@@ -46,6 +51,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <sys/time.h>
 #include <time.h>
 #include <unistd.h>
 #include <zmq.h>
@@ -677,13 +683,8 @@ static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path, con
 }
 
 
-/* pingreset=N: N times, a raw TCP connection (no libzmq) that completes a plain
- * ZMTP 3.1 handshake as a DEALER, sends 200 small frames, one ZMTP PING, 20 more
- * frames in one write, then closes with a TCP reset (SO_LINGER 0). In libzmq 4.3.4
- * the frames fill the connection's receive queue (its input stops with the PING
- * still in the engine's buffer), the reset marks the engine's I/O failed, and the
- * PING, decoded when the queue drains, makes the engine write its PONG:
- * "Assertion failed: !_io_error (stream_engine_base.cpp)". */
+/* ---- raw ZMTP peers (no libzmq): what a peer past the handshake can send ---- */
+
 static int s_tcp_connect(const char *ep)
 {
     const char *hp = ep + 6, *colon = strrchr(hp, ':');
@@ -713,58 +714,84 @@ static void s_put(uint8_t *b, size_t *n, const void *p, size_t len)
     *n += len;
 }
 
+/* A raw TCP connection (no libzmq) that has completed a plain ZMTP 3.1 handshake
+ * as a DEALER, or -1. */
+static int s_zmtp_open(const char *ep)
+{
+    int fd = s_tcp_connect(ep);
+    if (fd < 0)
+        return -1;
+    uint8_t g[64];
+    memset(g, 0, sizeof g);
+    g[0] = 0xff, g[9] = 0x7f, g[10] = 3, g[11] = 1;
+    memcpy(g + 12, "NULL", 4);
+    uint8_t buf[128];
+    size_t n = 0;
+    s_put(buf, &n, g, sizeof g);
+    /* READY: Socket-Type DEALER */
+    static const uint8_t ready[] = {0x04, 28, 5, 'R', 'E', 'A', 'D', 'Y', 11, 'S', 'o', 'c',
+                                    'k', 'e', 't', '-', 'T', 'y', 'p', 'e', 0, 0, 0, 6,
+                                    'D', 'E', 'A', 'L', 'E', 'R'};
+    s_put(buf, &n, ready, sizeof ready);
+    if (write(fd, buf, n) != (ssize_t)n) {
+        close(fd);
+        return -1;
+    }
+    /* the coordinator's greeting and READY */
+    uint8_t in[512];
+    size_t got = 0;
+    for (int k = 0; k < 50 && got < 64 + 2; k++) {
+        ssize_t m = read(fd, in + got, sizeof in - got);
+        if (m <= 0)
+            break;
+        got += (size_t)m;
+    }
+    if (got < 64) {
+        close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+/* A HELLO as one short ZMTP frame into frame[], its length returned. */
+static size_t s_hello_frame(uint8_t *frame, const char *name, uint32_t threads)
+{
+    struct msg h;
+    memset(&h, 0, sizeof h);
+    h.type = MSG_HELLO;
+    h.u.hello.version_min = h.u.hello.version_max = PROTO_VERSION;
+    h.u.hello.threads = threads;
+    h.u.hello.name.p = name;
+    h.u.hello.name.len = (uint16_t)strlen(name);
+    struct wire_w hw;
+    wire_w_init(&hw);
+    msg_encode(&h, &hw);
+    size_t n = 0;
+    frame[n++] = 0x00;
+    frame[n++] = (uint8_t)hw.len;
+    memcpy(frame + n, hw.buf, hw.len);
+    n += hw.len;
+    wire_w_free(&hw);
+    return n;
+}
+
+/* pingreset=N: N times, a connection that sends 200 small frames, one ZMTP PING
+ * and 20 more frames in one write, then closes with a TCP reset (SO_LINGER 0). In
+ * libzmq 4.3.4 the frames fill the connection's receive queue (its input stops
+ * with the PING still in the engine's buffer), the reset marks the engine's I/O
+ * failed, and the PING, decoded when the queue drains, makes the engine write its
+ * PONG: "Assertion failed: !_io_error (stream_engine_base.cpp)" (proto/ioguard.h). */
 static void s_pingreset(const char *ep, int rounds, int delay_us)
 {
     int done = 0;
     for (int r = 0; r < rounds; r++) {
-        int fd = s_tcp_connect(ep);
+        int fd = s_zmtp_open(ep);
         if (fd < 0)
             continue;
-        uint8_t g[64];
-        memset(g, 0, sizeof g);
-        g[0] = 0xff, g[9] = 0x7f, g[10] = 3, g[11] = 1;
-        memcpy(g + 12, "NULL", 4);
-        uint8_t buf[16384];
-        size_t n = 0;
-        s_put(buf, &n, g, sizeof g);
-        /* READY: Socket-Type DEALER */
-        static const uint8_t ready[] = {0x04, 28, 5, 'R', 'E', 'A', 'D', 'Y', 11, 'S', 'o', 'c',
-                                        'k', 'e', 't', '-', 'T', 'y', 'p', 'e', 0, 0, 0, 6,
-                                        'D', 'E', 'A', 'L', 'E', 'R'};
-        s_put(buf, &n, ready, sizeof ready);
-        if (write(fd, buf, n) != (ssize_t)n) {
-            close(fd);
-            continue;
-        }
-        /* the coordinator's greeting and READY */
-        uint8_t in[512];
-        size_t got = 0;
-        for (int k = 0; k < 50 && got < 64 + 2; k++) {
-            ssize_t m = read(fd, in + got, sizeof in - got);
-            if (m <= 0)
-                break;
-            got += (size_t)m;
-        }
         /* each frame a HELLO: the coordinator answers every one, so its queue
          * drains no faster than it can answer */
-        struct msg h;
-        memset(&h, 0, sizeof h);
-        h.type = MSG_HELLO;
-        h.u.hello.version_min = h.u.hello.version_max = PROTO_VERSION;
-        h.u.hello.threads = 1;
-        h.u.hello.name.p = "evil-pingreset";
-        h.u.hello.name.len = 14;
-        struct wire_w hw;
-        wire_w_init(&hw);
-        msg_encode(&h, &hw);
-        uint8_t frame[64];
-        size_t flen = 0;
-        frame[flen++] = 0x00;
-        frame[flen++] = (uint8_t)hw.len;
-        memcpy(frame + flen, hw.buf, hw.len);
-        flen += hw.len;
-        wire_w_free(&hw);
-        n = 0;
+        uint8_t frame[64], buf[16384];
+        size_t flen = s_hello_frame(frame, "evil-pingreset", 1), n = 0;
         for (int k = 0; k < 200; k++)
             s_put(buf, &n, frame, flen);
         static const uint8_t ping[] = {0x04, 7, 4, 'P', 'I', 'N', 'G', 0, 0};
@@ -781,6 +808,86 @@ static void s_pingreset(const char *ep, int rounds, int delay_us)
         usleep(20 * 1000);
     }
     printf("evil_peer: pingreset: %d connections reset after 220 frames and a PING\n", done);
+}
+
+/* hellostorm=N: N short connections (raw ZMTP, as many as it takes), each saying
+ * HELLO once and closing after its WELCOME has had a moment to come: every one a
+ * session that never says another word. */
+static void s_hellostorm(const char *ep, int n)
+{
+    int done = 0;
+    for (int i = 0; i < n; i++) {
+        int fd = s_zmtp_open(ep);
+        if (fd < 0)
+            continue;
+        uint8_t frame[64];
+        char name[32];
+        snprintf(name, sizeof name, "evil-storm-%d", i);
+        size_t flen = s_hello_frame(frame, name, 1);
+        if (write(fd, frame, flen) == (ssize_t)flen)
+            done++;
+        uint8_t in[256];
+        struct timeval tv = {0, 20000};
+        setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+        (void)read(fd, in, sizeof in); /* its WELCOME, or 20 ms */
+        close(fd);
+    }
+    printf("evil_peer: hellostorm: %d connections said HELLO once and hung up\n", done);
+}
+
+/* hoard: HELLO with 4096 threads, CREDIT 600, then heartbeats only for 60 s (or
+ * until told GOODBYE): it takes what it is given and renders nothing. */
+static void s_hoard(void *ctx, const char *ep)
+{
+    void *s = s_dealer(ctx, ep, NULL);
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_HELLO;
+    m.u.hello.version_min = m.u.hello.version_max = PROTO_VERSION;
+    m.u.hello.threads = 4096;
+    m.u.hello.name.p = "evil-hoard";
+    m.u.hello.name.len = 10;
+    s_send_msg(s, &m);
+    struct msg w;
+    void *f;
+    int tiles = 0;
+    char left[PROTO_MAX_STRING + 64] = "stopped after 60 s";
+    if (s_wait_for(s, MSG_WELCOME, 3000, &w, &f)) {
+        msg_release(&w);
+        free(f);
+        s_credit(s, 600);
+        struct timespec t0, t1, beat;
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        beat = t0;
+        for (;;) {
+            clock_gettime(CLOCK_MONOTONIC, &t1);
+            if (t1.tv_sec - t0.tv_sec >= 60)
+                break;
+            if ((t1.tv_sec - beat.tv_sec) * 1000 + (t1.tv_nsec - beat.tv_nsec) / 1000000 >= 100) {
+                struct msg hb;
+                memset(&hb, 0, sizeof hb);
+                hb.type = MSG_HEARTBEAT;
+                s_send_msg(s, &hb);
+                beat = t1;
+            }
+            struct msg t;
+            if (!s_wait_for(s, 0, 100, &t, &f))
+                continue;
+            int bye = t.type == MSG_GOODBYE;
+            if (bye)
+                snprintf(left, sizeof left, "was told GOODBYE (%.*s)", (int)t.u.goodbye.reason.len,
+                         t.u.goodbye.reason.p);
+            tiles += t.type == MSG_TILE;
+            msg_release(&t);
+            free(f);
+            if (bye)
+                break;
+        }
+    } else {
+        snprintf(left, sizeof left, "got no WELCOME");
+    }
+    zmq_close(s);
+    printf("evil_peer: hoard: held %d tiles, rendered none, %s\n", tiles, left);
 }
 
 int main(int argc, char **argv)
@@ -814,6 +921,10 @@ int main(int argc, char **argv)
                 s_duplicate(ctx, argv[1]);
             else if (!strcmp(m, "rehello"))
                 s_rehello(ctx, argv[1]);
+            else if (!strncmp(m, "hellostorm=", 11))
+                s_hellostorm(argv[1], atoi(m + 11));
+            else if (!strcmp(m, "hoard"))
+                s_hoard(ctx, argv[1]);
             else if (!strncmp(m, "pingreset=", 10))
                 s_pingreset(argv[1], atoi(m + 10), strchr(m, ':') ? atoi(strchr(m, ':') + 1) : 0);
             else if (!strncmp(m, "fail=", 5))

@@ -12,7 +12,8 @@
 #                                worker (names w*) still running, SIGKILL for the rest
 #   pick_port                    PORT and EP: a free port on 127.0.0.1 below the
 #                                ephemeral range; wait_listen S: until it is listened on
-#   read_status FILE             ST_* from a coordinator's --status file
+#   read_status FILE             ST_* from a coordinator's --status file;
+#   wait_status FILE PID S COND  until COND (shell, over ST_*) holds, PID exits or S pass
 #   oneline FILE [N], check_sanitizers DIR, check_worker_logs FILE...
 #   start_worker NAME ARGS...    a worker ($BIN) on $EP, named NAME, at -v
 #   check_same DIR REFDIR [NAME...]  DIR holds exactly NAME... (default: what REFDIR
@@ -266,7 +267,7 @@ check_worker_logs() {
 }
 
 # read_status FILE: sets ST_DONE ST_TOTAL ST_IMAGES_DONE ST_IMAGES_TOTAL ST_WORKERS
-# ST_FINISHED from the coordinator's one-line JSON status (--status); fails if it
+# ST_FINISHED ST_STOPPED from the coordinator's one-line JSON status (--status); fails if it
 # is absent or unreadable.
 read_status() {
     local s=""
@@ -284,6 +285,21 @@ read_status() {
     ST_WORKERS=${BASH_REMATCH[1]}
     [[ $s =~ \"finished\":\ *(true|false) ]] || return 1
     ST_FINISHED=${BASH_REMATCH[1]}
+    ST_STOPPED=false
+    [[ $s =~ \"stopped\":\ *(true|false) ]] && ST_STOPPED=${BASH_REMATCH[1]}
+}
+
+# wait_status FILE PID SECONDS CONDITION: polls until CONDITION (a shell
+# expression over ST_*) holds, PID exits or SECONDS pass; fails unless it held.
+wait_status() {
+    local f=$1 pid=$2 deadline=$(($(now_ms) + $3 * 1000)) cond=$4
+    while alive "$pid" && [ "$(now_ms)" -lt "$deadline" ]; do
+        if read_status "$f" && eval "$cond"; then
+            return 0
+        fi
+        sleep 0.05
+    done
+    read_status "$f" && eval "$cond"
 }
 
 # read_farm FILE: the "farm" object of a --stats file into FS[key].
