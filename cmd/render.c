@@ -469,6 +469,52 @@ static int s_job_security(const char *cmd, const struct s_job_opts *jo, int loca
     return -1;
 }
 
+/* The coordinator's options of a job. */
+static void s_coord_opts(const struct s_job_opts *jo, const char *const *binds, int nb,
+                         const struct security_keypair *key, const struct security_allow *allow,
+                         struct coord_opts *co)
+{
+    memset(co, 0, sizeof *co);
+    co->binds = binds;
+    co->nbinds = nb;
+    co->outdir = jo->outdir;
+    co->tile = (int)jo->tile;
+    co->rounding = jo->rounding;
+    co->tile_flags = jo->cull ? PROTO_TILE_CULL : 0;
+    co->status_path = jo->status_path;
+    co->on_progress = progress_show;
+    co->heartbeat_ms = (uint32_t)jo->heartbeat_ms;
+    co->timeout_ms = (uint32_t)jo->timeout_ms;
+    co->min_workers = (uint32_t)jo->min_workers;
+    co->resume = jo->resume;
+    co->stop = &s_stop;
+    co->server_key = key;
+    co->allow = allow;
+}
+
+/* After the job: the video and the --stats file. Returns the exit status. */
+static int s_after_job(const char *cmd, const struct s_job_opts *jo, const char *ffmpeg,
+                       const struct coord_report *rep, int status)
+{
+    struct diag d;
+    if (jo->video_path && status == 0 && !s_stop) {
+        diag_clear(&d);
+        if (s_make_video(ffmpeg, rep, jo->video_path, jo->fps, &d) != 0) {
+            s_print_diag(cmd, &d);
+            status = 1;
+        }
+    }
+    if (jo->stats_path) {
+        diag_clear(&d);
+        if (s_write_stats(jo->stats_path, rep, (int)jo->threads, &d) != 0) {
+            s_print_diag(cmd, &d);
+            if (!status)
+                status = 1;
+        }
+    }
+    return status;
+}
+
 static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **argv, int local)
 {
     char ffmpeg[4096];
@@ -522,22 +568,7 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
     pthread_t th;
     int started = 0;
     struct coord_opts co;
-    memset(&co, 0, sizeof co);
-    co.binds = binds;
-    co.nbinds = nb;
-    co.outdir = jo->outdir;
-    co.tile = (int)jo->tile;
-    co.rounding = jo->rounding;
-    co.tile_flags = jo->cull ? PROTO_TILE_CULL : 0;
-    co.status_path = jo->status_path;
-    co.on_progress = progress_show;
-    co.heartbeat_ms = (uint32_t)jo->heartbeat_ms;
-    co.timeout_ms = (uint32_t)jo->timeout_ms;
-    co.min_workers = (uint32_t)jo->min_workers;
-    co.resume = jo->resume;
-    co.stop = &s_stop;
-    co.server_key = jo->key_path ? &key : NULL;
-    co.allow = jo->key_path ? &allow : NULL;
+    s_coord_opts(jo, binds, nb, jo->key_path ? &key : NULL, jo->key_path ? &allow : NULL, &co);
     struct diag d;
     diag_clear(&d);
     char **scenes = NULL;
@@ -583,21 +614,7 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
                 status = 1;
         }
     }
-    if (jo->video_path && status == 0 && !s_stop) {
-        diag_clear(&d);
-        if (s_make_video(ffmpeg, &rep, jo->video_path, jo->fps, &d) != 0) {
-            s_print_diag(cmd, &d);
-            status = 1;
-        }
-    }
-    if (jo->stats_path) {
-        diag_clear(&d);
-        if (s_write_stats(jo->stats_path, &rep, (int)jo->threads, &d) != 0) {
-            s_print_diag(cmd, &d);
-            if (!status)
-                status = 1;
-        }
-    }
+    status = s_after_job(cmd, jo, ffmpeg, &rep, status);
     free(rep.scenes);
     coord_report_release(&rep);
     inputs_free(scenes, nscenes);

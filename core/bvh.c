@@ -196,14 +196,21 @@ static inline __m128i s_bin_of(__m128 c, __m128 lo, __m128 k, int nbins)
  *   mixed node would mispredict; the children's boxes are the unions of their
  *   bins (the same floats: min and max do not depend on order), and only the
  *   centroid boxes are gathered on the way, by masks. */
-static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aabb box, aabb cbox,
-                            int *make_leaf, struct s_task *l, struct s_task *r)
-{
-    struct s_prim *p = B->prims;
-    uint32_t n = end - begin;
+/* A node's primitives binned by centroid along each axis: two bin sets (even
+ * and odd primitives, merged into set 0), so that consecutive updates of one
+ * bin do not wait on each other. */
+struct s_binned {
     struct s_bin bins[2][3][BVH_BINS];
     uint32_t counts[2][3][BVH_BINS];
-    float k[4] __attribute__((aligned(16))) = {0, 0, 0, 0};
+    float k[4] __attribute__((aligned(16))); /* bins per unit of centroid extent, 0: flat */
+    int nb;                                  /* bins used */
+};
+
+static void s_bin_prims(const struct s_build *B, uint32_t begin, uint32_t end, aabb cbox,
+                        struct s_binned *bn)
+{
+    const struct s_prim *p = B->prims;
+    uint32_t n = end - begin;
     vec3 ext = vec3_sub(cbox.hi, cbox.lo);
     const __m128 inf = _mm_set1_ps(INFINITY), ninf = _mm_set1_ps(-INFINITY);
     /* small nodes get fewer bins: the sweep over all of them would cost more
@@ -211,18 +218,20 @@ static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aab
     int nb = 4 + (int)(n / 20);
     if (nb > BVH_BINS)
         nb = BVH_BINS;
+    bn->nb = nb;
+    bn->k[3] = 0;
     for (int a = 0; a < 3; a++) {
         float e = vec3_comp(ext, a);
-        k[a] = e > 0.0f ? (float)nb * (1.0f - 1e-6f) / e : 0.0f;
+        bn->k[a] = e > 0.0f ? (float)nb * (1.0f - 1e-6f) / e : 0.0f;
         for (int h = 0; h < 2; h++)
             for (int i = 0; i < nb; i++) {
-                bins[h][a][i].lo = inf;
-                bins[h][a][i].hi = ninf;
-                counts[h][a][i] = 0;
+                bn->bins[h][a][i].lo = inf;
+                bn->bins[h][a][i].hi = ninf;
+                bn->counts[h][a][i] = 0;
             }
     }
     const __m128 clo = _mm_setr_ps(cbox.lo.x, cbox.lo.y, cbox.lo.z, 0.0f);
-    const __m128 kv = _mm_load_ps(k);
+    const __m128 kv = _mm_load_ps(bn->k);
     uint32_t i = begin;
     for (; i + 1 < end; i += 2) {
         __m128 lo0 = s_load_lo(&p[i]), hi0 = s_load_hi(&p[i]);
@@ -231,10 +240,10 @@ static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aab
         _mm_store_si128((__m128i *)b0, s_bin_of(_mm_add_ps(lo0, hi0), clo, kv, nb));
         _mm_store_si128((__m128i *)b1, s_bin_of(_mm_add_ps(lo1, hi1), clo, kv, nb));
         for (int a = 0; a < 3; a++) {
-            struct s_bin *x = &bins[0][a][b0[a]], *y = &bins[1][a][b1[a]];
+            struct s_bin *x = &bn->bins[0][a][b0[a]], *y = &bn->bins[1][a][b1[a]];
             x->lo = _mm_min_ps(x->lo, lo0), x->hi = _mm_max_ps(x->hi, hi0);
             y->lo = _mm_min_ps(y->lo, lo1), y->hi = _mm_max_ps(y->hi, hi1);
-            counts[0][a][b0[a]]++, counts[1][a][b1[a]]++;
+            bn->counts[0][a][b0[a]]++, bn->counts[1][a][b1[a]]++;
         }
     }
     if (i < end) {
@@ -242,24 +251,33 @@ static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aab
         int bi[4] __attribute__((aligned(16)));
         _mm_store_si128((__m128i *)bi, s_bin_of(_mm_add_ps(lo, hi), clo, kv, nb));
         for (int a = 0; a < 3; a++) {
-            struct s_bin *x = &bins[0][a][bi[a]];
+            struct s_bin *x = &bn->bins[0][a][bi[a]];
             x->lo = _mm_min_ps(x->lo, lo), x->hi = _mm_max_ps(x->hi, hi);
-            counts[0][a][bi[a]]++;
+            bn->counts[0][a][bi[a]]++;
         }
     }
     for (int a = 0; a < 3; a++)
         for (int b = 0; b < nb; b++) {
-            bins[0][a][b].lo = _mm_min_ps(bins[0][a][b].lo, bins[1][a][b].lo);
-            bins[0][a][b].hi = _mm_max_ps(bins[0][a][b].hi, bins[1][a][b].hi);
-            counts[0][a][b] += counts[1][a][b];
+            bn->bins[0][a][b].lo = _mm_min_ps(bn->bins[0][a][b].lo, bn->bins[1][a][b].lo);
+            bn->bins[0][a][b].hi = _mm_max_ps(bn->bins[0][a][b].hi, bn->bins[1][a][b].hi);
+            bn->counts[0][a][b] += bn->counts[1][a][b];
         }
+}
+
+/* The cheapest split of the binned primitives by the surface area heuristic:
+ * its cost (INFINITY: none), axis and last bin on the left. */
+static float s_sweep(const struct s_build *B, const struct s_binned *bn, uint32_t n, int *axis,
+                     int *bin)
+{
+    const __m128 inf = _mm_set1_ps(INFINITY), ninf = _mm_set1_ps(-INFINITY);
+    const int nb = bn->nb;
     float best = INFINITY;
-    int best_axis = -1, best_bin = -1;
+    *axis = -1, *bin = -1;
     for (int a = 0; a < 3; a++) {
-        if (k[a] == 0.0f)
+        if (bn->k[a] == 0.0f)
             continue;
-        const struct s_bin *ba = bins[0][a];
-        const uint32_t *ca = counts[0][a];
+        const struct s_bin *ba = bn->bins[0][a];
+        const uint32_t *ca = bn->counts[0][a];
         float rcost[BVH_BINS];
         __m128 alo = inf, ahi = ninf;
         uint32_t cnt = 0;
@@ -280,24 +298,23 @@ static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aab
             float c = s_half_area4(alo, ahi) * s_blocks(cnt, B->pack) + rcost[b + 1];
             if (c < best) {
                 best = c;
-                best_axis = a;
-                best_bin = b;
+                *axis = a;
+                *bin = b;
             }
         }
     }
-    float area = aabb_half_area(box);
-    float leaf_cost = BVH_SAH_LEAF_COST * s_blocks(n, B->pack);
-    float split_cost = area > 0.0f ? BVH_SAH_NODE_COST + BVH_SAH_LEAF_COST * best / area
-                                   : BVH_SAH_NODE_COST + leaf_cost;
-    if (n <= B->max_leaf && leaf_cost <= split_cost) {
-        *make_leaf = 1;
-        return 0;
-    }
-    if (best_axis < 0)
-        return 0;
-    /* partition: bin index <= best_bin goes left */
-    const int a = best_axis;
-    const float clo_a = vec3_comp(cbox.lo, a), k_a = k[a], top = (float)(nb - 1);
+    return best;
+}
+
+/* Moves the primitives whose bin along axis a is at most best_bin before the
+ * others; returns the first of the others, and each side's bounds. */
+static uint32_t s_partition(struct s_build *B, uint32_t begin, uint32_t end, aabb cbox,
+                            const struct s_binned *bn, int a, int best_bin, struct s_task *l,
+                            struct s_task *r)
+{
+    struct s_prim *p = B->prims;
+    const __m128 inf = _mm_set1_ps(INFINITY), ninf = _mm_set1_ps(-INFINITY);
+    const float clo_a = vec3_comp(cbox.lo, a), k_a = bn->k[a], top = (float)(bn->nb - 1);
     uint32_t mid = begin;
     __m128 lclo = inf, lchi = ninf, rclo = inf, rchi = ninf;
     for (uint32_t j = begin; j < end; j++) {
@@ -321,8 +338,8 @@ static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aab
     if (mid == begin || mid == end)
         return 0;
     __m128 llo = inf, lhi = ninf, rlo = inf, rhi = ninf;
-    for (int b = 0; b < nb; b++) {
-        const struct s_bin *x = &bins[0][a][b];
+    for (int b = 0; b < bn->nb; b++) {
+        const struct s_bin *x = &bn->bins[0][a][b];
         if (b <= best_bin)
             llo = _mm_min_ps(llo, x->lo), lhi = _mm_max_ps(lhi, x->hi);
         else
@@ -333,6 +350,28 @@ static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aab
     r->box = s_aabb_of(rlo, rhi);
     r->cbox = s_aabb_of(rclo, rchi);
     return mid;
+}
+
+static uint32_t s_sah_split(struct s_build *B, uint32_t begin, uint32_t end, aabb box, aabb cbox,
+                            int *make_leaf, struct s_task *l, struct s_task *r)
+{
+    uint32_t n = end - begin;
+    struct s_binned bn;
+    s_bin_prims(B, begin, end, cbox, &bn);
+    int best_axis, best_bin;
+    float best = s_sweep(B, &bn, n, &best_axis, &best_bin);
+    float area = aabb_half_area(box);
+    float leaf_cost = BVH_SAH_LEAF_COST * s_blocks(n, B->pack);
+    float split_cost = area > 0.0f ? BVH_SAH_NODE_COST + BVH_SAH_LEAF_COST * best / area
+                                   : BVH_SAH_NODE_COST + leaf_cost;
+    if (n <= B->max_leaf && leaf_cost <= split_cost) {
+        *make_leaf = 1;
+        return 0;
+    }
+    if (best_axis < 0)
+        return 0;
+    /* partition: bin index <= best_bin goes left */
+    return s_partition(B, begin, end, cbox, &bn, best_axis, best_bin, l, r);
 }
 
 static void s_push_task(struct s_build *B, const struct s_task *t)

@@ -639,6 +639,59 @@ static int s_valid_image_name(const char *s)
     return 1;
 }
 
+/* A Camera's ImageResolution: two whole numbers 1..CAMERA_MAX_SIDE, at most
+ * CAMERA_MAX_PIXELS together. */
+static int s_camera_resolution(struct s_parse *P, const xmlNode *res, const char *owner,
+                               long wh[2])
+{
+    char *txt = s_text(res);
+    struct s_tok t = {txt ? txt : "", s_line(res)};
+    const char *s;
+    size_t len;
+    int k = 0, rc = 0;
+    char what[96];
+    snprintf(what, sizeof what, "ImageResolution of %s", owner);
+    while (!rc && s_tok_next(&t, &s, &len)) {
+        if (k == 2)
+            rc = s_err(P, t.line, "%s has more than 2 numbers", what);
+        else if (s_tok_long(P, &t, s, len, what, 1, CAMERA_MAX_SIDE, &wh[k]))
+            rc = -1;
+        else
+            k++;
+    }
+    if (!rc && k < 2)
+        rc = s_err(P, s_line(res), "%s needs 2 numbers (width height), found %d", what, k);
+    free(txt);
+    if (rc)
+        return -1;
+    if ((long long)wh[0] * wh[1] > CAMERA_MAX_PIXELS)
+        return diag_set(P->d, DIAG_ELIMIT, P->name, (int)s_line(res),
+                        "ImageResolution of %s is %ldx%ld, more than %lld pixels", owner, wh[0],
+                        wh[1], CAMERA_MAX_PIXELS);
+    return 0;
+}
+
+/* A Camera's ImageName, trimmed, into name[CAMERA_NAME_MAX]. */
+static int s_camera_name(struct s_parse *P, const xmlNode *in, const char *owner, char *name)
+{
+    char *raw = s_text(in);
+    const char *a = raw ? raw : "";
+    while (*a && isspace((unsigned char)*a))
+        a++;
+    size_t l = strlen(a);
+    while (l && isspace((unsigned char)a[l - 1]))
+        l--;
+    int rc = 0;
+    if (l >= CAMERA_NAME_MAX) {
+        rc = s_err(P, s_line(in), "ImageName of %s is too long", owner);
+    } else {
+        memcpy(name, a, l);
+        name[l] = '\0';
+    }
+    free(raw);
+    return rc ? -1 : 0;
+}
+
 static int s_read_camera(struct s_parse *P, const xmlNode *n)
 {
     int id;
@@ -688,55 +741,14 @@ static int s_read_camera(struct s_parse *P, const xmlNode *n)
     if (!res)
         return s_err(P, s_line(n), "%s has no ImageResolution", owner);
     long wh[2];
-    {
-        char *txt = s_text(res);
-        struct s_tok t = {txt ? txt : "", s_line(res)};
-        const char *s;
-        size_t len;
-        int k = 0, rc = 0;
-        char what[96];
-        snprintf(what, sizeof what, "ImageResolution of %s", owner);
-        while (!rc && s_tok_next(&t, &s, &len)) {
-            if (k == 2)
-                rc = s_err(P, t.line, "%s has more than 2 numbers", what);
-            else if (s_tok_long(P, &t, s, len, what, 1, CAMERA_MAX_SIDE, &wh[k]))
-                rc = -1;
-            else
-                k++;
-        }
-        if (!rc && k < 2)
-            rc = s_err(P, s_line(res), "%s needs 2 numbers (width height), found %d", what, k);
-        if (txt)
-            free(txt);
-        if (rc)
-            return -1;
-        if ((long long)wh[0] * wh[1] > CAMERA_MAX_PIXELS)
-            return diag_set(P->d, DIAG_ELIMIT, P->name, (int)s_line(res),
-                            "ImageResolution of %s is %ldx%ld, more than %lld pixels", owner, wh[0],
-                            wh[1], CAMERA_MAX_PIXELS);
-    }
+    if (s_camera_resolution(P, res, owner, wh))
+        return -1;
     const xmlNode *in = s_child(n, "ImageName");
     if (!in)
         return s_err(P, s_line(n), "%s has no ImageName", owner);
-    char *name_raw = s_text(in);
     char name[CAMERA_NAME_MAX];
-    {
-        const char *a = name_raw ? name_raw : "";
-        while (*a && isspace((unsigned char)*a))
-            a++;
-        size_t l = strlen(a);
-        while (l && isspace((unsigned char)a[l - 1]))
-            l--;
-        if (l >= sizeof name) {
-            if (name_raw)
-                free(name_raw);
-            return s_err(P, s_line(in), "ImageName of %s is too long", owner);
-        }
-        memcpy(name, a, l);
-        name[l] = '\0';
-    }
-    if (name_raw)
-        free(name_raw);
+    if (s_camera_name(P, in, owner, name))
+        return -1;
     if (!s_valid_image_name(name))
         return s_err(P, s_line(in),
                      "ImageName '%s' of %s must be a plain file name (no '/', not '..')", name, owner);
@@ -811,50 +823,65 @@ static int s_frame_pattern_ok(const char *p)
     return conv == 1;
 }
 
-static int s_read_camera_path(struct s_parse *P, const xmlNode *n)
-{
+/* What a CameraPath says of every frame: how many, how they are interpolated,
+ * the lens, the size, the name pattern and the transform. */
+struct s_path {
     int id;
-    if (s_id(P, n, "CameraPath", &id))
-        return -1;
     char owner[48];
-    snprintf(owner, sizeof owner, "CameraPath %d", id);
-    long frames = 0;
+    long frames;
+    int catmull;
+    int have_fov;
+    float dist, fovy, np[5];
+    long W, H;
+    char pattern[CAMERA_NAME_MAX];
+    long name_line;
+    mat4 xf;
+};
+
+/* frames= and interpolation= of a CameraPath. */
+static int s_path_attrs(struct s_parse *P, const xmlNode *n, struct s_path *pa)
+{
     char *fa = s_attr(n, "frames");
     if (!fa)
-        return s_err(P, s_line(n), "%s has no frames attribute", owner);
-    {
-        struct s_tok t = {fa, s_line(n)};
-        const char *s;
-        size_t len;
-        int bad = !s_tok_next(&t, &s, &len) ||
-                  s_tok_long(P, &t, s, len, "frames", 1, SCENE_XML_MAX_PATH_FRAMES, &frames);
-        xmlFree(fa);
-        if (bad)
-            return P->d->code ? -1 : s_err(P, s_line(n), "%s has an empty frames attribute", owner);
-    }
-    int catmull = 1;
+        return s_err(P, s_line(n), "%s has no frames attribute", pa->owner);
+    struct s_tok t = {fa, s_line(n)};
+    const char *s;
+    size_t len;
+    int bad = !s_tok_next(&t, &s, &len) ||
+              s_tok_long(P, &t, s, len, "frames", 1, SCENE_XML_MAX_PATH_FRAMES, &pa->frames);
+    xmlFree(fa);
+    if (bad)
+        return P->d->code ? -1
+                          : s_err(P, s_line(n), "%s has an empty frames attribute", pa->owner);
+    pa->catmull = 1;
     char *ia = s_attr(n, "interpolation");
     if (ia) {
         int ok = !strcmp(ia, "catmull-rom") || !strcmp(ia, "linear");
-        catmull = !strcmp(ia, "catmull-rom");
+        pa->catmull = !strcmp(ia, "catmull-rom");
         if (!ok)
             s_err(P, s_line(n), "%s has unknown interpolation '%.40s' (catmull-rom or linear)",
-                  owner, ia);
+                  pa->owner, ia);
         xmlFree(ia);
         if (!ok)
             return -1;
     }
-    /* the lens: FovY (look-at style) or a NearPlane; resolution, name pattern */
-    float dist, fovy = 0, np[5] = {0};
-    int have_fov = s_child(n, "FovY") != NULL;
-    if (s_req_floats(P, n, "NearDistance", owner, &dist, 1))
+    return 0;
+}
+
+/* The lens (FovY, look-at style, or a NearPlane), the resolution, the ImageName
+ * pattern and the transform of a CameraPath. */
+static int s_path_lens(struct s_parse *P, const xmlNode *n, struct s_path *pa)
+{
+    const char *owner = pa->owner;
+    pa->have_fov = s_child(n, "FovY") != NULL;
+    if (s_req_floats(P, n, "NearDistance", owner, &pa->dist, 1))
         return -1;
-    if (!(dist > 0.0f))
+    if (!(pa->dist > 0.0f))
         return s_err(P, s_line(n), "NearDistance of %s must be positive", owner);
-    if (have_fov) {
-        if (s_req_floats(P, n, "FovY", owner, &fovy, 1))
+    if (pa->have_fov) {
+        if (s_req_floats(P, n, "FovY", owner, &pa->fovy, 1))
             return -1;
-        if (!(fovy > 0.0f && fovy < 180.0f))
+        if (!(pa->fovy > 0.0f && pa->fovy < 180.0f))
             return s_err(P, s_line(s_child(n, "FovY")),
                          "FovY of %s must be between 0 and 180 degrees", owner);
     } else {
@@ -863,7 +890,7 @@ static int s_read_camera_path(struct s_parse *P, const xmlNode *n)
             return s_err(P, s_line(n), "%s has neither FovY nor NearPlane", owner);
         char what[96];
         snprintf(what, sizeof what, "NearPlane of %s", owner);
-        if (s_floats_of(P, c, what, np, 4, 5) < 0)
+        if (s_floats_of(P, c, what, pa->np, 4, 5) < 0)
             return -1;
     }
     const xmlNode *res = s_child(n, "ImageResolution");
@@ -872,60 +899,59 @@ static int s_read_camera_path(struct s_parse *P, const xmlNode *n)
         return s_err(P, s_line(n), "%s has no ImageResolution", owner);
     if (s_req_floats(P, n, "ImageResolution", owner, whf, 2))
         return -1;
-    long W = (long)whf[0], H = (long)whf[1];
-    if ((float)W != whf[0] || (float)H != whf[1] || W < 1 || H < 1 || W > CAMERA_MAX_SIDE ||
-        H > CAMERA_MAX_SIDE || (long long)W * H > CAMERA_MAX_PIXELS)
-        return s_err(P, s_line(res), "ImageResolution of %s must be two whole numbers 1..%d", owner,
-                     CAMERA_MAX_SIDE);
+    pa->W = (long)whf[0], pa->H = (long)whf[1];
+    if ((float)pa->W != whf[0] || (float)pa->H != whf[1] || pa->W < 1 || pa->H < 1 ||
+        pa->W > CAMERA_MAX_SIDE || pa->H > CAMERA_MAX_SIDE ||
+        (long long)pa->W * pa->H > CAMERA_MAX_PIXELS)
+        return s_err(P, s_line(res), "ImageResolution of %s must be two whole numbers 1..%d",
+                     owner, CAMERA_MAX_SIDE);
     const xmlNode *in = s_child(n, "ImageName");
     if (!in)
         return s_err(P, s_line(n), "%s has no ImageName", owner);
-    char *pat_raw = s_text(in);
-    char pattern[CAMERA_NAME_MAX];
-    {
-        const char *a = pat_raw;
-        while (*a && isspace((unsigned char)*a))
-            a++;
-        size_t l = strlen(a);
-        while (l && isspace((unsigned char)a[l - 1]))
-            l--;
-        snprintf(pattern, sizeof pattern, "%.*s", (int)(l < sizeof pattern - 16 ? l : 0), a);
-    }
-    free(pat_raw);
-    if (!s_frame_pattern_ok(pattern))
-        return s_err(P, s_line(in),
+    pa->name_line = s_line(in);
+    char *raw = s_text(in);
+    const char *a = raw;
+    while (*a && isspace((unsigned char)*a))
+        a++;
+    size_t l = strlen(a);
+    while (l && isspace((unsigned char)a[l - 1]))
+        l--;
+    snprintf(pa->pattern, sizeof pa->pattern, "%.*s", (int)(l < sizeof pa->pattern - 16 ? l : 0),
+             a);
+    free(raw);
+    if (!s_frame_pattern_ok(pa->pattern))
+        return s_err(P, pa->name_line,
                      "ImageName of %s must hold exactly one frame number conversion such as %%d "
                      "or %%04d", owner);
-    mat4 xf;
-    if (s_transform_of(P, n, owner, &xf))
-        return -1;
-    /* keys */
-    struct s_key *keys = NULL;
-    int nkeys = 0, rc = 0;
+    return s_transform_of(P, n, owner, &pa->xf) ? -1 : 0;
+}
+
+/* The Keys of a CameraPath, in increasing frame order (*keys the caller frees). */
+static int s_path_keys(struct s_parse *P, const xmlNode *n, const struct s_path *pa,
+                       struct s_key **keys, int *nkeys)
+{
+    const char *owner = pa->owner;
+    int rc = 0;
+    *keys = NULL;
+    *nkeys = 0;
     for (const xmlNode *k = n->children; k && !rc; k = k->next) {
         if (!s_is(k, "Key"))
             continue;
         struct s_key key;
         char *fr = s_attr(k, "frame");
-        if (!fr) {
-            rc = s_err(P, s_line(k), "a Key of %s has no frame attribute", owner);
-            break;
-        }
+        if (!fr)
+            return s_err(P, s_line(k), "a Key of %s has no frame attribute", owner);
         struct s_tok t = {fr, s_line(k)};
         const char *ts;
         size_t tl;
         int bad = !s_tok_next(&t, &ts, &tl) ||
-                  s_tok_long(P, &t, ts, tl, "frame of a Key", 0, frames - 1, &key.frame);
+                  s_tok_long(P, &t, ts, tl, "frame of a Key", 0, pa->frames - 1, &key.frame);
         xmlFree(fr);
-        if (bad) {
-            rc = P->d->code ? -1 : s_err(P, s_line(k), "a Key of %s has an empty frame", owner);
-            break;
-        }
-        if (nkeys && key.frame <= keys[nkeys - 1].frame) {
-            rc = s_err(P, s_line(k), "Key frames of %s must increase (%ld after %ld)", owner,
-                       key.frame, keys[nkeys - 1].frame);
-            break;
-        }
+        if (bad)
+            return P->d->code ? -1 : s_err(P, s_line(k), "a Key of %s has an empty frame", owner);
+        if (*nkeys && key.frame <= (*keys)[*nkeys - 1].frame)
+            return s_err(P, s_line(k), "Key frames of %s must increase (%ld after %ld)", owner,
+                         key.frame, (*keys)[*nkeys - 1].frame);
         char kowner[80];
         snprintf(kowner, sizeof kowner, "the Key at frame %ld of %s", key.frame, owner);
         float f[3];
@@ -937,57 +963,71 @@ static int s_read_camera_path(struct s_parse *P, const xmlNode *n)
                 key.v[c] = s_v3(f);
         }
         if (rc)
-            break;
-        keys = xreallocarray(keys, (size_t)nkeys + 1, sizeof *keys);
-        keys[nkeys++] = key;
+            return -1;
+        *keys = xreallocarray(*keys, (size_t)*nkeys + 1, sizeof **keys);
+        (*keys)[(*nkeys)++] = key;
     }
-    if (!rc && nkeys == 0)
-        rc = s_err(P, s_line(n), "%s has no Key", owner);
-    for (long fr = 0; fr < frames && !rc; fr++) {
-        /* the segment holding this frame, and where in it */
-        int i = 0;
-        while (i + 1 < nkeys && keys[i + 1].frame <= fr)
-            i++;
-        vec3 v[3];
-        if (i + 1 >= nkeys || fr <= keys[i].frame) {
-            for (int c = 0; c < 3; c++)
-                v[c] = keys[i].v[c];
-        } else {
-            double t = (double)(fr - keys[i].frame) / (double)(keys[i + 1].frame - keys[i].frame);
-            const struct s_key *k0 = &keys[i > 0 ? i - 1 : i], *k1 = &keys[i], *k2 = &keys[i + 1],
-                               *k3 = &keys[i + 2 < nkeys ? i + 2 : i + 1];
-            for (int c = 0; c < 3; c++)
-                v[c] = catmull ? s_catmull_rom(k0->v[c], k1->v[c], k2->v[c], k3->v[c], t)
+    return *nkeys == 0 ? s_err(P, s_line(n), "%s has no Key", owner) : 0;
+}
+
+/* Frame fr's camera: its keys' position, gaze point and up, interpolated. */
+static int s_path_frame(struct s_parse *P, const xmlNode *n, const struct s_path *pa,
+                        const struct s_key *keys, int nkeys, long fr)
+{
+    /* the segment holding this frame, and where in it */
+    int i = 0;
+    while (i + 1 < nkeys && keys[i + 1].frame <= fr)
+        i++;
+    vec3 v[3];
+    if (i + 1 >= nkeys || fr <= keys[i].frame) {
+        for (int c = 0; c < 3; c++)
+            v[c] = keys[i].v[c];
+    } else {
+        double t = (double)(fr - keys[i].frame) / (double)(keys[i + 1].frame - keys[i].frame);
+        const struct s_key *k0 = &keys[i > 0 ? i - 1 : i], *k1 = &keys[i], *k2 = &keys[i + 1],
+                           *k3 = &keys[i + 2 < nkeys ? i + 2 : i + 1];
+        for (int c = 0; c < 3; c++)
+            v[c] = pa->catmull ? s_catmull_rom(k0->v[c], k1->v[c], k2->v[c], k3->v[c], t)
                                : s_lerp(k1->v[c], k2->v[c], t);
-        }
-        struct camera cam;
-        int bad = have_fov ? camera_init_lookat(&cam, v[0], v[1], v[2], fovy, dist, (int)W,
-                                                (int)H, xf)
-                           : camera_init(&cam, v[0], vec3_sub(v[1], v[0]), v[2], np, dist,
-                                         (int)W, (int)H, xf);
-        if (bad) {
-            rc = s_err(P, s_line(n),
-                       "%s: at frame %ld the gaze is zero or parallel to Up", owner, fr);
-            break;
-        }
-        cam.id = id;
-        cam.line = (int)s_line(in);
-        /* the pattern was checked to hold exactly one %d */
+    }
+    struct camera cam;
+    int bad = pa->have_fov ? camera_init_lookat(&cam, v[0], v[1], v[2], pa->fovy, pa->dist,
+                                                (int)pa->W, (int)pa->H, pa->xf)
+                           : camera_init(&cam, v[0], vec3_sub(v[1], v[0]), v[2], pa->np,
+                                         pa->dist, (int)pa->W, (int)pa->H, pa->xf);
+    if (bad)
+        return s_err(P, s_line(n), "%s: at frame %ld the gaze is zero or parallel to Up",
+                     pa->owner, fr);
+    cam.id = pa->id;
+    cam.line = (int)pa->name_line;
+    /* the pattern was checked to hold exactly one %d */
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wformat-nonliteral"
-        snprintf(cam.image_name, sizeof cam.image_name, pattern, (int)fr);
+    snprintf(cam.image_name, sizeof cam.image_name, pa->pattern, (int)fr);
 #pragma GCC diagnostic pop
-        if (!s_valid_image_name(cam.image_name)) {
-            rc = s_err(P, s_line(in), "ImageName '%s' of %s must be a plain file name", cam.image_name,
-                       owner);
-            break;
-        }
-        if (s_check_point(P, s_line(n), owner, cam.pos)) {
-            rc = -1;
-            break;
-        }
-        scene_add_camera(P->s, &cam);
-    }
+    if (!s_valid_image_name(cam.image_name))
+        return s_err(P, pa->name_line, "ImageName '%s' of %s must be a plain file name",
+                     cam.image_name, pa->owner);
+    if (s_check_point(P, s_line(n), pa->owner, cam.pos))
+        return -1;
+    scene_add_camera(P->s, &cam);
+    return 0;
+}
+
+static int s_read_camera_path(struct s_parse *P, const xmlNode *n)
+{
+    struct s_path pa;
+    memset(&pa, 0, sizeof pa);
+    if (s_id(P, n, "CameraPath", &pa.id))
+        return -1;
+    snprintf(pa.owner, sizeof pa.owner, "CameraPath %d", pa.id);
+    if (s_path_attrs(P, n, &pa) || s_path_lens(P, n, &pa))
+        return -1;
+    struct s_key *keys = NULL;
+    int nkeys = 0;
+    int rc = s_path_keys(P, n, &pa, &keys, &nkeys);
+    for (long fr = 0; fr < pa.frames && !rc; fr++)
+        rc = s_path_frame(P, n, &pa, keys, nkeys, fr);
     free(keys);
     return rc ? -1 : 0;
 }

@@ -364,10 +364,161 @@ static struct msg_str s_get_str(struct wire_r *r, const char **why)
     return s;
 }
 
+/* ---- decoding: one body reader per type; each returns NULL, or why the body is
+ * malformed (the reader's bad flag is checked by msg_decode after it too) ---- */
+
+static const char *s_body_hello(struct wire_r *r, struct msg *m)
+{
+    const char *why = "truncated";
+    m->u.hello.version_min = wire_get_u16(r);
+    m->u.hello.version_max = wire_get_u16(r);
+    m->u.hello.threads = wire_get_u32(r);
+    m->u.hello.name = s_get_str(r, &why);
+    if (r->bad)
+        return why;
+    if (m->u.hello.version_min < 1 || m->u.hello.version_min > m->u.hello.version_max)
+        return "version range is empty";
+    if (m->u.hello.threads < 1 || m->u.hello.threads > PROTO_MAX_THREADS)
+        return "thread count out of range";
+    return NULL;
+}
+
+static const char *s_body_welcome(struct wire_r *r, struct msg *m)
+{
+    m->u.welcome.version = wire_get_u16(r);
+    m->u.welcome.heartbeat_ms = wire_get_u32(r);
+    m->u.welcome.timeout_ms = wire_get_u32(r);
+    m->u.welcome.session = wire_get_u64(r);
+    if (r->bad)
+        return "truncated";
+    if (m->u.welcome.version != PROTO_VERSION || m->u.welcome.heartbeat_ms == 0 ||
+        m->u.welcome.timeout_ms <= m->u.welcome.heartbeat_ms)
+        return "bad version or heartbeat settings";
+    return NULL;
+}
+
+static const char *s_body_credit(struct wire_r *r, struct msg *m)
+{
+    m->u.credit.tiles = wire_get_u32(r);
+    if (r->bad)
+        return "truncated";
+    return m->u.credit.tiles > 4 * PROTO_MAX_THREADS ? "credit out of range" : NULL;
+}
+
+static const char *s_body_tile(struct wire_r *r, struct msg *m)
+{
+    m->u.tile.lease = wire_get_u64(r);
+    s_get_hash(r, m->u.tile.scene);
+    m->u.tile.camera = wire_get_u32(r);
+    m->u.tile.x = wire_get_u32(r);
+    m->u.tile.y = wire_get_u32(r);
+    m->u.tile.w = wire_get_u32(r);
+    m->u.tile.h = wire_get_u32(r);
+    m->u.tile.image_w = wire_get_u32(r);
+    m->u.tile.image_h = wire_get_u32(r);
+    m->u.tile.flags = wire_get_u32(r);
+    if (r->bad)
+        return "truncated";
+    if (m->u.tile.image_w < 1 || m->u.tile.image_h < 1 ||
+        m->u.tile.image_w > PROTO_MAX_IMAGE_SIDE || m->u.tile.image_h > PROTO_MAX_IMAGE_SIDE)
+        return "image size out of range";
+    if (!s_rect_ok(m->u.tile.x, m->u.tile.y, m->u.tile.w, m->u.tile.h, m->u.tile.image_w,
+                   m->u.tile.image_h))
+        return "tile rectangle outside the image or too large";
+    if (m->u.tile.flags & ~PROTO_TILE_FLAGS_ALL)
+        return "unknown tile flags";
+    return NULL;
+}
+
+static const char *s_body_blob(struct wire_r *r, struct msg *m)
+{
+    s_get_hash(r, m->u.blob.hash);
+    m->u.blob.size = wire_get_u32(r);
+    if (r->bad)
+        return "truncated";
+    if (m->u.blob.size > PROTO_MAX_BLOB || m->u.blob.size != wire_left(r))
+        return "blob size disagrees with the frame or exceeds the limit";
+    m->u.blob.data = wire_get_bytes(r, m->u.blob.size);
+    return NULL;
+}
+
+static const char *s_body_result(struct wire_r *r, struct msg *m)
+{
+    m->u.result.lease = wire_get_u64(r);
+    m->u.result.x = wire_get_u32(r);
+    m->u.result.y = wire_get_u32(r);
+    m->u.result.w = wire_get_u32(r);
+    m->u.result.h = wire_get_u32(r);
+    m->u.result.rays = wire_get_u64(r);
+    m->u.result.render_us = wire_get_u32(r);
+    if (r->bad)
+        return "truncated";
+    if (!s_rect_ok(m->u.result.x, m->u.result.y, m->u.result.w, m->u.result.h,
+                   PROTO_MAX_IMAGE_SIDE, PROTO_MAX_IMAGE_SIDE))
+        return "tile rectangle out of range";
+    m->u.result.raw_len = wire_left(r);
+    m->u.result.raw = wire_get_bytes(r, m->u.result.raw_len);
+    return s_packets_bad(m->u.result.raw, m->u.result.raw_len,
+                         (uint64_t)m->u.result.w * m->u.result.h);
+}
+
+static const char *s_body_manifest(struct wire_r *r, struct msg *m)
+{
+    const char *why = "truncated";
+    s_get_hash(r, m->u.manifest.scene);
+    s_get_hash(r, m->u.manifest.xml);
+    m->u.manifest.name = s_get_str(r, &why);
+    uint32_t count = wire_get_u32(r);
+    if (r->bad)
+        return why;
+    /* each entry takes at least 2 + 1 + 32 bytes: bound count before allocating */
+    if (count > PROTO_MAX_FILES || (uint64_t)count * (2 + 1 + PROTO_HASH_SIZE) > wire_left(r))
+        return "file count out of range for the bytes present";
+    m->u.manifest.files = count ? xcalloc(count, sizeof *m->u.manifest.files) : NULL;
+    m->u.manifest.count = count;
+    for (uint32_t i = 0; i < count; i++) {
+        struct msg_file *f = &m->u.manifest.files[i];
+        f->path = s_get_str(r, &why);
+        s_get_hash(r, f->hash);
+        if (r->bad)
+            return why;
+        if (!msg_name_ok(f->path.p, f->path.len))
+            return "a file name is empty or holds a NUL byte";
+    }
+    return s_has_duplicate_path(m->u.manifest.files, count) ? "a file name appears twice" : NULL;
+}
+
+/* The smaller bodies: no rule beyond their fields being present. */
+static const char *s_body_plain(struct wire_r *r, struct msg *m)
+{
+    const char *why = "truncated";
+    switch (m->type) {
+    case MSG_FETCH:
+        s_get_hash(r, m->u.fetch.hash);
+        break;
+    case MSG_GOODBYE:
+        m->u.goodbye.reason = s_get_str(r, &why);
+        break;
+    case MSG_ERROR:
+        m->u.error.lease = wire_get_u64(r);
+        m->u.error.code = wire_get_u32(r);
+        m->u.error.text = s_get_str(r, &why);
+        break;
+    case MSG_LOADED:
+        s_get_hash(r, m->u.loaded.scene);
+        m->u.loaded.build_us = wire_get_u32(r);
+        m->u.loaded.triangles = wire_get_u64(r);
+        break;
+    default: /* HEARTBEAT: empty */
+        break;
+    }
+    return r->bad ? why : NULL;
+}
+
 int msg_decode(const void *buf, size_t len, struct msg *m, struct diag *d)
 {
     struct wire_r r;
-    const char *why = "truncated";
+    const char *why = NULL;
     uint8_t type = 0;
     memset(m, 0, sizeof *m);
     m->type = -1;
@@ -388,181 +539,37 @@ int msg_decode(const void *buf, size_t len, struct msg *m, struct diag *d)
         why = "bad magic (not a Tessera message)";
         goto malformed;
     }
-    if (version != PROTO_VERSION) {
-        diag_set(d, DIAG_EINPUT, NULL, 0, "unsupported protocol version %u (this side speaks %d)",
-                 version, PROTO_VERSION);
-        return DIAG_EINPUT;
-    }
-    if (body != len - PROTO_HEADER_SIZE) {
-        diag_set(d, DIAG_EINPUT, NULL, 0, "%s: length field says %u bytes, frame has %zu",
-                 msg_type_name(type), body, len - PROTO_HEADER_SIZE);
-        return DIAG_EINPUT;
-    }
+    if (version != PROTO_VERSION)
+        return diag_set(d, DIAG_EINPUT, NULL, 0,
+                        "unsupported protocol version %u (this side speaks %d)", version,
+                        PROTO_VERSION);
+    if (body != len - PROTO_HEADER_SIZE)
+        return diag_set(d, DIAG_EINPUT, NULL, 0, "%s: length field says %u bytes, frame has %zu",
+                        msg_type_name(type), body, len - PROTO_HEADER_SIZE);
     m->type = type;
     switch (type) {
-    case MSG_HELLO:
-        m->u.hello.version_min = wire_get_u16(&r);
-        m->u.hello.version_max = wire_get_u16(&r);
-        m->u.hello.threads = wire_get_u32(&r);
-        m->u.hello.name = s_get_str(&r, &why);
-        if (r.bad)
-            goto malformed;
-        if (m->u.hello.version_min < 1 || m->u.hello.version_min > m->u.hello.version_max) {
-            why = "version range is empty";
-            goto malformed;
-        }
-        if (m->u.hello.threads < 1 || m->u.hello.threads > PROTO_MAX_THREADS) {
-            why = "thread count out of range";
-            goto malformed;
-        }
-        break;
-    case MSG_WELCOME:
-        m->u.welcome.version = wire_get_u16(&r);
-        m->u.welcome.heartbeat_ms = wire_get_u32(&r);
-        m->u.welcome.timeout_ms = wire_get_u32(&r);
-        m->u.welcome.session = wire_get_u64(&r);
-        if (r.bad)
-            goto malformed;
-        if (m->u.welcome.version != PROTO_VERSION || m->u.welcome.heartbeat_ms == 0 ||
-            m->u.welcome.timeout_ms <= m->u.welcome.heartbeat_ms) {
-            why = "bad version or heartbeat settings";
-            goto malformed;
-        }
-        break;
-    case MSG_CREDIT:
-        m->u.credit.tiles = wire_get_u32(&r);
-        if (r.bad)
-            goto malformed;
-        if (m->u.credit.tiles > 4 * PROTO_MAX_THREADS) {
-            why = "credit out of range";
-            goto malformed;
-        }
-        break;
-    case MSG_TILE:
-        m->u.tile.lease = wire_get_u64(&r);
-        s_get_hash(&r, m->u.tile.scene);
-        m->u.tile.camera = wire_get_u32(&r);
-        m->u.tile.x = wire_get_u32(&r);
-        m->u.tile.y = wire_get_u32(&r);
-        m->u.tile.w = wire_get_u32(&r);
-        m->u.tile.h = wire_get_u32(&r);
-        m->u.tile.image_w = wire_get_u32(&r);
-        m->u.tile.image_h = wire_get_u32(&r);
-        m->u.tile.flags = wire_get_u32(&r);
-        if (r.bad)
-            goto malformed;
-        if (m->u.tile.image_w < 1 || m->u.tile.image_h < 1 ||
-            m->u.tile.image_w > PROTO_MAX_IMAGE_SIDE || m->u.tile.image_h > PROTO_MAX_IMAGE_SIDE) {
-            why = "image size out of range";
-            goto malformed;
-        }
-        if (!s_rect_ok(m->u.tile.x, m->u.tile.y, m->u.tile.w, m->u.tile.h, m->u.tile.image_w,
-                       m->u.tile.image_h)) {
-            why = "tile rectangle outside the image or too large";
-            goto malformed;
-        }
-        if (m->u.tile.flags & ~PROTO_TILE_FLAGS_ALL) {
-            why = "unknown tile flags";
-            goto malformed;
-        }
-        break;
+    case MSG_HELLO: why = s_body_hello(&r, m); break;
+    case MSG_WELCOME: why = s_body_welcome(&r, m); break;
+    case MSG_CREDIT: why = s_body_credit(&r, m); break;
+    case MSG_TILE: why = s_body_tile(&r, m); break;
+    case MSG_BLOB: why = s_body_blob(&r, m); break;
+    case MSG_RESULT: why = s_body_result(&r, m); break;
+    case MSG_MANIFEST: why = s_body_manifest(&r, m); break;
     case MSG_FETCH:
-        s_get_hash(&r, m->u.fetch.hash);
-        break;
-    case MSG_BLOB:
-        s_get_hash(&r, m->u.blob.hash);
-        m->u.blob.size = wire_get_u32(&r);
-        if (r.bad)
-            goto malformed;
-        if (m->u.blob.size > PROTO_MAX_BLOB || m->u.blob.size != wire_left(&r)) {
-            why = "blob size disagrees with the frame or exceeds the limit";
-            goto malformed;
-        }
-        m->u.blob.data = wire_get_bytes(&r, m->u.blob.size);
-        break;
-    case MSG_RESULT: {
-        m->u.result.lease = wire_get_u64(&r);
-        m->u.result.x = wire_get_u32(&r);
-        m->u.result.y = wire_get_u32(&r);
-        m->u.result.w = wire_get_u32(&r);
-        m->u.result.h = wire_get_u32(&r);
-        m->u.result.rays = wire_get_u64(&r);
-        m->u.result.render_us = wire_get_u32(&r);
-        if (r.bad)
-            goto malformed;
-        if (!s_rect_ok(m->u.result.x, m->u.result.y, m->u.result.w, m->u.result.h,
-                       PROTO_MAX_IMAGE_SIDE, PROTO_MAX_IMAGE_SIDE)) {
-            why = "tile rectangle out of range";
-            goto malformed;
-        }
-        m->u.result.raw_len = wire_left(&r);
-        m->u.result.raw = wire_get_bytes(&r, m->u.result.raw_len);
-        const char *bad = s_packets_bad(m->u.result.raw, m->u.result.raw_len,
-                                        (uint64_t)m->u.result.w * m->u.result.h);
-        if (bad) {
-            why = bad;
-            goto malformed;
-        }
-        break;
-    }
     case MSG_HEARTBEAT:
-        break;
     case MSG_GOODBYE:
-        m->u.goodbye.reason = s_get_str(&r, &why);
-        break;
     case MSG_ERROR:
-        m->u.error.lease = wire_get_u64(&r);
-        m->u.error.code = wire_get_u32(&r);
-        m->u.error.text = s_get_str(&r, &why);
-        break;
-    case MSG_MANIFEST: {
-        s_get_hash(&r, m->u.manifest.scene);
-        s_get_hash(&r, m->u.manifest.xml);
-        m->u.manifest.name = s_get_str(&r, &why);
-        uint32_t count = wire_get_u32(&r);
-        if (r.bad)
-            goto malformed;
-        /* each entry takes at least 2 + 1 + 32 bytes: bound count before allocating */
-        if (count > PROTO_MAX_FILES || (uint64_t)count * (2 + 1 + PROTO_HASH_SIZE) > wire_left(&r)) {
-            why = "file count out of range for the bytes present";
-            goto malformed;
-        }
-        m->u.manifest.files = count ? xcalloc(count, sizeof *m->u.manifest.files) : NULL;
-        m->u.manifest.count = count;
-        for (uint32_t i = 0; i < count; i++) {
-            struct msg_file *f = &m->u.manifest.files[i];
-            f->path = s_get_str(&r, &why);
-            s_get_hash(&r, f->hash);
-            if (r.bad)
-                goto malformed;
-            if (!msg_name_ok(f->path.p, f->path.len)) {
-                why = "a file name is empty or holds a NUL byte";
-                goto malformed;
-            }
-        }
-        if (s_has_duplicate_path(m->u.manifest.files, count)) {
-            why = "a file name appears twice";
-            goto malformed;
-        }
-        break;
-    }
-    case MSG_LOADED:
-        s_get_hash(&r, m->u.loaded.scene);
-        m->u.loaded.build_us = wire_get_u32(&r);
-        m->u.loaded.triangles = wire_get_u64(&r);
-        break;
+    case MSG_LOADED: why = s_body_plain(&r, m); break;
     default:
-        diag_set(d, DIAG_EINPUT, NULL, 0, "unknown message type %u", type);
         m->type = -1;
-        return DIAG_EINPUT;
+        return diag_set(d, DIAG_EINPUT, NULL, 0, "unknown message type %u", type);
     }
-    if (r.bad)
-        goto malformed;
-    if (wire_left(&r) != 0) {
+    if (!why && r.bad)
+        why = "truncated";
+    if (!why && wire_left(&r) != 0)
         why = "trailing bytes after the body";
-        goto malformed;
-    }
-    return 0;
+    if (!why)
+        return 0;
 malformed:
     diag_set(d, DIAG_EINPUT, NULL, 0, "malformed %s message: %s", msg_type_name(type), why);
     msg_release(m);

@@ -15,6 +15,7 @@
 #include <zmq.h>
 
 #include "base/fileio.h"
+#include "base/log.h"
 #include "base/xmalloc.h"
 
 #define S_MAX_KEYFILE (64 * 1024)
@@ -150,8 +151,8 @@ int security_read_keypair(const char *path, struct security_keypair *kp, struct 
     memcpy(kp->pub, derived, sizeof derived);
     struct stat st;
     if (stat(path, &st) == 0 && (st.st_mode & 077))
-        fprintf(stderr, "tessera: warning: %s holds a secret key and is readable by others "
-                        "(chmod 600 it)\n", path);
+        log_msg(LOG_WARN, "tessera: warning: %s holds a secret key and is readable by others "
+                          "(chmod 600 it)", path);
     return 0;
 }
 
@@ -292,6 +293,9 @@ struct security_zap {
         time_t at;
     } logged[S_LOG_SLOTS];
     int nlogged;
+    time_t window_at;         /* the current window of SECURITY_LOG_REPEAT_S */
+    unsigned in_window;       /* refusal lines in it */
+    unsigned long suppressed; /* refusals past SECURITY_LOG_BURST in it */
 };
 
 static int s_allowed(const struct security_allow *a, const char *key)
@@ -303,11 +307,22 @@ static int s_allowed(const struct security_allow *a, const char *key)
 }
 
 /* Logs a refusal unless the same key was logged in the last few seconds (a
- * refused worker retries ten times a second). */
+ * refused worker retries ten times a second), and at most
+ * SECURITY_LOG_BURST refusals of different keys a window: a crowd of
+ * refused keys is summed up in one line at the next window. */
 static void s_log_refusal(struct security_zap *z, const char *key, const char *addr,
                           const char *why)
 {
     time_t now = time(NULL);
+    if (now - z->window_at >= SECURITY_LOG_REPEAT_S) {
+        if (z->suppressed)
+            log_msg(LOG_WARN, "tessera: refused %lu more connection%s in the last %d s "
+                              "(not listed one by one)", z->suppressed,
+                    z->suppressed == 1 ? "" : "s", SECURITY_LOG_REPEAT_S);
+        z->window_at = now;
+        z->in_window = 0;
+        z->suppressed = 0;
+    }
     for (int i = 0; i < z->nlogged; i++)
         if (!strcmp(z->logged[i].key, key)) {
             if (now - z->logged[i].at < SECURITY_LOG_REPEAT_S)
@@ -321,7 +336,11 @@ static void s_log_refusal(struct security_zap *z, const char *key, const char *a
         z->logged[slot].at = now;
     }
 print:
-    fprintf(stderr, "tessera: refused a worker from %s: %s\n", addr, why);
+    if (z->in_window++ >= SECURITY_LOG_BURST) {
+        z->suppressed++;
+        return;
+    }
+    log_msg(LOG_WARN, "tessera: refused a worker from %s: %s", addr, why);
 }
 
 static void *s_zap_main(void *arg)

@@ -52,9 +52,11 @@ void security_allow_free(struct security_allow *a);
 
 /* The ZAP handler: a thread answering ZeroMQ's authentication requests in
  * `zctx`. Accepts CURVE clients on the allow-list (their key becomes the
- * connection's User-Id) and refuses everything else, logging each refused
- * key once per SECURITY_LOG_REPEAT_S on stderr. */
+ * connection's User-Id) and refuses everything else, saying each refused key
+ * once per SECURITY_LOG_REPEAT_S (base/log.h), and at most SECURITY_LOG_BURST
+ * keys a window: more are summed up in one line at the next. */
 #define SECURITY_LOG_REPEAT_S 10
+#define SECURITY_LOG_BURST 5
 struct security_zap;
 struct security_zap *security_zap_start(void *zctx, const struct security_allow *a,
                                         struct diag *d);

@@ -35,6 +35,9 @@
 #      first credit (1024) is more than a send queue holds; the coordinator waits for
 #      room instead of dropping it, the worker queues RESULTs instead of losing them,
 #      and the job finishes, identical, every tile accepted once.
+#   8b. 200 CURVE clients with keys of their own (evil_peer strangers) against a
+#      coordinator with --key and --allow: every one refused, and said in at most
+#      SECURITY_LOG_BURST + 1 lines (a summary), not 200; an allowed worker renders.
 #   7. a 3 KB scene asking for 100,000 frames of 16384 x 16384 is refused at once (exit
 #      2, one line, nothing written) under a 4 GiB address-space limit; 100,000 frames of
 #      1920 x 1080 (816 million tiles at --tile 16) start at once and are stopped by
@@ -404,6 +407,28 @@ case_huge_jobs() {
     INFO="refused: $(cut -c1-60 "$CD/huge.err")...; long: peak RSS $((${hwm:-0} / 1024)) MiB, $(oneline "$CD/long.err" 120)"
 }
 
+# ---- 8b. a crowd of refused keys ----------------------------------------------------
+case_strangers() {
+    (cd "$CD" && "$BIN" keygen coord >/dev/null && "$BIN" keygen w1 >/dev/null) ||
+        WHY+="(setup) keygen failed; "
+    cp "$CD/w1.pub" "$CD/allow"
+    start_proc coord "$BIN" coordinator --bind "$EP" --key "$CD/coord.key" --allow "$CD/allow" \
+        -o "$CD/out" --stats "$CD/stats.json" -q "$OKSCENE"
+    local coord=$SPID
+    wait_listen "$T_JOB" || WHY+="the coordinator did not listen on $PORT; "
+    start_proc strangers "$PEER" "$EP" "strangers=200:$CD/coord.pub"
+    wait_pid "$SPID" "$T_PEER" || { WHY+="evil_peer did not finish; "; kill_hard "$SPID"; }
+    start_worker w1 -j 2 --key "$CD/w1.key" --server-key "$CD/coord.pub"
+    coord_finish "$coord" coord 0 "$T_JOB" || return
+    check_same "$CD/out" "$REF/ok"
+    local lines
+    lines=$(grep -c 'refused' "$CD/coord.err")
+    [ "$lines" -le 6 ] || WHY+="$lines lines about refusals for 200 refused keys; "
+    read_farm "$CD/stats.json" || return
+    farm_is auth_refused -ge 200
+    INFO="$(fs auth_refused) refused, said in $lines lines"
+}
+
 trap 'unmount_all; cleanup' EXIT
 echo "== attacks over tcp://127.0.0.1 ($(nproc 2>/dev/null || echo ?) cores, time scale x$SCALE, peer $PEER)"
 run_case "2. a small disk: every frame fits beside the journal; on a full one the job stops at the first failed write, then resumes" case_small_disk
@@ -412,5 +437,6 @@ run_case "4. ZMTP PING then a TCP reset, 40 times: the coordinator stays up and 
 run_case "5. the only worker's render thread frozen mid-job: its lease is issued again, the job ends, identical" case_frozen_thread
 run_case "5. a peer that claims 4096 threads, takes credit 600 and renders nothing: it holds a few tiles, the job ends" case_hoarder
 run_case "6. a worker with 512 threads on 2-pixel tiles: no send dropped on either side, the job ends, identical" case_many_threads
+run_case "8. 200 refused CURVE keys: refused in a few lines, not 200; the allowed worker renders, identical" case_strangers
 run_case "7. 100,000 frames of 16384^2 refused at once; 100,000 of 1080p start at once, stop on SIGTERM, memory bounded" case_huge_jobs
 procs_summary

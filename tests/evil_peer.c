@@ -28,6 +28,8 @@
  *   hellostorm=N  N raw ZMTP connections, each saying HELLO once and hanging up
  *   hoard       HELLO with 4096 threads, CREDIT 600, then heartbeats only: it holds what
  *               it is given and renders nothing (60 s, or until GOODBYE)
+ *   strangers=N:PUB  N CURVE clients with keys of their own (refused) and the
+ *               coordinator's public key read from the file PUB
  *   rehello     two HELLOs back to back (what a worker sends when WORKER_HELLO_MS
  *               pass unanswered, say while the coordinator plans its job), then it
  *               waits for the WELCOMEs and says GOODBYE
@@ -890,6 +892,51 @@ static void s_hoard(void *ctx, const char *ep)
     printf("evil_peer: hoard: held %d tiles, rendered none, %s\n", tiles, left);
 }
 
+/* strangers=N:KEYFILE  N CURVE clients, each with a key pair of its own (not on any
+ * allow-list) and the coordinator's public key from KEYFILE (a .pub file), each
+ * saying HELLO once: every one refused by the coordinator's ZAP handler. */
+static void s_strangers(void *ctx, const char *ep, const char *arg)
+{
+    int n = atoi(arg);
+    const char *path = strchr(arg, ':') ? strchr(arg, ':') + 1 : "";
+    char server[512] = "";
+    FILE *f = fopen(path, "r");
+    while (f && fgets(server, sizeof server, f) && server[0] == '#') /* comment lines first */
+        ;
+    if (!f || strlen(server) < 40) {
+        fprintf(stderr, "evil_peer: strangers: cannot read the server key from %s\n", path);
+        if (f)
+            fclose(f);
+        return;
+    }
+    fclose(f);
+    server[strcspn(server, " \r\n")] = '\0';
+    int made = 0;
+    void **socks = calloc((size_t)(n > 0 ? n : 1), sizeof *socks);
+    for (int i = 0; i < n; i++) { /* all at once: each handshake is refused meanwhile */
+        char pub[41], sec[41];
+        if (zmq_curve_keypair(pub, sec) != 0)
+            break;
+        void *s = zmq_socket(ctx, ZMQ_DEALER);
+        int linger = 0;
+        zmq_setsockopt(s, ZMQ_LINGER, &linger, sizeof linger);
+        zmq_setsockopt(s, ZMQ_CURVE_SERVERKEY, server, 40);
+        zmq_setsockopt(s, ZMQ_CURVE_PUBLICKEY, pub, 40);
+        zmq_setsockopt(s, ZMQ_CURVE_SECRETKEY, sec, 40);
+        if (zmq_connect(s, ep) == 0) {
+            s_hello(s, "evil-stranger");
+            made++;
+        }
+        socks[i] = s;
+    }
+    usleep(2000 * 1000);
+    for (int i = 0; i < n; i++)
+        if (socks[i])
+            zmq_close(socks[i]);
+    free(socks);
+    printf("evil_peer: strangers: %d connections with keys of their own\n", made);
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 3) {
@@ -923,6 +970,8 @@ int main(int argc, char **argv)
                 s_rehello(ctx, argv[1]);
             else if (!strncmp(m, "hellostorm=", 11))
                 s_hellostorm(argv[1], atoi(m + 11));
+            else if (!strncmp(m, "strangers=", 10))
+                s_strangers(ctx, argv[1], m + 10);
             else if (!strcmp(m, "hoard"))
                 s_hoard(ctx, argv[1]);
             else if (!strncmp(m, "pingreset=", 10))
