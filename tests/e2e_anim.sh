@@ -743,9 +743,8 @@ case_video() {
     el=$(($(now_ms) - t0))
     check_status 2
     check_one_line ffmpeg
-    [ -e "$d/noff" ] && [ -n "$(ls -A "$d/noff")" ] && WHY+="wrote $(find "$d/noff" -mindepth 1 | head -3 | tr '\n' ' '); "
-    [ "$el" -le $((3000 * SCALE)) ] || WHY+="took $el ms (rendered first?); "
-    report "5.5 env -i PATH=/nonexistent: exit 2 in $el ms, one line naming ffmpeg, no frame rendered"
+    [ -e "$d/noff" ] && WHY+="made $d/noff or wrote in it (it rendered first?); "
+    report "5.5 env -i PATH=/nonexistent: exit 2 in $el ms, one line naming ffmpeg, nothing made or rendered"
 
     mkdir -p "$d/path"
     ln -s "$BIN" "$d/path/tessera"
@@ -764,9 +763,8 @@ case_video() {
     el=$(($(now_ms) - t0))
     check_status 2
     check_one_line ffmpeg
-    [ -e "$d/noff2" ] && [ -n "$(ls -A "$d/noff2")" ] && WHY+="wrote $(find "$d/noff2" -mindepth 1 | head -3 | tr '\n' ' '); "
-    [ "$el" -le $((3000 * SCALE)) ] || WHY+="took $el ms (rendered first?); "
-    report "5.6 PATH holding only tessera and basic tools: exit 2 in $el ms, one line naming ffmpeg, no frame rendered"
+    [ -e "$d/noff2" ] && WHY+="made $d/noff2 or wrote in it (it rendered first?); "
+    report "5.6 PATH holding only tessera and basic tools: exit 2 in $el ms, one line naming ffmpeg, nothing made or rendered"
 }
 
 # ---- 6. <CameraPath> ------------------------------------------------------

@@ -36,11 +36,12 @@
 #   9. --min-workers 2: no tile before the second worker;
 #  10. a worker with --patience 2 on a dead port: in its first second it
 #      tries to connect more than 15 times a second, past its patience fewer
-#      than 8 (2-4 expected; the kernel's count of connection attempts,
-#      /proc/net/snmp ActiveOpens, which is all this worker's while it runs
-#      alone), and logs so once; a coordinator started then gets it and the
-#      job completes; once that coordinator is gone it tries quickly again,
-#      and a second coordinator's job completes too.
+#      than 8 (2-4 expected), and logs so once; a coordinator started then gets
+#      it and the job completes; once that coordinator is gone it tries quickly
+#      again, and a second coordinator's job completes too. The worker and its
+#      coordinators run in a network namespace of the case's own, whose count of
+#      connection attempts (/proc/net/snmp ActiveOpens) is the worker's alone;
+#      skipped, with a note, where the case cannot make one.
 # Every process started is killed on exit, even on failure; every wait is
 # bounded. Each case gets a random port below the kernel's ephemeral range on
 # 127.0.0.1 (so a connecting worker can never end up connected to itself) and
@@ -584,28 +585,26 @@ case_reconnect() {
 }
 
 # active_opens: the kernel's count of TCP connection attempts so far.
-active_opens() {
-    awk '$1 == "Tcp:" { if (!n) { for (i = 2; i <= NF; i++) if ($i == "ActiveOpens") n = i }
-                        else { print $n; exit } }' /proc/net/snmp
-}
-
-# attempts_per_s SECONDS: connection attempts a second over the next SECONDS.
+# attempts_per_s SECONDS: connection attempts a second in $NS over the next SECONDS.
 attempts_per_s() {
     local a b
-    a=$(active_opens)
+    a=$(netns_active_opens "$NS")
     sleep "$1"
-    b=$(active_opens)
+    b=$(netns_active_opens "$NS")
     echo $(((b - a) / $1))
 }
 
+# The worker and its coordinators run in a network namespace of the case's own, so the
+# connection attempts counted there are the worker's, whatever else runs on the machine.
 case_patience() {
     local w quick patient again n
-    if [ -z "$(active_opens)" ]; then
-        INFO="skipped: no ActiveOpens in /proc/net/snmp"
+    if ! netns_make; then
+        INFO="skipped: cannot make a network namespace here (needs root and iproute2)"
+        echo "skip: 10. patience: cannot make a network namespace here (needs root and iproute2)"
         return
     fi
-    port_listened "$PORT" && WHY+="port $PORT is in use already; "
-    start_worker w1 -j 2 --patience 2
+    local in_ns=(ip netns exec "$NS")
+    start_proc w1 "${in_ns[@]}" "$BIN" worker --connect "$EP" --name w1 -v -j 2 --patience 2
     w=$SPID
     sleep 0.2
     quick=$(attempts_per_s 1)
@@ -614,13 +613,13 @@ case_patience() {
     alive "$w" || { WHY+="the worker exited with nothing to connect to; "; return; }
     [ "$quick" -gt 15 ] || WHY+="$quick connection attempts a second before its patience ran out, expected over 15; "
     [ "$patient" -lt 8 ] || WHY+="$patient connection attempts a second after its patience ran out, expected under 8; "
-    start_proc coord1 "$BIN" coordinator --bind "$EP" -o "$CD/out1" -q "${QUICKSET[@]}"
+    start_proc coord1 "${in_ns[@]}" "$BIN" coordinator --bind "$EP" -o "$CD/out1" -q "${QUICKSET[@]}"
     coord_finish "$SPID" coord1 0 "$T_RENDER" || return
     # shellcheck disable=SC2046
     check_same "$CD/out1" "$REF" $(images_of "${QUICKSET[@]}")
     again=$(attempts_per_s 1)
     [ "$again" -gt 15 ] || WHY+="$again connection attempts a second once its coordinator was gone, expected over 15; "
-    start_proc coord2 "$BIN" coordinator --bind "$EP" -o "$CD/out2" -q "${QUICKSET[@]}"
+    start_proc coord2 "${in_ns[@]}" "$BIN" coordinator --bind "$EP" -o "$CD/out2" -q "${QUICKSET[@]}"
     coord_finish "$SPID" coord2 0 "$T_RENDER" || return
     # shellcheck disable=SC2046
     check_same "$CD/out2" "$REF" $(images_of "${QUICKSET[@]}")
@@ -628,7 +627,7 @@ case_patience() {
     [ "$n" -eq 1 ] || WHY+="the worker logged its patience $n times, expected once; "
     stop_worker "$w" TERM
     check_worker_logs "$CD"/w*.err
-    INFO="attempts a second: $quick quick, $patient patient, $again after a job"
+    INFO="attempts a second (its own, in its own namespace): $quick quick, $patient patient, $again after a job"
 }
 
 # bad_run LOG BAD GOOD...: a coordinator with GOOD scenes and BAD among them.

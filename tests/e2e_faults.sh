@@ -51,8 +51,9 @@
 #      range where nothing listens yet may get that very port as its own and talk to
 #      itself (it held the port, and a coordinator could not bind it). Forced with a
 #      source address (tcp://127.0.0.1:P;127.0.0.1:P): the worker logs it, drops the
-#      connection, receives none of its own HELLOs, stays under 0.5 s of CPU in 2 s (no
-#      reconnect loop) and exits 0 on SIGTERM.
+#      connection, receives none of its own HELLOs, makes fewer than 200 connection
+#      attempts in 2 s (no reconnect loop: counted in a network namespace of its own,
+#      skipped where none can be made) and exits 0 on SIGTERM.
 #  11. the coordinator's loop stalls: its loop thread frozen for 6 s (tests/freeze_thread,
 #      ptrace; the ZeroMQ I/O thread keeps reading) while evil_peer floods it and hangs
 #      up. libzmq 4.3.4 aborts ("Assertion failed: !_io_error") when a heartbeat falls due
@@ -786,22 +787,29 @@ case_rehello() {
 
 # ---- 10. a connection that meets itself ------------------------------------------
 case_self_connect() {
-    start_proc w_self "$BIN" worker --connect "tcp://127.0.0.1:$PORT;127.0.0.1:$PORT" -j 1 -v
-    local w=$SPID ticks
+    if ! netns_make; then
+        INFO="skipped: cannot make a network namespace here (needs root and iproute2)"
+        echo "skip: 10. a connection that meets itself: no network namespace here"
+        return
+    fi
+    local a b
+    a=$(netns_active_opens "$NS")
+    start_proc w_self ip netns exec "$NS" "$BIN" worker --connect "tcp://127.0.0.1:$PORT;127.0.0.1:$PORT" -j 1 -v
+    local w=$SPID
     sleep 2
     alive "$w" || {
         WHY+="the worker exited: $(oneline "$CD/w_self.err"); "
         return
     }
-    ticks=$(awk '{print $14 + $15}' "/proc/$w/stat" 2>/dev/null)
+    b=$(netns_active_opens "$NS")
     stop_worker "$w"
     grep -q "met itself" "$CD/w_self.err" ||
         WHY+="no 'met itself' in its log: $(oneline "$CD/w_self.err"); "
     ! grep -q "unexpected HELLO" "$CD/w_self.err" ||
         WHY+="it received its own HELLOs (the connection to itself stayed); "
-    [ "${ticks:-0}" -lt $(($(getconf CLK_TCK) / 2)) ] ||
-        WHY+="it used ${ticks} ticks of CPU in 2 s: connecting again in a loop; "
-    INFO="CPU ${ticks:-?} ticks in 2 s; meetings logged: $(grep -c 'met itself' "$CD/w_self.err")"
+    # a connection made again every 25 ms is 80 in 2 s; a loop, thousands
+    [ $((b - a)) -lt 200 ] || WHY+="$((b - a)) connection attempts in 2 s: connecting again in a loop; "
+    INFO="$((b - a)) connection attempts in 2 s (its own namespace); meetings logged: $(grep -c 'met itself' "$CD/w_self.err")"
 }
 
 # ---- 11. the coordinator's loop stalls while a peer floods it and hangs up ------------

@@ -12,6 +12,8 @@
 #                                worker (names w*) still running, SIGKILL for the rest
 #   pick_port                    PORT and EP: a free port on 127.0.0.1 below the
 #                                ephemeral range; wait_listen S: until it is listened on
+#   netns_make, netns_active_opens NS   a network namespace of the script's own (NS),
+#                                and the TCP connections attempted in it
 #   read_status FILE             ST_* from a coordinator's --status file;
 #   wait_status FILE PID S COND  until COND (shell, over ST_*) holds, PID exits or S pass
 #   oneline FILE [N], check_sanitizers DIR, check_worker_logs FILE...
@@ -90,6 +92,9 @@ cleanup() {
         is_our_child "$p" && kill -KILL "$p" 2>/dev/null
     done
     wait 2>/dev/null
+    for p in "${NETNS[@]}"; do
+        ip netns del "$p" 2>/dev/null
+    done
     if [ -n "${TESSERA_TEST_KEEP:-}" ]; then
         echo "$PROCS_NAME: logs and images kept in $TMP"
     else
@@ -214,6 +219,25 @@ wait_listen() {
         [ "$(now_ms)" -lt "$deadline" ] || return 1
         sleep 0.02
     done
+}
+
+# ---- network namespaces ---------------------------------------------------
+# netns_make: NS, a network namespace of this script's own (loopback up), removed on
+# exit; fails (quietly) where they cannot be made (not root, no iproute2). Counters
+# such as /proc/net/snmp's are the namespace's own: what runs in it is all they count.
+NETNS=()
+netns_make() {
+    NS="tessera-test-$$-${#NETNS[@]}"
+    command -v ip >/dev/null 2>&1 || return 1
+    ip netns add "$NS" 2>/dev/null || return 1
+    NETNS+=("$NS")
+    ip netns exec "$NS" ip link set lo up 2>/dev/null
+}
+
+# netns_active_opens NS: TCP connections attempted in NS so far (ActiveOpens).
+netns_active_opens() {
+    ip netns exec "$1" awk '$1 == "Tcp:" { if (!n) { for (i = 2; i <= NF; i++) if ($i == "ActiveOpens") n = i }
+                                          else { print $n; exit } }' /proc/net/snmp
 }
 
 # ---- checks ---------------------------------------------------------------
