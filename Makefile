@@ -10,6 +10,8 @@
 #   make bench           benchmark programs (bench/), never run by the tests
 #   make fuzz-run        fuzz the protocol decoder, the PLY reader and the scene parser,
 #                        FUZZ_SECONDS each (clang + libFuzzer)
+#   make format-check    fails if clang-format (.clang-format) would change a C file
+#   make format          reformats them
 #   make clean
 #
 # Dependencies by pkg-config: libxml-2.0, libpng, libzmq, libsodium.
@@ -192,10 +194,21 @@ fuzz-run: fuzz
 	$(call fuzz_one,ply,16384,tests/data/*.ply)
 	$(call fuzz_one,scene,16384,tests/data/*.xml scenes/*.xml)
 
+# The house style, kept by clang-format (.clang-format): every C file of the tree.
+FORMAT_SRC = $(shell git ls-files '*.c' '*.h' '*.inc' 2>/dev/null)
+CLANG_FORMAT ?= clang-format
+format-check:
+	@bad=0; for f in $(FORMAT_SRC); do \
+	    $(CLANG_FORMAT) --dry-run -Werror "$$f" >/dev/null 2>&1 || { echo "not formatted: $$f"; bad=1; }; \
+	done; if [ $$bad = 0 ]; then echo "format-check: $(words $(FORMAT_SRC)) files formatted"; fi; exit $$bad
+
+format:
+	$(CLANG_FORMAT) -i $(FORMAT_SRC)
+
 clean:
 	rm -rf build bin scenes/meshes
 
-.PHONY: all clean test test-fast tests bench scenes fuzz fuzz-run
+.PHONY: all clean test test-fast tests bench scenes fuzz fuzz-run format format-check
 
 -include $(LIB_OBJ:.o=.d) $(CMD_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d) \
          $(TOOL_SRC:%.c=$(OUT)/%.d)

@@ -28,7 +28,10 @@ struct bufpool {
     int n;
 };
 
-#define BUFPOOL_INIT {PTHREAD_MUTEX_INITIALIZER, {0}, {0}, 0}
+#define BUFPOOL_INIT                           \
+    {                                          \
+        PTHREAD_MUTEX_INITIALIZER, {0}, {0}, 0 \
+    }
 
 /* The smallest kept buffer of at least `need` bytes, or a new one of `need`
  * rounded up to BUFPOOL_STEP; *cap is what it holds, what bufpool_give needs

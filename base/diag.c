@@ -40,8 +40,8 @@ int diag_set(struct diag *d, int code, const char *file, int line, const char *f
     return rc;
 }
 
-int diag_set_errno(struct diag *d, int code, int err, const char *file, int line,
-                   const char *fmt, ...)
+int diag_set_errno(struct diag *d, int code, int err, const char *file, int line, const char *fmt,
+                   ...)
 {
     va_list ap;
     va_start(ap, fmt);

@@ -13,14 +13,14 @@
 #include <stddef.h>
 
 /* X(name, value, text, exit_status). Exit 2 = bad input or usage, 1 = other. */
-#define DIAG_CODES(X)                                                  \
-    X(DIAG_OK, 0, "success", 0)                                        \
-    X(DIAG_EINPUT, -1, "malformed input", 2)                           \
-    X(DIAG_ENOENT, -2, "no such file", 2)                              \
-    X(DIAG_ELIMIT, -3, "input exceeds a limit", 2)                     \
-    X(DIAG_EUSAGE, -4, "bad usage", 2)                                 \
-    X(DIAG_EIO, -5, "input/output error", 1)                           \
-    X(DIAG_EINTERNAL, -6, "internal error", 1)                        \
+#define DIAG_CODES(X)                              \
+    X(DIAG_OK, 0, "success", 0)                    \
+    X(DIAG_EINPUT, -1, "malformed input", 2)       \
+    X(DIAG_ENOENT, -2, "no such file", 2)          \
+    X(DIAG_ELIMIT, -3, "input exceeds a limit", 2) \
+    X(DIAG_EUSAGE, -4, "bad usage", 2)             \
+    X(DIAG_EIO, -5, "input/output error", 1)       \
+    X(DIAG_EINTERNAL, -6, "internal error", 1)     \
     X(DIAG_EAUTH, -7, "not authorised", 1)
 
 enum diag_code {
@@ -33,10 +33,10 @@ enum diag_code {
 #define DIAG_MSG_MAX 512
 
 struct diag {
-    int code;                  /* DIAG_OK or a negative DIAG_E* */
-    int line;                  /* 1-based line in file, 0 when none applies */
-    int err;                   /* the system's errno behind it (diag_set_errno), or 0 */
-    char file[DIAG_FILE_MAX];  /* "" when the error is not about a file */
+    int code;                 /* DIAG_OK or a negative DIAG_E* */
+    int line;                 /* 1-based line in file, 0 when none applies */
+    int err;                  /* the system's errno behind it (diag_set_errno), or 0 */
+    char file[DIAG_FILE_MAX]; /* "" when the error is not about a file */
     char msg[DIAG_MSG_MAX];
 };
 
@@ -51,8 +51,8 @@ int diag_set(struct diag *d, int code, const char *file, int line, const char *f
 
 /* diag_set for a failed system call: also records its errno in d->err, so that a
  * caller can tell a full disk from a name in the way. */
-int diag_set_errno(struct diag *d, int code, int err, const char *file, int line,
-                   const char *fmt, ...) __attribute__((format(printf, 6, 7)));
+int diag_set_errno(struct diag *d, int code, int err, const char *file, int line, const char *fmt,
+                   ...) __attribute__((format(printf, 6, 7)));
 
 /* Writes "file:line: msg", "file: msg" or "msg" into buf (always terminated). */
 void diag_format(const struct diag *d, char *buf, size_t n);

@@ -3,10 +3,10 @@
 
 #include <dirent.h>
 #include <errno.h>
-#include <signal.h>
-#include <stdio.h>
 #include <fcntl.h>
+#include <signal.h>
 #include <stdatomic.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -31,9 +31,9 @@ int fileio_open_regular(const char *path, struct stat *st, struct diag *d)
     int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
     if (fd < 0) {
         int e = errno;
-        int code = e == ENOENT || e == ENOTDIR ? DIAG_ENOENT
+        int code = e == ENOENT || e == ENOTDIR                             ? DIAG_ENOENT
                    : e == EIO || e == ENOMEM || e == EMFILE || e == ENFILE ? DIAG_EIO
-                                                                             : DIAG_EINPUT;
+                                                                           : DIAG_EINPUT;
         return diag_set(d, code, NULL, 0, "cannot open %s: %s", path, strerror(e));
     }
     if (fstat(fd, st) != 0) {
@@ -246,8 +246,8 @@ int fileio_tmp_commit(struct fileio_tmp *t, struct diag *d)
     if (rename(t->tmp_path, t->final_path) != 0) {
         e = errno;
         unlink(t->tmp_path);
-        return diag_set_errno(d, DIAG_EIO, e, NULL, 0, "cannot rename onto %s: %s",
-                              t->final_path, strerror(e));
+        return diag_set_errno(d, DIAG_EIO, e, NULL, 0, "cannot rename onto %s: %s", t->final_path,
+                              strerror(e));
     }
     return 0;
 }

@@ -33,8 +33,7 @@ int fileio_open_regular(const char *path, struct stat *st, struct diag *d);
  * DIAG_ENOENT "cannot open PATH: No such file or directory"; anything but a
  * regular file is refused as fileio_open_regular says, and a file larger
  * than `max_bytes` gives DIAG_ELIMIT. */
-int fileio_read_all(const char *path, size_t max_bytes, char **buf, size_t *len,
-                    struct diag *d);
+int fileio_read_all(const char *path, size_t max_bytes, char **buf, size_t *len, struct diag *d);
 
 /* An output file being written under a temporary name beside its final one. */
 struct fileio_tmp {

@@ -170,8 +170,7 @@ int hashmap_remove(struct hashmap *m, const void *key, size_t len, uint64_t *val
 
 size_t hashmap_count(const struct hashmap *m) { return m->used; }
 
-int hashmap_next(const struct hashmap *m, size_t *it, const void **key, size_t *len,
-                 uint64_t *val)
+int hashmap_next(const struct hashmap *m, size_t *it, const void **key, size_t *len, uint64_t *val)
 {
     for (; *it < m->cap; (*it)++) {
         const struct s_slot *s = &m->slots[*it];

@@ -39,8 +39,7 @@ void hashmap_clear(struct hashmap *m);
 
 /* Visits every entry: start with *it = 0; returns 1 and the entry (its key
  * valid until the map changes) while there is one, then 0. */
-int hashmap_next(const struct hashmap *m, size_t *it, const void **key, size_t *len,
-                 uint64_t *val);
+int hashmap_next(const struct hashmap *m, size_t *it, const void **key, size_t *len, uint64_t *val);
 
 /* The same for 64-bit integer keys (ids, indices, epoll data). */
 static inline int hashmap_get_u64(const struct hashmap *m, uint64_t key, uint64_t *val)

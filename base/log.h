@@ -19,10 +19,10 @@
 #define TESSERA_BASE_LOG_H
 
 enum log_level {
-    LOG_ERROR, /* something failed: always said */
-    LOG_WARN,  /* the job goes on, but a person should know */
-    LOG_INFO,  /* events (a worker joined, a session ended): with -v */
-    LOG_DEBUG, /* more than a person wants, for a developer */
+    LOG_ERROR,  /* something failed: always said */
+    LOG_WARN,   /* the job goes on, but a person should know */
+    LOG_INFO,   /* events (a worker joined, a session ended): with -v */
+    LOG_DEBUG,  /* more than a person wants, for a developer */
     LOG_STATUS, /* how far the work is, redrawn in place: never filtered; a sink
                    that cannot redraw (the default) drops it */
 };

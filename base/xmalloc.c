@@ -36,10 +36,7 @@ void *xcalloc(size_t count, size_t size)
     return p;
 }
 
-void *xmallocarray(size_t count, size_t size)
-{
-    return xmalloc(s_mul(count, size));
-}
+void *xmallocarray(size_t count, size_t size) { return xmalloc(s_mul(count, size)); }
 
 void *xreallocarray(void *p, size_t count, size_t size)
 {
@@ -107,7 +104,8 @@ void *xbig(size_t count, size_t size)
     if (m == MAP_FAILED)
         s_die(n);
     /* keep the 2 MiB-aligned len bytes inside, give back the rest */
-    uint8_t *p = (uint8_t *)(((uintptr_t)m + XMALLOC_HUGE_PAGE - 1) & ~(uintptr_t)(XMALLOC_HUGE_PAGE - 1));
+    uint8_t *p =
+        (uint8_t *)(((uintptr_t)m + XMALLOC_HUGE_PAGE - 1) & ~(uintptr_t)(XMALLOC_HUGE_PAGE - 1));
     if (p > m)
         munmap(m, (size_t)(p - m));
     size_t tail = (size_t)(m + len + XMALLOC_HUGE_PAGE - (p + len));

@@ -37,11 +37,11 @@
 #include <time.h>
 #include <xmmintrin.h>
 
+#include "base/xmalloc.h"
 #include "core/accel.h"
 #include "core/bvh.h"
 #include "core/mesh.h"
 #include "core/ply.h"
-#include "base/xmalloc.h"
 
 #define BENCH_MAX_THREADS 64
 
@@ -196,9 +196,10 @@ static int s_cmp_double(const void *a, const void *b)
 
 static void s_usage(void)
 {
-    fprintf(stderr, "usage: bvh FILE.ply [--res WxH] [--threads 1,2] [--passes P] [--build-reps R]\n"
-                    "           [--cam px py pz gx gy gz ux uy uz fovy] [--light x y z]"
-                    " [--isa sse2|avx2]\n");
+    fprintf(stderr,
+            "usage: bvh FILE.ply [--res WxH] [--threads 1,2] [--passes P] [--build-reps R]\n"
+            "           [--cam px py pz gx gy gz ux uy uz fovy] [--light x y z]"
+            " [--isa sse2|avx2]\n");
     exit(2);
 }
 

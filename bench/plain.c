@@ -16,11 +16,11 @@
 #include <string.h>
 #include <time.h>
 
+#include "base/xmalloc.h"
 #include "core/film.h"
 #include "core/integrator.h"
 #include "core/scene.h"
 #include "core/scene_xml.h"
-#include "base/xmalloc.h"
 
 struct s_tile {
     int camera, x, y, w, h;

@@ -9,7 +9,7 @@
 
 #define PROGRESS_BAR_WIDTH 28
 
-static int s_bar; /* status lines are drawn */
+static int s_bar;   /* status lines are drawn */
 static int s_drawn; /* one is on the screen (under the log's lock) */
 
 /* The terminal's sink: a status line in place, anything else on a clean line. */

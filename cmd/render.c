@@ -8,24 +8,24 @@
 #include <getopt.h>
 #include <pthread.h>
 #include <signal.h>
+#include <sodium.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/wait.h>
 #include <unistd.h>
-#include <sodium.h>
 #include <zmq.h>
 
+#include "base/diag.h"
+#include "base/fileio.h"
+#include "base/log.h"
+#include "base/xmalloc.h"
 #include "cmd/cmd.h"
 #include "cmd/inputs.h"
 #include "cmd/progress.h"
 #include "coordinator/coordinator.h"
 #include "core/accel.h"
-#include "base/diag.h"
-#include "base/fileio.h"
-#include "base/log.h"
 #include "core/film.h"
-#include "base/xmalloc.h"
 #include "proto/msg.h"
 #include "worker/worker.h"
 
@@ -82,9 +82,26 @@ static int s_usage_error(const char *cmd, const char *fmt, const char *arg)
 }
 
 enum {
-    O_TILE = 256, O_STATS, O_ROUND, O_BACKFACES, O_BIND, O_STATUS, O_CONNECT, O_NAME, O_CACHE,
-    O_RESUME, O_VIDEO, O_FPS, O_KEY, O_ALLOW, O_INSECURE, O_HEARTBEAT, O_TIMEOUT, O_SERVER_KEY,
-    O_MIN_WORKERS, O_PATIENCE
+    O_TILE = 256,
+    O_STATS,
+    O_ROUND,
+    O_BACKFACES,
+    O_BIND,
+    O_STATUS,
+    O_CONNECT,
+    O_NAME,
+    O_CACHE,
+    O_RESUME,
+    O_VIDEO,
+    O_FPS,
+    O_KEY,
+    O_ALLOW,
+    O_INSECURE,
+    O_HEARTBEAT,
+    O_TIMEOUT,
+    O_SERVER_KEY,
+    O_MIN_WORKERS,
+    O_PATIENCE
 };
 #define RENDER_MAX_INTERVAL_MS 3600000
 #define RENDER_MAX_FPS 240
@@ -97,14 +114,22 @@ static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job
                             void (*help)(FILE *))
 {
     static const struct option opts[] = {
-        {"output", required_argument, NULL, 'o'},   {"threads", required_argument, NULL, 'j'},
-        {"tile", required_argument, NULL, O_TILE},   {"stats", required_argument, NULL, O_STATS},
-        {"round", required_argument, NULL, O_ROUND}, {"backfaces", required_argument, NULL, O_BACKFACES},
-        {"bind", required_argument, NULL, O_BIND},   {"status", required_argument, NULL, O_STATUS},
-        {"quiet", no_argument, NULL, 'q'},           {"verbose", no_argument, NULL, 'v'},
-        {"resume", no_argument, NULL, O_RESUME},     {"video", required_argument, NULL, O_VIDEO},
-        {"fps", required_argument, NULL, O_FPS},     {"help", no_argument, NULL, 'h'},
-        {"key", required_argument, NULL, O_KEY},     {"allow", required_argument, NULL, O_ALLOW},
+        {"output", required_argument, NULL, 'o'},
+        {"threads", required_argument, NULL, 'j'},
+        {"tile", required_argument, NULL, O_TILE},
+        {"stats", required_argument, NULL, O_STATS},
+        {"round", required_argument, NULL, O_ROUND},
+        {"backfaces", required_argument, NULL, O_BACKFACES},
+        {"bind", required_argument, NULL, O_BIND},
+        {"status", required_argument, NULL, O_STATUS},
+        {"quiet", no_argument, NULL, 'q'},
+        {"verbose", no_argument, NULL, 'v'},
+        {"resume", no_argument, NULL, O_RESUME},
+        {"video", required_argument, NULL, O_VIDEO},
+        {"fps", required_argument, NULL, O_FPS},
+        {"help", no_argument, NULL, 'h'},
+        {"key", required_argument, NULL, O_KEY},
+        {"allow", required_argument, NULL, O_ALLOW},
         {"insecure", no_argument, NULL, O_INSECURE},
         {"heartbeat-ms", required_argument, NULL, O_HEARTBEAT},
         {"timeout-ms", required_argument, NULL, O_TIMEOUT},
@@ -215,8 +240,7 @@ static int s_parse_job_opts(const char *cmd, int argc, char **argv, struct s_job
     if (jo->timeout_ms <= jo->heartbeat_ms)
         return s_usage_error(cmd, "--timeout-ms must be longer than --heartbeat-ms%s", "");
     if (!jo->key_path != !jo->allow_path)
-        return s_usage_error(cmd, "--key and --allow go together%s",
-                             "");
+        return s_usage_error(cmd, "--key and --allow go together%s", "");
     if (jo->fps_given && !jo->video_path)
         return s_usage_error(cmd, "--fps is the frame rate of --video, which is not given%s", "");
     return -1;
@@ -244,7 +268,8 @@ static int s_write_stats(const char *path, const struct coord_report *rep, int t
     if (fileio_tmp_open(&t, path, d))
         return -1;
     FILE *f = t.f;
-    fprintf(f, "{\n  \"threads\": %d,\n  \"isa\": \"%s\",\n  \"scenes\": [\n", threads, accel_isa());
+    fprintf(f, "{\n  \"threads\": %d,\n  \"isa\": \"%s\",\n  \"scenes\": [\n", threads,
+            accel_isa());
     for (int i = 0; i < rep->nscenes; i++) {
         const struct coord_scene_report *s = &rep->scenes[i];
         fprintf(f, "    {\"file\": ");
@@ -268,9 +293,8 @@ static int s_write_stats(const char *path, const struct coord_report *rep, int t
             "\"scene_loads\": %llu, \"io_errors_held\": %llu, \"render_ms\": %.3f}\n}\n",
             (unsigned long long)rep->tiles_total, (unsigned long long)rep->tiles_restored,
             (unsigned long long)rep->tiles_rendered, (unsigned long long)rep->leases,
-            (unsigned long long)rep->tiles_requeued,
-            (unsigned long long)rep->results_dropped, (unsigned long long)rep->leases_overdue,
-            rep->sessions_evicted,
+            (unsigned long long)rep->tiles_requeued, (unsigned long long)rep->results_dropped,
+            (unsigned long long)rep->leases_overdue, rep->sessions_evicted,
             (unsigned long long)rep->duplicates_differing, (unsigned long long)rep->tile_errors,
             (unsigned long long)rep->worker_faults, (unsigned long long)rep->violations,
             rep->sessions, rep->workers_blocklisted, rep->images_failed, rep->skipped,
@@ -719,9 +743,12 @@ static void s_worker_help(FILE *f)
 int cmd_worker(int argc, char **argv)
 {
     static const struct option opts[] = {
-        {"connect", required_argument, NULL, O_CONNECT}, {"threads", required_argument, NULL, 'j'},
-        {"name", required_argument, NULL, O_NAME},       {"cache", required_argument, NULL, O_CACHE},
-        {"verbose", no_argument, NULL, 'v'},             {"help", no_argument, NULL, 'h'},
+        {"connect", required_argument, NULL, O_CONNECT},
+        {"threads", required_argument, NULL, 'j'},
+        {"name", required_argument, NULL, O_NAME},
+        {"cache", required_argument, NULL, O_CACHE},
+        {"verbose", no_argument, NULL, 'v'},
+        {"help", no_argument, NULL, 'h'},
         {"key", required_argument, NULL, O_KEY},
         {"server-key", required_argument, NULL, O_SERVER_KEY},
         {"insecure", no_argument, NULL, O_INSECURE},

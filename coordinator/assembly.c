@@ -186,8 +186,14 @@ static void s_journal_tile(struct assembly *a, uint32_t tile, struct journal *to
     uint8_t *rgb = s_scratch(a, (size_t)r.w * r.h * 3);
     film_get_tile_rgb8(im->film, (int)r.x, (int)r.y, (int)r.w, (int)r.h, rgb);
     struct journal_entry e = {
-        .type = JOURNAL_TILE, .scene = im->scene_arg, .camera = im->camera,
-        .x = r.x, .y = r.y, .w = r.w, .h = r.h, .rgb = rgb,
+        .type = JOURNAL_TILE,
+        .scene = im->scene_arg,
+        .camera = im->camera,
+        .x = r.x,
+        .y = r.y,
+        .w = r.w,
+        .h = r.h,
+        .rgb = rgb,
     };
     struct diag d;
     diag_clear(&d);

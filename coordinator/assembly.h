@@ -41,8 +41,8 @@ struct assembly_opts {
 /* What the caller hears from assembly_step and assembly_collect. */
 enum assembly_event_kind {
     ASSEMBLY_NONE,
-    ASSEMBLY_DIFFERING, /* a duplicate's pixels differ from the accepted ones: worker's fault */
-    ASSEMBLY_WRITTEN,   /* an image is on disk */
+    ASSEMBLY_DIFFERING,    /* a duplicate's pixels differ from the accepted ones: worker's fault */
+    ASSEMBLY_WRITTEN,      /* an image is on disk */
     ASSEMBLY_WRITE_FAILED, /* an image could not be written (d says why) */
     ASSEMBLY_JOURNAL_LOST, /* the journal could not be written: the job goes on without */
 };

@@ -7,11 +7,11 @@
 
 #include "base/fileio.h"
 #include "base/hashmap.h"
+#include "base/xmalloc.h"
 #include "core/mesh.h"
 #include "core/ply.h"
 #include "core/scene.h"
 #include "core/scene_xml.h"
-#include "base/xmalloc.h"
 
 /* Largest scene XML or PLY a coordinator ships (a blob's limit). */
 #define ASSETS_MAX_FILE ((size_t)PROTO_MAX_BLOB)
@@ -28,8 +28,8 @@ struct assets {
     struct hashmap *scene_of; /* scene hash -> index of its latest scene */
     struct s_blob **blobs;    /* each allocated once: pointers to them stay valid */
     size_t nblobs;
-    struct hashmap *blob_of;  /* content hash -> index in blobs */
-    struct hashmap *path_of;  /* a file read from disk, by full path -> index in blobs (a
+    struct hashmap *blob_of; /* content hash -> index in blobs */
+    struct hashmap *path_of; /* a file read from disk, by full path -> index in blobs (a
                                  later scene naming the same file does not read it again) */
     uint64_t blob_bytes;
 };

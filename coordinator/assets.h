@@ -15,8 +15,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "core/camera.h"
 #include "base/diag.h"
+#include "core/camera.h"
 #include "proto/msg.h"
 
 struct assets_camera {
@@ -27,9 +27,9 @@ struct assets_camera {
 };
 
 struct assets_scene {
-    char *file;                      /* as given on the command line */
-    uint8_t hash[PROTO_HASH_SIZE];   /* the manifest's hash: the scene's identity */
-    uint8_t *manifest;               /* the encoded MANIFEST message */
+    char *file;                    /* as given on the command line */
+    uint8_t hash[PROTO_HASH_SIZE]; /* the manifest's hash: the scene's identity */
+    uint8_t *manifest;             /* the encoded MANIFEST message */
     size_t manifest_len;
     struct assets_camera *cameras;
     int ncameras;

@@ -67,7 +67,8 @@ void conversation_end(struct farm *F, struct registry_worker *w, const char *why
     F->rep->tiles_requeued += n;
     log_msg(LOG_INFO, "tessera: worker %s left: %s (%u tiles back in the queue)", w->name, why, n);
     registry_close(F->reg, w);
-    conversation_check_suspects(F); /* a tile failed by every worker still here can no longer be rendered */
+    conversation_check_suspects(
+        F); /* a tile failed by every worker still here can no longer be rendered */
 }
 
 /* A worker did something only a faulty or hostile worker does; at
@@ -454,4 +455,3 @@ int conversation_on_message(struct farm *F, struct link_in *in)
     }
     return 0;
 }
-

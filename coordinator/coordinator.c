@@ -58,8 +58,10 @@ static void s_on_event(struct farm *F, const struct assembly_event *ev)
     } else if (ev->kind == ASSEMBLY_JOURNAL_LOST) {
         char line[DIAG_FILE_MAX + DIAG_MSG_MAX + 16];
         diag_format(&ev->d, line, sizeof line);
-        log_msg(LOG_ERROR, "tessera: %s; continuing without a journal (a restarted coordinator "
-                           "would render this job's unfinished images again)", line);
+        log_msg(LOG_ERROR,
+                "tessera: %s; continuing without a journal (a restarted coordinator "
+                "would render this job's unfinished images again)",
+                line);
     } else if (ev->kind == ASSEMBLY_WRITTEN || ev->kind == ASSEMBLY_WRITE_FAILED) {
         const struct jobs_image *ji = jobs_image(F->jobs, ev->image);
         int arg = F->arg_of_assets[ji->scene];
@@ -78,9 +80,10 @@ static void s_on_event(struct farm *F, const struct assembly_event *ev)
             if (!F->halted) {
                 char line[DIAG_FILE_MAX + DIAG_MSG_MAX + 16];
                 diag_format(&ev->d, line, sizeof line);
-                log_msg(LOG_ERROR, "tessera: %s; stopping the job (%u of %u images written; "
-                                   "--resume renders the rest)", line,
-                        F->images_written + (uint32_t)F->rep->skipped,
+                log_msg(LOG_ERROR,
+                        "tessera: %s; stopping the job (%u of %u images written; "
+                        "--resume renders the rest)",
+                        line, F->images_written + (uint32_t)F->rep->skipped,
                         jobs_image_count(F->jobs) + (uint32_t)F->rep->skipped);
                 F->halted = 1;
             }
@@ -164,8 +167,9 @@ static void s_loop(struct farm *F)
     const struct coord_opts *o = F->o;
     double last_turn = farm_now_ms();
     /* the loop ends when every tile is in and every image on disk */
-    while ((!jobs_finished(F->jobs) || assembly_waiting(F->images) || assembly_writing(F->images)) &&
-           !(o->stop && *o->stop) && !F->halted) {
+    while (
+        (!jobs_finished(F->jobs) || assembly_waiting(F->images) || assembly_writing(F->images)) &&
+        !(o->stop && *o->stop) && !F->halted) {
         zmq_pollitem_t it[2] = {{F->sock, 0, ZMQ_POLLIN, 0},
                                 {NULL, assembly_fd(F->images), ZMQ_POLLIN, 0}};
         zmq_poll(it, 2, assembly_waiting(F->images) ? 0 : 100);
@@ -198,7 +202,8 @@ static int s_wind_up(struct farm *F)
     if (stopped && F->o->stop && *F->o->stop && !F->halted)
         log_msg(LOG_ERROR,
                 "tessera: stopped: %llu of %llu tiles and %u of %u images done; --resume renders "
-                "the rest", (unsigned long long)jobs_tiles_done(F->jobs),
+                "the rest",
+                (unsigned long long)jobs_tiles_done(F->jobs),
                 (unsigned long long)jobs_tile_count(F->jobs),
                 F->images_written + (uint32_t)F->rep->skipped,
                 jobs_image_count(F->jobs) + (uint32_t)F->rep->skipped);

@@ -88,9 +88,9 @@
  * per-connection high-water mark (LINK_ROUTER_RCVHWM messages) this bounds what
  * one connection can make the coordinator hold. */
 #define COORD_TILE_PIXELS(tile) ((size_t)(tile) * (size_t)(tile))
-#define COORD_MAX_IN_MESSAGE(tile)                                                               \
-    ((size_t)12 * (COORD_TILE_PIXELS(tile) > COORD_SPAN_MAX_PIXELS ? COORD_TILE_PIXELS(tile)     \
-                                                                   : COORD_SPAN_MAX_PIXELS) +   \
+#define COORD_MAX_IN_MESSAGE(tile)                                                            \
+    ((size_t)12 * (COORD_TILE_PIXELS(tile) > COORD_SPAN_MAX_PIXELS ? COORD_TILE_PIXELS(tile)  \
+                                                                   : COORD_SPAN_MAX_PIXELS) + \
      65536)
 /* What one job may be: at most this many pixels in all (about 530,000 frames
  * of 1920 x 1080), and JOBS_MAX_IMAGES images and JOBS_MAX_TILES tiles; a
@@ -125,9 +125,9 @@ struct coord_opts {
     const char *const *binds; /* endpoints to bind (at least one) */
     int nbinds;
     const char *outdir;
-    int tile;            /* tile side, pixels */
-    int rounding;        /* enum film_rounding */
-    unsigned tile_flags; /* PROTO_TILE_* for every tile */
+    int tile;                /* tile side, pixels */
+    int rounding;            /* enum film_rounding */
+    unsigned tile_flags;     /* PROTO_TILE_* for every tile */
     const char *status_path; /* JSON status file, or NULL */
     /* called at most every COORD_PROGRESS_MS, and once at the end; may be NULL */
     void (*on_progress)(void *ctx, const struct coord_progress *p);
@@ -136,7 +136,7 @@ struct coord_opts {
     /* no tile goes out until this many workers have joined (0 or 1: the
      * first one starts the job); once started, the job goes on with any */
     uint32_t min_workers;
-    int resume;          /* skip complete outputs; take back the journal's tiles */
+    int resume; /* skip complete outputs; take back the journal's tiles */
     /* CURVE on every endpoint but inproc://: the coordinator's key pair and
      * the workers allowed in; NULL for plain text */
     const struct security_keypair *server_key;
@@ -147,11 +147,11 @@ struct coord_opts {
 /* Per scene figures, for --stats. */
 struct coord_scene_report {
     const char *file;
-    int ok;             /* every image written */
-    int images;         /* images written */
-    double parse_ms;    /* on the coordinator */
-    double build_ms;    /* on the first worker that reported it */
-    double render_ms;   /* first tile out to its last image written */
+    int ok;           /* every image written */
+    int images;       /* images written */
+    double parse_ms;  /* on the coordinator */
+    double build_ms;  /* on the first worker that reported it */
+    double render_ms; /* first tile out to its last image written */
     uint64_t triangles;
     uint64_t rays;
 };
@@ -164,18 +164,18 @@ struct coord_report {
      * resume), for assembling a video; freed by coord_report_release */
     char **images;
     int nimages;
-    int skipped; /* images resume found complete */
+    int skipped;      /* images resume found complete */
     double render_ms; /* the job's first tile out to its last image written or failed */
     /* what happened to the tiles and the workers (docs/RELIABILITY.md) */
-    uint64_t tiles_total;      /* of the images this run had to make */
-    uint64_t tiles_restored;   /* taken from the journal (--resume) */
-    uint64_t tiles_rendered;   /* tiles of the results accepted */
-    uint64_t leases;           /* TILE messages sent: fewer than tiles while spans go out */
-    uint64_t tiles_requeued;   /* tiles taken back (worker gone, error, bad result) */
-    uint64_t leases_overdue;   /* leases past their deadline, their tiles issued again */
-    uint64_t results_dropped;  /* late or duplicate results */
+    uint64_t tiles_total;     /* of the images this run had to make */
+    uint64_t tiles_restored;  /* taken from the journal (--resume) */
+    uint64_t tiles_rendered;  /* tiles of the results accepted */
+    uint64_t leases;          /* TILE messages sent: fewer than tiles while spans go out */
+    uint64_t tiles_requeued;  /* tiles taken back (worker gone, error, bad result) */
+    uint64_t leases_overdue;  /* leases past their deadline, their tiles issued again */
+    uint64_t results_dropped; /* late or duplicate results */
     uint64_t duplicates_differing;
-    uint64_t tile_errors;      /* ERROR reports on tiles */
+    uint64_t tile_errors; /* ERROR reports on tiles */
     uint64_t worker_faults, violations;
     uint32_t sessions;         /* worker sessions welcomed */
     uint32_t sessions_evicted; /* unproven or silent sessions ended to make room */
@@ -187,7 +187,7 @@ struct coord_report {
      * reading (proto/ioguard.h): each one a connection that, unguarded,
      * could have aborted the process */
     uint64_t io_errors_held;
-    int stale_removed;          /* temporaries of killed runs removed (--resume) */
+    int stale_removed; /* temporaries of killed runs removed (--resume) */
 };
 
 void coord_report_release(struct coord_report *rep);

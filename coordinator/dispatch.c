@@ -58,7 +58,8 @@ static struct s_plan s_plan_lease(const struct farm *F, const struct registry_wo
     double n = (share_ms < COORD_SPAN_MS ? share_ms : COORD_SPAN_MS) * 1e3 / us;
     struct jobs_rect r;
     jobs_tile_rect(F->jobs, (uint32_t)next, &r);
-    double limits[] = {COORD_SPAN_MAX_TILES, (double)(COORD_SPAN_MAX_PIXELS / ((uint64_t)r.w * r.h)),
+    double limits[] = {COORD_SPAN_MAX_TILES,
+                       (double)(COORD_SPAN_MAX_PIXELS / ((uint64_t)r.w * r.h)),
                        (double)(PROTO_MAX_TILE / r.w)};
     for (size_t i = 0; i < sizeof limits / sizeof *limits; i++)
         n = n < limits[i] ? n : limits[i];
@@ -71,8 +72,8 @@ static struct s_plan s_plan_lease(const struct farm *F, const struct registry_wo
     }
     /* three leases per thread, or COORD_QUEUE_MS of tiles when leases are
      * smaller, and no more than a fair share of the image's unfinished tiles */
-    double unfinished_ms = (double)(ji->ntiles - ji->tiles_done) * us * 1e-3 /
-                           (COORD_SPAN_SHARE * (double)threads);
+    double unfinished_ms =
+        (double)(ji->ntiles - ji->tiles_done) * us * 1e-3 / (COORD_SPAN_SHARE * (double)threads);
     double queue_ms = unfinished_ms < COORD_QUEUE_MS ? unfinished_ms : COORD_QUEUE_MS;
     double hold = queue_ms * 1e3 / us, floor3 = 3.0 * p.span;
     hold = hold > floor3 ? hold : floor3;
@@ -116,7 +117,8 @@ void dispatch_worker(struct farm *F, struct registry_worker *w)
         m.u.tile.x = r.x, m.u.tile.y = r.y, m.u.tile.w = r.w, m.u.tile.h = r.h;
         m.u.tile.image_w = ji->width, m.u.tile.image_h = ji->height;
         m.u.tile.flags = F->o->tile_flags;
-        int rc = w->offered == (int)ji->scene + 1 ? 0 : conversation_send_manifest(F, w, (int)ji->scene);
+        int rc =
+            w->offered == (int)ji->scene + 1 ? 0 : conversation_send_manifest(F, w, (int)ji->scene);
         if (rc == 0) {
             w->offered = (int)ji->scene + 1;
             rc = conversation_send(F, w, &m);
@@ -201,4 +203,3 @@ void dispatch_timers(struct farm *F, double now)
                 w ? w->name : "?");
     }
 }
-

@@ -41,12 +41,12 @@ struct jobs {
 };
 
 /* What jobs_tile shows for an image without records: never issued, or settled. */
-static const struct jobs_tile s_never = {.state = JOBS_PENDING, .span = 1,
-                                         .worker = JOBS_NOBODY, .old_worker = JOBS_NOBODY};
-static const struct jobs_tile s_done = {.state = JOBS_DONE, .span = 1,
-                                        .worker = JOBS_NOBODY, .old_worker = JOBS_NOBODY};
-static const struct jobs_tile s_failed = {.state = JOBS_FAILED, .span = 1,
-                                          .worker = JOBS_NOBODY, .old_worker = JOBS_NOBODY};
+static const struct jobs_tile s_never = {
+    .state = JOBS_PENDING, .span = 1, .worker = JOBS_NOBODY, .old_worker = JOBS_NOBODY};
+static const struct jobs_tile s_done = {
+    .state = JOBS_DONE, .span = 1, .worker = JOBS_NOBODY, .old_worker = JOBS_NOBODY};
+static const struct jobs_tile s_failed = {
+    .state = JOBS_FAILED, .span = 1, .worker = JOBS_NOBODY, .old_worker = JOBS_NOBODY};
 
 struct jobs *jobs_new(void) { return xcalloc(1, sizeof(struct jobs)); }
 
@@ -548,8 +548,8 @@ static void s_due_prune(struct jobs *j)
         int live = 0;
         uint32_t epoch = (uint32_t)(j->due[i].lease >> 32);
         for (uint32_t m = 0; t && m < n && !live; m++)
-            live = t[m].state == JOBS_LEASED && t[m].epoch == epoch &&
-                   t[m].worker == j->due[i].worker;
+            live =
+                t[m].state == JOBS_LEASED && t[m].epoch == epoch && t[m].worker == j->due[i].worker;
         if (live)
             j->due[k++] = j->due[i];
     }

@@ -66,7 +66,8 @@ struct jobs_tile {
     uint8_t queued;  /* in the queue of tiles to issue again */
     uint32_t epoch;  /* issues so far */
     uint32_t worker; /* holder of the latest lease (JOBS_NOBODY: none valid) */
-    uint32_t old_epoch, old_worker; /* an earlier lease still valid (old_worker JOBS_NOBODY: none) */
+    uint32_t old_epoch,
+        old_worker; /* an earlier lease still valid (old_worker JOBS_NOBODY: none) */
     uint32_t failed_by[JOBS_MAX_FAILED_WORKERS];
     uint64_t checksum; /* of the accepted pixels (a later duplicate is compared) */
 };
@@ -74,7 +75,7 @@ struct jobs_tile {
 struct jobs_image {
     uint32_t scene, camera;
     uint32_t width, height;
-    uint32_t tile;            /* tile side, pixels */
+    uint32_t tile;             /* tile side, pixels */
     uint32_t tiles_x, tiles_y; /* the grid */
     uint32_t first_tile, ntiles;
     uint32_t tiles_done;
@@ -128,11 +129,11 @@ int64_t jobs_next_new(const struct jobs *j);
 
 /* What a result for a lease is, tile by tile (bit k: the lease's k-th tile). */
 struct jobs_verdict {
-    int64_t tile;        /* the lease's first tile, -1 if the lease names none */
-    uint32_t n;          /* tiles it covers */
-    uint32_t accepted;   /* now done with this result's pixels */
-    uint32_t duplicate;  /* done before: to compare with the accepted pixels */
-    int foreign;         /* the lease is a valid one of another worker: a forgery */
+    int64_t tile;       /* the lease's first tile, -1 if the lease names none */
+    uint32_t n;         /* tiles it covers */
+    uint32_t accepted;  /* now done with this result's pixels */
+    uint32_t duplicate; /* done before: to compare with the accepted pixels */
+    int foreign;        /* the lease is a valid one of another worker: a forgery */
 };
 /* Takes a result for `lease` from `worker` (see the top of this file). */
 void jobs_result(struct jobs *j, uint64_t lease, uint32_t worker, struct jobs_verdict *v);

@@ -42,7 +42,8 @@ struct journal {
 
 static void s_put32(uint8_t *p, uint32_t v)
 {
-    p[0] = (uint8_t)v, p[1] = (uint8_t)(v >> 8), p[2] = (uint8_t)(v >> 16), p[3] = (uint8_t)(v >> 24);
+    p[0] = (uint8_t)v, p[1] = (uint8_t)(v >> 8), p[2] = (uint8_t)(v >> 16),
+    p[3] = (uint8_t)(v >> 24);
 }
 
 static uint32_t s_get32(const uint8_t *p)
@@ -200,8 +201,7 @@ static int s_flush(struct journal *j, struct diag *d)
     struct iovec iov = {j->buf, j->nbuf};
     j->nbuf = 0;
     if (s_write_all(j->fd, &iov, 1) != 0)
-        return diag_set(d, DIAG_EIO, j->path, 0, "cannot write the journal: %s",
-                        strerror(errno));
+        return diag_set(d, DIAG_EIO, j->path, 0, "cannot write the journal: %s", strerror(errno));
     return 0;
 }
 
@@ -230,8 +230,7 @@ int journal_commit(struct journal *j, int sync, struct diag *d)
     if (s_flush(j, d) != 0)
         return d->code;
     if ((sync && fdatasync(j->fd) != 0) || rename(j->tmp, j->path) != 0)
-        return diag_set(d, DIAG_EIO, j->path, 0, "cannot commit the journal: %s",
-                        strerror(errno));
+        return diag_set(d, DIAG_EIO, j->path, 0, "cannot commit the journal: %s", strerror(errno));
     j->committed = 1;
     /* either way the next sync is due JOURNAL_SYNC_MS later: after a synced
      * commit there is nothing to sync, after an unsynced one this much may go */
@@ -265,7 +264,10 @@ int journal_append(struct journal *j, const struct journal_entry *e, struct diag
         return d->code;
     if (n > J_BUFFER) {
         struct iovec iov[4] = {
-            {head, 8}, {fixed, nfixed}, {(void *)e->rgb, nrgb}, {sum, J_SUM},
+            {head, 8},
+            {fixed, nfixed},
+            {(void *)e->rgb, nrgb},
+            {sum, J_SUM},
         };
         if (s_write_all(j->fd, iov, 4) != 0)
             return diag_set(d, DIAG_EIO, j->path, 0, "cannot write the journal: %s",
@@ -296,8 +298,7 @@ int journal_sync(struct journal *j, double now_ms, int force, struct diag *d)
     j->last_sync = now_ms;
     j->dirty = 0;
     if (fdatasync(j->fd) != 0)
-        return diag_set(d, DIAG_EIO, j->path, 0, "cannot sync the journal: %s",
-                        strerror(errno));
+        return diag_set(d, DIAG_EIO, j->path, 0, "cannot sync the journal: %s", strerror(errno));
     if (j->dir_dirty)
         s_sync_dir(j);
     return 0;

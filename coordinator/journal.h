@@ -57,18 +57,18 @@ enum journal_record { JOURNAL_TILE = 1, JOURNAL_IMAGE = 2 };
 struct journal_entry {
     int type; /* enum journal_record */
     uint32_t scene, camera;
-    uint32_t x, y, w, h;  /* TILE */
-    const uint8_t *rgb;   /* TILE: w * h * 3 bytes, valid during the callback */
+    uint32_t x, y, w, h; /* TILE */
+    const uint8_t *rgb;  /* TILE: w * h * 3 bytes, valid during the callback */
 };
 
 /* Called for each intact record of a replayed journal; return 0 to go on. */
 typedef int (*journal_visit_fn)(void *ctx, const struct journal_entry *e);
 
 struct journal_replay {
-    uint64_t records;   /* intact records replayed */
-    uint64_t dropped;   /* bytes after the last intact record (a torn write) */
-    int found;          /* a journal was there */
-    int mismatch;       /* it was for another job (different fingerprint) */
+    uint64_t records; /* intact records replayed */
+    uint64_t dropped; /* bytes after the last intact record (a torn write) */
+    int found;        /* a journal was there */
+    int mismatch;     /* it was for another job (different fingerprint) */
 };
 
 struct journal;

@@ -53,7 +53,8 @@ static int s_scene_ok(struct farm *F, const char *file, const struct assets_scen
         if (s_name_reserved(name))
             diag_set(&d, DIAG_EINPUT, file, cam->line,
                      "ImageName '%s' of Camera %d is a name Tessera keeps for its own files in "
-                     "the output folder (the journal, temporaries)", name, cam->id);
+                     "the output folder (the journal, temporaries)",
+                     name, cam->id);
         else if (hashmap_get(names, name, strlen(name) + 1, NULL))
             diag_set(&d, DIAG_EINPUT, file, cam->line,
                      "ImageName '%s' of Camera %d is also written by an earlier scene", name,
@@ -61,9 +62,9 @@ static int s_scene_ok(struct farm *F, const char *file, const struct assets_scen
         px += (uint64_t)cam->width * cam->height;
         tiles += jobs_tiles_of(cam->width, cam->height, (uint32_t)F->o->tile);
     }
-    if (!d.code && (*pixels + px > COORD_MAX_JOB_PIXELS ||
-                    jobs_tile_count(F->jobs) + tiles > JOBS_MAX_TILES ||
-                    jobs_image_count(F->jobs) + (uint64_t)sc->ncameras > JOBS_MAX_IMAGES))
+    if (!d.code &&
+        (*pixels + px > COORD_MAX_JOB_PIXELS || jobs_tile_count(F->jobs) + tiles > JOBS_MAX_TILES ||
+         jobs_image_count(F->jobs) + (uint64_t)sc->ncameras > JOBS_MAX_IMAGES))
         diag_set(&d, DIAG_ELIMIT, file, 0,
                  "the job would be too large with this scene: %llu images, %llu pixels and "
                  "%llu tiles of %d pixels in all (at most %u images, %llu pixels, %u tiles)",
@@ -110,8 +111,8 @@ int layout_job(struct farm *F, char *const *scenes, int nscenes)
         for (int c = 0; c < sc->ncameras; c++) {
             char out[4096];
             snprintf(out, sizeof out, "%s/%s", F->o->outdir, sc->cameras[c].image_name);
-            F->rep->images = xreallocarray(F->rep->images, (size_t)F->rep->nimages + 1,
-                                           sizeof *F->rep->images);
+            F->rep->images =
+                xreallocarray(F->rep->images, (size_t)F->rep->nimages + 1, sizeof *F->rep->images);
             F->rep->images[F->rep->nimages++] = xstrdup(out);
             if (F->o->resume) {
                 F->rep->stale_removed += fileio_remove_stale_tmp(out);
@@ -148,4 +149,3 @@ void layout_fingerprint(const struct farm *F, int nscenes, uint8_t fp[JOURNAL_FI
     }
     crypto_generichash_final(&st, fp, JOURNAL_FINGERPRINT_SIZE);
 }
-

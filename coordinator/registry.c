@@ -27,7 +27,7 @@ struct registry {
         uint32_t key;
         char ident[REGISTRY_IDENT_MAX];
         char name[128];
-    } *gone;
+    } * gone;
     uint32_t gone_next, ngone;
 };
 
@@ -257,7 +257,8 @@ uint32_t registry_fault(struct registry *r, const char *ident)
 {
     size_t len = strlen(ident) + 1;
     uint64_t c = 0;
-    if (!hashmap_get(r->faults, ident, len, &c) && hashmap_count(r->faults) >= REGISTRY_MAX_FAULTY) {
+    if (!hashmap_get(r->faults, ident, len, &c) &&
+        hashmap_count(r->faults) >= REGISTRY_MAX_FAULTY) {
         /* full: an identity with a single fault makes room */
         size_t it = 0, klen;
         const void *key;

@@ -56,4 +56,3 @@ void status_update(struct farm *F, double now, int final, int stopped)
             final && !stopped ? "true" : "false", final && stopped ? "true" : "false");
     fileio_tmp_commit(&t, &d);
 }
-

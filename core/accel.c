@@ -7,8 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "core/accel_impl.h"
 #include "base/xmalloc.h"
+#include "core/accel_impl.h"
 
 /* Instances per top-level leaf. An instance test costs a ray transform and a
  * bottom-level traversal, far more than a node visit, so leaves hold one. */

@@ -122,7 +122,7 @@ static inline unsigned s_ctz(unsigned m) { return (unsigned)__builtin_ctz(m); }
 struct s_pre {
     float rdx, rdy, rdz, ordx, ordy, ordz; /* 1/d and o/d (exact form: o) */
     float ox, oy, oz, dx, dy, dz;
-    int cull; /* ignore triangles whose front faces away from the ray */
+    int cull;                   /* ignore triangles whose front faces away from the ray */
     int nx, ny, nz, fx, fy, fz; /* box rows of the near and far slab per axis */
     int exact;                  /* a direction component is (near) zero: see below */
     float tmin;
@@ -188,9 +188,11 @@ static inline __attribute__((always_inline)) void s_vray_init(struct s_vray *v,
  * the hit mask, near distances in dist. max/min return their second operand
  * when either is NaN; the operand order below makes a NaN term widen the
  * slab, never narrow it. */
-static inline __attribute__((always_inline)) unsigned
-s_node_test_v(const struct bvh_node *n, const struct s_pre *p, const struct s_vray *v, s_v8 tmax,
-              float *dist, int exact)
+static inline __attribute__((always_inline)) unsigned s_node_test_v(const struct bvh_node *n,
+                                                                    const struct s_pre *p,
+                                                                    const struct s_vray *v,
+                                                                    s_v8 tmax, float *dist,
+                                                                    int exact)
 {
     S_COUNT(accel_cnt_nodes++);
     s_v8 tnx, tny, tnz, tfx, tfy, tfz;
@@ -338,9 +340,10 @@ static inline void s_sort_top(struct s_entry *top, int k)
 /* Closest hit in a bottom-level BVH. The ray constants are copied into a
  * local and tmax lives in a local, so both stay in registers across the loop
  * (through a pointer the compiler must reload them at every node). */
-static inline __attribute__((always_inline)) int
-s_blas_closest_x(const struct bvh *b, const struct s_pre *pp, float *tmax_io, struct s_tri_hit *h,
-                 int exact)
+static inline __attribute__((always_inline)) int s_blas_closest_x(const struct bvh *b,
+                                                                  const struct s_pre *pp,
+                                                                  float *tmax_io,
+                                                                  struct s_tri_hit *h, int exact)
 {
     const struct s_pre p = *pp;
     const struct bvh_node *nodes = b->nodes;
@@ -415,19 +418,21 @@ s_blas_closest_x(const struct bvh *b, const struct s_pre *pp, float *tmax_io, st
     }
 }
 
-static int s_blas_closest(const struct bvh *b, vec3 o, vec3 d, float tmin, int cull,
-                          float *tmax_io, struct s_tri_hit *h)
+static int s_blas_closest(const struct bvh *b, vec3 o, vec3 d, float tmin, int cull, float *tmax_io,
+                          struct s_tri_hit *h)
 {
     if (!b->nnodes)
         return 0;
     struct s_pre p;
     s_pre_init(&p, o, d, tmin, cull);
-    return p.exact ? s_blas_closest_x(b, &p, tmax_io, h, 1) : s_blas_closest_x(b, &p, tmax_io, h, 0);
+    return p.exact ? s_blas_closest_x(b, &p, tmax_io, h, 1)
+                   : s_blas_closest_x(b, &p, tmax_io, h, 0);
 }
 
 /* Any hit in a bottom-level BVH (shadow rays): first hit wins. */
-static inline __attribute__((always_inline)) int
-s_blas_any_x(const struct bvh *b, const struct s_pre *pp, float tmax, int exact)
+static inline __attribute__((always_inline)) int s_blas_any_x(const struct bvh *b,
+                                                              const struct s_pre *pp, float tmax,
+                                                              int exact)
 {
     const struct s_pre pl = *pp, *p = &pl;
     struct s_vray v;

@@ -651,8 +651,7 @@ static struct bvh *s_bvh_new(void)
     return b;
 }
 
-struct bvh *bvh_build_triangles(const vec3 *pos, const uint32_t *tris, uint32_t ntris,
-                                int nthreads)
+struct bvh *bvh_build_triangles(const vec3 *pos, const uint32_t *tris, uint32_t ntris, int nthreads)
 {
     struct bvh *out = s_bvh_new();
     if (ntris == 0)
@@ -721,8 +720,9 @@ struct bvh *bvh_build_boxes(const aabb *boxes, uint32_t n, int max_leaf, int nth
         return out;
     }
     B.pack = 0;
-    B.max_leaf = max_leaf < 1 ? 1 : max_leaf > (int)BVH_LEAF_MAX_COUNT ? BVH_LEAF_MAX_COUNT
-                                                                       : (uint32_t)max_leaf;
+    B.max_leaf = max_leaf < 1                         ? 1
+                 : max_leaf > (int)BVH_LEAF_MAX_COUNT ? BVH_LEAF_MAX_COUNT
+                                                      : (uint32_t)max_leaf;
     B.nthreads = nthreads < 1 ? 1 : nthreads;
     uint32_t nbin = s_build_binary(&B, m);
     out->items = xmallocarray(m, sizeof *out->items);

@@ -60,7 +60,10 @@ static inline uint32_t bvh_leaf_ref(uint32_t first, uint32_t count)
 }
 /* The reference in unused child slots: a leaf of zero items. */
 #define BVH_EMPTY_SLOT BVH_LEAF
-static inline uint32_t bvh_leaf_first(uint32_t ref) { return (ref & ~BVH_LEAF) >> BVH_LEAF_COUNT_BITS; }
+static inline uint32_t bvh_leaf_first(uint32_t ref)
+{
+    return (ref & ~BVH_LEAF) >> BVH_LEAF_COUNT_BITS;
+}
 static inline uint32_t bvh_leaf_count(uint32_t ref) { return ref & BVH_LEAF_MAX_COUNT; }
 
 /* Box rows: lo x, lo y, lo z, hi x, hi y, hi z; column = child slot. */

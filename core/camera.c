@@ -53,8 +53,8 @@ ray camera_ray(const struct camera *c, int i, int j)
 {
     float su = c->l + ((float)i + 0.5f) * (c->r - c->l) / (float)c->width;
     float sv = c->t - ((float)j + 0.5f) * (c->t - c->b) / (float)c->height;
-    vec3 d = vec3_add(vec3_add(vec3_scale(c->w, -c->dist), vec3_scale(c->u, su)),
-                      vec3_scale(c->v, sv));
+    vec3 d =
+        vec3_add(vec3_add(vec3_scale(c->w, -c->dist), vec3_scale(c->u, su)), vec3_scale(c->v, sv));
     ray r;
     r.o = c->pos;
     r.d = vec3_normalize(d);

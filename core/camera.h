@@ -21,12 +21,12 @@
 
 struct camera {
     int id;
-    int line;              /* line of its ImageName in the scene file, 0 if none */
+    int line; /* line of its ImageName in the scene file, 0 if none */
     int width, height;
     vec3 pos;
-    vec3 u, v, w;          /* right, up, backwards (w = -gaze), unit length */
-    float l, r, b, t;      /* near-plane rectangle */
-    float dist;            /* image-plane distance along -w */
+    vec3 u, v, w;     /* right, up, backwards (w = -gaze), unit length */
+    float l, r, b, t; /* near-plane rectangle */
+    float dist;       /* image-plane distance along -w */
     char image_name[CAMERA_NAME_MAX];
 };
 

@@ -5,8 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "core/image_png.h"
 #include "base/xmalloc.h"
+#include "core/image_png.h"
 
 struct film *film_new(int width, int height, int rounding)
 {
@@ -100,10 +100,7 @@ void film_get_tile_rgb8(const struct film *f, int x, int y, int w, int h, uint8_
                (size_t)3 * w);
 }
 
-int film_complete(const struct film *f)
-{
-    return f->pixels_done >= (uint64_t)f->width * f->height;
-}
+int film_complete(const struct film *f) { return f->pixels_done >= (uint64_t)f->width * f->height; }
 
 int film_write_png(const struct film *f, const char *path, struct diag *d)
 {

@@ -26,10 +26,10 @@ enum film_rounding {
 
 struct film {
     int width, height;
-    int rounding;          /* enum film_rounding */
-    uint8_t *rgb;          /* width * height * 3 */
-    uint8_t *seen;         /* one bit per pixel: stored at least once */
-    uint64_t pixels_done;  /* distinct pixels stored so far */
+    int rounding;         /* enum film_rounding */
+    uint8_t *rgb;         /* width * height * 3 */
+    uint8_t *seen;        /* one bit per pixel: stored at least once */
+    uint64_t pixels_done; /* distinct pixels stored so far */
 };
 
 struct film *film_new(int width, int height, int rounding);

@@ -71,8 +71,8 @@ int image_png_read(const char *path, uint8_t **rgb, int *w, int *h, struct diag 
     if ((uint64_t)img.width * img.height > IMAGE_PNG_MAX_PIXELS || img.width == 0) {
         png_image_free(&img);
         fclose(f);
-        return diag_set(d, DIAG_ELIMIT, path, 0, "PNG of %ux%u pixels is too large",
-                        img.width, img.height);
+        return diag_set(d, DIAG_ELIMIT, path, 0, "PNG of %ux%u pixels is too large", img.width,
+                        img.height);
     }
     img.format = PNG_FORMAT_RGB;
     uint8_t *buf = xmallocarray((size_t)img.width * img.height, 3);

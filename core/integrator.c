@@ -15,7 +15,10 @@ struct s_ctx {
 static vec3 s_trace(const struct s_ctx *c, const ray *r, int depth, int inside, float *t_hit);
 
 /* Reflection of the incoming direction d about n. */
-static inline vec3 s_reflect(vec3 d, vec3 n) { return vec3_sub(d, vec3_scale(n, 2.0f * vec3_dot(d, n))); }
+static inline vec3 s_reflect(vec3 d, vec3 n)
+{
+    return vec3_sub(d, vec3_scale(n, 2.0f * vec3_dot(d, n)));
+}
 
 static inline vec3 s_exp_atten(vec3 c, float x)
 {
@@ -58,16 +61,16 @@ static vec3 s_direct(const struct s_ctx *c, const struct material *m, vec3 p, ve
     return L;
 }
 
-static vec3 s_spawn(const struct s_ctx *c, vec3 p, vec3 offset_n, vec3 dir, int depth,
-                    int inside, float *t)
+static vec3 s_spawn(const struct s_ctx *c, vec3 p, vec3 offset_n, vec3 dir, int depth, int inside,
+                    float *t)
 {
     ray r = {vec3_madd(p, offset_n, c->s->shadow_eps), vec3_normalize(dir), 0.0f, INFINITY};
     c->st->secondary_rays++;
     return s_trace(c, &r, depth, inside, t);
 }
 
-static vec3 s_dielectric(const struct s_ctx *c, const struct material *m, vec3 p, vec3 n,
-                         vec3 d, int depth)
+static vec3 s_dielectric(const struct s_ctx *c, const struct material *m, vec3 p, vec3 n, vec3 d,
+                         int depth)
 {
     float dn = vec3_dot(d, n);
     int entering = dn < 0.0f;

@@ -20,13 +20,13 @@ enum material_type {
 
 struct material {
     int type;
-    vec3 ka, kd, ks;   /* ambient, diffuse, specular reflectance */
-    vec3 km;           /* MirrorReflectance (mirror, conductor) */
-    float phong;       /* PhongExponent; 1 when absent */
-    float ior;         /* RefractionIndex: conductor eta, dielectric n */
-    float kappa;       /* AbsorptionIndex: conductor imaginary part */
-    vec3 absorption;   /* AbsorptionCoefficient c: L *= exp(-c x) inside */
-    int id;            /* id in the scene file, for messages */
+    vec3 ka, kd, ks; /* ambient, diffuse, specular reflectance */
+    vec3 km;         /* MirrorReflectance (mirror, conductor) */
+    float phong;     /* PhongExponent; 1 when absent */
+    float ior;       /* RefractionIndex: conductor eta, dielectric n */
+    float kappa;     /* AbsorptionIndex: conductor imaginary part */
+    vec3 absorption; /* AbsorptionCoefficient c: L *= exp(-c x) inside */
+    int id;          /* id in the scene file, for messages */
 };
 
 /* Reflectance of a dielectric boundary for light arriving with cos_i (> 0) from

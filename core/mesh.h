@@ -24,7 +24,7 @@
 #include "core/vec3.h"
 
 struct mesh {
-    int refs; /* atomic */
+    int refs;           /* atomic */
     pthread_mutex_t mu; /* the lazily made parts below */
     uint32_t nverts, ntris;
     vec3 *pos;

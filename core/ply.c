@@ -77,17 +77,17 @@ enum { S_ASCII, S_BINARY_LE, S_BINARY_BE };
 enum { S_T_NONE, S_T_I8, S_T_U8, S_T_I16, S_T_U16, S_T_I32, S_T_U32, S_T_F32, S_T_F64 };
 
 static const uint8_t s_type_size[] = {0, 1, 1, 2, 2, 4, 4, 4, 8};
-static const char *const s_type_label[] = {"none",  "char", "uchar", "short", "ushort",
-                                           "int",   "uint", "float", "double"};
+static const char *const s_type_label[] = {"none", "char", "uchar", "short", "ushort",
+                                           "int",  "uint", "float", "double"};
 
 static const struct {
     const char *name;
     uint8_t type;
 } s_type_names[] = {
-    {"char", S_T_I8},     {"int8", S_T_I8},     {"uchar", S_T_U8},   {"uint8", S_T_U8},
-    {"short", S_T_I16},   {"int16", S_T_I16},   {"ushort", S_T_U16}, {"uint16", S_T_U16},
-    {"int", S_T_I32},     {"int32", S_T_I32},   {"uint", S_T_U32},   {"uint32", S_T_U32},
-    {"float", S_T_F32},   {"float32", S_T_F32}, {"double", S_T_F64}, {"float64", S_T_F64},
+    {"char", S_T_I8},   {"int8", S_T_I8},     {"uchar", S_T_U8},   {"uint8", S_T_U8},
+    {"short", S_T_I16}, {"int16", S_T_I16},   {"ushort", S_T_U16}, {"uint16", S_T_U16},
+    {"int", S_T_I32},   {"int32", S_T_I32},   {"uint", S_T_U32},   {"uint32", S_T_U32},
+    {"float", S_T_F32}, {"float32", S_T_F32}, {"double", S_T_F64}, {"float64", S_T_F64},
 };
 
 /* What the reader does with a property. */
@@ -156,10 +156,7 @@ static int s_fail(struct s_ply *P, int code, int line, const char *fmt, ...)
 
 /* Line number for a body error: the current line for ascii, 0 for binary (whose
  * messages name the element index instead). */
-static int s_body_line(const struct s_ply *P)
-{
-    return P->format == S_ASCII ? P->line : 0;
-}
+static int s_body_line(const struct s_ply *P) { return P->format == S_ASCII ? P->line : 0; }
 
 static int s_eq(struct s_str t, const char *lit)
 {
@@ -203,10 +200,7 @@ static int s_type_of(struct s_str t)
     return S_T_NONE;
 }
 
-static int s_is_int_type(int type)
-{
-    return type >= S_T_I8 && type <= S_T_U32;
-}
+static int s_is_int_type(int type) { return type >= S_T_I8 && type <= S_T_U32; }
 
 /* Parses an unsigned decimal count. Returns -1 if `t` is not all digits, 1 if it is
  * beyond UINT64_MAX. */
@@ -292,8 +286,10 @@ static int s_header_property(struct s_ply *P, const struct s_str *w, int nw)
 
     int is_list = pr.count_type != S_T_NONE;
     if (e->kind == S_K_VERTEX) {
-        int axis = s_eq(pr.name, "x") ? S_R_X : s_eq(pr.name, "y") ? S_R_Y
-                                               : s_eq(pr.name, "z") ? S_R_Z : S_R_SKIP;
+        int axis = s_eq(pr.name, "x")   ? S_R_X
+                   : s_eq(pr.name, "y") ? S_R_Y
+                   : s_eq(pr.name, "z") ? S_R_Z
+                                        : S_R_SKIP;
         if (axis != S_R_SKIP) {
             if (is_list)
                 return s_fail(P, DIAG_EINPUT, P->line,
@@ -561,8 +557,8 @@ static int s_check_index(struct s_ply *P, uint64_t fi, int64_t v, uint32_t *out)
                       (long long)v);
     if ((uint64_t)v >= P->nverts)
         return s_fail(P, DIAG_EINPUT, s_body_line(P),
-                      "face %llu index %lld is out of range (%u vertices)",
-                      (unsigned long long)fi, (long long)v, (unsigned)P->nverts);
+                      "face %llu index %lld is out of range (%u vertices)", (unsigned long long)fi,
+                      (long long)v, (unsigned)P->nverts);
     *out = (uint32_t)v;
     return 0;
 }
@@ -694,10 +690,9 @@ static int s_bin_record(struct s_ply *P, const struct s_elem *e, uint64_t ri)
                 return rc;
         } else {
             if (n < 0)
-                return s_fail(P, DIAG_EINPUT, 0,
-                              "%.*s %llu has a negative count (%lld) for list '%.*s'",
-                              S_QUOTE(e->name), (unsigned long long)ri, (long long)n,
-                              S_QUOTE(pr->name));
+                return s_fail(
+                    P, DIAG_EINPUT, 0, "%.*s %llu has a negative count (%lld) for list '%.*s'",
+                    S_QUOTE(e->name), (unsigned long long)ri, (long long)n, S_QUOTE(pr->name));
             if ((size_t)(end - p) / isz < (uint64_t)n)
                 return s_truncated(P, e, ri);
             p += (size_t)n * isz;
@@ -1019,8 +1014,8 @@ static int s_ascii_int(struct s_ply *P, const struct s_elem *e, uint64_t ri,
     if (!s_int_fits(*out, type))
         return s_fail(P, DIAG_EINPUT, P->line,
                       "value %lld in %.*s %llu does not fit the type '%s' of property '%.*s'",
-                      (long long)*out, S_QUOTE(e->name), (unsigned long long)ri,
-                      s_type_label[type], S_QUOTE(pr->name));
+                      (long long)*out, S_QUOTE(e->name), (unsigned long long)ri, s_type_label[type],
+                      S_QUOTE(pr->name));
     return 0;
 }
 

@@ -24,9 +24,9 @@
 
 /* Limits (named so tests and docs can cite them). A PLY beyond them is refused
  * with DIAG_ELIMIT rather than allowed to exhaust memory. */
-#define PLY_MAX_VERTICES (1u << 28)   /* 268M vertices, 3 GiB of positions */
-#define PLY_MAX_TRIANGLES (1u << 28)  /* after fan triangulation */
-#define PLY_MAX_FACE_VERTICES 1024    /* largest polygon accepted */
+#define PLY_MAX_VERTICES (1u << 28)  /* 268M vertices, 3 GiB of positions */
+#define PLY_MAX_TRIANGLES (1u << 28) /* after fan triangulation */
+#define PLY_MAX_FACE_VERTICES 1024   /* largest polygon accepted */
 #define PLY_MAX_HEADER_BYTES (1 << 20)
 
 struct ply_mesh {

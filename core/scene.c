@@ -35,11 +35,11 @@ void scene_destroy(struct scene **sp)
 }
 
 /* Appends one element to a growing array (capacity doubles at powers of two). */
-#define S_PUSH(arr, n, item)                                                         \
-    do {                                                                             \
-        if (((n) & ((n)-1)) == 0)                                                    \
+#define S_PUSH(arr, n, item)                                                        \
+    do {                                                                            \
+        if (((n) & ((n)-1)) == 0)                                                   \
             (arr) = xreallocarray((arr), (n) ? 2 * (size_t)(n) : 4, sizeof *(arr)); \
-        (arr)[(n)] = (item);                                                         \
+        (arr)[(n)] = (item);                                                        \
     } while (0)
 
 int scene_add_camera(struct scene *s, const struct camera *c)
@@ -156,8 +156,8 @@ static struct mesh *s_bake(struct scene *s, const uint8_t *baked)
             b->pos[v + k] = identity ? m->pos[k] : xform_point(o->world_from_object, m->pos[k]);
         if (o->smooth && m->normals)
             for (uint32_t k = 0; k < m->nverts; k++)
-                b->normals[v + k] = identity ? m->normals[k]
-                                             : vec3_normalize(xform_normal(inv, m->normals[k]));
+                b->normals[v + k] =
+                    identity ? m->normals[k] : vec3_normalize(xform_normal(inv, m->normals[k]));
         uint32_t owner = s_owner(o, i);
         for (uint32_t k = 0; k < m->ntris; k++) {
             const uint32_t *src = &m->tris[3 * (size_t)k];
@@ -181,14 +181,14 @@ static void s_bake_key(struct scene *s, const uint8_t *baked, const struct scene
 {
     uint8_t *buf = NULL;
     size_t n = 0, cap = 0;
-#define S_ADD(p, len)                                                      \
-    do {                                                                   \
-        if (n + (len) > cap) {                                             \
-            cap = 2 * (n + (len)) + 256;                                   \
-            buf = xreallocarray(buf, cap, 1);                              \
-        }                                                                  \
-        memcpy(buf + n, (p), (len));                                       \
-        n += (len);                                                        \
+#define S_ADD(p, len)                         \
+    do {                                      \
+        if (n + (len) > cap) {                \
+            cap = 2 * (n + (len)) + 256;      \
+            buf = xreallocarray(buf, cap, 1); \
+        }                                     \
+        memcpy(buf + n, (p), (len));          \
+        n += (len);                           \
     } while (0)
     const char tag[] = "tessera-bake-1";
     S_ADD(tag, sizeof tag);
@@ -221,8 +221,8 @@ int scene_commit(struct scene *s, int nthreads, struct diag *d)
     for (int i = 0; i < s->nobjects; i++) {
         mat4 inv;
         if (xform_invert(s->objects[i].world_from_object, &inv) != 0)
-            return diag_set(d, DIAG_EINPUT, NULL, 0, "object %d (id %d) has a singular transformation",
-                            i, s->objects[i].id);
+            return diag_set(d, DIAG_EINPUT, NULL, 0,
+                            "object %d (id %d) has a singular transformation", i, s->objects[i].id);
     }
     int *placements = xcalloc((size_t)s->nmeshes + 1, sizeof *placements);
     int *smooth = xcalloc((size_t)s->nmeshes + 1, sizeof *smooth);

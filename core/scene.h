@@ -19,9 +19,9 @@
 
 #include <stdint.h>
 
+#include "base/diag.h"
 #include "core/accel.h"
 #include "core/camera.h"
-#include "base/diag.h"
 #include "core/material.h"
 #include "core/mesh.h"
 #include "core/xform.h"

@@ -23,8 +23,8 @@
 
 #include "base/fileio.h"
 #include "base/hashmap.h"
-#include "core/ply.h"
 #include "base/xmalloc.h"
+#include "core/ply.h"
 
 /* Largest scene file accepted: inline vertex data of the largest course
  * scenes is under 5 MB; 1 GiB leaves room and still bounds memory. */
@@ -53,7 +53,7 @@ static void s_idmap_put(struct hashmap **m, int key, int val)
 enum { S_XF_T, S_XF_S, S_XF_R, S_XF_C, S_XF_KINDS };
 static const char s_xf_letter[S_XF_KINDS] = {'t', 's', 'r', 'c'};
 static const char *const s_xf_name[S_XF_KINDS] = {"Translation", "Scaling", "Rotation",
-                                                   "Composite"};
+                                                  "Composite"};
 
 struct s_xf {
     mat4 m;
@@ -70,7 +70,7 @@ struct s_base {
     int mesh;     /* Mesh: index into scene meshes */
     int material; /* index, or -1 (instance: inherit) */
     int smooth;
-    mat4 local;   /* the element's own Transformations */
+    mat4 local; /* the element's own Transformations */
     int base_id, reset;
     /* resolved */
     int state; /* 0 new, 1 resolving, 2 done */
@@ -95,7 +95,7 @@ struct s_parse {
     struct s_base *bases;
     int nbases;
     struct hashmap *base_ids; /* id -> index in bases, -2 when ambiguous */
-    int32_t *remap;          /* scratch: global vertex -> local index, -1 */
+    int32_t *remap;           /* scratch: global vertex -> local index, -1 */
 };
 
 static int s_err(struct s_parse *P, long line, const char *fmt, ...)
@@ -206,7 +206,8 @@ static char *s_text(const xmlNode *n)
     size_t len = 0;
     for (const xmlNode *c = n->children; c; c = c->next)
         if ((c->type == XML_TEXT_NODE || c->type == XML_CDATA_SECTION_NODE ||
-             c->type == XML_COMMENT_NODE) && c->content)
+             c->type == XML_COMMENT_NODE) &&
+            c->content)
             len += strlen((const char *)c->content) + 1;
     char *out = xmalloc(len + 1), *w = out;
     for (const xmlNode *c = n->children; c; c = c->next) {
@@ -230,8 +231,8 @@ static char *s_text(const xmlNode *n)
 
 /* Reads between min_n and max_n floats from element n into out; returns the
  * count or -1. */
-static int s_floats_of(struct s_parse *P, const xmlNode *n, const char *what, float *out,
-                       int min_n, int max_n)
+static int s_floats_of(struct s_parse *P, const xmlNode *n, const char *what, float *out, int min_n,
+                       int max_n)
 {
     char *txt = s_text(n);
     if (!txt)
@@ -242,7 +243,8 @@ static int s_floats_of(struct s_parse *P, const xmlNode *n, const char *what, fl
     int k = 0, rc = 0;
     while (s_tok_next(&t, &s, &len)) {
         if (k == max_n) {
-            rc = s_err(P, t.line, "%s has more than %d number%s", what, max_n, max_n > 1 ? "s" : "");
+            rc =
+                s_err(P, t.line, "%s has more than %d number%s", what, max_n, max_n > 1 ? "s" : "");
             break;
         }
         if (s_tok_float(P, &t, s, len, what, &out[k]) != 0) {
@@ -361,8 +363,7 @@ static int s_read_transformations(struct s_parse *P, const xmlNode *block)
             if (!(f[1] != 0.0f || f[2] != 0.0f || f[3] != 0.0f))
                 return s_err(P, x.line, "%s has a zero rotation axis", what);
             x.m = xform_rotate(f[0], f[1], f[2], f[3]);
-        }
-        else
+        } else
             x.m = xform_from_rows(x.vals);
         int at = s_idmap_get(&P->xf_ids[kind], id);
         if (at >= 0) {
@@ -372,8 +373,9 @@ static int s_read_transformations(struct s_parse *P, const xmlNode *block)
             for (int i = 0; i < want; i++)
                 same &= old->vals[i] == x.vals[i]; /* numerically: 0 == -0 */
             if (!same)
-                return s_err(P, x.line, "%s is defined twice with different values (first at line %ld)",
-                             what, old->line);
+                return s_err(P, x.line,
+                             "%s is defined twice with different values (first at line %ld)", what,
+                             old->line);
             continue;
         }
         int n = P->nxf[kind];
@@ -414,8 +416,10 @@ static int s_transform_of(struct s_parse *P, const xmlNode *owner_node, const ch
                 kind = -1;
         }
         if (kind < 0 || len < 2) {
-            rc = s_err(P, t.line, "Transformations of %s: '%.*s' is not a transformation reference "
-                       "(t, s, r or c followed by an id)", owner, (int)(len > 40 ? 40 : len), s);
+            rc = s_err(P, t.line,
+                       "Transformations of %s: '%.*s' is not a transformation reference "
+                       "(t, s, r or c followed by an id)",
+                       owner, (int)(len > 40 ? 40 : len), s);
             break;
         }
         int at = id >= INT_MIN && id <= INT_MAX ? s_idmap_get(&P->xf_ids[kind], (int)id) : -1;
@@ -468,12 +472,12 @@ static int s_read_materials(struct s_parse *P, const xmlNode *block)
         int r;
         m.phong = 1.0f;
         m.ior = 1.0f;
-#define S_RGB(field, name)                                                  \
-    if ((r = s_opt_floats(P, c, name, owner, f, 3)) < 0)                    \
-        return -1;                                                          \
-    if (r) {                                                                \
-        m.field = s_v3(f);                                                  \
-        if (m.field.x < 0 || m.field.y < 0 || m.field.z < 0)                \
+#define S_RGB(field, name)                                                                  \
+    if ((r = s_opt_floats(P, c, name, owner, f, 3)) < 0)                                    \
+        return -1;                                                                          \
+    if (r) {                                                                                \
+        m.field = s_v3(f);                                                                  \
+        if (m.field.x < 0 || m.field.y < 0 || m.field.z < 0)                                \
             return s_err(P, s_line(s_child(c, name)), "%s of %s is negative", name, owner); \
     }
         S_RGB(ka, "AmbientReflectance")
@@ -549,7 +553,8 @@ static int s_read_vertex_data(struct s_parse *P, const xmlNode *n)
             break;
         }
         if (!(fabsf(f[k]) <= SCENE_XML_MAX_COORD)) {
-            rc = s_err(P, t.line, "VertexData: %.*s is beyond the supported range of coordinates (%g)",
+            rc = s_err(P, t.line,
+                       "VertexData: %.*s is beyond the supported range of coordinates (%g)",
                        (int)(len > 40 ? 40 : len), s, SCENE_XML_MAX_COORD);
             break;
         }
@@ -569,8 +574,8 @@ static int s_read_vertex_data(struct s_parse *P, const xmlNode *n)
 static int s_vertex_ref(struct s_parse *P, long id, long line, const char *what, uint32_t *out)
 {
     if (id < 1 || (uint64_t)id > P->nverts)
-        return s_err(P, line, "%s: vertex %ld is out of range (VertexData has %u vertices)", what, id,
-                     P->nverts);
+        return s_err(P, line, "%s: vertex %ld is out of range (VertexData has %u vertices)", what,
+                     id, P->nverts);
     *out = (uint32_t)(id - 1);
     return 0;
 }
@@ -607,7 +612,8 @@ static int s_check_range(struct s_parse *P, long line, const char *owner, mat4 m
             if (!(fabs(v) <= SCENE_XML_MAX_COORD))
                 return s_err(P, line,
                              "%s has a transformation that takes it beyond the supported range "
-                             "of coordinates (%g)", owner, SCENE_XML_MAX_COORD);
+                             "of coordinates (%g)",
+                             owner, SCENE_XML_MAX_COORD);
         }
     }
     return 0;
@@ -641,8 +647,7 @@ static int s_valid_image_name(const char *s)
 
 /* A Camera's ImageResolution: two whole numbers 1..CAMERA_MAX_SIDE, at most
  * CAMERA_MAX_PIXELS together. */
-static int s_camera_resolution(struct s_parse *P, const xmlNode *res, const char *owner,
-                               long wh[2])
+static int s_camera_resolution(struct s_parse *P, const xmlNode *res, const char *owner, long wh[2])
 {
     char *txt = s_text(res);
     struct s_tok t = {txt ? txt : "", s_line(res)};
@@ -720,8 +725,8 @@ static int s_read_camera(struct s_parse *P, const xmlNode *n)
         if (s_req_floats(P, n, "FovY", owner, &fovy, 1))
             return -1;
         if (!(fovy > 0.0f && fovy < 180.0f))
-            return s_err(P, s_line(s_child(n, "FovY")), "FovY of %s must be between 0 and 180 degrees",
-                         owner);
+            return s_err(P, s_line(s_child(n, "FovY")),
+                         "FovY of %s must be between 0 and 180 degrees", owner);
     } else {
         const xmlNode *c = s_child(n, "NearPlane");
         if (!c)
@@ -751,7 +756,8 @@ static int s_read_camera(struct s_parse *P, const xmlNode *n)
         return -1;
     if (!s_valid_image_name(name))
         return s_err(P, s_line(in),
-                     "ImageName '%s' of %s must be a plain file name (no '/', not '..')", name, owner);
+                     "ImageName '%s' of %s must be a plain file name (no '/', not '..')", name,
+                     owner);
     for (int i = 0; i < P->s->ncameras; i++)
         if (!strcmp(P->s->cameras[i].image_name, name))
             return s_err(P, s_line(in), "ImageName '%s' of %s is also used by Camera %d", name,
@@ -760,8 +766,8 @@ static int s_read_camera(struct s_parse *P, const xmlNode *n)
     if (s_transform_of(P, n, owner, &xf))
         return -1;
     struct camera cam;
-    int rc = lookat ? camera_init_lookat(&cam, s_v3(pos), s_v3(g), s_v3(up), fovy, dist,
-                                         (int)wh[0], (int)wh[1], xf)
+    int rc = lookat ? camera_init_lookat(&cam, s_v3(pos), s_v3(g), s_v3(up), fovy, dist, (int)wh[0],
+                                         (int)wh[1], xf)
                     : camera_init(&cam, s_v3(pos), s_v3(g), s_v3(up), np, dist, (int)wh[0],
                                   (int)wh[1], xf);
     if (rc)
@@ -851,8 +857,7 @@ static int s_path_attrs(struct s_parse *P, const xmlNode *n, struct s_path *pa)
               s_tok_long(P, &t, s, len, "frames", 1, SCENE_XML_MAX_PATH_FRAMES, &pa->frames);
     xmlFree(fa);
     if (bad)
-        return P->d->code ? -1
-                          : s_err(P, s_line(n), "%s has an empty frames attribute", pa->owner);
+        return P->d->code ? -1 : s_err(P, s_line(n), "%s has an empty frames attribute", pa->owner);
     pa->catmull = 1;
     char *ia = s_attr(n, "interpolation");
     if (ia) {
@@ -903,8 +908,8 @@ static int s_path_lens(struct s_parse *P, const xmlNode *n, struct s_path *pa)
     if ((float)pa->W != whf[0] || (float)pa->H != whf[1] || pa->W < 1 || pa->H < 1 ||
         pa->W > CAMERA_MAX_SIDE || pa->H > CAMERA_MAX_SIDE ||
         (long long)pa->W * pa->H > CAMERA_MAX_PIXELS)
-        return s_err(P, s_line(res), "ImageResolution of %s must be two whole numbers 1..%d",
-                     owner, CAMERA_MAX_SIDE);
+        return s_err(P, s_line(res), "ImageResolution of %s must be two whole numbers 1..%d", owner,
+                     CAMERA_MAX_SIDE);
     const xmlNode *in = s_child(n, "ImageName");
     if (!in)
         return s_err(P, s_line(n), "%s has no ImageName", owner);
@@ -922,7 +927,8 @@ static int s_path_lens(struct s_parse *P, const xmlNode *n, struct s_path *pa)
     if (!s_frame_pattern_ok(pa->pattern))
         return s_err(P, pa->name_line,
                      "ImageName of %s must hold exactly one frame number conversion such as %%d "
-                     "or %%04d", owner);
+                     "or %%04d",
+                     owner);
     return s_transform_of(P, n, owner, &pa->xf) ? -1 : 0;
 }
 
@@ -993,11 +999,11 @@ static int s_path_frame(struct s_parse *P, const xmlNode *n, const struct s_path
     struct camera cam;
     int bad = pa->have_fov ? camera_init_lookat(&cam, v[0], v[1], v[2], pa->fovy, pa->dist,
                                                 (int)pa->W, (int)pa->H, pa->xf)
-                           : camera_init(&cam, v[0], vec3_sub(v[1], v[0]), v[2], pa->np,
-                                         pa->dist, (int)pa->W, (int)pa->H, pa->xf);
+                           : camera_init(&cam, v[0], vec3_sub(v[1], v[0]), v[2], pa->np, pa->dist,
+                                         (int)pa->W, (int)pa->H, pa->xf);
     if (bad)
-        return s_err(P, s_line(n), "%s: at frame %ld the gaze is zero or parallel to Up",
-                     pa->owner, fr);
+        return s_err(P, s_line(n), "%s: at frame %ld the gaze is zero or parallel to Up", pa->owner,
+                     fr);
     cam.id = pa->id;
     cam.line = (int)pa->name_line;
     /* the pattern was checked to hold exactly one %d */
@@ -1195,7 +1201,8 @@ static int s_read_mesh(struct s_parse *P, const xmlNode *n)
             free(txt);
         if (has_text) {
             xmlFree(ply);
-            return s_err(P, s_line(faces), "Faces of %s has both a plyFile and inline indices", owner);
+            return s_err(P, s_line(faces), "Faces of %s has both a plyFile and inline indices",
+                         owner);
         }
         if (!*ply) {
             xmlFree(ply);
@@ -1317,8 +1324,7 @@ static int s_resolve(struct s_parse *P, int i)
         if (b->state == 2)
             break;
         if (b->state == 1) {
-            rc = s_err(P, b->line, "MeshInstance %d: baseMeshId chain loops back to itself",
-                       b->id);
+            rc = s_err(P, b->line, "MeshInstance %d: baseMeshId chain loops back to itself", b->id);
             goto out;
         }
         if (!b->is_instance) {
@@ -1340,7 +1346,8 @@ static int s_resolve(struct s_parse *P, int i)
         if (k == -2) {
             rc = s_err(P, b->line,
                        "baseMeshId %d of MeshInstance %d is ambiguous: several Mesh/MeshInstance "
-                       "elements have that id", b->base_id, b->id);
+                       "elements have that id",
+                       b->base_id, b->id);
             goto out;
         }
         j = k;
@@ -1533,7 +1540,8 @@ static xmlDoc *s_read_doc(const char *xml, size_t len, const char *name, struct 
 
 static int s_cmp_cam_name(const void *a, const void *b)
 {
-    const struct camera *x = *(const struct camera *const *)a, *y = *(const struct camera *const *)b;
+    const struct camera *x = *(const struct camera *const *)a,
+                        *y = *(const struct camera *const *)b;
     int c = strcmp(x->image_name, y->image_name);
     return c ? c : (x->line > y->line) - (x->line < y->line);
 }
@@ -1654,8 +1662,8 @@ static void s_parse_free(struct s_parse *P)
     free(P->remap);
 }
 
-struct scene *scene_xml_parse(const char *xml, size_t len, const char *name,
-                              scene_xml_ply_fn ply, void *ply_ctx, struct diag *d)
+struct scene *scene_xml_parse(const char *xml, size_t len, const char *name, scene_xml_ply_fn ply,
+                              void *ply_ctx, struct diag *d)
 {
     xmlDoc *doc = s_read_doc(xml, len, name, d);
     if (!doc)

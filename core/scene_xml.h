@@ -49,8 +49,8 @@ typedef struct mesh *(*scene_xml_ply_fn)(void *ctx, const char *rel_path, struct
 
 /* Parses `len` bytes of XML. `name` is the file name used in diagnostics. On
  * failure returns NULL with *d set. */
-struct scene *scene_xml_parse(const char *xml, size_t len, const char *name,
-                              scene_xml_ply_fn ply, void *ply_ctx, struct diag *d);
+struct scene *scene_xml_parse(const char *xml, size_t len, const char *name, scene_xml_ply_fn ply,
+                              void *ply_ctx, struct diag *d);
 
 /* Reads `path` and parses it, resolving plyFile paths against the directory
  * of `path`. */

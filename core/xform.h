@@ -40,8 +40,8 @@ double xform_det3(mat4 m);
 int xform_is_identity(mat4 m);
 int xform_isfinite(mat4 m);
 
-vec3 xform_point(mat4 m, vec3 p);   /* m * (p, 1) */
-vec3 xform_vector(mat4 m, vec3 v);  /* m * (v, 0) */
+vec3 xform_point(mat4 m, vec3 p);  /* m * (p, 1) */
+vec3 xform_vector(mat4 m, vec3 v); /* m * (v, 0) */
 /* Normal transform: given the INVERSE (object_from_world) of the point map,
  * returns (inv^T) * (n, 0), not normalised. */
 vec3 xform_normal(mat4 inv, vec3 n);

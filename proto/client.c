@@ -21,7 +21,7 @@ struct client {
     int keyed;
     double patient_after_ms;
     void *sock;
-    void *monitor; /* NULL for inproc:// (no handshake to watch) */
+    void *monitor;       /* NULL for inproc:// (no handshake to watch) */
     int connecting;      /* connected, handshake not yet done */
     double reconnect_at; /* connect again then, or 0 */
     double alone_since;  /* no connection since then (0: one is up) */
@@ -31,12 +31,12 @@ struct client {
     uint64_t self_met;
     int hs_counted; /* this connection's failure is counted */
     double hs_last_failure;
-    int hs_failures; /* in a row */
-    int up;          /* CLIENT_UP waits to be reported */
-    int live;        /* a connection's handshake succeeded and it is up (not one that
+    int hs_failures;  /* in a row */
+    int up;           /* CLIENT_UP waits to be reported */
+    int live;         /* a connection's handshake succeeded and it is up (not one that
                         met itself) */
     int self_pending; /* a connection met itself: its handshake's success is not ours */
-    int refused;     /* 1: CLIENT_REFUSED waits; 2: reported */
+    int refused;      /* 1: CLIENT_REFUSED waits; 2: reported */
     struct diag fail;
     struct link_frame *q; /* the outbox, a ring */
     uint32_t qhead, qn, qcap;
@@ -136,7 +136,8 @@ static void s_on_event(struct client *c, uint16_t event, uint32_t value)
             if (c->self_met++ % 100 == 0) /* the first, and then now and then */
                 log_msg(LOG_INFO,
                         "worker %s: its connection to %s met itself (nothing listens there "
-                        "yet): connecting again", c->name, c->endpoint);
+                        "yet): connecting again",
+                        c->name, c->endpoint);
             zmq_disconnect(c->sock, c->endpoint);
             c->reconnect_at = s_now_ms() + CLIENT_RECONNECT_MS;
             c->self_pending = 1;
@@ -164,26 +165,32 @@ static void s_on_event(struct client *c, uint16_t event, uint32_t value)
         c->up = 1;
         return;
     case ZMQ_EVENT_HANDSHAKE_FAILED_AUTH:
-        s_handshake_failed(c, "the coordinator refused this worker's key (it is not on the "
-                              "coordinator's --allow list)", 1);
+        s_handshake_failed(c,
+                           "the coordinator refused this worker's key (it is not on the "
+                           "coordinator's --allow list)",
+                           1);
         return;
     case ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL:
     case ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL:
         if (value == ZMQ_PROTOCOL_ERROR_ZMTP_MECHANISM_MISMATCH)
-            s_handshake_failed(c, c->keyed ? "this worker uses keys and the coordinator does not"
-                                            : keyless, 1);
+            s_handshake_failed(
+                c, c->keyed ? "this worker uses keys and the coordinator does not" : keyless, 1);
         else
-            s_handshake_failed(c, c->keyed ? "the secure handshake failed: is --server-key the "
-                                             "coordinator's public key?"
-                                           : keyless, 0);
+            s_handshake_failed(c,
+                               c->keyed ? "the secure handshake failed: is --server-key the "
+                                          "coordinator's public key?"
+                                        : keyless,
+                               0);
         return;
     case ZMQ_EVENT_DISCONNECTED:
         c->live = 0;
         if (c->connecting)
-            s_handshake_failed(c, c->keyed ? "the coordinator closed the connection during the "
-                                             "secure handshake: is --server-key the "
-                                             "coordinator's public key?"
-                                           : keyless, 0);
+            s_handshake_failed(c,
+                               c->keyed ? "the coordinator closed the connection during the "
+                                          "secure handshake: is --server-key the "
+                                          "coordinator's public key?"
+                                        : keyless,
+                               0);
         c->connecting = 0;
         if (!c->alone_since)
             c->alone_since = s_now_ms();
@@ -234,7 +241,8 @@ static void s_supervise(struct client *c, double now)
         now - c->alone_since >= c->patient_after_ms) {
         log_msg(LOG_INFO,
                 "worker %s: nothing at %s for a while: trying every " S_STR(
-                    LINK_RECONNECT_PATIENT_MS) " ms", c->name, c->endpoint);
+                    LINK_RECONNECT_PATIENT_MS) " ms",
+                c->name, c->endpoint);
         (void)link_set_patient(c->sock, 1); /* as link_socket set them: it cannot fail */
         c->patient = 1;
         c->drop_first = 1; /* made again just below, patient */

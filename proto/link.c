@@ -61,8 +61,7 @@ void *link_socket(void *zctx, int kind, struct diag *d)
         rc |= s_opt(s, ZMQ_IMMEDIATE, 1);
     }
     if (rc != 0) {
-        diag_set(d, DIAG_EIO, NULL, 0, "cannot configure a ZeroMQ socket: %s",
-                 zmq_strerror(errno));
+        diag_set(d, DIAG_EIO, NULL, 0, "cannot configure a ZeroMQ socket: %s", zmq_strerror(errno));
         zmq_close(s);
         return NULL;
     }
@@ -141,7 +140,8 @@ int link_connect(void *sock, const char *endpoint, struct diag *d)
 
 int link_set_patient(void *sock, int patient)
 {
-    int rc = s_opt(sock, ZMQ_RECONNECT_IVL, patient ? LINK_RECONNECT_PATIENT_MS : LINK_RECONNECT_MS);
+    int rc =
+        s_opt(sock, ZMQ_RECONNECT_IVL, patient ? LINK_RECONNECT_PATIENT_MS : LINK_RECONNECT_MS);
     rc |= s_opt(sock, ZMQ_RECONNECT_IVL_MAX,
                 patient ? LINK_RECONNECT_PATIENT_MS : LINK_RECONNECT_MAX_MS);
     return rc ? -1 : 0;
@@ -380,8 +380,7 @@ int link_send_frame(void *sock, const uint8_t *peer, size_t peer_len, struct lin
     return 0;
 }
 
-int link_send(void *sock, const uint8_t *peer, size_t peer_len, const struct msg *m,
-              struct diag *d)
+int link_send(void *sock, const uint8_t *peer, size_t peer_len, const struct msg *m, struct diag *d)
 {
     struct link_frame f;
     link_frame_encode(m, &f);

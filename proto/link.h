@@ -110,7 +110,7 @@ struct link_in {
     uint8_t peer[LINK_MAX_PEER_ID];
     size_t peer_len; /* ROUTER: the sender's identity; DEALER: 0 */
     struct msg m;
-    int decoded; /* m is valid */
+    int decoded;  /* m is valid */
     size_t bytes; /* frame size */
     void *frame_; /* the zmq_msg_t holding the frame (opaque) */
 };

@@ -39,10 +39,7 @@ void msg_hash_hex(const uint8_t hash[PROTO_HASH_SIZE], char out[2 * PROTO_HASH_S
     out[2 * PROTO_HASH_SIZE] = '\0';
 }
 
-int msg_name_ok(const char *p, size_t n)
-{
-    return n > 0 && memchr(p, '\0', n) == NULL;
-}
+int msg_name_ok(const char *p, size_t n) { return n > 0 && memchr(p, '\0', n) == NULL; }
 
 static int s_little_endian(void)
 {
@@ -55,10 +52,7 @@ static int s_little_endian(void)
 /* ---- encoding -------------------------------------------------------------- */
 
 /* Two pixels (3 floats each) with the same bits. */
-static int s_same_pixel(const uint8_t *a, const uint8_t *b)
-{
-    return memcmp(a, b, 12) == 0;
-}
+static int s_same_pixel(const uint8_t *a, const uint8_t *b) { return memcmp(a, b, 12) == 0; }
 
 static void s_put_floats(struct wire_w *w, const float *p, size_t n)
 {
@@ -453,8 +447,8 @@ static const char *s_body_result(struct wire_r *r, struct msg *m)
     m->u.result.render_us = wire_get_u32(r);
     if (r->bad)
         return "truncated";
-    if (!s_rect_ok(m->u.result.x, m->u.result.y, m->u.result.w, m->u.result.h,
-                   PROTO_MAX_IMAGE_SIDE, PROTO_MAX_IMAGE_SIDE))
+    if (!s_rect_ok(m->u.result.x, m->u.result.y, m->u.result.w, m->u.result.h, PROTO_MAX_IMAGE_SIDE,
+                   PROTO_MAX_IMAGE_SIDE))
         return "tile rectangle out of range";
     m->u.result.raw_len = wire_left(r);
     m->u.result.raw = wire_get_bytes(r, m->u.result.raw_len);
@@ -548,18 +542,34 @@ int msg_decode(const void *buf, size_t len, struct msg *m, struct diag *d)
                         msg_type_name(type), body, len - PROTO_HEADER_SIZE);
     m->type = type;
     switch (type) {
-    case MSG_HELLO: why = s_body_hello(&r, m); break;
-    case MSG_WELCOME: why = s_body_welcome(&r, m); break;
-    case MSG_CREDIT: why = s_body_credit(&r, m); break;
-    case MSG_TILE: why = s_body_tile(&r, m); break;
-    case MSG_BLOB: why = s_body_blob(&r, m); break;
-    case MSG_RESULT: why = s_body_result(&r, m); break;
-    case MSG_MANIFEST: why = s_body_manifest(&r, m); break;
+    case MSG_HELLO:
+        why = s_body_hello(&r, m);
+        break;
+    case MSG_WELCOME:
+        why = s_body_welcome(&r, m);
+        break;
+    case MSG_CREDIT:
+        why = s_body_credit(&r, m);
+        break;
+    case MSG_TILE:
+        why = s_body_tile(&r, m);
+        break;
+    case MSG_BLOB:
+        why = s_body_blob(&r, m);
+        break;
+    case MSG_RESULT:
+        why = s_body_result(&r, m);
+        break;
+    case MSG_MANIFEST:
+        why = s_body_manifest(&r, m);
+        break;
     case MSG_FETCH:
     case MSG_HEARTBEAT:
     case MSG_GOODBYE:
     case MSG_ERROR:
-    case MSG_LOADED: why = s_body_plain(&r, m); break;
+    case MSG_LOADED:
+        why = s_body_plain(&r, m);
+        break;
     default:
         m->type = -1;
         return diag_set(d, DIAG_EINPUT, NULL, 0, "unknown message type %u", type);

@@ -43,18 +43,18 @@
 #define PROTO_TILE_FLAGS_ALL PROTO_TILE_CULL
 
 /* X(name, value, text) */
-#define MSG_TYPES(X)                     \
-    X(MSG_HELLO, 1, "HELLO")             \
-    X(MSG_WELCOME, 2, "WELCOME")         \
-    X(MSG_CREDIT, 3, "CREDIT")           \
-    X(MSG_TILE, 4, "TILE")               \
-    X(MSG_FETCH, 5, "FETCH")             \
-    X(MSG_BLOB, 6, "BLOB")               \
-    X(MSG_RESULT, 7, "RESULT")           \
-    X(MSG_HEARTBEAT, 8, "HEARTBEAT")     \
-    X(MSG_GOODBYE, 9, "GOODBYE")         \
-    X(MSG_ERROR, 10, "ERROR")            \
-    X(MSG_MANIFEST, 11, "MANIFEST")     \
+#define MSG_TYPES(X)                 \
+    X(MSG_HELLO, 1, "HELLO")         \
+    X(MSG_WELCOME, 2, "WELCOME")     \
+    X(MSG_CREDIT, 3, "CREDIT")       \
+    X(MSG_TILE, 4, "TILE")           \
+    X(MSG_FETCH, 5, "FETCH")         \
+    X(MSG_BLOB, 6, "BLOB")           \
+    X(MSG_RESULT, 7, "RESULT")       \
+    X(MSG_HEARTBEAT, 8, "HEARTBEAT") \
+    X(MSG_GOODBYE, 9, "GOODBYE")     \
+    X(MSG_ERROR, 10, "ERROR")        \
+    X(MSG_MANIFEST, 11, "MANIFEST")  \
     X(MSG_LOADED, 12, "LOADED")
 
 enum msg_type {
@@ -158,8 +158,8 @@ void msg_result_pixels(const struct msg *m, float *out);
  * outlive the reader. */
 struct msg_pixels {
     struct wire_r r;
-    uint32_t left;      /* pixels left in the current packet */
-    int run;            /* it repeats one pixel, px */
+    uint32_t left; /* pixels left in the current packet */
+    int run;       /* it repeats one pixel, px */
     float px[3];
     const uint8_t *lit; /* a literal packet: its next pixel */
 };

@@ -151,8 +151,10 @@ int security_read_keypair(const char *path, struct security_keypair *kp, struct 
     memcpy(kp->pub, derived, sizeof derived);
     struct stat st;
     if (stat(path, &st) == 0 && (st.st_mode & 077))
-        log_msg(LOG_WARN, "tessera: warning: %s holds a secret key and is readable by others "
-                          "(chmod 600 it)", path);
+        log_msg(LOG_WARN,
+                "tessera: warning: %s holds a secret key and is readable by others "
+                "(chmod 600 it)",
+                path);
     return 0;
 }
 
@@ -316,9 +318,10 @@ static void s_log_refusal(struct security_zap *z, const char *key, const char *a
     time_t now = time(NULL);
     if (now - z->window_at >= SECURITY_LOG_REPEAT_S) {
         if (z->suppressed)
-            log_msg(LOG_WARN, "tessera: refused %lu more connection%s in the last %d s "
-                              "(not listed one by one)", z->suppressed,
-                    z->suppressed == 1 ? "" : "s", SECURITY_LOG_REPEAT_S);
+            log_msg(LOG_WARN,
+                    "tessera: refused %lu more connection%s in the last %d s "
+                    "(not listed one by one)",
+                    z->suppressed, z->suppressed == 1 ? "" : "s", SECURITY_LOG_REPEAT_S);
         z->window_at = now;
         z->in_window = 0;
         z->suppressed = 0;
@@ -425,8 +428,7 @@ static void *s_zap_main(void *arg)
     return NULL;
 }
 
-struct security_zap *security_zap_start(void *zctx, const struct security_allow *a,
-                                        struct diag *d)
+struct security_zap *security_zap_start(void *zctx, const struct security_allow *a, struct diag *d)
 {
     struct security_zap *z = xcalloc(1, sizeof *z);
     z->zctx = zctx;
@@ -474,8 +476,7 @@ int security_server(void *sock, const struct security_keypair *kp, struct diag *
     int one = 1;
     if (zmq_setsockopt(sock, ZMQ_CURVE_SERVER, &one, sizeof one) != 0 ||
         zmq_setsockopt(sock, ZMQ_CURVE_SECRETKEY, kp->sec, SECURITY_Z85_LEN + 1) != 0 ||
-        zmq_setsockopt(sock, ZMQ_ZAP_DOMAIN, SECURITY_ZAP_DOMAIN,
-                       strlen(SECURITY_ZAP_DOMAIN)) != 0)
+        zmq_setsockopt(sock, ZMQ_ZAP_DOMAIN, SECURITY_ZAP_DOMAIN, strlen(SECURITY_ZAP_DOMAIN)) != 0)
         return diag_set(d, DIAG_EINTERNAL, NULL, 0, "cannot enable CURVE: %s",
                         zmq_strerror(zmq_errno()));
     return 0;

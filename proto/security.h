@@ -58,8 +58,7 @@ void security_allow_free(struct security_allow *a);
 #define SECURITY_LOG_REPEAT_S 10
 #define SECURITY_LOG_BURST 5
 struct security_zap;
-struct security_zap *security_zap_start(void *zctx, const struct security_allow *a,
-                                        struct diag *d);
+struct security_zap *security_zap_start(void *zctx, const struct security_allow *a, struct diag *d);
 /* Refusals so far. */
 unsigned long security_zap_refused(const struct security_zap *z);
 void security_zap_stop(struct security_zap **z);

@@ -253,8 +253,8 @@ static void s_giant(void *ctx, const char *ep)
             zmq_send(s, b, sizeof b, 0);
         }
     /* a HELLO whose name length says 65535 */
-    uint8_t h[24] = {0x54, 0x53, PROTO_VERSION, MSG_HELLO, 16, 0, 0, 0, 1, 0, 1, 0, 1, 0, 0, 0,
-                     0xff, 0xff, 'x', 'y'};
+    uint8_t h[24] = {0x54, 0x53, PROTO_VERSION, MSG_HELLO, 16,  0,  0, 0, 1, 0, 1, 0, 1, 0,
+                     0,    0,    0xff,          0xff,      'x', 'y'};
     zmq_send(s, h, sizeof h, 0);
     n++;
     /* a frame larger than any message a worker may send */
@@ -439,8 +439,8 @@ static void s_duplicate(void *ctx, const char *ep)
         }
     }
     zmq_close(s);
-    printf("evil_peer: duplicate: %s\n", sent ? "returned a re-issued tile with other pixels"
-                                              : "got no tile");
+    printf("evil_peer: duplicate: %s\n",
+           sent ? "returned a re-issued tile with other pixels" : "got no tile");
 }
 
 static void s_rehello(void *ctx, const char *ep)
@@ -503,8 +503,8 @@ static void s_fail_width(void *ctx, const char *ep, uint32_t width, int stay)
             clock_gettime(CLOCK_MONOTONIC, &t1);
             if (t1.tv_sec - t0.tv_sec >= (stay ? 30 : 3))
                 break;
-            if (stay && (t1.tv_sec - beat.tv_sec) * 1000 + (t1.tv_nsec - beat.tv_nsec) / 1000000 >=
-                            100) {
+            if (stay &&
+                (t1.tv_sec - beat.tv_sec) * 1000 + (t1.tv_nsec - beat.tv_nsec) / 1000000 >= 100) {
                 struct msg hb;
                 memset(&hb, 0, sizeof hb);
                 hb.type = MSG_HEARTBEAT;
@@ -684,7 +684,6 @@ static int s_as_coordinator(void *ctx, const char *ep, const char *xml_path, con
     return rc;
 }
 
-
 /* ---- raw ZMTP peers (no libzmq): what a peer past the handshake can send ---- */
 
 static int s_tcp_connect(const char *ep)
@@ -731,9 +730,9 @@ static int s_zmtp_open(const char *ep)
     size_t n = 0;
     s_put(buf, &n, g, sizeof g);
     /* READY: Socket-Type DEALER */
-    static const uint8_t ready[] = {0x04, 28, 5, 'R', 'E', 'A', 'D', 'Y', 11, 'S', 'o', 'c',
-                                    'k', 'e', 't', '-', 'T', 'y', 'p', 'e', 0, 0, 0, 6,
-                                    'D', 'E', 'A', 'L', 'E', 'R'};
+    static const uint8_t ready[] = {0x04, 28,  5,   'R', 'E', 'A', 'D', 'Y', 11,  'S',
+                                    'o',  'c', 'k', 'e', 't', '-', 'T', 'y', 'p', 'e',
+                                    0,    0,   0,   6,   'D', 'E', 'A', 'L', 'E', 'R'};
     s_put(buf, &n, ready, sizeof ready);
     if (write(fd, buf, n) != (ssize_t)n) {
         close(fd);
@@ -947,8 +946,9 @@ int main(int argc, char **argv)
     void *ctx = zmq_ctx_new();
     int rc = 0;
     if (!strcmp(argv[1], "--coordinator")) {
-        rc = argc == 4 || argc == 5 ? s_as_coordinator(ctx, argv[2], argv[3], argc == 5 ? argv[4] : NULL)
-                                    : 2;
+        rc = argc == 4 || argc == 5
+                 ? s_as_coordinator(ctx, argv[2], argv[3], argc == 5 ? argv[4] : NULL)
+                 : 2;
     } else {
         for (int i = 2; i < argc; i++) {
             const char *m = argv[i];

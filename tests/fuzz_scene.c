@@ -52,8 +52,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (scene_commit(s, 1, &d) == 0) {
         for (int c = 0; c < s->ncameras && c < FUZZ_SCENE_CAMERAS; c++) {
             const struct camera *cam = &s->cameras[c];
-            struct integrator_tile t = {c, cam->width / 2, cam->height / 2, 1, 1,
-                                        INTEGRATOR_CULL_BACK};
+            struct integrator_tile t = {c, cam->width / 2,      cam->height / 2, 1,
+                                        1, INTEGRATOR_CULL_BACK};
             float rgb[3];
             struct integrator_stats st;
             memset(&st, 0, sizeof st);

@@ -36,8 +36,8 @@ static int s_write(const char *dir, const struct msg *m, int n)
 
 int main(int argc, char **argv)
 {
-    static const float px[3 * 2 * 2] = {0.0f, 1.0f, 0.5f, 2.0f, 0.25f, 100.0f,
-                                        3.0f, 1e-3f, 7.5f, 0.0f, 9.0f, 1e9f};
+    static const float px[3 * 2 * 2] = {0.0f, 1.0f,  0.5f, 2.0f, 0.25f, 100.0f,
+                                        3.0f, 1e-3f, 7.5f, 0.0f, 9.0f,  1e9f};
     static const uint8_t blob[] = "ply\nformat binary_little_endian 1.0\nend_header\n";
     struct msg_file files[3];
     struct msg m[14];

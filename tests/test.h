@@ -19,8 +19,8 @@
 
 #include <ftw.h>
 #include <math.h>
-#include <stdint.h>
 #include <signal.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -83,24 +83,24 @@ static inline void test_leak_check(void);
         }                                                                                \
     } while (0)
 
-#define CHECK_INT(a, b)                                                                  \
-    do {                                                                                 \
-        long long va_ = (long long)(a), vb_ = (long long)(b);                            \
-        if (va_ != vb_) {                                                                \
-            fprintf(stderr, "  %s:%d: CHECK_INT failed: %s == %s (%lld vs %lld)\n",      \
-                    __FILE__, __LINE__, #a, #b, va_, vb_);                               \
-            test_failures_in_this_test++;                                                \
-        }                                                                                \
+#define CHECK_INT(a, b)                                                                       \
+    do {                                                                                      \
+        long long va_ = (long long)(a), vb_ = (long long)(b);                                 \
+        if (va_ != vb_) {                                                                     \
+            fprintf(stderr, "  %s:%d: CHECK_INT failed: %s == %s (%lld vs %lld)\n", __FILE__, \
+                    __LINE__, #a, #b, va_, vb_);                                              \
+            test_failures_in_this_test++;                                                     \
+        }                                                                                     \
     } while (0)
 
-#define CHECK_NEAR(a, b, tol)                                                            \
-    do {                                                                                 \
-        double va_ = (double)(a), vb_ = (double)(b);                                     \
-        if (!(fabs(va_ - vb_) <= (tol))) {                                               \
+#define CHECK_NEAR(a, b, tol)                                                               \
+    do {                                                                                    \
+        double va_ = (double)(a), vb_ = (double)(b);                                        \
+        if (!(fabs(va_ - vb_) <= (tol))) {                                                  \
             fprintf(stderr, "  %s:%d: CHECK_NEAR failed: %s ~ %s (%.9g vs %.9g, tol %g)\n", \
-                    __FILE__, __LINE__, #a, #b, va_, vb_, (double)(tol));                \
-            test_failures_in_this_test++;                                                \
-        }                                                                                \
+                    __FILE__, __LINE__, #a, #b, va_, vb_, (double)(tol));                   \
+            test_failures_in_this_test++;                                                   \
+        }                                                                                   \
     } while (0)
 
 static inline void test_leak_check(void)
@@ -144,20 +144,17 @@ static inline float rng_range(struct rng *r, float lo, float hi)
     return lo + (hi - lo) * (float)rng_unit(r);
 }
 
-static inline uint32_t rng_below(struct rng *r, uint32_t n)
-{
-    return (uint32_t)(rng_unit(r) * n);
-}
+static inline uint32_t rng_below(struct rng *r, uint32_t n) { return (uint32_t)(rng_unit(r) * n); }
 
 /* Checks that string `hay` contains `needle`. */
-#define CHECK_CONTAINS(hay, needle)                                                      \
-    do {                                                                                 \
-        const char *h_ = (hay), *n_ = (needle);                                          \
-        if (!h_ || !strstr(h_, n_)) {                                                    \
+#define CHECK_CONTAINS(hay, needle)                                                             \
+    do {                                                                                        \
+        const char *h_ = (hay), *n_ = (needle);                                                 \
+        if (!h_ || !strstr(h_, n_)) {                                                           \
             fprintf(stderr, "  %s:%d: CHECK_CONTAINS failed: \"%s\" does not contain \"%s\"\n", \
-                    __FILE__, __LINE__, h_ ? h_ : "(null)", n_);                         \
-            test_failures_in_this_test++;                                                \
-        }                                                                                \
+                    __FILE__, __LINE__, h_ ? h_ : "(null)", n_);                                \
+            test_failures_in_this_test++;                                                       \
+        }                                                                                       \
     } while (0)
 
 static int test_selected(const char *name)
@@ -213,8 +210,7 @@ static inline char *test_tmpdir(const char *name)
     return d ? strdup(d) : NULL;
 }
 
-static inline int test_rm_entry(const char *path, const struct stat *st, int flag,
-                                struct FTW *ftw)
+static inline int test_rm_entry(const char *path, const struct stat *st, int flag, struct FTW *ftw)
 {
     (void)st, (void)flag, (void)ftw;
     return remove(path);
@@ -232,15 +228,14 @@ static inline void test_rmtree(char **dir)
 
 #define RUN(fn) test_run_one(fn, #fn)
 
-#define TEST_MAIN(body)                                                        \
-    int main(int argc, char **argv)                                            \
-    {                                                                          \
-        test_argc = argc;                                                      \
-        test_argv = argv;                                                      \
-        body;                                                                  \
-        printf("%s: %d of %d tests passed\n", argv[0], test_total - test_failed, \
-               test_total);                                                    \
-        return test_failed ? 1 : 0;                                            \
+#define TEST_MAIN(body)                                                                       \
+    int main(int argc, char **argv)                                                           \
+    {                                                                                         \
+        test_argc = argc;                                                                     \
+        test_argv = argv;                                                                     \
+        body;                                                                                 \
+        printf("%s: %d of %d tests passed\n", argv[0], test_total - test_failed, test_total); \
+        return test_failed ? 1 : 0;                                                           \
     }
 
 #endif

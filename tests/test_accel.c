@@ -194,9 +194,9 @@ static struct mesh *mesh_soup(uint32_t n, float extent, float size, struct rng *
 static struct mesh *mesh_cube(int n, int round, float radius)
 {
     static const float F[6][3][3] = {
-        {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}},  {{-1, 0, 0}, {0, 0, 1}, {0, 1, 0}},
-        {{0, 1, 0}, {0, 0, 1}, {1, 0, 0}},  {{0, -1, 0}, {1, 0, 0}, {0, 0, 1}},
-        {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}},  {{0, 0, -1}, {0, 1, 0}, {1, 0, 0}},
+        {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}, {{-1, 0, 0}, {0, 0, 1}, {0, 1, 0}},
+        {{0, 1, 0}, {0, 0, 1}, {1, 0, 0}}, {{0, -1, 0}, {1, 0, 0}, {0, 0, 1}},
+        {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}}, {{0, 0, -1}, {0, 1, 0}, {1, 0, 0}},
     };
     uint32_t vpf = (uint32_t)((n + 1) * (n + 1));
     struct mesh *m = mesh_new(6 * vpf, (uint32_t)(6 * 2 * n * n));
@@ -317,9 +317,9 @@ static aabb scn_world_box(const struct scn *s, uint32_t i)
 #define T_REL 1e-4                   /* relative tolerance on hit distances */
 
 struct cand {
-    double t, tol;  /* hit distance and how far the tracer's may be from it */
-    double u, v;    /* barycentrics (triangles) */
-    double btol;    /* tolerance on u, v */
+    double t, tol; /* hit distance and how far the tracer's may be from it */
+    double u, v;   /* barycentrics (triangles) */
+    double btol;   /* tolerance on u, v */
     uint32_t inst, prim;
     int sure, kept;
 };
@@ -385,8 +385,8 @@ static int ref_triangle(dv3 o, dv3 d, double tmin, double tmax, vec3 v0f, vec3 v
 }
 
 /* The unit sphere against the object-space ray; pushes up to two roots. */
-static void ref_sphere(dv3 o, dv3 d, double tmin, double tmax, double pn, double dn,
-                       uint32_t inst, struct ref *out)
+static void ref_sphere(dv3 o, dv3 d, double tmin, double tmax, double pn, double dn, uint32_t inst,
+                       struct ref *out)
 {
     double a = dv_dot(d, d);
     if (!(a > 0.0))
@@ -948,7 +948,8 @@ TEST(accel_closed_mesh_inside_and_outside)
                 }
             }
             if (inside_culled_hits || outside_misses || inside_unoccluded)
-                fprintf(stderr, "  transform %zu mesh %d: %ld culled hits from inside, %ld misses "
+                fprintf(stderr,
+                        "  transform %zu mesh %d: %ld culled hits from inside, %ld misses "
                         "from outside, %ld unoccluded from inside\n",
                         k, which, inside_culled_hits, outside_misses, inside_unoccluded);
             CHECK_INT(inside_culled_hits, 0);
@@ -981,13 +982,27 @@ TEST(accel_degenerate_triangles_never_hit)
         vec3 v1 = vec3_add(v0, e), v2 = vec3_add(v0, vec3_scale(e, 2.0f));
         vec3 v3 = vec3_add(v0, vec3_scale(e, 3.0f)), vm = vec3_sub(v0, e);
         switch (i % 7) {
-        case 0: mesh_tri(m, i, v0, v1, v2); break; /* collinear, v2 beyond v1 */
-        case 1: mesh_tri(m, i, v0, v3, v1); break; /* collinear, v2 between */
-        case 2: mesh_tri(m, i, v1, vm, v0); break; /* collinear, v0 in the middle */
-        case 3: mesh_tri(m, i, v0, v0, v0); break; /* a point */
-        case 4: mesh_tri(m, i, v0, v0, v2); break; /* repeated vertex */
-        case 5: mesh_tri(m, i, v0, v2, v2); break;
-        default: mesh_tri(m, i, v2, v0, v2); break;
+        case 0:
+            mesh_tri(m, i, v0, v1, v2);
+            break; /* collinear, v2 beyond v1 */
+        case 1:
+            mesh_tri(m, i, v0, v3, v1);
+            break; /* collinear, v2 between */
+        case 2:
+            mesh_tri(m, i, v1, vm, v0);
+            break; /* collinear, v0 in the middle */
+        case 3:
+            mesh_tri(m, i, v0, v0, v0);
+            break; /* a point */
+        case 4:
+            mesh_tri(m, i, v0, v0, v2);
+            break; /* repeated vertex */
+        case 5:
+            mesh_tri(m, i, v0, v2, v2);
+            break;
+        default:
+            mesh_tri(m, i, v2, v0, v2);
+            break;
         }
         dv3 e1 = dv(vec3_sub(m->pos[3 * i + 1], m->pos[3 * i]));
         dv3 e2 = dv(vec3_sub(m->pos[3 * i + 2], m->pos[3 * i]));
@@ -1031,8 +1046,10 @@ TEST(accel_degenerate_triangles_never_hit)
     }
     for (int j = 0; j < s_nisas; j++) {
         if (deg_hits[j] || deg_occluded[j])
-            fprintf(stderr, "  %s: %ld closest hits on degenerate triangles, %ld shadow rays "
-                    "stopped by them (of 24000)\n", s_isas[j], deg_hits[j], deg_occluded[j]);
+            fprintf(stderr,
+                    "  %s: %ld closest hits on degenerate triangles, %ld shadow rays "
+                    "stopped by them (of 24000)\n",
+                    s_isas[j], deg_hits[j], deg_occluded[j]);
         CHECK_INT(deg_hits[j], 0);
         CHECK_INT(deg_occluded[j], 0);
     }
@@ -1085,9 +1102,14 @@ TEST(accel_axis_aligned_geometry_and_axis_rays)
     scn_add(&s, ACCEL_MESH, cube, xform_translate(0.6, 2.4, 0.9), 3);
     REQUIRE(scn_build(&s, 1) == 0);
     static const float dirs[][3] = {
-        {0, 0, -1}, {0, 0, 1}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0},
-        {-0.0f, -0.0f, -1}, {-0.0f, 1, -0.0f}, {1, 1, 0}, {0, -1, 1}, {-1, 0, -1},
-        {1e-35f, 0, -1}, {0, -1e-33f, 1}, {1e-20f, -1e-20f, -1}, {-3, 1e-31f, 0},
+        {0, 0, -1},         {0, 0, 1},
+        {1, 0, 0},          {-1, 0, 0},
+        {0, 1, 0},          {0, -1, 0},
+        {-0.0f, -0.0f, -1}, {-0.0f, 1, -0.0f},
+        {1, 1, 0},          {0, -1, 1},
+        {-1, 0, -1},        {1e-35f, 0, -1},
+        {0, -1e-33f, 1},    {1e-20f, -1e-20f, -1},
+        {-3, 1e-31f, 0},
     };
     struct rng g = rng_seed(40);
     struct tally ty = {0, 0, 0};
@@ -1155,8 +1177,10 @@ TEST(accel_axis_ray_along_mesh_boundary_hits_edge)
                 fx = 0.5f * (x0 + x1);
             if (fy <= y0 || fy >= y1)
                 fy = 0.5f * (y0 + y1);
-            vec3 o = edge == 0 ? vec3_make(x0, fy, z0) : edge == 1 ? vec3_make(x1, fy, z0)
-                   : edge == 2 ? vec3_make(fx, y0, z0) : vec3_make(fx, y1, z0);
+            vec3 o = edge == 0   ? vec3_make(x0, fy, z0)
+                     : edge == 1 ? vec3_make(x1, fy, z0)
+                     : edge == 2 ? vec3_make(fx, y0, z0)
+                                 : vec3_make(fx, y1, z0);
             int up = (i / 4) % 2;
             float zero = (i / 8) % 2 ? -0.0f : 0.0f;
             int far = (edge & 1) == !signbit(zero); /* hi face with +0, lo face with -0 */
@@ -1175,8 +1199,8 @@ TEST(accel_axis_ray_along_mesh_boundary_hits_edge)
                     misses[j][far]++;
                     report("%s: edge %d (%s face) of quad [%.9g, %.9g] x [%.9g, %.9g] z=%.9g "
                            "missed by o=(%.9g, %.9g, %.9g) d=(%g, %g, %g)",
-                           s_isas[j], edge, far ? "far" : "near", x0, x1, y0, y1, z0, r.o.x,
-                           r.o.y, r.o.z, r.d.x, r.d.y, r.d.z);
+                           s_isas[j], edge, far ? "far" : "near", x0, x1, y0, y1, z0, r.o.x, r.o.y,
+                           r.o.z, r.d.x, r.d.y, r.d.z);
                 }
                 unoccluded[j] += !accel_occluded(s.a, &r);
             }
@@ -1186,9 +1210,10 @@ TEST(accel_axis_ray_along_mesh_boundary_hits_edge)
     }
     for (int j = 0; j < s_nisas; j++) {
         if (misses[j][0] || misses[j][1] || unoccluded[j])
-            fprintf(stderr, "  %s: missed %ld of %ld rays on a near face, %ld of %ld on a far "
-                    "face; %ld not occluded\n", s_isas[j], misses[j][0], total[0], misses[j][1],
-                    total[1], unoccluded[j]);
+            fprintf(stderr,
+                    "  %s: missed %ld of %ld rays on a near face, %ld of %ld on a far "
+                    "face; %ld not occluded\n",
+                    s_isas[j], misses[j][0], total[0], misses[j][1], total[1], unoccluded[j]);
         CHECK_INT(misses[j][0], 0);
         CHECK_INT(misses[j][1], 0);
         CHECK_INT(unoccluded[j], 0);
@@ -1327,8 +1352,7 @@ TEST(accel_tmax_just_before_and_after_hit)
         for (int j = 0; j < s_nisas; j++) {
             if (qb[j].got && qb[j].h.inst == want.inst && qb[j].h.prim == want.prim)
                 wrong_before++;
-            if (!qa[j].got || qa[j].h.inst != want.inst || qa[j].h.prim != want.prim ||
-                !qa[j].occ)
+            if (!qa[j].got || qa[j].h.inst != want.inst || qa[j].h.prim != want.prim || !qa[j].occ)
                 wrong_after++;
         }
     }
@@ -1500,10 +1524,10 @@ TEST(accel_cull_mirrored_instance_matches_baked)
             verify_ray(&sb, &r, Q_CULL | Q_CLOSEST | Q_SURFACE, &ty, qb);
             ref_unique(&s_ref1, &ub);
             for (int j = 0; j < s_nisas; j++) {
-                if (ui && ub && (qi[j].gotc != qb[j].gotc ||
-                                 (qi[j].gotc && (qi[j].hc.prim != qb[j].hc.prim ||
-                                                 fabsf(qi[j].hc.t - qb[j].hc.t) >
-                                                     1e-4f * qb[j].hc.t))))
+                if (ui && ub &&
+                    (qi[j].gotc != qb[j].gotc ||
+                     (qi[j].gotc && (qi[j].hc.prim != qb[j].hc.prim ||
+                                     fabsf(qi[j].hc.t - qb[j].hc.t) > 1e-4f * qb[j].hc.t))))
                     differ++;
                 if (inside)
                     inside_hits += qi[j].gotc + qb[j].gotc;
@@ -1512,7 +1536,8 @@ TEST(accel_cull_mirrored_instance_matches_baked)
             }
         }
         if (differ || inside_hits || outside_misses)
-            fprintf(stderr, "  transform %zu: %ld instance/baked differences, %ld culled hits "
+            fprintf(stderr,
+                    "  transform %zu: %ld instance/baked differences, %ld culled hits "
                     "from inside, %ld culled misses from outside\n",
                     k, differ, inside_hits, outside_misses);
         CHECK_INT(differ, 0);
@@ -1592,12 +1617,12 @@ TEST(accel_tlas_stress_5000_instances)
     struct mesh *rock = mesh_soup(16, 0.6f, 0.5f, &g);
     struct scn s = {0};
     for (uint32_t i = 0; i < 5000; i++) {
-        mat4 xf = mul3(xform_translate(rng_range(&g, -60, 60), rng_range(&g, -60, 60),
-                                       rng_range(&g, -60, 60)),
-                       xform_rotate(rng_range(&g, 0, 360), rng_range(&g, -1, 1),
-                                    rng_range(&g, -1, 1), rng_range(&g, -1, 1)),
-                       xform_scale(rng_range(&g, 0.3f, 2.0f) * (i % 7 == 3 ? -1.0f : 1.0f),
-                                   rng_range(&g, 0.3f, 2.0f), rng_range(&g, 0.3f, 2.0f)));
+        mat4 xf = mul3(
+            xform_translate(rng_range(&g, -60, 60), rng_range(&g, -60, 60), rng_range(&g, -60, 60)),
+            xform_rotate(rng_range(&g, 0, 360), rng_range(&g, -1, 1), rng_range(&g, -1, 1),
+                         rng_range(&g, -1, 1)),
+            xform_scale(rng_range(&g, 0.3f, 2.0f) * (i % 7 == 3 ? -1.0f : 1.0f),
+                        rng_range(&g, 0.3f, 2.0f), rng_range(&g, 0.3f, 2.0f)));
         uint32_t kind = i % 10 == 9 ? ACCEL_SPHERE : ACCEL_MESH;
         scn_add(&s, kind, kind == ACCEL_SPHERE ? NULL : i % 3 ? small : rock, xf, i);
     }

@@ -80,5 +80,4 @@ TEST(bufpool_keeps_the_largest_blocks)
 }
 
 TEST_MAIN(RUN(xbig_blocks_are_zeroed_aligned_and_rounded);
-          RUN(bufpool_reuses_a_block_for_any_need_it_holds);
-          RUN(bufpool_keeps_the_largest_blocks))
+          RUN(bufpool_reuses_a_block_for_any_need_it_holds); RUN(bufpool_keeps_the_largest_blocks))

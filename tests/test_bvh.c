@@ -390,8 +390,8 @@ static long check_tri_bvh(const struct bvh *b, const struct soup *s)
     }
     if (b->nitems != 0 || b->items != NULL)
         flaw(&w, "a triangle BVH has top-level items");
-    size_t want = (size_t)b->nnodes * sizeof(struct bvh_node) +
-                  (size_t)b->ntris4 * sizeof(struct bvh_tri4);
+    size_t want =
+        (size_t)b->nnodes * sizeof(struct bvh_node) + (size_t)b->ntris4 * sizeof(struct bvh_tri4);
     if (bvh_bytes(b) != want || (nkept && bvh_bytes(b) == 0))
         flaw(&w, "bvh_bytes %zu, nodes and packs take %zu", bvh_bytes(b), want);
     return w.flaws;
@@ -403,8 +403,9 @@ static long check_box_bvh(const struct bvh *b, const aabb *boxes, uint32_t n, in
     w.b = b;
     w.boxes = boxes;
     w.nin = n;
-    w.max_leaf = max_leaf < 1 ? 1 : max_leaf > (int)BVH_LEAF_MAX_COUNT ? BVH_LEAF_MAX_COUNT
-                                                                       : (uint32_t)max_leaf;
+    w.max_leaf = max_leaf < 1                         ? 1
+                 : max_leaf > (int)BVH_LEAF_MAX_COUNT ? BVH_LEAF_MAX_COUNT
+                                                      : (uint32_t)max_leaf;
     unsigned char *must = xcalloc_or_die(n, 1);
     aabb all = aabb_empty();
     for (uint32_t i = 0; i < n; i++) {
@@ -603,8 +604,8 @@ static ray make_ray(const struct soup *s, aabb bounds, struct rng *g)
     if (a + b > 1.0f)
         a = 1.0f - a, b = 1.0f - b;
     vec3 v0 = s->pos[t[0]], v1 = s->pos[t[1]], v2 = s->pos[t[2]];
-    vec3 p = vec3_add(v0, vec3_add(vec3_scale(vec3_sub(v1, v0), a),
-                                   vec3_scale(vec3_sub(v2, v0), b)));
+    vec3 p =
+        vec3_add(v0, vec3_add(vec3_scale(vec3_sub(v1, v0), a), vec3_scale(vec3_sub(v2, v0), b)));
     aabb tb = tri_box(s, i);
     vec3 te = vec3_sub(tb.hi, tb.lo);
     float tsize = fmaxf(te.x, fmaxf(te.y, te.z));
@@ -860,11 +861,21 @@ TEST(bvh_zero_area_triangles_keep_invariants)
     for (uint32_t i = 0; i < s.ntris; i++) {
         vec3 a = rng_in_cube(&g, 10.0f), e = rng_in_cube(&g, 0.5f);
         switch (i % 6) {
-        case 0: soup_set(&s, i, a, a, a); break;
-        case 1: soup_set(&s, i, a, vec3_add(a, e), vec3_add(a, vec3_scale(e, 2.0f))); break;
-        case 2: soup_set(&s, i, a, vec3_add(a, e), a); break;
-        case 3: soup_set(&s, i, a, vec3_add(a, e), vec3_add(a, e)); break;
-        case 4: soup_set(&s, i, vec3_add(a, e), a, a); break;
+        case 0:
+            soup_set(&s, i, a, a, a);
+            break;
+        case 1:
+            soup_set(&s, i, a, vec3_add(a, e), vec3_add(a, vec3_scale(e, 2.0f)));
+            break;
+        case 2:
+            soup_set(&s, i, a, vec3_add(a, e), a);
+            break;
+        case 3:
+            soup_set(&s, i, a, vec3_add(a, e), vec3_add(a, e));
+            break;
+        case 4:
+            soup_set(&s, i, vec3_add(a, e), a, a);
+            break;
         default:
             soup_set(&s, i, a, vec3_add(a, e), vec3_add(a, rng_in_cube(&g, 0.5f)));
             break;
@@ -937,15 +948,32 @@ static aabb *random_boxes(uint32_t n, struct rng *g)
     for (uint32_t i = 0; i < n; i++) {
         b[i] = random_box(g, 100.0f, 3.0f);
         switch (rng_below(g, 64)) {
-        case 0: b[i] = aabb_empty(); break;
-        case 1: b[i].lo.x = NAN; break;
-        case 2: b[i].hi.z = INFINITY; break;
-        case 3: b[i].lo.y = -INFINITY; break;
-        case 4: b[i].hi.y = NAN; break;
-        case 5: b[i] = (aabb){{NAN, NAN, NAN}, {NAN, NAN, NAN}}; break;
-        case 6: b[i].hi = b[i].lo; break; /* a point: not empty, kept */
-        case 7: b[i] = (aabb){{INFINITY, 0, 0}, {-INFINITY, 1, 1}}; break;
-        default: break;
+        case 0:
+            b[i] = aabb_empty();
+            break;
+        case 1:
+            b[i].lo.x = NAN;
+            break;
+        case 2:
+            b[i].hi.z = INFINITY;
+            break;
+        case 3:
+            b[i].lo.y = -INFINITY;
+            break;
+        case 4:
+            b[i].hi.y = NAN;
+            break;
+        case 5:
+            b[i] = (aabb){{NAN, NAN, NAN}, {NAN, NAN, NAN}};
+            break;
+        case 6:
+            b[i].hi = b[i].lo;
+            break; /* a point: not empty, kept */
+        case 7:
+            b[i] = (aabb){{INFINITY, 0, 0}, {-INFINITY, 1, 1}};
+            break;
+        default:
+            break;
         }
     }
     return b;
@@ -989,8 +1017,8 @@ TEST(bvh_boxes_clamp_max_leaf)
 
 TEST(bvh_boxes_all_left_out_is_empty_tree)
 {
-    aabb boxes[4] = {aabb_empty(), aabb_empty(), {{NAN, 0, 0}, {1, 1, 1}},
-                     {{0, 0, 0}, {INFINITY, 1, 1}}};
+    aabb boxes[4] = {
+        aabb_empty(), aabb_empty(), {{NAN, 0, 0}, {1, 1, 1}}, {{0, 0, 0}, {INFINITY, 1, 1}}};
     struct bvh *b = bvh_build_boxes(boxes, 4, 1, 1);
     REQUIRE(b != NULL);
     CHECK_INT(b->nnodes, 0);
@@ -1014,7 +1042,9 @@ TEST(bvh_boxes_adversarial_layouts)
     for (int variant = 0; variant < 4; variant++) {
         for (uint32_t i = 0; i < n; i++) {
             switch (variant) {
-            case 0: boxes[i] = (aabb){{-1, -2, -3}, {1, 2, 3}}; break;
+            case 0:
+                boxes[i] = (aabb){{-1, -2, -3}, {1, 2, 3}};
+                break;
             case 1:
                 boxes[i] = random_box(&g, 50.0f, 1.0f);
                 boxes[i].lo.z = boxes[i].hi.z = 4.0f;
@@ -1024,7 +1054,9 @@ TEST(bvh_boxes_adversarial_layouts)
                 boxes[i] = (aabb){{x, 0, 0}, {x * 1.01f, 1, 1}};
                 break;
             }
-            default: boxes[i] = (aabb){{5, 5, 5}, {5, 5, 5}}; break;
+            default:
+                boxes[i] = (aabb){{5, 5, 5}, {5, 5, 5}};
+                break;
             }
         }
         for (int leaf = 1; leaf <= 4; leaf += 3) {
@@ -1060,9 +1092,9 @@ TEST(bvh_boxes_leave_out_boxes_empty_on_any_axis)
     /* lo > hi on y or z alone is as empty as aabb_empty(): such a box holds no
      * point, and its negative "area" would feed the SAH a negative cost */
     aabb boxes[6] = {
-        {{0, 0, 0}, {1, 1, 1}},     {{0, 2, 0}, {1, 1, 1}}, /* empty on y */
-        {{2, 0, 0}, {3, 1, 1}},     {{0, 0, 5}, {1, 1, 4}}, /* empty on z */
-        {{4, 4, 4}, {5, 5, 5}},     {{6, 6, 6}, {7, 6, 7}}, /* flat, kept */
+        {{0, 0, 0}, {1, 1, 1}}, {{0, 2, 0}, {1, 1, 1}}, /* empty on y */
+        {{2, 0, 0}, {3, 1, 1}}, {{0, 0, 5}, {1, 1, 4}}, /* empty on z */
+        {{4, 4, 4}, {5, 5, 5}}, {{6, 6, 6}, {7, 6, 7}}, /* flat, kept */
     };
     struct bvh *b = bvh_build_boxes(boxes, 6, 1, 1);
     REQUIRE(b != NULL);
@@ -1073,8 +1105,7 @@ TEST(bvh_boxes_leave_out_boxes_empty_on_any_axis)
 
 TEST_MAIN(RUN(bvh_random_soups_keep_tree_invariants); RUN(bvh_empty_mesh_is_an_empty_tree);
           RUN(bvh_single_triangle_is_one_node_one_pack);
-          RUN(bvh_identical_triangles_split_by_median);
-          RUN(bvh_coplanar_triangles_keep_invariants);
+          RUN(bvh_identical_triangles_split_by_median); RUN(bvh_coplanar_triangles_keep_invariants);
           RUN(bvh_exponentially_spaced_triangles_stay_within_depth_bound);
           RUN(bvh_zero_area_triangles_keep_invariants); RUN(bvh_parallel_builds_answer_rays_alike);
           RUN(bvh_bytes_are_plausible); RUN(bvh_boxes_keep_every_valid_box_once);

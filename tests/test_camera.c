@@ -19,10 +19,10 @@
     } while (0)
 
 /* Checks that unit vector d points along (x, y, z), normalised here in double. */
-#define CHECK_DIR(d, x, y, z, tol)                                        \
-    do {                                                                  \
+#define CHECK_DIR(d, x, y, z, tol)                                                   \
+    do {                                                                             \
         double l_ = sqrt((double)(x) * (x) + (double)(y) * (y) + (double)(z) * (z)); \
-        CHECK_VEC((d), (x) / l_, (y) / l_, (z) / l_, (tol));              \
+        CHECK_VEC((d), (x) / l_, (y) / l_, (z) / l_, (tol));                         \
     } while (0)
 
 static const float NP_UNIT[4] = {-1, 1, -1, 1};
@@ -169,7 +169,7 @@ TEST(camera_basis_is_orthonormal_for_random_gaze_and_up)
                   0);
         s_check_orthonormal(&c);
         CHECK_VEC(c.w, -gn.x, -gn.y, -gn.z, 1e-6);
-        CHECK(vec3_dot(c.v, up) > 0);       /* re-orthogonalised Up keeps its sense */
+        CHECK(vec3_dot(c.v, up) > 0); /* re-orthogonalised Up keeps its sense */
         CHECK_NEAR(vec3_dot(c.u, up), 0, 1e-5);
     }
 }
@@ -302,5 +302,4 @@ TEST_MAIN(RUN(camera_example_basis_is_right_handed_axes);
           RUN(camera_lookat_near_plane_from_fovy_and_aspect);
           RUN(camera_lookat_top_row_is_half_fovy_up);
           RUN(camera_rotation_moves_position_and_turns_gaze);
-          RUN(camera_translation_moves_only_position);
-          RUN(camera_scaling_along_gaze_zooms))
+          RUN(camera_translation_moves_only_position); RUN(camera_scaling_along_gaze_zooms))

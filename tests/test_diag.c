@@ -156,12 +156,8 @@ TEST(diag_strerror_known_and_unknown_codes)
     CHECK(strcmp(diag_strerror(-8), "unknown error") == 0);
 }
 
-TEST_MAIN(RUN(diag_clear_resets_to_no_error);
-          RUN(diag_set_records_error_and_returns_code);
-          RUN(diag_set_first_error_wins);
-          RUN(diag_set_message_is_one_line);
-          RUN(diag_set_truncates_long_message_and_file);
-          RUN(diag_format_forms);
-          RUN(diag_format_always_terminates_short_buffer);
-          RUN(diag_exit_status_per_code);
+TEST_MAIN(RUN(diag_clear_resets_to_no_error); RUN(diag_set_records_error_and_returns_code);
+          RUN(diag_set_first_error_wins); RUN(diag_set_message_is_one_line);
+          RUN(diag_set_truncates_long_message_and_file); RUN(diag_format_forms);
+          RUN(diag_format_always_terminates_short_buffer); RUN(diag_exit_status_per_code);
           RUN(diag_strerror_known_and_unknown_codes))

@@ -15,8 +15,8 @@
 #include "base/log.h"
 #include "base/xmalloc.h"
 #include "coordinator/journal.h"
-#include "worker/worker.h"
 #include "tests/test.h"
+#include "worker/worker.h"
 
 /* Two cameras over a sphere, a triangle and a plane: a few hundred tiles. */
 static const char s_scene[] =

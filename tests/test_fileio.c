@@ -556,8 +556,9 @@ TEST(fileio_mkdirs_fails_cleanly_on_a_file_component)
 TEST(fileio_dirname_strips_last_component)
 {
     static const char *const cases[][2] = {
-        {"a/b/c", "a/b"}, {"c", "."}, {"/c", "/"}, {"/", "/"},
-        {"./x", "."},     {"/usr/lib/x.png", "/usr/lib"}, {"a/b", "a"},
+        {"a/b/c", "a/b"}, {"c", "."},   {"/c", "/"},
+        {"/", "/"},       {"./x", "."}, {"/usr/lib/x.png", "/usr/lib"},
+        {"a/b", "a"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         char out[64];
@@ -587,8 +588,7 @@ TEST_MAIN(RUN(fileio_read_all_reads_exact_bytes_and_terminates);
           RUN(fileio_open_regular_says_why_it_cannot_open);
           RUN(fileio_tmp_final_name_appears_only_at_commit);
           RUN(fileio_tmp_commit_replaces_old_file_only_at_commit);
-          RUN(fileio_tmp_abort_leaves_nothing);
-          RUN(fileio_tmp_names_are_unique_per_open);
+          RUN(fileio_tmp_abort_leaves_nothing); RUN(fileio_tmp_names_are_unique_per_open);
           RUN(fileio_tmp_open_in_missing_directory_fails_naming_path);
           RUN(fileio_tmp_commit_failure_removes_temporary);
           RUN(fileio_mkdirs_creates_nested_directories);

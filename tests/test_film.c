@@ -104,8 +104,7 @@ static int s_file_is(const char *path, const char *text)
 }
 
 /* Film of w x h filled from img as tiles of tw x th, put in a shuffled order. */
-static struct film *s_film_from_tiles(const float *img, int w, int h, int tw, int th,
-                                      int rounding)
+static struct film *s_film_from_tiles(const float *img, int w, int h, int tw, int th, int rounding)
 {
     struct film *f = film_new(w, h, rounding);
     int ntx = (w + tw - 1) / tw, nty = (h + th - 1) / th, nt = ntx * nty;
@@ -188,8 +187,8 @@ TEST(film_quantize_nearest_around_every_half)
         int got_half = film_quantize(half, FILM_NEAREST);
         int got_below = film_quantize(below, FILM_NEAREST);
         if (got_half != k + 1 || got_below != k) {
-            fprintf(stderr, "  %.9g -> %d (want %d), %.9g -> %d (want %d)\n", half, got_half,
-                    k + 1, below, got_below, k);
+            fprintf(stderr, "  %.9g -> %d (want %d), %.9g -> %d (want %d)\n", half, got_half, k + 1,
+                    below, got_below, k);
             test_failures_in_this_test++;
         }
     }
@@ -204,9 +203,9 @@ TEST(film_put_tile_converts_like_film_quantize)
     enum { N = 3 * 1040 };
     static float v[N];
     int n = 0;
-    const float special[] = {0.0f, -0.0f, -1.0f, -INFINITY, INFINITY, NAN, -NAN, 1e30f,
-                             255.0f, nextafterf(255.0f, 0.0f), 254.5f, 0.49999997f, 1e-30f,
-                             256.0f};
+    const float special[] = {0.0f,   -0.0f,       -1.0f,  -INFINITY, INFINITY,
+                             NAN,    -NAN,        1e30f,  255.0f,    nextafterf(255.0f, 0.0f),
+                             254.5f, 0.49999997f, 1e-30f, 256.0f};
     for (size_t i = 0; i < sizeof special / sizeof special[0]; i++)
         v[n++] = special[i];
     for (int k = 0; k <= 255; k++) {
@@ -225,8 +224,8 @@ TEST(film_put_tile_converts_like_film_quantize)
         int bad = 0;
         for (int i = 0; i < N; i++)
             if (f->rgb[i] != film_quantize(v[i], rounding) && bad++ < 5)
-                fprintf(stderr, "  mode %d: %.9g -> %d, film_quantize %d\n", mode, v[i],
-                        f->rgb[i], film_quantize(v[i], rounding));
+                fprintf(stderr, "  mode %d: %.9g -> %d, film_quantize %d\n", mode, v[i], f->rgb[i],
+                        film_quantize(v[i], rounding));
         CHECK_INT(bad, 0);
         film_destroy(&f);
     }
@@ -268,8 +267,8 @@ TEST(film_tiles_of_any_size_and_order_give_same_bytes)
         for (size_t s = 0; s < sizeof sizes / sizeof sizes[0]; s++) {
             struct film *tiled = s_film_from_tiles(img, W, H, sizes[s][0], sizes[s][1], rounding);
             if (memcmp(whole->rgb, tiled->rgb, (size_t)W * H * 3) != 0) {
-                fprintf(stderr, "  rounding %d, tiles %dx%d: bytes differ\n", rounding,
-                        sizes[s][0], sizes[s][1]);
+                fprintf(stderr, "  rounding %d, tiles %dx%d: bytes differ\n", rounding, sizes[s][0],
+                        sizes[s][1]);
                 test_failures_in_this_test++;
             }
             CHECK(film_complete(tiled));
@@ -339,7 +338,8 @@ TEST(film_clear_forgets_every_pixel_and_counts_again)
                 CHECK(!film_complete(f));
                 float tile[5 * 3 * 3];
                 for (int j = 0; j < h; j++)
-                    memcpy(&tile[3 * j * w], &img[3 * ((y + j) * W + x)], (size_t)3 * w * sizeof *tile);
+                    memcpy(&tile[3 * j * w], &img[3 * ((y + j) * W + x)],
+                           (size_t)3 * w * sizeof *tile);
                 film_put_tile(f, x, y, w, h, tile);
                 film_put_tile(f, x, y, w, h, tile); /* twice: counted once */
                 want += (uint64_t)w * h;
@@ -519,8 +519,7 @@ TEST_MAIN(RUN(film_quantize_truncate_floors_and_clamps);
           RUN(film_tiles_of_any_size_and_order_give_same_bytes);
           RUN(film_complete_only_after_every_pixel);
           RUN(film_complete_not_fooled_by_a_tile_stored_twice);
-          RUN(film_clear_forgets_every_pixel_and_counts_again);
-          RUN(film_rgb8_tiles_round_trip);
+          RUN(film_clear_forgets_every_pixel_and_counts_again); RUN(film_rgb8_tiles_round_trip);
           RUN(film_png_round_trip_is_byte_identical);
           RUN(film_successful_write_leaves_no_temporary);
           RUN(film_write_into_missing_directory_fails_and_leaves_nothing);

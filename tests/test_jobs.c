@@ -103,8 +103,8 @@ TEST_NO_LEAK(jobs_grid_covers_each_image_exactly_once_and_maps_back)
     struct jobs *j = jobs_new();
     uint64_t total = 0;
     for (size_t i = 0; i < sizeof sizes / sizeof sizes[0]; i++) {
-        int64_t im = jobs_add_image(j, 10 + (uint32_t)i, 20 + (uint32_t)i, sizes[i][0],
-                                    sizes[i][1], sizes[i][2]);
+        int64_t im = jobs_add_image(j, 10 + (uint32_t)i, 20 + (uint32_t)i, sizes[i][0], sizes[i][1],
+                                    sizes[i][2]);
         CHECK_INT(im, i);
         CHECK_INT(jobs_image(j, (uint32_t)im)->scene, 10 + i);
         CHECK_INT(jobs_image(j, (uint32_t)im)->camera, 20 + i);
@@ -195,7 +195,7 @@ TEST_NO_LEAK(jobs_a_released_lease_is_stale_and_the_new_one_accepted)
     CHECK_INT(jobs_tile(j, 0)->state, JOBS_PENDING);
     s_check_counts(j, 0, 0, 0);
     CHECK_INT(jobs_release(j, old, 1, 0), 0); /* released once only */
-    CHECK_INT(s_result(j, old, 1), 0);       /* given up: nobody holds it under that lease */
+    CHECK_INT(s_result(j, old, 1), 0);        /* given up: nobody holds it under that lease */
     CHECK_INT(s_lease(j, 2, &cur), 0);
     CHECK(cur != old);
     CHECK_INT(jobs_tile(j, 0)->worker, 2);
@@ -381,9 +381,9 @@ TEST_NO_LEAK(jobs_release_worker_returns_exactly_its_leases)
     uint64_t l[20];
     for (uint32_t i = 0; i < 12; i++) /* tiles 0..11 to workers 1, 2, 3 in turn */
         CHECK_INT(s_lease(j, 1 + i % 3, &l[i]), i);
-    CHECK_INT(s_result(j, l[4], 2), 1);          /* worker 2's, done */
-    CHECK_INT(jobs_release(j, l[7], 2, 0), 1);   /* worker 2's, already back */
-    CHECK_INT(jobs_release_worker(j, 2), 2);     /* tiles 1 and 10 */
+    CHECK_INT(s_result(j, l[4], 2), 1);        /* worker 2's, done */
+    CHECK_INT(jobs_release(j, l[7], 2, 0), 1); /* worker 2's, already back */
+    CHECK_INT(jobs_release_worker(j, 2), 2);   /* tiles 1 and 10 */
     CHECK_INT(jobs_tile(j, 1)->state, JOBS_PENDING);
     CHECK_INT(jobs_tile(j, 10)->state, JOBS_PENDING);
     CHECK_INT(jobs_tile(j, 4)->state, JOBS_DONE);
@@ -680,9 +680,9 @@ TEST_NO_LEAK(jobs_tile_of_lease_names_any_issued_epoch)
     CHECK_INT(jobs_tile_of_lease(j, a), 0); /* an old epoch: a late duplicate */
     CHECK_INT(jobs_tile_of_lease(j, b), 0);
     CHECK_INT(jobs_tile_of_lease(j, b + ((uint64_t)1 << 32)), -1); /* not issued yet */
-    CHECK_INT(jobs_tile_of_lease(j, a & 0xffffffffu), -1);          /* epoch 0 */
-    CHECK_INT(jobs_tile_of_lease(j, (uint64_t)1 << 32 | 2), -1);    /* no such tile */
-    CHECK_INT(jobs_tile_of_lease(j, (uint64_t)1 << 32 | 1), -1);    /* never issued */
+    CHECK_INT(jobs_tile_of_lease(j, a & 0xffffffffu), -1);         /* epoch 0 */
+    CHECK_INT(jobs_tile_of_lease(j, (uint64_t)1 << 32 | 2), -1);   /* no such tile */
+    CHECK_INT(jobs_tile_of_lease(j, (uint64_t)1 << 32 | 1), -1);   /* never issued */
     jobs_destroy(&j);
 }
 
@@ -1075,8 +1075,9 @@ static int s_sim_check_tiles(const struct sim *s)
         if (m->old != SIM_NONE)
             bad += t->old_worker != m->old || t->old_epoch != m->old_epoch;
         if (bad != was && bad <= 3)
-            fprintf(stderr, "  tile %u: state %d epoch %u holder %u old %u/%u; the model: state %d "
-                            "epoch %u holder %u old %u/%u\n",
+            fprintf(stderr,
+                    "  tile %u: state %d epoch %u holder %u old %u/%u; the model: state %d "
+                    "epoch %u holder %u old %u/%u\n",
                     k, t->state, t->epoch, t->worker, t->old_worker, t->old_epoch, m->state,
                     m->epoch, m->cur, m->old, m->old_epoch);
     }
@@ -1122,8 +1123,8 @@ TEST_NO_LEAK(jobs_random_simulation_agrees_with_a_model_and_every_tile_is_done_o
     while (s.nimages < SIM_IMAGES)
         s_sim_add_image(&s, dims);
     REQUIRE(ok);
-    CHECK(s.spans > 1000);      /* spans were leased, */
-    CHECK(s.overdue > 500);     /* leases went overdue, */
+    CHECK(s.spans > 1000);       /* spans were leased, */
+    CHECK(s.overdue > 500);      /* leases went overdue, */
     CHECK(s.accepted_old > 100); /* and earlier leases won the race */
     /* drain: the model's workers go, and one that failed nothing renders the rest */
     for (uint32_t w = 0; w < SIM_WORKERS; w++)
@@ -1170,8 +1171,7 @@ TEST_MAIN(RUN(jobs_grid_covers_each_image_exactly_once_and_maps_back);
           RUN(jobs_tiles_are_handed_out_in_image_order);
           RUN(jobs_a_result_is_accepted_exactly_once);
           RUN(jobs_a_released_lease_is_stale_and_the_new_one_accepted);
-          RUN(jobs_every_reissue_gets_a_new_lease);
-          RUN(jobs_forged_leases_are_refused);
+          RUN(jobs_every_reissue_gets_a_new_lease); RUN(jobs_forged_leases_are_refused);
           RUN(jobs_released_tiles_go_first_lowest_index_first);
           RUN(jobs_many_released_tiles_come_back_sorted);
           RUN(jobs_release_worker_returns_exactly_its_leases);

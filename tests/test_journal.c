@@ -67,8 +67,8 @@ static uint8_t s_px[5][16 * 9 * 3];
 static void s_make_records(void)
 {
     static const uint32_t r[5][6] = {
-        {0, 0, 0, 0, 16, 9}, {0, 0, 16, 0, 4, 9}, {2, 1, 0, 0, 1, 1}, {0, 0, 0, 9, 16, 2},
-        {0, 0, 0, 0, 0, 0},
+        {0, 0, 0, 0, 16, 9}, {0, 0, 16, 0, 4, 9}, {2, 1, 0, 0, 1, 1},
+        {0, 0, 0, 9, 16, 2}, {0, 0, 0, 0, 0, 0},
     };
     for (int i = 0; i < 5; i++) {
         memset(&s_rec[i], 0, sizeof s_rec[i]);
@@ -213,8 +213,8 @@ TEST(journal_cut_at_any_byte_replays_the_records_before_the_cut)
         while (whole < 5 && end[whole + 1] <= cut)
             whole++;
         int want_mismatch = cut < end[0];
-        if (r.mismatch != want_mismatch || (!want_mismatch && (g.n != whole ||
-                                                               r.dropped != cut - end[whole]))) {
+        if (r.mismatch != want_mismatch ||
+            (!want_mismatch && (g.n != whole || r.dropped != cut - end[whole]))) {
             fprintf(stderr, "  cut at %zu: %d records, want %d\n", cut, g.n, whole);
             bad++;
         }

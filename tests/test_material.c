@@ -152,8 +152,8 @@ TEST(fresnel_conductor_normal_incidence_matches_closed_form)
 {
     for (int k = 0; k < 2; k++) {
         double eta = CONDUCTORS[k][0], kappa = CONDUCTORS[k][1];
-        double ref = ((eta - 1) * (eta - 1) + kappa * kappa) /
-                     ((eta + 1) * (eta + 1) + kappa * kappa);
+        double ref =
+            ((eta - 1) * (eta - 1) + kappa * kappa) / ((eta + 1) * (eta + 1) + kappa * kappa);
         CHECK_NEAR(material_fresnel_conductor(1.0f, (float)eta, (float)kappa), ref, 1e-6);
     }
     /* gold by hand: (0.63^2 + 2.82^2) / (1.37^2 + 2.82^2) = 8.3493 / 9.8293 = 0.84943 */
@@ -212,8 +212,7 @@ TEST(fresnel_conductor_clamps_cos_outside_unit_interval)
 
 TEST_MAIN(RUN(fresnel_dielectric_normal_incidence_is_squared_index_ratio);
           RUN(fresnel_dielectric_at_45_degrees_matches_hecht);
-          RUN(fresnel_dielectric_matches_hecht_over_angles);
-          RUN(fresnel_dielectric_is_reciprocal);
+          RUN(fresnel_dielectric_matches_hecht_over_angles); RUN(fresnel_dielectric_is_reciprocal);
           RUN(fresnel_total_internal_reflection_beyond_critical_angle);
           RUN(fresnel_just_below_critical_angle_transmits);
           RUN(fresnel_dielectric_stays_in_unit_interval);

@@ -126,8 +126,7 @@ static uint8_t *s_copy(const uint8_t *p, size_t len)
 /* Decodes frame and checks it is rejected: DIAG_EINPUT returned and recorded, no message
  * type left behind, and a diagnostic containing `word` (NULL: any non-empty one). Prints
  * `what` and the diagnostic when it is not. */
-static int s_rejects_in_place(const uint8_t *frame, size_t len, const char *word,
-                              const char *what)
+static int s_rejects_in_place(const uint8_t *frame, size_t len, const char *word, const char *what)
 {
     struct msg m;
     struct diag d;
@@ -136,8 +135,9 @@ static int s_rejects_in_place(const uint8_t *frame, size_t len, const char *word
     int ok = rc == DIAG_EINPUT && d.code == DIAG_EINPUT && m.type == -1 && d.msg[0] != '\0' &&
              (!word || strstr(d.msg, word));
     if (!ok)
-        fprintf(stderr, "  %s (%zu bytes): rc %d, type %d, message \"%s\"; expected a rejection"
-                        " mentioning \"%s\"\n",
+        fprintf(stderr,
+                "  %s (%zu bytes): rc %d, type %d, message \"%s\"; expected a rejection"
+                " mentioning \"%s\"\n",
                 what, len, rc, m.type, d.msg, word ? word : "");
     if (rc == 0)
         msg_release(&m);
@@ -197,8 +197,8 @@ static int s_canonical(const uint8_t *frame, size_t len, int *accepted)
     } else {
         ok = rc == DIAG_EINPUT && d.code == DIAG_EINPUT && d.msg[0] && m.type == -1;
         if (!ok)
-            fprintf(stderr, "  rejection of %zu bytes: rc %d, type %d, message \"%s\"\n", len,
-                    rc, m.type, d.msg);
+            fprintf(stderr, "  rejection of %zu bytes: rc %d, type %d, message \"%s\"\n", len, rc,
+                    m.type, d.msg);
     }
     free(copy);
     return ok;
@@ -346,8 +346,11 @@ static int s_samples(struct msg *s)
     s[n++].u.error.text = s_strn(s_long, PROTO_MAX_STRING);
 
     /* MANIFEST: names are lookup keys, so "../x/mesh_1.ply" is as good as any */
-    static const char *const names[] = {"ply/dragon.ply", "../x/mesh_1.ply",
-                                        "../windmill/mesh_1.ply", "a", "A",
+    static const char *const names[] = {"ply/dragon.ply",
+                                        "../x/mesh_1.ply",
+                                        "../windmill/mesh_1.ply",
+                                        "a",
+                                        "A",
                                         "mesh \xc3\xa9t\xc3\xa9.ply"};
     for (int i = 0; i < 6; i++) {
         s_files[i].path = s_str(names[i]);
@@ -923,8 +926,8 @@ TEST(msg_truncated_at_every_offset_is_rejected)
         char what[80];
         for (size_t len = 0; len < w.len; len++) {
             /* the bare prefix: the header's length no longer matches */
-            snprintf(what, sizeof what, "sample %d (%s) cut to %zu", i,
-                     msg_type_name(s[i].type), len);
+            snprintf(what, sizeof what, "sample %d (%s) cut to %zu", i, msg_type_name(s[i].type),
+                     len);
             CHECK(s_rejects(w.buf, len, len < 8 ? "header" : "length", what));
             if (len < 8)
                 continue;
@@ -950,8 +953,8 @@ TEST(msg_length_field_not_matching_the_frame_is_rejected)
         struct wire_w w;
         s_encode(&s[i], &w);
         uint32_t body = (uint32_t)(w.len - 8);
-        const uint32_t bad[] = {body + 1, body - 1, 0, UINT32_MAX, body + 4096,
-                                (uint32_t)PROTO_MAX_MESSAGE};
+        const uint32_t bad[] = {body + 1,   body - 1,    0,
+                                UINT32_MAX, body + 4096, (uint32_t)PROTO_MAX_MESSAGE};
         for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
             if (bad[k] == body)
                 continue;
@@ -981,8 +984,8 @@ TEST(msg_trailing_bytes_are_rejected)
                                : s[i].type == MSG_RESULT ? "pixel"
                                                          : "trailing";
             char what[80];
-            snprintf(what, sizeof what, "sample %d (%s) + %zu bytes", i,
-                     msg_type_name(s[i].type), extra);
+            snprintf(what, sizeof what, "sample %d (%s) + %zu bytes", i, msg_type_name(s[i].type),
+                     extra);
             CHECK(s_rejects_w(&w, word, what));
             wire_w_free(&w);
         }
@@ -993,8 +996,8 @@ TEST(msg_bad_magic_is_rejected)
 {
     struct msg s[NSAMPLES_MAX];
     int n = s_samples(s);
-    static const uint8_t magic[][2] = {{0x53, 0x54}, {0, 0}, {0x54, 0x54}, {0xff, 0xff},
-                                       {0x54, 0x52}};
+    static const uint8_t magic[][2] = {
+        {0x53, 0x54}, {0, 0}, {0x54, 0x54}, {0xff, 0xff}, {0x54, 0x52}};
     for (int i = 0; i < n; i++)
         for (size_t k = 0; k < sizeof magic / sizeof magic[0]; k++) {
             struct wire_w w;
@@ -1047,8 +1050,7 @@ TEST(msg_frame_shorter_than_the_header_is_rejected)
         CHECK(s_rejects(hb, len, "header", "HEARTBEAT prefix"));
 }
 
-static struct msg s_tile(uint32_t x, uint32_t y, uint32_t w, uint32_t h, uint32_t iw,
-                         uint32_t ih)
+static struct msg s_tile(uint32_t x, uint32_t y, uint32_t w, uint32_t h, uint32_t iw, uint32_t ih)
 {
     struct msg m;
     memset(&m, 0, sizeof m);
@@ -1216,8 +1218,8 @@ TEST(msg_result_non_finite_or_negative_pixel_is_rejected)
         }
     }
     /* their neighbours are fine: +0, -0 (which is >= 0), subnormals, FLT_MAX */
-    static const uint32_t good[] = {0x00000000u, 0x80000000u, 0x00000001u, 0x007fffffu,
-                                    0x7f7fffffu, 0x3f800000u};
+    static const uint32_t good[] = {0x00000000u, 0x80000000u, 0x00000001u,
+                                    0x007fffffu, 0x7f7fffffu, 0x3f800000u};
     for (size_t k = 0; k < sizeof good / sizeof good[0]; k++) {
         s_result(&w, 7, 7, 3, 2, nf, 1.0f);
         s_put32(w.buf + OFF_RESULT_PIXELS + 4 * (nf - 1), good[k]);
@@ -1288,8 +1290,8 @@ TEST(msg_blob_size_must_match_the_bytes)
 /* A frame of len bytes, all zero but what the caller writes (untouched pages stay unbacked). */
 static uint8_t *s_map(size_t len)
 {
-    void *p = mmap(NULL, len, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE,
-                   -1, 0);
+    void *p =
+        mmap(NULL, len, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
     return p == MAP_FAILED ? NULL : p;
 }
 
@@ -1309,8 +1311,8 @@ TEST(msg_blob_of_the_largest_size_is_accepted_one_more_rejected)
     uint8_t *f = s_map(len);
     REQUIRE(f != NULL);
     s_blob_header(f, len, PROTO_MAX_BLOB + 1);
-    CHECK(s_rejects_in_place(f, len, "blob size",
-                             "a blob of PROTO_MAX_BLOB + 1 bytes, all present"));
+    CHECK(
+        s_rejects_in_place(f, len, "blob size", "a blob of PROTO_MAX_BLOB + 1 bytes, all present"));
     /* the same mapping, one byte shorter: exactly the limit */
     s_blob_header(f, len - 1, PROTO_MAX_BLOB);
     struct msg m;
@@ -1468,8 +1470,8 @@ TEST(msg_manifest_duplicate_names_are_rejected)
     s_manifest(&w, "s.xml", 5, 2, dup2, NULL, 2);
     CHECK(s_rejects_w(&w, "twice", "adjacent duplicates"));
     /* names equal but in their first or last byte, in case, or in a prefix are different */
-    static const char *const distinct[] = {"x.ply", "x.ply2", "X.ply", "y.ply", "x.pl",
-                                           "x.ply1", "../x/mesh_1.ply", "../y/mesh_1.ply"};
+    static const char *const distinct[] = {"x.ply", "x.ply2", "X.ply",           "y.ply",
+                                           "x.pl",  "x.ply1", "../x/mesh_1.ply", "../y/mesh_1.ply"};
     s_manifest(&w, "s.xml", 5, 8, distinct, NULL, 8);
     CHECK(s_accepts(w.buf, w.len, "distinct names"));
     wire_w_free(&w);
@@ -1525,8 +1527,8 @@ TEST(msg_welcome_timeout_must_exceed_heartbeat)
         uint32_t hb, to;
         int ok;
     } cases[] = {
-        {2000, 2001, 1},      {2000, 10000, 1},       {2000, 2000, 0},
-        {2000, 1999, 0},      {10000, 2000, 0},       {UINT32_MAX, UINT32_MAX, 0},
+        {2000, 2001, 1},    {2000, 10000, 1}, {2000, 2000, 0},
+        {2000, 1999, 0},    {10000, 2000, 0}, {UINT32_MAX, UINT32_MAX, 0},
         {UINT32_MAX, 0, 0},
     };
     for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
@@ -1896,46 +1898,34 @@ TEST(msg_type_names_follow_the_table)
     CHECK(strcmp(msg_type_name(-1), "UNKNOWN") == 0);
 }
 
-TEST_MAIN(RUN(msg_round_trips_every_type_with_every_field_set);
-          RUN(msg_round_trips_manifest_with_the_most_files);
-          RUN(msg_tile_has_the_exact_byte_layout);
-          RUN(msg_result_has_the_exact_byte_layout);
-          RUN(msg_result_run_has_the_exact_byte_layout);
-          RUN(msg_result_pixels_round_trip_through_runs_and_literals);
-          RUN(msg_result_packets_follow_the_rules);
-          RUN(msg_hello_has_the_exact_byte_layout);
-          RUN(msg_truncated_at_every_offset_is_rejected);
-          RUN(msg_length_field_not_matching_the_frame_is_rejected);
-          RUN(msg_trailing_bytes_are_rejected);
-          RUN(msg_bad_magic_is_rejected);
-          RUN(msg_other_protocol_version_is_rejected);
-          RUN(msg_unknown_type_is_rejected);
-          RUN(msg_frame_shorter_than_the_header_is_rejected);
-          RUN(msg_tile_outside_the_image_is_rejected);
-          RUN(msg_tile_of_bad_size_is_rejected);
-          RUN(msg_tile_image_size_out_of_range_is_rejected);
-          RUN(msg_tile_unknown_flags_are_rejected);
-          RUN(msg_result_pixel_bytes_must_match_the_tile);
-          RUN(msg_result_non_finite_or_negative_pixel_is_rejected);
-          RUN(msg_result_rectangle_out_of_range_is_rejected);
-          RUN(msg_blob_size_must_match_the_bytes);
-          RUN(msg_blob_of_the_largest_size_is_accepted_one_more_rejected);
-          RUN(msg_frame_larger_than_the_largest_message_is_rejected);
-          RUN(msg_manifest_count_beyond_the_bytes_is_rejected);
-          RUN(msg_manifest_huge_count_is_rejected_before_allocating);
-          RUN(msg_manifest_more_than_the_most_files_is_rejected);
-          RUN(msg_manifest_bad_names_are_rejected);
-          RUN(msg_manifest_duplicate_names_are_rejected);
-          RUN(msg_hello_field_rules_are_checked);
-          RUN(msg_welcome_timeout_must_exceed_heartbeat);
-          RUN(msg_strings_longer_than_the_limit_are_rejected);
-          RUN(msg_overlong_string_message_names_the_string);
-          RUN(msg_strings_with_a_nul_byte_are_rejected);
-          RUN(msg_random_bytes_never_crash_and_accepted_ones_are_canonical);
-          RUN(msg_random_bodies_never_crash_and_accepted_ones_are_canonical);
-          RUN(msg_mutations_of_valid_frames_never_crash_and_accepted_ones_are_canonical);
-          RUN(msg_manifest_hash_is_stable);
-          RUN(msg_manifest_hash_changes_with_any_file_hash_or_name);
-          RUN(msg_manifest_hash_ignores_the_scene_field);
-          RUN(msg_manifest_hash_is_blake2b_of_the_body_after_scene);
-          RUN(msg_type_names_follow_the_table))
+TEST_MAIN(
+    RUN(msg_round_trips_every_type_with_every_field_set);
+    RUN(msg_round_trips_manifest_with_the_most_files); RUN(msg_tile_has_the_exact_byte_layout);
+    RUN(msg_result_has_the_exact_byte_layout); RUN(msg_result_run_has_the_exact_byte_layout);
+    RUN(msg_result_pixels_round_trip_through_runs_and_literals);
+    RUN(msg_result_packets_follow_the_rules); RUN(msg_hello_has_the_exact_byte_layout);
+    RUN(msg_truncated_at_every_offset_is_rejected);
+    RUN(msg_length_field_not_matching_the_frame_is_rejected); RUN(msg_trailing_bytes_are_rejected);
+    RUN(msg_bad_magic_is_rejected); RUN(msg_other_protocol_version_is_rejected);
+    RUN(msg_unknown_type_is_rejected); RUN(msg_frame_shorter_than_the_header_is_rejected);
+    RUN(msg_tile_outside_the_image_is_rejected); RUN(msg_tile_of_bad_size_is_rejected);
+    RUN(msg_tile_image_size_out_of_range_is_rejected); RUN(msg_tile_unknown_flags_are_rejected);
+    RUN(msg_result_pixel_bytes_must_match_the_tile);
+    RUN(msg_result_non_finite_or_negative_pixel_is_rejected);
+    RUN(msg_result_rectangle_out_of_range_is_rejected); RUN(msg_blob_size_must_match_the_bytes);
+    RUN(msg_blob_of_the_largest_size_is_accepted_one_more_rejected);
+    RUN(msg_frame_larger_than_the_largest_message_is_rejected);
+    RUN(msg_manifest_count_beyond_the_bytes_is_rejected);
+    RUN(msg_manifest_huge_count_is_rejected_before_allocating);
+    RUN(msg_manifest_more_than_the_most_files_is_rejected);
+    RUN(msg_manifest_bad_names_are_rejected); RUN(msg_manifest_duplicate_names_are_rejected);
+    RUN(msg_hello_field_rules_are_checked); RUN(msg_welcome_timeout_must_exceed_heartbeat);
+    RUN(msg_strings_longer_than_the_limit_are_rejected);
+    RUN(msg_overlong_string_message_names_the_string);
+    RUN(msg_strings_with_a_nul_byte_are_rejected);
+    RUN(msg_random_bytes_never_crash_and_accepted_ones_are_canonical);
+    RUN(msg_random_bodies_never_crash_and_accepted_ones_are_canonical);
+    RUN(msg_mutations_of_valid_frames_never_crash_and_accepted_ones_are_canonical);
+    RUN(msg_manifest_hash_is_stable); RUN(msg_manifest_hash_changes_with_any_file_hash_or_name);
+    RUN(msg_manifest_hash_ignores_the_scene_field);
+    RUN(msg_manifest_hash_is_blake2b_of_the_body_after_scene); RUN(msg_type_names_follow_the_table))

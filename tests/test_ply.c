@@ -67,10 +67,10 @@ enum { F_ASCII, F_LE, F_BE };
 
 static const char *const FORMAT_NAME[] = {"ascii", "binary_little_endian", "binary_big_endian"};
 
-static const char *const ALL_TYPES[] = {"char",  "int8",   "uchar", "uint8",   "short",  "int16",
-                                        "ushort", "uint16", "int",   "int32",   "uint",   "uint32",
-                                        "float", "float32", "double", "float64"};
-static const char *const INT_TYPES[] = {"char", "int8",   "uchar", "uint8", "short", "int16",
+static const char *const ALL_TYPES[] = {"char",   "int8",    "uchar",  "uint8",  "short", "int16",
+                                        "ushort", "uint16",  "int",    "int32",  "uint",  "uint32",
+                                        "float",  "float32", "double", "float64"};
+static const char *const INT_TYPES[] = {"char",   "int8",   "uchar", "uint8", "short", "int16",
                                         "ushort", "uint16", "int",   "int32", "uint",  "uint32"};
 #define NELEM(a) (sizeof(a) / sizeof((a)[0]))
 
@@ -80,8 +80,7 @@ static int type_size(const char *t, int *is_float)
     *is_float = 0;
     if (!strcmp(t, "char") || !strcmp(t, "int8") || !strcmp(t, "uchar") || !strcmp(t, "uint8"))
         return 1;
-    if (!strcmp(t, "short") || !strcmp(t, "int16") || !strcmp(t, "ushort") ||
-        !strcmp(t, "uint16"))
+    if (!strcmp(t, "short") || !strcmp(t, "int16") || !strcmp(t, "ushort") || !strcmp(t, "uint16"))
         return 2;
     if (!strcmp(t, "int") || !strcmp(t, "int32") || !strcmp(t, "uint") || !strcmp(t, "uint32"))
         return 4;
@@ -143,16 +142,16 @@ static void tb_eol(struct tb *b, int fmt)
 
 /* The reference mesh: a pyramid of 5 vertices, 4 triangles and a quad (6 triangles). */
 static const double PYR_V[5][3] = {{1, 2, 3}, {4, 5, 6}, {7, 8, 9}, {10, 11, 12}, {13, 14, 15}};
-static const int PYR_F[5][4] = {{0, 1, 2, -1}, {0, 2, 3, -1}, {0, 3, 4, -1}, {0, 4, 1, -1},
-                                {1, 4, 3, 2}};
-static const uint32_t PYR_T[6][3] = {{0, 1, 2}, {0, 2, 3}, {0, 3, 4}, {0, 4, 1}, {1, 4, 3},
-                                     {1, 3, 2}};
+static const int PYR_F[5][4] = {
+    {0, 1, 2, -1}, {0, 2, 3, -1}, {0, 3, 4, -1}, {0, 4, 1, -1}, {1, 4, 3, 2}};
+static const uint32_t PYR_T[6][3] = {{0, 1, 2}, {0, 2, 3}, {0, 3, 4},
+                                     {0, 4, 1}, {1, 4, 3}, {1, 3, 2}};
 
 struct layout {
     int fmt;
-    const char *xyz_type;               /* default float */
+    const char *xyz_type;                /* default float */
     const char *count_type, *index_type; /* default uchar int */
-    const char *list_name;              /* default vertex_indices */
+    const char *list_name;               /* default vertex_indices */
     int extra_vertex;   /* nx ny nz before x, double w between x and y, rgb + list after z */
     int extra_elements; /* material + edge elements before, camera element after */
     int extra_face;     /* uchar flags before the list, list of floats after it */
@@ -171,8 +170,10 @@ static void pyr_header_vertex(struct tb *b, const struct layout *L, const char *
         tb_printf(b, "property double w%s", eol);
     tb_printf(b, "property %s y%sproperty %s z%s", t, eol, t, eol);
     if (L->extra_vertex)
-        tb_printf(b, "property uchar red%sproperty uchar green%sproperty uchar blue%s"
-                     "property list uchar float uv%s", eol, eol, eol, eol);
+        tb_printf(b,
+                  "property uchar red%sproperty uchar green%sproperty uchar blue%s"
+                  "property list uchar float uv%s",
+                  eol, eol, eol, eol);
 }
 
 static void pyr_header_face(struct tb *b, const struct layout *L, const char *eol)
@@ -181,8 +182,8 @@ static void pyr_header_face(struct tb *b, const struct layout *L, const char *eo
     if (L->extra_face)
         tb_printf(b, "property uchar flags%s", eol);
     tb_printf(b, "property list %s %s %s%s", L->count_type ? L->count_type : "uchar",
-              L->index_type ? L->index_type : "int",
-              L->list_name ? L->list_name : "vertex_indices", eol);
+              L->index_type ? L->index_type : "int", L->list_name ? L->list_name : "vertex_indices",
+              eol);
     if (L->extra_face)
         tb_printf(b, "property list int float uv%s", eol);
 }
@@ -237,10 +238,11 @@ static void write_pyramid(struct tb *b, const struct layout *L)
     tb_printf(b, "ply%sformat %s 1.0%scomment made by test_ply%sobj_info pyramid%s", eol,
               FORMAT_NAME[L->fmt], eol, eol, eol);
     if (L->extra_elements)
-        tb_printf(b, "element material 2%sproperty uchar red%sproperty float shininess%s"
-                     "property list uchar uchar name%s"
-                     "element edge 3%sproperty int vertex1%sproperty int vertex2%s"
-                     "property list ushort short weights%s",
+        tb_printf(b,
+                  "element material 2%sproperty uchar red%sproperty float shininess%s"
+                  "property list uchar uchar name%s"
+                  "element edge 3%sproperty int vertex1%sproperty int vertex2%s"
+                  "property list ushort short weights%s",
                   eol, eol, eol, eol, eol, eol, eol, eol);
     if (L->face_first) {
         pyr_header_face(b, L, eol);
@@ -458,9 +460,10 @@ TEST(ngon_fan_order_and_face_size_limit)
     for (int n = PLY_MAX_FACE_VERTICES; n <= PLY_MAX_FACE_VERTICES + 1; n++) {
         for (int fmt = F_ASCII; fmt <= F_BE; fmt++) {
             struct tb b = {0};
-            tb_printf(&b, "ply\nformat %s 1.0\nelement vertex %d\nproperty float x\n"
-                          "property float y\nproperty float z\nelement face 1\n"
-                          "property list ushort uint vertex_indices\nend_header\n",
+            tb_printf(&b,
+                      "ply\nformat %s 1.0\nelement vertex %d\nproperty float x\n"
+                      "property float y\nproperty float z\nelement face 1\n"
+                      "property list ushort uint vertex_indices\nend_header\n",
                       FORMAT_NAME[fmt], n);
             for (int i = 0; i < n; i++) {
                 tb_value(&b, fmt, "float", i);
@@ -505,8 +508,8 @@ TEST(binary_every_list_type_both_endians)
     for (size_t c = 0; c < NELEM(INT_TYPES); c++)
         for (size_t i = 0; i < NELEM(INT_TYPES); i++)
             for (int fmt = F_ASCII; fmt <= F_BE; fmt++) {
-                struct layout L = {.fmt = fmt, .count_type = INT_TYPES[c],
-                                   .index_type = INT_TYPES[i]};
+                struct layout L = {
+                    .fmt = fmt, .count_type = INT_TYPES[c], .index_type = INT_TYPES[i]};
                 char what[64];
                 snprintf(what, sizeof what, "list %s %s", INT_TYPES[c], INT_TYPES[i]);
                 check_pyramid_layout(&L, what);
@@ -575,9 +578,10 @@ TEST(crlf_header_ascii_and_binary)
 /* A binary LE/BE file of one triangle whose first body byte is `first`. */
 static void write_first_byte_file(struct tb *b, int fmt, const char *eol, unsigned char first)
 {
-    tb_printf(b, "ply%sformat %s 1.0%selement vertex 3%sproperty float x%sproperty float y%s"
-                 "property float z%selement face 1%sproperty list uchar int vertex_indices%s"
-                 "end_header%s",
+    tb_printf(b,
+              "ply%sformat %s 1.0%selement vertex 3%sproperty float x%sproperty float y%s"
+              "property float z%selement face 1%sproperty list uchar int vertex_indices%s"
+              "end_header%s",
               eol, FORMAT_NAME[fmt], eol, eol, eol, eol, eol, eol, eol, eol);
     /* vertex 0 x: a float whose first byte in file order is `first` */
     uint32_t bits = fmt == F_LE ? 0x3f800000u | first : ((uint32_t)first << 24) | 0x00abcdefu;
@@ -652,9 +656,10 @@ TEST(element_without_properties_is_skipped_whatever_its_count)
 {
     for (int fmt = F_ASCII; fmt <= F_BE; fmt++) {
         struct tb b = {0};
-        tb_printf(&b, "ply\nformat %s 1.0\nelement nothing 18446744073709551615\n"
-                      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-                      "element face 1\nproperty list uchar int vertex_indices\nend_header\n",
+        tb_printf(&b,
+                  "ply\nformat %s 1.0\nelement nothing 18446744073709551615\n"
+                  "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                  "element face 1\nproperty list uchar int vertex_indices\nend_header\n",
                   FORMAT_NAME[fmt]);
         for (int i = 0; i < 9; i++)
             tb_value(&b, fmt, "float", i);
@@ -735,9 +740,10 @@ TEST(ascii_numbers_match_strtof)
     static char tok[N][3][64];
     uint32_t seed = 12345;
     struct tb b = {0};
-    tb_printf(&b, "ply\nformat ascii 1.0\nelement vertex %d\nproperty float x\n"
-                  "property double y\nproperty float32 z\nelement face 0\n"
-                  "property list uchar int vertex_indices\nend_header\n",
+    tb_printf(&b,
+              "ply\nformat ascii 1.0\nelement vertex %d\nproperty float x\n"
+              "property double y\nproperty float32 z\nelement face 0\n"
+              "property list uchar int vertex_indices\nend_header\n",
               N);
     for (int i = 0; i < N; i++) {
         for (int k = 0; k < 3; k++) {
@@ -756,8 +762,7 @@ TEST(ascii_numbers_match_strtof)
         for (int k = 0; k < 3; k++) {
             float want = k == 1 ? (float)strtod(tok[i][k], NULL) : strtof(tok[i][k], NULL);
             if (memcmp(&want, &m.pos[3 * i + k], 4) != 0 && bad++ < 5)
-                fprintf(stderr, "  '%s': got %.9g want %.9g\n", tok[i][k], m.pos[3 * i + k],
-                        want);
+                fprintf(stderr, "  '%s': got %.9g want %.9g\n", tok[i][k], m.pos[3 * i + k], want);
         }
     CHECK_INT(bad, 0);
     ply_mesh_release(&m);
@@ -798,7 +803,9 @@ TEST(header_errors_name_the_problem_and_line)
 {
     expect_str_error("plz\nformat ascii 1.0\n", DIAG_EINPUT, 1, "not a PLY file");
     expect_str_error("ply2\nformat ascii 1.0\nend_header\n", DIAG_EINPUT, 1, "not a PLY file");
-    expect_str_error("\x7f" "ELF\x02\x01", DIAG_EINPUT, 1, "not a PLY file");
+    expect_str_error("\x7f"
+                     "ELF\x02\x01",
+                     DIAG_EINPUT, 1, "not a PLY file");
     expect_str_error("ply\nformat binary_middle_endian 1.0\nend_header\n", DIAG_EINPUT, 2,
                      "unknown format 'binary_middle_endian'");
     expect_str_error("ply\nformat ascii 2.0\nend_header\n", DIAG_EINPUT, 2,
@@ -828,8 +835,8 @@ TEST(header_errors_name_the_problem_and_line)
     expect_str_error("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\n"
                      "property float y\nproperty float z\nend_header\n",
                      DIAG_EINPUT, 7, "no face element");
-    expect_str_error("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n", DIAG_EINPUT,
-                     5, "no end_header");
+    expect_str_error("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n", DIAG_EINPUT, 5,
+                     "no end_header");
     expect_str_error("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\n"
                      "property float y\nproperty float z\nelement face 0\n"
                      "property list uchar int vertex_indices\nend_header",
@@ -917,8 +924,8 @@ TEST(malformed_ascii_numbers_report_line)
                             "malformed integer '3.0' in face 0");
     expect_ascii_body_error("0 0 0\n1 0 0\n0 1 0\n300 0 1 2\n", DIAG_EINPUT, 13,
                             "value 300 in face 0 does not fit the type 'uchar'");
-    expect_ascii_body_error("0 0 0\n1 0 0\n0 1 0\n3 0 1 99999999999999999999\n", DIAG_EINPUT,
-                            13, "malformed integer");
+    expect_ascii_body_error("0 0 0\n1 0 0\n0 1 0\n3 0 1 99999999999999999999\n", DIAG_EINPUT, 13,
+                            "malformed integer");
     expect_ascii_body_error("0 0 0 1 0 0\n0 1 0 3\n0 1\n\n3", DIAG_EINPUT, 14,
                             "face 0 index 3 is out of range");
     /* a token too long to be a number */
@@ -943,9 +950,10 @@ TEST(index_out_of_range_rejected)
                             "face 0 index 3 is out of range (3 vertices)");
     for (int fmt = F_LE; fmt <= F_BE; fmt++) {
         struct tb b = {0};
-        tb_printf(&b, "ply\nformat %s 1.0\nelement vertex 50\nproperty float x\n"
-                      "property float y\nproperty float z\nelement face 13\n"
-                      "property list uchar int vertex_indices\nend_header\n",
+        tb_printf(&b,
+                  "ply\nformat %s 1.0\nelement vertex 50\nproperty float x\n"
+                  "property float y\nproperty float z\nelement face 13\n"
+                  "property list uchar int vertex_indices\nend_header\n",
                   FORMAT_NAME[fmt]);
         for (int i = 0; i < 150; i++)
             tb_value(&b, fmt, "float", i);
@@ -971,9 +979,10 @@ TEST(negative_index_rejected)
     for (int fmt = F_LE; fmt <= F_BE; fmt++)
         for (int t = 0; t < 3; t++) {
             struct tb b = {0};
-            tb_printf(&b, "ply\nformat %s 1.0\nelement vertex 3\nproperty float x\n"
-                          "property float y\nproperty float z\nelement face 2\n"
-                          "property list uchar %s vertex_indices\nend_header\n",
+            tb_printf(&b,
+                      "ply\nformat %s 1.0\nelement vertex 3\nproperty float x\n"
+                      "property float y\nproperty float z\nelement face 2\n"
+                      "property list uchar %s vertex_indices\nend_header\n",
                       FORMAT_NAME[fmt], itypes[t]);
             for (int i = 0; i < 9; i++)
                 tb_value(&b, fmt, "float", i);
@@ -997,9 +1006,10 @@ TEST(face_with_two_vertices_rejected)
                             "face 0 has 2 vertices (a face needs at least 3)");
     for (int fmt = F_LE; fmt <= F_BE; fmt++) {
         struct tb b = {0};
-        tb_printf(&b, "ply\nformat %s 1.0\nelement vertex 3\nproperty float x\n"
-                      "property float y\nproperty float z\nelement face 3\n"
-                      "property list char uint vertex_indices\nend_header\n",
+        tb_printf(&b,
+                  "ply\nformat %s 1.0\nelement vertex 3\nproperty float x\n"
+                  "property float y\nproperty float z\nelement face 3\n"
+                  "property list char uint vertex_indices\nend_header\n",
                   FORMAT_NAME[fmt]);
         for (int i = 0; i < 9; i++)
             tb_value(&b, fmt, "float", i);
@@ -1030,9 +1040,10 @@ TEST(face_with_2000_vertices_rejected)
 {
     for (int fmt = F_ASCII; fmt <= F_BE; fmt++) {
         struct tb b = {0};
-        tb_printf(&b, "ply\nformat %s 1.0\nelement vertex 3\nproperty float x\n"
-                      "property float y\nproperty float z\nelement face 1\n"
-                      "property list ushort int vertex_indices\nend_header\n",
+        tb_printf(&b,
+                  "ply\nformat %s 1.0\nelement vertex 3\nproperty float x\n"
+                  "property float y\nproperty float z\nelement face 1\n"
+                  "property list ushort int vertex_indices\nend_header\n",
                   FORMAT_NAME[fmt]);
         for (int i = 0; i < 9; i++)
             tb_value(&b, fmt, "float", i);
@@ -1138,9 +1149,10 @@ TEST(huge_counts_rejected_without_big_allocation)
     /* a list count of 2^32-1 in an element that is skipped */
     for (int fmt = F_LE; fmt <= F_BE; fmt++) {
         struct tb b = {0};
-        tb_printf(&b, "ply\nformat %s 1.0\nelement edge 1\nproperty list uint double v\n"
-                      "element vertex 1\n%selement face 0\n"
-                      "property list uchar int vertex_indices\nend_header\n",
+        tb_printf(&b,
+                  "ply\nformat %s 1.0\nelement edge 1\nproperty list uint double v\n"
+                  "element vertex 1\n%selement face 0\n"
+                  "property list uchar int vertex_indices\nend_header\n",
                   FORMAT_NAME[fmt], tail);
         tb_value(&b, fmt, "uint", 4294967295.0);
         for (int i = 0; i < 8; i++)
@@ -1183,9 +1195,10 @@ TEST(nonfinite_coordinates_rejected_binary)
         for (int extra = 0; extra < 2; extra++)
             for (size_t k = 0; k < NELEM(bad_bits); k++) {
                 struct tb b = {0};
-                tb_printf(&b, "ply\nformat %s 1.0\nelement vertex 4\nproperty float x\n"
-                              "property float y\nproperty float z\n%selement face 0\n"
-                              "property list uchar int vertex_indices\nend_header\n",
+                tb_printf(&b,
+                          "ply\nformat %s 1.0\nelement vertex 4\nproperty float x\n"
+                          "property float y\nproperty float z\n%selement face 0\n"
+                          "property list uchar int vertex_indices\nend_header\n",
                           FORMAT_NAME[fmt], extra ? "property list uchar uchar tag\n" : "");
                 for (int i = 0; i < 4; i++) {
                     for (int a = 0; a < 3; a++) {
@@ -1207,9 +1220,10 @@ TEST(nonfinite_coordinates_rejected_binary)
     for (int fmt = F_LE; fmt <= F_BE; fmt++)
         for (int k = 0; k < 2; k++) {
             struct tb b = {0};
-            tb_printf(&b, "ply\nformat %s 1.0\nelement vertex 2\nproperty double x\n"
-                          "property double y\nproperty double z\nelement face 0\n"
-                          "property list uchar int vertex_indices\nend_header\n",
+            tb_printf(&b,
+                      "ply\nformat %s 1.0\nelement vertex 2\nproperty double x\n"
+                      "property double y\nproperty double z\nelement face 0\n"
+                      "property list uchar int vertex_indices\nend_header\n",
                       FORMAT_NAME[fmt]);
             for (int i = 0; i < 6; i++)
                 tb_value(&b, fmt, "double", i == 5 ? (k ? 1e300 : INFINITY) : 1.0);
@@ -1311,8 +1325,11 @@ TEST(random_mutations_never_crash_or_break_invariants)
     uint32_t seed = 987654321u;
     for (int fmt = F_ASCII; fmt <= F_BE; fmt++)
         for (int variant = 0; variant < 2; variant++) {
-            struct layout L = {.fmt = fmt, .extra_vertex = variant, .extra_elements = variant,
-                               .extra_face = variant, .face_first = variant};
+            struct layout L = {.fmt = fmt,
+                               .extra_vertex = variant,
+                               .extra_elements = variant,
+                               .extra_face = variant,
+                               .face_first = variant};
             struct tb b = {0};
             write_pyramid(&b, &L);
             unsigned char *work = malloc(b.n);
@@ -1325,8 +1342,8 @@ TEST(random_mutations_never_crash_or_break_invariants)
                     seed = seed * 1664525u + 1013904223u;
                     size_t at = (seed >> 8) % b.n;
                     seed = seed * 1664525u + 1013904223u;
-                    static const unsigned char picks[] = {0, 1, 2, 3, 0x0a, 0x0d, 0x20, 0x7f,
-                                                          0x80, 0xff, '-', '9', 'e', '.'};
+                    static const unsigned char picks[] = {0,    1,    2,    3,   0x0a, 0x0d, 0x20,
+                                                          0x7f, 0x80, 0xff, '-', '9',  'e',  '.'};
                     work[at] = (seed >> 24) & 1 ? picks[(seed >> 8) % sizeof picks]
                                                 : (unsigned char)(seed >> 16);
                 }
@@ -1434,9 +1451,10 @@ TEST(bunny_same_through_every_path)
     for (int fmt = F_ASCII; fmt <= F_BE; fmt++) {
         struct tb b = {0};
         const char *xyz = fmt == F_BE ? "double" : "float";
-        tb_printf(&b, "ply\nformat %s 1.0\nelement vertex %u\nproperty uchar red\n"
-                      "property %s x\nproperty %s y\nproperty %s z\nelement face %u\n"
-                      "property list int uint vertex_index\nproperty short flags\nend_header\n",
+        tb_printf(&b,
+                  "ply\nformat %s 1.0\nelement vertex %u\nproperty uchar red\n"
+                  "property %s x\nproperty %s y\nproperty %s z\nelement face %u\n"
+                  "property list int uint vertex_index\nproperty short flags\nend_header\n",
                   FORMAT_NAME[fmt], ref.nverts, xyz, xyz, xyz, ref.ntris);
         for (uint32_t i = 0; i < ref.nverts; i++) {
             tb_value(&b, fmt, "uchar", i % 256);

@@ -9,8 +9,8 @@
 #include "core/integrator.h"
 #include "core/scene.h"
 #include "core/scene_xml.h"
-#include "worker/pool.h"
 #include "tests/test.h"
+#include "worker/pool.h"
 
 static const char s_xml[] =
     "<Scene><MaxRecursionDepth>2</MaxRecursionDepth><BackgroundColor>10 20 30</BackgroundColor>"
@@ -30,7 +30,7 @@ static const char s_xml[] =
 #define H 5 /* six bands of the 40x30 image */
 
 struct s_seen {
-    const float *buf;     /* the buffer `after` was given */
+    const float *buf;      /* the buffer `after` was given */
     float copy[3 * W * H]; /* what was in it */
 };
 

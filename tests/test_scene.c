@@ -8,7 +8,6 @@
 #include "core/xform.h"
 #include "tests/test.h"
 
-
 #define CHECK_V3(v, X, Y, Z, tol)     \
     do {                              \
         vec3 v_ = (v);                \
@@ -325,8 +324,8 @@ TEST_NO_LEAK(stats_count_every_placement)
     s_add_mesh_object(s, twice, xform_translate(-5, 0, 0), 1, 3);
     for (int i = 0; i < 3; i++)
         s_add_mesh_object(s, thrice, xform_translate(0, 5.0 * i, 0), 0, 4 + i);
-    s_add_triangle(s, vec3_make(0, 0, 1), vec3_make(1, 0, 1), vec3_make(0, 1, 1),
-                   xform_identity(), 7);
+    s_add_triangle(s, vec3_make(0, 0, 1), vec3_make(1, 0, 1), vec3_make(0, 1, 1), xform_identity(),
+                   7);
     s_add_sphere(s, vec3_make(0, 0, -20), 1, xform_identity(), 8);
     s_add_plane(s, vec3_make(0, -10, 0), vec3_make(0, 1, 0), xform_identity(), 9);
     REQUIRE(s_commit(s) == 0);
@@ -454,28 +453,28 @@ TEST_NO_LEAK(committed_scene_queries_hit_the_right_object)
     struct scene *s = s_new_with_material();
     int sq = scene_add_mesh(s, s_square());
     int tri = scene_add_mesh(s, s_tri());
-    int o_sq = s_add_mesh_object(s, sq, xform_translate(0, 0, -5), 0, 1);           /* baked */
-    int o_t1 = s_add_mesh_object(s, tri, xform_translate(10, 0, -6), 0, 2);         /* inst */
-    int o_t2 = s_add_mesh_object(s, tri, xform_translate(-10, 0, -7), 0, 3);        /* inst */
+    int o_sq = s_add_mesh_object(s, sq, xform_translate(0, 0, -5), 0, 1);    /* baked */
+    int o_t1 = s_add_mesh_object(s, tri, xform_translate(10, 0, -6), 0, 2);  /* inst */
+    int o_t2 = s_add_mesh_object(s, tri, xform_translate(-10, 0, -7), 0, 3); /* inst */
     int o_lt = s_add_triangle(s, vec3_make(0, 10, 0), vec3_make(1, 10, 0), vec3_make(0, 11, 0),
-                              xform_translate(0, 0, -8), 4);                          /* baked */
+                              xform_translate(0, 0, -8), 4);                       /* baked */
     int o_sp = s_add_sphere(s, vec3_make(20, 0, 0), 2, xform_scale(1, 1, 0.5), 5); /* ellipsoid */
     int o_pl = s_add_plane(s, vec3_make(0, -3, 0), vec3_make(1, 1, 0), xform_scale(2, 1, 1), 6);
-    int o_sq2 = s_add_mesh_object(s, scene_add_mesh(s, s_square()), xform_translate(0, -20, -9),
-                                  1, 7); /* a second baked mesh, smooth */
+    int o_sq2 = s_add_mesh_object(s, scene_add_mesh(s, s_square()), xform_translate(0, -20, -9), 1,
+                                  7); /* a second baked mesh, smooth */
     REQUIRE(s_commit(s) == 0);
 
     static const struct {
         float ox, oy, oz, dx, dy, dz;
         float t;
     } rays[] = {
-        {0.5f, 0.5f, 0, 0, 0, -1, 5},       /* square */
-        {10.2f, 0.2f, 0, 0, 0, -1, 6},      /* first triangle instance */
-        {-9.8f, 0.2f, 0, 0, 0, -1, 7},      /* second triangle instance */
-        {0.2f, 10.2f, 0, 0, 0, -1, 8},      /* loose triangle */
-        {20, 0, 10, 0, 0, -1, 9},           /* ellipsoid: z radius 2 * 0.5 = 1 */
-        {0, 5, 0, 0, -1, 0, 0},             /* plane (t computed below) */
-        {0.5f, -19.5f, 0, 0, 0, -1, 9},     /* second baked square */
+        {0.5f, 0.5f, 0, 0, 0, -1, 5},   /* square */
+        {10.2f, 0.2f, 0, 0, 0, -1, 6},  /* first triangle instance */
+        {-9.8f, 0.2f, 0, 0, 0, -1, 7},  /* second triangle instance */
+        {0.2f, 10.2f, 0, 0, 0, -1, 8},  /* loose triangle */
+        {20, 0, 10, 0, 0, -1, 9},       /* ellipsoid: z radius 2 * 0.5 = 1 */
+        {0, 5, 0, 0, -1, 0, 0},         /* plane (t computed below) */
+        {0.5f, -19.5f, 0, 0, 0, -1, 9}, /* second baked square */
     };
     const int owner[] = {o_sq, o_t1, o_t2, o_lt, o_sp, o_pl, o_sq2};
     /* plane: world normal from (M^-1)^T (1,1,0) = (0.5, 1, 0); through (0,-3,0) under x*2
@@ -634,8 +633,8 @@ TEST_NO_LEAK(singular_instance_transform_fails_commit)
     int mi = scene_add_mesh(s, s_tri());
     s_add_mesh_object(s, mi, xform_identity(), 0, 1);
     s_add_mesh_object(s, mi, xform_scale(0, 1, 1), 0, 2);
-    s_add_triangle(s, vec3_make(0, 0, 0), vec3_make(1, 0, 0), vec3_make(0, 1, 0),
-                   xform_identity(), 3);
+    s_add_triangle(s, vec3_make(0, 0, 0), vec3_make(1, 0, 0), vec3_make(0, 1, 0), xform_identity(),
+                   3);
     struct diag d;
     diag_clear(&d);
     int rc = scene_commit(s, 1, &d);
@@ -653,8 +652,7 @@ TEST_MAIN(RUN(scene_new_has_format_defaults); RUN(adders_return_consecutive_indi
           RUN(mesh_placed_twice_is_baked_within_budget); RUN(stats_count_every_placement);
           RUN(baked_winding_stays_outward_under_mirroring);
           RUN(baked_smooth_normals_follow_inverse_transpose);
-          RUN(smooth_objects_get_vertex_normals);
-          RUN(committed_scene_queries_hit_the_right_object);
+          RUN(smooth_objects_get_vertex_normals); RUN(committed_scene_queries_hit_the_right_object);
           RUN(mirrored_instance_normal_follows_inverse_transpose);
           RUN(empty_scene_commits_and_misses); RUN(commit_twice_is_harmless);
           RUN(destroy_is_safe_on_null); RUN(scene_releases_exactly_its_mesh_references);

@@ -71,8 +71,8 @@ static const char MATERIAL_LINE[] =
 static char *s_wrap(int flags, const char *frag)
 {
     return s_cat("<Scene>\n", flags & W_CAMERA ? CAMERA_LINE : "<!-- no camera -->\n",
-                 flags & W_MATERIAL ? MATERIAL_LINE : "<!-- no material -->\n", frag,
-                 "</Scene>\n", (const char *)NULL);
+                 flags & W_MATERIAL ? MATERIAL_LINE : "<!-- no material -->\n", frag, "</Scene>\n",
+                 (const char *)NULL);
 }
 
 /* A camera fragment, one child per line (fragment line 2 is <Camera>, children from line 3
@@ -80,13 +80,13 @@ static char *s_wrap(int flags, const char *frag)
 static const char *const CAM_STD[] = {
     "<Cameras>\n",
     "  <Camera id=\"1\">\n",
-    "    <Position>0 0 0</Position>\n",                 /* 3 */
-    "    <Gaze>0 0 -1</Gaze>\n",                        /* 4 */
-    "    <Up>0 1 0</Up>\n",                             /* 5 */
-    "    <NearPlane>-1 1 -1 1</NearPlane>\n",           /* 6 */
-    "    <NearDistance>1</NearDistance>\n",             /* 7 */
-    "    <ImageResolution>8 8</ImageResolution>\n",     /* 8 */
-    "    <ImageName>t.png</ImageName>\n",               /* 9 */
+    "    <Position>0 0 0</Position>\n",             /* 3 */
+    "    <Gaze>0 0 -1</Gaze>\n",                    /* 4 */
+    "    <Up>0 1 0</Up>\n",                         /* 5 */
+    "    <NearPlane>-1 1 -1 1</NearPlane>\n",       /* 6 */
+    "    <NearDistance>1</NearDistance>\n",         /* 7 */
+    "    <ImageResolution>8 8</ImageResolution>\n", /* 8 */
+    "    <ImageName>t.png</ImageName>\n",           /* 9 */
     "  </Camera>\n",
     "</Cameras>\n",
     NULL,
@@ -127,8 +127,8 @@ static char *s_camera_frag(const char *const *lines, const char *tag, const char
 
 struct ply_lib {
     int calls;
-    char last[512];          /* the last path asked for */
-    struct mesh *last_mesh;  /* the last mesh handed out (the scene owns it) */
+    char last[512];         /* the last path asked for */
+    struct mesh *last_mesh; /* the last mesh handed out (the scene owns it) */
 };
 static struct ply_lib g_lib;
 
@@ -187,8 +187,8 @@ static struct scene *s_ok_frag(int flags, const char *frag)
     struct diag d;
     struct scene *s = s_parse_frag(flags, frag, &d);
     if (!s)
-        fprintf(stderr, "  unexpected error %d at %s:%d: %s\n  for fragment:\n%s\n", d.code,
-                d.file, d.line, d.msg, frag);
+        fprintf(stderr, "  unexpected error %d at %s:%d: %s\n  for fragment:\n%s\n", d.code, d.file,
+                d.line, d.msg, frag);
     return s;
 }
 
@@ -197,8 +197,8 @@ static struct scene *s_ok_doc(const char *xml)
     struct diag d;
     struct scene *s = s_parse_doc(xml, &d);
     if (!s)
-        fprintf(stderr, "  unexpected error %d at %s:%d: %s\n  for document:\n%s\n", d.code,
-                d.file, d.line, d.msg, xml);
+        fprintf(stderr, "  unexpected error %d at %s:%d: %s\n  for document:\n%s\n", d.code, d.file,
+                d.line, d.msg, xml);
     return s;
 }
 
@@ -216,8 +216,8 @@ static void s_expect_doc(const char *xml, int code, int line, const char *n1, co
         fprintf(stderr,
                 "  %s:%d: expected error %d at line %d containing \"%s\" and \"%s\"\n"
                 "    got %s, code %d at %s:%d: %s\n  for document:\n%s\n",
-                __FILE__, at, code, line, n1 ? n1 : "", n2 ? n2 : "",
-                s ? "a scene" : "no scene", d.code, d.file, d.line, d.msg, xml);
+                __FILE__, at, code, line, n1 ? n1 : "", n2 ? n2 : "", s ? "a scene" : "no scene",
+                d.code, d.file, d.line, d.msg, xml);
         test_failures_in_this_test++;
     }
     scene_destroy(&s);
@@ -277,18 +277,18 @@ static void s_check_mat(mat4 m, const double want[16], int at)
     test_failures_in_this_test++;
 }
 
-#define CHECK_MAT(m, ...)                           \
-    do {                                            \
-        const double want_[16] = {__VA_ARGS__};     \
-        s_check_mat((m), want_, __LINE__);          \
+#define CHECK_MAT(m, ...)                       \
+    do {                                        \
+        const double want_[16] = {__VA_ARGS__}; \
+        s_check_mat((m), want_, __LINE__);      \
     } while (0)
 
-#define CHECK_V3(v, X, Y, Z, tol)      \
-    do {                               \
-        vec3 v_ = (v);                 \
-        CHECK_NEAR(v_.x, (X), (tol));  \
-        CHECK_NEAR(v_.y, (Y), (tol));  \
-        CHECK_NEAR(v_.z, (Z), (tol));  \
+#define CHECK_V3(v, X, Y, Z, tol)     \
+    do {                              \
+        vec3 v_ = (v);                \
+        CHECK_NEAR(v_.x, (X), (tol)); \
+        CHECK_NEAR(v_.y, (Y), (tol)); \
+        CHECK_NEAR(v_.z, (Z), (tol)); \
     } while (0)
 
 #define IDENTITY 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1
@@ -435,16 +435,16 @@ TEST_NO_LEAK(empty_and_unknown_elements_are_ignored)
 
 TEST_NO_LEAK(camera_standard_basis_and_near_plane)
 {
-    struct scene *s = s_ok_frag(W_MATERIAL,
-                                "<Cameras>\n"
-                                "  <Camera id=\"7\">\n"
-                                "    <Position>1 2 3</Position><Gaze>0 0 -2</Gaze><Up>0 1 0</Up>\n"
-                                "    <NearPlane>-0.12 0.12 -0.0675 0.0675</NearPlane>\n"
-                                "    <NearDistance>0.5</NearDistance>\n"
-                                "    <ImageResolution>1920 1080</ImageResolution>\n"
-                                "    <ImageName>a.png</ImageName>\n"
-                                "  </Camera>\n"
-                                "</Cameras>\n");
+    struct scene *s =
+        s_ok_frag(W_MATERIAL, "<Cameras>\n"
+                              "  <Camera id=\"7\">\n"
+                              "    <Position>1 2 3</Position><Gaze>0 0 -2</Gaze><Up>0 1 0</Up>\n"
+                              "    <NearPlane>-0.12 0.12 -0.0675 0.0675</NearPlane>\n"
+                              "    <NearDistance>0.5</NearDistance>\n"
+                              "    <ImageResolution>1920 1080</ImageResolution>\n"
+                              "    <ImageName>a.png</ImageName>\n"
+                              "  </Camera>\n"
+                              "</Cameras>\n");
     REQUIRE(s);
     REQUIRE(s->ncameras == 1);
     const struct camera *c = &s->cameras[0];
@@ -499,21 +499,21 @@ TEST_NO_LEAK(camera_near_plane_with_five_values_uses_first_four)
 /* §3.2: Gaze = GazePoint - Position, t = d tan(FovY/2), r = t W/H, l = -r, b = -t. */
 TEST_NO_LEAK(camera_lookat_uses_fovy_and_aspect)
 {
-    struct scene *s = s_ok_frag(W_MATERIAL,
-                                "<Cameras>\n"
-                                "  <Camera id=\"1\" type=\"lookAt\">\n"
-                                "    <Position>5 0 0</Position><GazePoint>5 0 -10</GazePoint>\n"
-                                "    <Up>0 1 0</Up><FovY>32</FovY><NearDistance>2</NearDistance>\n"
-                                "    <ImageResolution>800 480</ImageResolution>\n"
-                                "    <ImageName>dragon.png</ImageName>\n"
-                                "  </Camera>\n"
-                                "  <Camera id=\"2\" type=\"lookAt\">\n"
-                                "    <Position>0 0 0</Position><GazePoint>-3 0 0</GazePoint>\n"
-                                "    <Up>0 1 0</Up><FovY>45</FovY><NearDistance>1</NearDistance>\n"
-                                "    <ImageResolution>1024 1024</ImageResolution>\n"
-                                "    <ImageName>lobster.png</ImageName>\n"
-                                "  </Camera>\n"
-                                "</Cameras>\n");
+    struct scene *s =
+        s_ok_frag(W_MATERIAL, "<Cameras>\n"
+                              "  <Camera id=\"1\" type=\"lookAt\">\n"
+                              "    <Position>5 0 0</Position><GazePoint>5 0 -10</GazePoint>\n"
+                              "    <Up>0 1 0</Up><FovY>32</FovY><NearDistance>2</NearDistance>\n"
+                              "    <ImageResolution>800 480</ImageResolution>\n"
+                              "    <ImageName>dragon.png</ImageName>\n"
+                              "  </Camera>\n"
+                              "  <Camera id=\"2\" type=\"lookAt\">\n"
+                              "    <Position>0 0 0</Position><GazePoint>-3 0 0</GazePoint>\n"
+                              "    <Up>0 1 0</Up><FovY>45</FovY><NearDistance>1</NearDistance>\n"
+                              "    <ImageResolution>1024 1024</ImageResolution>\n"
+                              "    <ImageName>lobster.png</ImageName>\n"
+                              "  </Camera>\n"
+                              "</Cameras>\n");
     REQUIRE(s);
     REQUIRE(s->ncameras == 2);
     const struct camera *c = &s->cameras[0];
@@ -571,25 +571,25 @@ TEST_NO_LEAK(several_cameras_kept_in_document_order)
 /* §3.3: a camera's Transformations apply to Position as a point, Gaze and Up as directions. */
 TEST_NO_LEAK(camera_transformations_move_position_gaze_and_up)
 {
-    struct scene *s = s_ok_frag(
-        W_MATERIAL,
-        "<Transformations><Rotation id=\"1\">90 0 1 0</Rotation>"
-        "<Rotation id=\"2\">90 1 0 0</Rotation><Translation id=\"1\">0 0 3</Translation>"
-        "</Transformations>\n"
-        "<Cameras>\n"
-        "  <Camera id=\"1\"><Position>0 0 5</Position><Gaze>0 0 -1</Gaze><Up>0 1 0</Up>"
-        "<NearPlane>-1 1 -1 1</NearPlane><NearDistance>1</NearDistance>"
-        "<ImageResolution>8 8</ImageResolution><ImageName>a.png</ImageName>"
-        "<Transformations>r1</Transformations></Camera>\n"
-        "  <Camera id=\"2\"><Position>0 0 5</Position><Gaze>0 0 -1</Gaze><Up>0 1 0</Up>"
-        "<NearPlane>-1 1 -1 1</NearPlane><NearDistance>1</NearDistance>"
-        "<ImageResolution>8 8</ImageResolution><ImageName>b.png</ImageName>"
-        "<Transformations>r1 t1</Transformations></Camera>\n"
-        "  <Camera id=\"3\"><Position>0 0 5</Position><Gaze>0 0 -1</Gaze><Up>0 1 0</Up>"
-        "<NearPlane>-1 1 -1 1</NearPlane><NearDistance>1</NearDistance>"
-        "<ImageResolution>8 8</ImageResolution><ImageName>c.png</ImageName>"
-        "<Transformations>r2</Transformations></Camera>\n"
-        "</Cameras>\n");
+    struct scene *s =
+        s_ok_frag(W_MATERIAL,
+                  "<Transformations><Rotation id=\"1\">90 0 1 0</Rotation>"
+                  "<Rotation id=\"2\">90 1 0 0</Rotation><Translation id=\"1\">0 0 3</Translation>"
+                  "</Transformations>\n"
+                  "<Cameras>\n"
+                  "  <Camera id=\"1\"><Position>0 0 5</Position><Gaze>0 0 -1</Gaze><Up>0 1 0</Up>"
+                  "<NearPlane>-1 1 -1 1</NearPlane><NearDistance>1</NearDistance>"
+                  "<ImageResolution>8 8</ImageResolution><ImageName>a.png</ImageName>"
+                  "<Transformations>r1</Transformations></Camera>\n"
+                  "  <Camera id=\"2\"><Position>0 0 5</Position><Gaze>0 0 -1</Gaze><Up>0 1 0</Up>"
+                  "<NearPlane>-1 1 -1 1</NearPlane><NearDistance>1</NearDistance>"
+                  "<ImageResolution>8 8</ImageResolution><ImageName>b.png</ImageName>"
+                  "<Transformations>r1 t1</Transformations></Camera>\n"
+                  "  <Camera id=\"3\"><Position>0 0 5</Position><Gaze>0 0 -1</Gaze><Up>0 1 0</Up>"
+                  "<NearPlane>-1 1 -1 1</NearPlane><NearDistance>1</NearDistance>"
+                  "<ImageResolution>8 8</ImageResolution><ImageName>c.png</ImageName>"
+                  "<Transformations>r2</Transformations></Camera>\n"
+                  "</Cameras>\n");
     REQUIRE(s);
     REQUIRE(s->ncameras == 3);
     /* 90 degrees about y: (0,0,5) -> (5,0,0), gaze -z -> -x */
@@ -661,16 +661,15 @@ TEST_NO_LEAK(camera_num_samples_ignored)
 
 TEST_NO_LEAK(ambient_and_point_lights_read_in_order)
 {
-    struct scene *s = s_ok_frag(
-        W_BOTH, "<Lights>\n"
-                "  <AmbientLight>25 25 25</AmbientLight>\n"
-                "  <PointLight id=\"1\"><Position>0 5 0</Position>"
-                "<Intensity>1000 1000 1000</Intensity></PointLight>\n"
-                "  <PointLight id=\"3\"><Position>1 2 3</Position>"
-                "<Intensity>5e7 0 1.5</Intensity></PointLight>\n"
-                "  <PointLight id=\"2\"><Position>-1 -2 -3</Position>"
-                "<Intensity>0 0 0</Intensity></PointLight>\n"
-                "</Lights>\n");
+    struct scene *s = s_ok_frag(W_BOTH, "<Lights>\n"
+                                        "  <AmbientLight>25 25 25</AmbientLight>\n"
+                                        "  <PointLight id=\"1\"><Position>0 5 0</Position>"
+                                        "<Intensity>1000 1000 1000</Intensity></PointLight>\n"
+                                        "  <PointLight id=\"3\"><Position>1 2 3</Position>"
+                                        "<Intensity>5e7 0 1.5</Intensity></PointLight>\n"
+                                        "  <PointLight id=\"2\"><Position>-1 -2 -3</Position>"
+                                        "<Intensity>0 0 0</Intensity></PointLight>\n"
+                                        "</Lights>\n");
     REQUIRE(s);
     CHECK_V3(s->ambient, 25, 25, 25, 0);
     REQUIRE(s->nlights == 3);
@@ -689,19 +688,18 @@ TEST_NO_LEAK(ambient_and_point_lights_read_in_order)
 TEST_NO_LEAK(point_light_transformations_move_position)
 {
     struct scene *s = s_ok_frag(
-        W_BOTH,
-        "<Transformations><Translation id=\"1\">0 2 0</Translation>"
-        "<Rotation id=\"1\">90 0 0 1</Rotation></Transformations>\n"
-        "<Lights>\n"
-        "  <PointLight id=\"1\"><Position>1 0 0</Position><Intensity>1 1 1</Intensity>"
-        "<Transformations>t1</Transformations></PointLight>\n"
-        "  <PointLight id=\"2\"><Position>1 0 0</Position><Intensity>1 1 1</Intensity>"
-        "<Transformations>r1</Transformations></PointLight>\n"
-        "  <PointLight id=\"3\"><Position>1 0 0</Position><Intensity>1 1 1</Intensity>"
-        "<Transformations>r1 t1</Transformations></PointLight>\n"
-        "  <PointLight id=\"4\"><Position>1 0 0</Position><Intensity>7 8 9</Intensity>"
-        "<Transformations>t1 r1</Transformations></PointLight>\n"
-        "</Lights>\n");
+        W_BOTH, "<Transformations><Translation id=\"1\">0 2 0</Translation>"
+                "<Rotation id=\"1\">90 0 0 1</Rotation></Transformations>\n"
+                "<Lights>\n"
+                "  <PointLight id=\"1\"><Position>1 0 0</Position><Intensity>1 1 1</Intensity>"
+                "<Transformations>t1</Transformations></PointLight>\n"
+                "  <PointLight id=\"2\"><Position>1 0 0</Position><Intensity>1 1 1</Intensity>"
+                "<Transformations>r1</Transformations></PointLight>\n"
+                "  <PointLight id=\"3\"><Position>1 0 0</Position><Intensity>1 1 1</Intensity>"
+                "<Transformations>r1 t1</Transformations></PointLight>\n"
+                "  <PointLight id=\"4\"><Position>1 0 0</Position><Intensity>7 8 9</Intensity>"
+                "<Transformations>t1 r1</Transformations></PointLight>\n"
+                "</Lights>\n");
     REQUIRE(s);
     REQUIRE(s->nlights == 4);
     CHECK_V3(s->lights[0].pos, 1, 2, 0, 1e-6);
@@ -768,16 +766,16 @@ TEST_NO_LEAK(material_types_and_coefficients)
 /* §5: cornellbox_recursive materials 1, 2, 3, 5, 6 have no PhongExponent: p = 1. */
 TEST_NO_LEAK(material_missing_phong_exponent_is_one)
 {
-    struct scene *s = s_ok_frag(
-        W_CAMERA, "<Materials>\n"
-                  "  <Material id=\"5\"><AmbientReflectance>1 1 1</AmbientReflectance>"
-                  "<DiffuseReflectance>0.5 0.5 1.5</DiffuseReflectance>"
-                  "<SpecularReflectance>0 0 0</SpecularReflectance></Material>\n"
-                  "  <Material id=\"6\"><AmbientReflectance>1 1 1</AmbientReflectance>"
-                  "<DiffuseReflectance>1 1 1</DiffuseReflectance>"
-                  "<SpecularReflectance>0 0 0</SpecularReflectance>"
-                  "<PhongExponent>0</PhongExponent></Material>\n"
-                  "</Materials>\n");
+    struct scene *s =
+        s_ok_frag(W_CAMERA, "<Materials>\n"
+                            "  <Material id=\"5\"><AmbientReflectance>1 1 1</AmbientReflectance>"
+                            "<DiffuseReflectance>0.5 0.5 1.5</DiffuseReflectance>"
+                            "<SpecularReflectance>0 0 0</SpecularReflectance></Material>\n"
+                            "  <Material id=\"6\"><AmbientReflectance>1 1 1</AmbientReflectance>"
+                            "<DiffuseReflectance>1 1 1</DiffuseReflectance>"
+                            "<SpecularReflectance>0 0 0</SpecularReflectance>"
+                            "<PhongExponent>0</PhongExponent></Material>\n"
+                            "</Materials>\n");
     REQUIRE(s);
     const struct material *m5 = s_material(s, 5), *m6 = s_material(s, 6);
     REQUIRE(m5 && m6);
@@ -790,17 +788,17 @@ TEST_NO_LEAK(material_missing_phong_exponent_is_one)
 /* §5: MirrorReflectance of an untyped material must not reflect (Car_smooth reference). */
 TEST_NO_LEAK(untyped_material_mirror_reflectance_ignored)
 {
-    struct scene *s = s_ok_frag(
-        W_CAMERA, "<Materials>\n"
-                  "  <Material id=\"1\"><AmbientReflectance>1 1 1</AmbientReflectance>"
-                  "<DiffuseReflectance>1 1 1</DiffuseReflectance>"
-                  "<SpecularReflectance>0 0 0</SpecularReflectance>"
-                  "<MirrorReflectance>0.85 0.85 0.85</MirrorReflectance></Material>\n"
-                  "  <Material id=\"2\" type=\"mirror\"><AmbientReflectance>1 1 1"
-                  "</AmbientReflectance><DiffuseReflectance>1 1 1</DiffuseReflectance>"
-                  "<SpecularReflectance>0 0 0</SpecularReflectance>"
-                  "<MirrorReflectance>0.85 0.85 0.85</MirrorReflectance></Material>\n"
-                  "</Materials>\n");
+    struct scene *s =
+        s_ok_frag(W_CAMERA, "<Materials>\n"
+                            "  <Material id=\"1\"><AmbientReflectance>1 1 1</AmbientReflectance>"
+                            "<DiffuseReflectance>1 1 1</DiffuseReflectance>"
+                            "<SpecularReflectance>0 0 0</SpecularReflectance>"
+                            "<MirrorReflectance>0.85 0.85 0.85</MirrorReflectance></Material>\n"
+                            "  <Material id=\"2\" type=\"mirror\"><AmbientReflectance>1 1 1"
+                            "</AmbientReflectance><DiffuseReflectance>1 1 1</DiffuseReflectance>"
+                            "<SpecularReflectance>0 0 0</SpecularReflectance>"
+                            "<MirrorReflectance>0.85 0.85 0.85</MirrorReflectance></Material>\n"
+                            "</Materials>\n");
     REQUIRE(s);
     const struct material *m1 = s_material(s, 1), *m2 = s_material(s, 2);
     REQUIRE(m1 && m2);
@@ -896,19 +894,18 @@ TEST_NO_LEAK(transformation_primitives_give_their_matrices)
 TEST_NO_LEAK(transformation_references_apply_left_to_right)
 {
     struct scene *s = s_ok_frag(
-        W_BOTH,
-        "<Transformations><Rotation id=\"1\">90 0 0 1</Rotation>"
-        "<Translation id=\"1\">1 0 0</Translation><Scaling id=\"2\">2 3 4</Scaling>"
-        "</Transformations>\n"
-        "<VertexData>0 0 0  1 0 0  0 1 0</VertexData>\n"
-        "<Objects>\n"
-        "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces>"
-        "<Transformations>r1 t1 s2</Transformations></Mesh>\n"
-        "  <Triangle id=\"1\"><Material>1</Material><Indices>1 2 3</Indices>"
-        "<Transformations>r1 t1 s2</Transformations></Triangle>\n"
-        "  <Plane id=\"1\"><Material>1</Material><Point>1</Point><Normal>0 0 1</Normal>"
-        "<Transformations>s2 t1 r1</Transformations></Plane>\n"
-        "</Objects>\n");
+        W_BOTH, "<Transformations><Rotation id=\"1\">90 0 0 1</Rotation>"
+                "<Translation id=\"1\">1 0 0</Translation><Scaling id=\"2\">2 3 4</Scaling>"
+                "</Transformations>\n"
+                "<VertexData>0 0 0  1 0 0  0 1 0</VertexData>\n"
+                "<Objects>\n"
+                "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces>"
+                "<Transformations>r1 t1 s2</Transformations></Mesh>\n"
+                "  <Triangle id=\"1\"><Material>1</Material><Indices>1 2 3</Indices>"
+                "<Transformations>r1 t1 s2</Transformations></Triangle>\n"
+                "  <Plane id=\"1\"><Material>1</Material><Point>1</Point><Normal>0 0 1</Normal>"
+                "<Transformations>s2 t1 r1</Transformations></Plane>\n"
+                "</Objects>\n");
     REQUIRE(s);
     const struct scene_object *me = s_obj(s, SCENE_MESH, 1, 0);
     const struct scene_object *tr = s_obj(s, SCENE_TRIANGLE, 1, 0);
@@ -965,14 +962,17 @@ TEST_NO_LEAK(conflicting_duplicate_transformation_rejected)
 
 TEST_NO_LEAK(transformation_wrong_value_count_rejected)
 {
-    EXPECT_ERROR(W_BOTH, "<Transformations>\n  <Rotation id=\"1\">90 0 1</Rotation>\n"
-                         "</Transformations>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<Transformations>\n  <Rotation id=\"1\">90 0 1</Rotation>\n"
+                 "</Transformations>\n",
                  DIAG_EINPUT, 2, "Rotation 1", NULL);
-    EXPECT_ERROR(W_BOTH, "<Transformations>\n  <Composite id=\"2\">1 0 0 0 0 1 0 0</Composite>\n"
-                         "</Transformations>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<Transformations>\n  <Composite id=\"2\">1 0 0 0 0 1 0 0</Composite>\n"
+                 "</Transformations>\n",
                  DIAG_EINPUT, 2, "Composite 2", NULL);
-    EXPECT_ERROR(W_BOTH, "<Transformations>\n  <Translation id=\"3\">1 0 0 1</Translation>\n"
-                         "</Transformations>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<Transformations>\n  <Translation id=\"3\">1 0 0 1</Translation>\n"
+                 "</Transformations>\n",
                  DIAG_EINPUT, 2, "Translation 3", NULL);
 }
 
@@ -1024,15 +1024,15 @@ TEST_NO_LEAK(mesh_inline_faces_are_one_based_and_compacted)
 
 TEST_NO_LEAK(meshes_sharing_vertices_are_compacted_independently)
 {
-    struct scene *s = s_ok_frag(W_BOTH, V6_XML
-                                "<Objects>\n"
-                                "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces>"
-                                "</Mesh>\n"
-                                "  <Mesh id=\"2\"><Material>1</Material><Faces>3 4 5 5 4 1"
-                                "</Faces></Mesh>\n"
-                                "  <Mesh id=\"3\"><Material>1</Material><Faces>6 1 2</Faces>"
-                                "</Mesh>\n"
-                                "</Objects>\n");
+    struct scene *s =
+        s_ok_frag(W_BOTH, V6_XML "<Objects>\n"
+                                 "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces>"
+                                 "</Mesh>\n"
+                                 "  <Mesh id=\"2\"><Material>1</Material><Faces>3 4 5 5 4 1"
+                                 "</Faces></Mesh>\n"
+                                 "  <Mesh id=\"3\"><Material>1</Material><Faces>6 1 2</Faces>"
+                                 "</Mesh>\n"
+                                 "</Objects>\n");
     REQUIRE(s);
     const struct scene_object *a = s_obj(s, SCENE_MESH, 1, 0), *b = s_obj(s, SCENE_MESH, 2, 0),
                               *c = s_obj(s, SCENE_MESH, 3, 0);
@@ -1078,12 +1078,12 @@ TEST_NO_LEAK(mesh_ply_file_goes_to_callback_verbatim)
 
 TEST_NO_LEAK(mesh_with_ply_file_and_inline_faces_rejected)
 {
-    EXPECT_ERROR(W_BOTH, V6_XML
-                 "<Objects>\n"
-                 "  <Mesh id=\"2\"><Material>1</Material>\n"
-                 "    <Faces plyFile=\"tri.ply\">1 2 3</Faces>\n"
-                 "  </Mesh>\n"
-                 "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 V6_XML "<Objects>\n"
+                        "  <Mesh id=\"2\"><Material>1</Material>\n"
+                        "    <Faces plyFile=\"tri.ply\">1 2 3</Faces>\n"
+                        "  </Mesh>\n"
+                        "</Objects>\n",
                  DIAG_EINPUT, 11, "Mesh 2", "plyFile");
     CHECK_INT(g_lib.calls, 0);
 }
@@ -1110,24 +1110,25 @@ TEST_NO_LEAK(mesh_shading_mode_smooth_flat_or_absent)
 
 TEST_NO_LEAK(mesh_unknown_shading_mode_rejected)
 {
-    EXPECT_ERROR(W_BOTH, V6_XML "<Objects>\n"
-                                "  <Mesh id=\"4\" shadingMode=\"phong\">\n"
-                                "    <Material>1</Material><Faces>1 2 3</Faces>\n"
-                                "  </Mesh>\n"
-                                "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 V6_XML "<Objects>\n"
+                        "  <Mesh id=\"4\" shadingMode=\"phong\">\n"
+                        "    <Material>1</Material><Faces>1 2 3</Faces>\n"
+                        "  </Mesh>\n"
+                        "</Objects>\n",
                  DIAG_EINPUT, 10, "Mesh 4", "'phong'");
 }
 
 /* §6: 2019 files write <Faces vertexOffset="1"> 0 1 2 ...; the offset is added to each id. */
 TEST_NO_LEAK(faces_vertex_offset_added_to_indices)
 {
-    struct scene *s = s_ok_frag(W_BOTH, V6_XML
-                                "<Objects>\n"
-                                "  <Mesh id=\"1\"><Material>1</Material>"
-                                "<Faces vertexOffset=\"1\">0 1 2</Faces></Mesh>\n"
-                                "  <Mesh id=\"2\"><Material>1</Material>"
-                                "<Faces vertexOffset=\"3\">0 1 2 2 1 -1</Faces></Mesh>\n"
-                                "</Objects>\n");
+    struct scene *s =
+        s_ok_frag(W_BOTH, V6_XML "<Objects>\n"
+                                 "  <Mesh id=\"1\"><Material>1</Material>"
+                                 "<Faces vertexOffset=\"1\">0 1 2</Faces></Mesh>\n"
+                                 "  <Mesh id=\"2\"><Material>1</Material>"
+                                 "<Faces vertexOffset=\"3\">0 1 2 2 1 -1</Faces></Mesh>\n"
+                                 "</Objects>\n");
     REQUIRE(s);
     const struct scene_object *a = s_obj(s, SCENE_MESH, 1, 0), *b = s_obj(s, SCENE_MESH, 2, 0);
     REQUIRE(a && b);
@@ -1211,9 +1212,9 @@ TEST_NO_LEAK(two_spheres_with_the_same_id_both_kept)
 }
 
 /* The two-material prelude for instance tests: Material 1 (wrapper) and Material 2. */
-#define MAT2_XML                                                                           \
-    "<Materials><Material id=\"2\"><AmbientReflectance>1 1 1</AmbientReflectance>"         \
-    "<DiffuseReflectance>1 1 1</DiffuseReflectance><SpecularReflectance>0 0 0"             \
+#define MAT2_XML                                                                   \
+    "<Materials><Material id=\"2\"><AmbientReflectance>1 1 1</AmbientReflectance>" \
+    "<DiffuseReflectance>1 1 1</DiffuseReflectance><SpecularReflectance>0 0 0"     \
     "</SpecularReflectance></Material></Materials>\n"
 
 /* §6: Material is optional on a MeshInstance: absent, the base's (recursively). */
@@ -1248,21 +1249,21 @@ TEST_NO_LEAK(mesh_instance_material_inherited_or_overridden)
 /* §6: resetTransform false (the default): M = T M_base; true: M = T. */
 TEST_NO_LEAK(mesh_instance_reset_transform)
 {
-    struct scene *s = s_ok_frag(
-        W_BOTH, V6_XML
-        "<Transformations><Translation id=\"1\">1 0 0</Translation>"
-        "<Scaling id=\"1\">2 2 2</Scaling></Transformations>\n"
-        "<Objects>\n"
-        "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces>"
-        "<Transformations>t1</Transformations></Mesh>\n"
-        "  <MeshInstance id=\"2\" baseMeshId=\"1\"><Transformations>s1</Transformations>"
-        "</MeshInstance>\n"
-        "  <MeshInstance id=\"3\" baseMeshId=\"1\" resetTransform=\"false\">"
-        "<Transformations>s1</Transformations></MeshInstance>\n"
-        "  <MeshInstance id=\"4\" baseMeshId=\"1\" resetTransform=\"true\">"
-        "<Transformations>s1</Transformations></MeshInstance>\n"
-        "  <MeshInstance id=\"5\" baseMeshId=\"1\" resetTransform=\"true\"/>\n"
-        "</Objects>\n");
+    struct scene *s =
+        s_ok_frag(W_BOTH, V6_XML
+                  "<Transformations><Translation id=\"1\">1 0 0</Translation>"
+                  "<Scaling id=\"1\">2 2 2</Scaling></Transformations>\n"
+                  "<Objects>\n"
+                  "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces>"
+                  "<Transformations>t1</Transformations></Mesh>\n"
+                  "  <MeshInstance id=\"2\" baseMeshId=\"1\"><Transformations>s1</Transformations>"
+                  "</MeshInstance>\n"
+                  "  <MeshInstance id=\"3\" baseMeshId=\"1\" resetTransform=\"false\">"
+                  "<Transformations>s1</Transformations></MeshInstance>\n"
+                  "  <MeshInstance id=\"4\" baseMeshId=\"1\" resetTransform=\"true\">"
+                  "<Transformations>s1</Transformations></MeshInstance>\n"
+                  "  <MeshInstance id=\"5\" baseMeshId=\"1\" resetTransform=\"true\"/>\n"
+                  "</Objects>\n");
     REQUIRE(s);
     const struct scene_object *o[6];
     for (int i = 1; i <= 5; i++) {
@@ -1282,26 +1283,26 @@ TEST_NO_LEAK(mesh_instance_reset_transform)
 TEST_NO_LEAK(mesh_instance_chain_composes)
 {
     struct scene *s = s_ok_frag(
-        W_BOTH, V6_XML
-        "<Transformations><Translation id=\"1\">1 0 0</Translation>"
-        "<Rotation id=\"1\">90 0 0 1</Rotation><Scaling id=\"1\">2 2 2</Scaling>"
-        "<Translation id=\"2\">0 0 -1</Translation></Transformations>\n"
-        "<Objects>\n"
-        "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces>"
-        "<Transformations>t1</Transformations></Mesh>\n"
-        "  <MeshInstance id=\"2\" baseMeshId=\"1\"><Transformations>r1</Transformations>"
-        "</MeshInstance>\n"
-        "  <MeshInstance id=\"3\" baseMeshId=\"2\"><Transformations>s1</Transformations>"
-        "</MeshInstance>\n"
-        "  <MeshInstance id=\"10\" baseMeshId=\"1\"><Transformations>t2</Transformations>"
-        "</MeshInstance>\n"
-        "  <MeshInstance id=\"11\" baseMeshId=\"10\"><Transformations>t2</Transformations>"
-        "</MeshInstance>\n"
-        "  <MeshInstance id=\"12\" baseMeshId=\"11\"><Transformations>t2</Transformations>"
-        "</MeshInstance>\n"
-        "  <MeshInstance id=\"13\" baseMeshId=\"12\"><Transformations>t2</Transformations>"
-        "</MeshInstance>\n"
-        "</Objects>\n");
+        W_BOTH,
+        V6_XML "<Transformations><Translation id=\"1\">1 0 0</Translation>"
+               "<Rotation id=\"1\">90 0 0 1</Rotation><Scaling id=\"1\">2 2 2</Scaling>"
+               "<Translation id=\"2\">0 0 -1</Translation></Transformations>\n"
+               "<Objects>\n"
+               "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces>"
+               "<Transformations>t1</Transformations></Mesh>\n"
+               "  <MeshInstance id=\"2\" baseMeshId=\"1\"><Transformations>r1</Transformations>"
+               "</MeshInstance>\n"
+               "  <MeshInstance id=\"3\" baseMeshId=\"2\"><Transformations>s1</Transformations>"
+               "</MeshInstance>\n"
+               "  <MeshInstance id=\"10\" baseMeshId=\"1\"><Transformations>t2</Transformations>"
+               "</MeshInstance>\n"
+               "  <MeshInstance id=\"11\" baseMeshId=\"10\"><Transformations>t2</Transformations>"
+               "</MeshInstance>\n"
+               "  <MeshInstance id=\"12\" baseMeshId=\"11\"><Transformations>t2</Transformations>"
+               "</MeshInstance>\n"
+               "  <MeshInstance id=\"13\" baseMeshId=\"12\"><Transformations>t2</Transformations>"
+               "</MeshInstance>\n"
+               "</Objects>\n");
     REQUIRE(s);
     const struct scene_object *o2 = s_obj(s, SCENE_MESH, 2, 0), *o3 = s_obj(s, SCENE_MESH, 3, 0),
                               *o13 = s_obj(s, SCENE_MESH, 13, 0);
@@ -1316,21 +1317,21 @@ TEST_NO_LEAK(mesh_instance_chain_composes)
  * reset, t3) has M = T3 R1: the reset cuts the chain below it, not above. */
 TEST_NO_LEAK(mesh_instance_reset_inside_a_chain)
 {
-    struct scene *s = s_ok_frag(
-        W_BOTH, V6_XML
-        "<Transformations><Translation id=\"1\">9 9 9</Translation>"
-        "<Rotation id=\"1\">90 0 0 1</Rotation><Translation id=\"3\">0 0 7</Translation>"
-        "</Transformations>\n"
-        "<Objects>\n"
-        "  <Mesh id=\"4\"><Material>1</Material><Faces>1 2 3</Faces>"
-        "<Transformations>t1</Transformations></Mesh>\n"
-        "  <MeshInstance id=\"5\" baseMeshId=\"4\" resetTransform=\"true\">"
-        "<Transformations>r1</Transformations></MeshInstance>\n"
-        "  <MeshInstance id=\"11\" baseMeshId=\"5\"><Transformations>t3</Transformations>"
-        "</MeshInstance>\n"
-        "  <MeshInstance id=\"12\" baseMeshId=\"11\" resetTransform=\"true\">"
-        "<Transformations>t3</Transformations></MeshInstance>\n"
-        "</Objects>\n");
+    struct scene *s =
+        s_ok_frag(W_BOTH, V6_XML
+                  "<Transformations><Translation id=\"1\">9 9 9</Translation>"
+                  "<Rotation id=\"1\">90 0 0 1</Rotation><Translation id=\"3\">0 0 7</Translation>"
+                  "</Transformations>\n"
+                  "<Objects>\n"
+                  "  <Mesh id=\"4\"><Material>1</Material><Faces>1 2 3</Faces>"
+                  "<Transformations>t1</Transformations></Mesh>\n"
+                  "  <MeshInstance id=\"5\" baseMeshId=\"4\" resetTransform=\"true\">"
+                  "<Transformations>r1</Transformations></MeshInstance>\n"
+                  "  <MeshInstance id=\"11\" baseMeshId=\"5\"><Transformations>t3</Transformations>"
+                  "</MeshInstance>\n"
+                  "  <MeshInstance id=\"12\" baseMeshId=\"11\" resetTransform=\"true\">"
+                  "<Transformations>t3</Transformations></MeshInstance>\n"
+                  "</Objects>\n");
     REQUIRE(s);
     const struct scene_object *o5 = s_obj(s, SCENE_MESH, 5, 0), *o11 = s_obj(s, SCENE_MESH, 11, 0),
                               *o12 = s_obj(s, SCENE_MESH, 12, 0);
@@ -1344,17 +1345,17 @@ TEST_NO_LEAK(mesh_instance_reset_inside_a_chain)
 /* §1: references are resolved by id, wherever the base is in the file. */
 TEST_NO_LEAK(mesh_instance_base_defined_after_the_instance)
 {
-    struct scene *s = s_ok_frag(
-        W_BOTH, V6_XML
-        "<Transformations><Translation id=\"1\">1 0 0</Translation></Transformations>\n"
-        "<Objects>\n"
-        "  <MeshInstance id=\"3\" baseMeshId=\"2\"><Transformations>t1</Transformations>"
-        "</MeshInstance>\n"
-        "  <MeshInstance id=\"2\" baseMeshId=\"1\"><Transformations>t1</Transformations>"
-        "</MeshInstance>\n"
-        "  <Mesh id=\"1\"><Material>1</Material><Faces>4 5 6</Faces>"
-        "<Transformations>t1</Transformations></Mesh>\n"
-        "</Objects>\n");
+    struct scene *s =
+        s_ok_frag(W_BOTH, V6_XML
+                  "<Transformations><Translation id=\"1\">1 0 0</Translation></Transformations>\n"
+                  "<Objects>\n"
+                  "  <MeshInstance id=\"3\" baseMeshId=\"2\"><Transformations>t1</Transformations>"
+                  "</MeshInstance>\n"
+                  "  <MeshInstance id=\"2\" baseMeshId=\"1\"><Transformations>t1</Transformations>"
+                  "</MeshInstance>\n"
+                  "  <Mesh id=\"1\"><Material>1</Material><Faces>4 5 6</Faces>"
+                  "<Transformations>t1</Transformations></Mesh>\n"
+                  "</Objects>\n");
     REQUIRE(s);
     const struct scene_object *o1 = s_obj(s, SCENE_MESH, 1, 0), *o2 = s_obj(s, SCENE_MESH, 2, 0),
                               *o3 = s_obj(s, SCENE_MESH, 3, 0);
@@ -1369,40 +1370,41 @@ TEST_NO_LEAK(mesh_instance_base_defined_after_the_instance)
 
 TEST_NO_LEAK(mesh_instance_cycle_rejected)
 {
-    EXPECT_ERROR(W_BOTH, V6_XML
-                 "<Objects>\n"
-                 "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
-                 "  <MeshInstance id=\"2\" baseMeshId=\"3\"/>\n"
-                 "  <MeshInstance id=\"3\" baseMeshId=\"2\"/>\n"
-                 "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 V6_XML "<Objects>\n"
+                        "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
+                        "  <MeshInstance id=\"2\" baseMeshId=\"3\"/>\n"
+                        "  <MeshInstance id=\"3\" baseMeshId=\"2\"/>\n"
+                        "</Objects>\n",
                  DIAG_EINPUT, 11, "MeshInstance 2", "baseMeshId");
-    EXPECT_ERROR(W_BOTH, V6_XML
-                 "<Objects>\n"
-                 "  <MeshInstance id=\"7\" baseMeshId=\"7\"/>\n"
-                 "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 V6_XML "<Objects>\n"
+                        "  <MeshInstance id=\"7\" baseMeshId=\"7\"/>\n"
+                        "</Objects>\n",
                  DIAG_EINPUT, 10, "MeshInstance 7", "baseMeshId");
 }
 
 TEST_NO_LEAK(mesh_instance_undefined_base_rejected)
 {
-    EXPECT_ERROR(W_BOTH, V6_XML
-                 "<Objects>\n"
-                 "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
-                 "  <MeshInstance id=\"2\" baseMeshId=\"9\"/>\n"
-                 "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 V6_XML "<Objects>\n"
+                        "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
+                        "  <MeshInstance id=\"2\" baseMeshId=\"9\"/>\n"
+                        "</Objects>\n",
                  DIAG_EINPUT, 11, "9 referenced by MeshInstance 2 is not defined", NULL);
     /* a Sphere's id is not in the Mesh/MeshInstance namespace */
-    EXPECT_ERROR(W_BOTH, V6_XML
+    EXPECT_ERROR(W_BOTH,
+                 V6_XML
                  "<Objects>\n"
                  "  <Sphere id=\"4\"><Material>1</Material><Center>1</Center><Radius>1</Radius>"
                  "</Sphere>\n"
                  "  <MeshInstance id=\"2\" baseMeshId=\"4\"/>\n"
                  "</Objects>\n",
                  DIAG_EINPUT, 11, "4 referenced by MeshInstance 2 is not defined", NULL);
-    EXPECT_ERROR(W_BOTH, V6_XML
-                 "<Objects>\n"
-                 "  <MeshInstance id=\"2\"/>\n"
-                 "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 V6_XML "<Objects>\n"
+                        "  <MeshInstance id=\"2\"/>\n"
+                        "</Objects>\n",
                  DIAG_EINPUT, 10, "MeshInstance 2", "baseMeshId");
 }
 
@@ -1410,13 +1412,13 @@ TEST_NO_LEAK(mesh_instance_undefined_base_rejected)
  * by both is ambiguous. */
 TEST_NO_LEAK(mesh_instance_ambiguous_base_rejected)
 {
-    EXPECT_ERROR(W_BOTH, V6_XML
-                 "<Objects>\n"
-                 "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
-                 "  <Mesh id=\"2\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
-                 "  <MeshInstance id=\"1\" baseMeshId=\"2\"/>\n"
-                 "  <MeshInstance id=\"3\" baseMeshId=\"1\"/>\n"
-                 "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 V6_XML "<Objects>\n"
+                        "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
+                        "  <Mesh id=\"2\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
+                        "  <MeshInstance id=\"1\" baseMeshId=\"2\"/>\n"
+                        "  <MeshInstance id=\"3\" baseMeshId=\"1\"/>\n"
+                        "</Objects>\n",
                  DIAG_EINPUT, 13, "MeshInstance 3", "ambiguous");
 }
 
@@ -1461,17 +1463,17 @@ TEST_NO_LEAK(deep_instance_chain_does_not_overflow_the_stack)
 
 TEST_NO_LEAK(mesh_instance_mirroring_accepted)
 {
-    struct scene *s = s_ok_frag(
-        W_BOTH, V6_XML
-        "<Transformations><Scaling id=\"1\">-1 1 1</Scaling>"
-        "<Scaling id=\"2\">0.75 -0.75 0.75</Scaling></Transformations>\n"
-        "<Objects>\n"
-        "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
-        "  <MeshInstance id=\"2\" baseMeshId=\"1\"><Transformations>s1</Transformations>"
-        "</MeshInstance>\n"
-        "  <MeshInstance id=\"3\" baseMeshId=\"1\" resetTransform=\"true\">"
-        "<Transformations>s2</Transformations></MeshInstance>\n"
-        "</Objects>\n");
+    struct scene *s =
+        s_ok_frag(W_BOTH, V6_XML
+                  "<Transformations><Scaling id=\"1\">-1 1 1</Scaling>"
+                  "<Scaling id=\"2\">0.75 -0.75 0.75</Scaling></Transformations>\n"
+                  "<Objects>\n"
+                  "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
+                  "  <MeshInstance id=\"2\" baseMeshId=\"1\"><Transformations>s1</Transformations>"
+                  "</MeshInstance>\n"
+                  "  <MeshInstance id=\"3\" baseMeshId=\"1\" resetTransform=\"true\">"
+                  "<Transformations>s2</Transformations></MeshInstance>\n"
+                  "</Objects>\n");
     REQUIRE(s);
     const struct scene_object *o2 = s_obj(s, SCENE_MESH, 2, 0), *o3 = s_obj(s, SCENE_MESH, 3, 0);
     REQUIRE(o2 && o3);
@@ -1485,11 +1487,11 @@ TEST_NO_LEAK(mesh_instance_mirroring_accepted)
 
 TEST_NO_LEAK(mesh_instance_bad_reset_transform_rejected)
 {
-    EXPECT_ERROR(W_BOTH, V6_XML
-                 "<Objects>\n"
-                 "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
-                 "  <MeshInstance id=\"2\" baseMeshId=\"1\" resetTransform=\"yes\"/>\n"
-                 "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 V6_XML "<Objects>\n"
+                        "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
+                        "  <MeshInstance id=\"2\" baseMeshId=\"1\" resetTransform=\"yes\"/>\n"
+                        "</Objects>\n",
                  DIAG_EINPUT, 11, "MeshInstance 2", "'yes'");
 }
 
@@ -1516,109 +1518,126 @@ TEST_NO_LEAK(undefined_material_names_material_and_object)
     CHECK(!strcmp(line, "t.xml:7: Material 7 referenced by Mesh 3 is not defined"));
     scene_destroy(&s);
 
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects><Sphere id=\"2\"><Center>1</Center><Radius>1</Radius>\n"
-                         "  <Material>8</Material></Sphere></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects><Sphere id=\"2\"><Center>1</Center><Radius>1</Radius>\n"
+                 "  <Material>8</Material></Sphere></Objects>\n",
                  DIAG_EINPUT, 3, "Material 8 referenced by Sphere 2 is not defined", NULL);
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
-                         "<Objects><Triangle id=\"5\"><Indices>1 2 3</Indices>\n"
-                         "  <Material>0</Material></Triangle></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
+                 "<Objects><Triangle id=\"5\"><Indices>1 2 3</Indices>\n"
+                 "  <Material>0</Material></Triangle></Objects>\n",
                  DIAG_EINPUT, 3, "Material 0 referenced by Triangle 5 is not defined", NULL);
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects><Plane id=\"6\"><Point>1</Point><Normal>0 1 0</Normal>\n"
-                         "  <Material>2</Material></Plane></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects><Plane id=\"6\"><Point>1</Point><Normal>0 1 0</Normal>\n"
+                 "  <Material>2</Material></Plane></Objects>\n",
                  DIAG_EINPUT, 3, "Material 2 referenced by Plane 6 is not defined", NULL);
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
-                         "<Objects><Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces>"
-                         "</Mesh>\n"
-                         "  <MeshInstance id=\"4\" baseMeshId=\"1\">\n"
-                         "    <Material>3</Material></MeshInstance></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
+                 "<Objects><Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces>"
+                 "</Mesh>\n"
+                 "  <MeshInstance id=\"4\" baseMeshId=\"1\">\n"
+                 "    <Material>3</Material></MeshInstance></Objects>\n",
                  DIAG_EINPUT, 4, "Material 3 referenced by MeshInstance 4 is not defined", NULL);
 }
 
 TEST_NO_LEAK(object_without_material_rejected)
 {
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects>\n"
-                         "  <Sphere id=\"2\"><Center>1</Center><Radius>1</Radius></Sphere>\n"
-                         "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects>\n"
+                 "  <Sphere id=\"2\"><Center>1</Center><Radius>1</Radius></Sphere>\n"
+                 "</Objects>\n",
                  DIAG_EINPUT, 3, "Sphere 2", "Material");
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
-                         "<Objects>\n"
-                         "  <Mesh id=\"2\"><Faces>1 2 3</Faces></Mesh>\n"
-                         "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
+                 "<Objects>\n"
+                 "  <Mesh id=\"2\"><Faces>1 2 3</Faces></Mesh>\n"
+                 "</Objects>\n",
                  DIAG_EINPUT, 3, "Mesh 2", "Material");
 }
 
 TEST_NO_LEAK(undefined_transformation_rejected)
 {
-    EXPECT_ERROR(W_BOTH, "<Transformations><Scaling id=\"1\">1 1 1</Scaling></Transformations>\n"
-                         "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects><Sphere id=\"1\"><Material>1</Material><Center>1</Center>\n"
-                         "  <Radius>1</Radius>\n"
-                         "  <Transformations>s1 s4</Transformations>\n"
-                         "</Sphere></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<Transformations><Scaling id=\"1\">1 1 1</Scaling></Transformations>\n"
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects><Sphere id=\"1\"><Material>1</Material><Center>1</Center>\n"
+                 "  <Radius>1</Radius>\n"
+                 "  <Transformations>s1 s4</Transformations>\n"
+                 "</Sphere></Objects>\n",
                  DIAG_EINPUT, 5, "Scaling 4 referenced by Sphere 1 is not defined", NULL);
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
-                         "<Objects><Mesh id=\"3\"><Material>1</Material><Faces>1 2 3</Faces>\n"
-                         "  <Transformations>\n"
-                         "    t1\n"
-                         "  </Transformations>\n"
-                         "</Mesh></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
+                 "<Objects><Mesh id=\"3\"><Material>1</Material><Faces>1 2 3</Faces>\n"
+                 "  <Transformations>\n"
+                 "    t1\n"
+                 "  </Transformations>\n"
+                 "</Mesh></Objects>\n",
                  DIAG_EINPUT, 4, "Translation 1 referenced by Mesh 3 is not defined", NULL);
     char *f = s_camera_frag(CAM_STD, "ImageName",
                             "<ImageName>t.png</ImageName><Transformations>r2</Transformations>");
     EXPECT_ERROR(W_MATERIAL, f, DIAG_EINPUT, 9, "Rotation 2 referenced by Camera 1", NULL);
     free(f);
-    EXPECT_ERROR(W_BOTH, "<Lights><PointLight id=\"3\"><Position>0 0 0</Position>"
-                         "<Intensity>1 1 1</Intensity>\n"
-                         "  <Transformations>c1</Transformations></PointLight></Lights>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<Lights><PointLight id=\"3\"><Position>0 0 0</Position>"
+                 "<Intensity>1 1 1</Intensity>\n"
+                 "  <Transformations>c1</Transformations></PointLight></Lights>\n",
                  DIAG_EINPUT, 2, "Composite 1 referenced by PointLight 3", NULL);
     /* not a reference at all */
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects><Sphere id=\"1\"><Material>1</Material><Center>1</Center>"
-                         "<Radius>1</Radius>\n"
-                         "  <Transformations>x1</Transformations></Sphere></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects><Sphere id=\"1\"><Material>1</Material><Center>1</Center>"
+                 "<Radius>1</Radius>\n"
+                 "  <Transformations>x1</Transformations></Sphere></Objects>\n",
                  DIAG_EINPUT, 3, "'x1'", "Sphere 1");
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects><Sphere id=\"1\"><Material>1</Material><Center>1</Center>"
-                         "<Radius>1</Radius>\n"
-                         "  <Transformations>t</Transformations></Sphere></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects><Sphere id=\"1\"><Material>1</Material><Center>1</Center>"
+                 "<Radius>1</Radius>\n"
+                 "  <Transformations>t</Transformations></Sphere></Objects>\n",
                  DIAG_EINPUT, 3, "'t'", "Sphere 1");
 }
 
 TEST_NO_LEAK(bad_number_rejected_with_its_line)
 {
-    EXPECT_ERROR(W_BOTH, "<VertexData>\n"
-                         "  0 0 0\n"
-                         "  1 abc 0\n"
-                         "</VertexData>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>\n"
+                 "  0 0 0\n"
+                 "  1 abc 0\n"
+                 "</VertexData>\n",
                  DIAG_EINPUT, 3, "VertexData", "'abc'");
     EXPECT_ERROR(W_BOTH, "<BackgroundColor>1 2 three</BackgroundColor>\n", DIAG_EINPUT, 1,
                  "BackgroundColor", "'three'");
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects><Sphere id=\"1\"><Material>1</Material><Center>1</Center>\n"
-                         "  <Radius>1,5</Radius></Sphere></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects><Sphere id=\"1\"><Material>1</Material><Center>1</Center>\n"
+                 "  <Radius>1,5</Radius></Sphere></Objects>\n",
                  DIAG_EINPUT, 3, "Radius of Sphere 1", "'1,5'");
-    EXPECT_ERROR(W_CAMERA, "<Materials><Material id=\"2\">\n"
-                           "  <AmbientReflectance>0.1 0.1 O.1</AmbientReflectance>\n"
-                           "</Material></Materials>\n",
+    EXPECT_ERROR(W_CAMERA,
+                 "<Materials><Material id=\"2\">\n"
+                 "  <AmbientReflectance>0.1 0.1 O.1</AmbientReflectance>\n"
+                 "</Material></Materials>\n",
                  DIAG_EINPUT, 2, "AmbientReflectance of Material 2", "'O.1'");
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
-                         "<Objects><Mesh id=\"1\"><Material>1</Material>\n"
-                         "  <Faces>1 2 3.0</Faces></Mesh></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
+                 "<Objects><Mesh id=\"1\"><Material>1</Material>\n"
+                 "  <Faces>1 2 3.0</Faces></Mesh></Objects>\n",
                  DIAG_EINPUT, 3, "Faces of Mesh 1", "'3.0'");
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects>\n"
-                         "  <Sphere id=\"x\"><Material>1</Material><Center>1</Center>"
-                         "<Radius>1</Radius></Sphere>\n"
-                         "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects>\n"
+                 "  <Sphere id=\"x\"><Material>1</Material><Center>1</Center>"
+                 "<Radius>1</Radius></Sphere>\n"
+                 "</Objects>\n",
                  DIAG_EINPUT, 3, "Sphere", "'x'");
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects>\n"
-                         "  <Sphere><Material>1</Material><Center>1</Center>"
-                         "<Radius>1</Radius></Sphere>\n"
-                         "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects>\n"
+                 "  <Sphere><Material>1</Material><Center>1</Center>"
+                 "<Radius>1</Radius></Sphere>\n"
+                 "</Objects>\n",
                  DIAG_EINPUT, 3, "Sphere", "id");
 }
 
@@ -1636,8 +1655,8 @@ TEST_NO_LEAK(non_finite_and_out_of_range_numbers_rejected)
         {"<VertexData>0 -1e39 0</VertexData>\n", 1, "VertexData", "range"},
         {"<BackgroundColor>1e39 0 0</BackgroundColor>\n", 1, "BackgroundColor", "range"},
         {"<ShadowRayEpsilon>NaN</ShadowRayEpsilon>\n", 1, "ShadowRayEpsilon", "finite"},
-        {"<IntersectionTestEpsilon>inf</IntersectionTestEpsilon>\n", 1,
-         "IntersectionTestEpsilon", "finite"},
+        {"<IntersectionTestEpsilon>inf</IntersectionTestEpsilon>\n", 1, "IntersectionTestEpsilon",
+         "finite"},
         {"<Transformations>\n<Translation id=\"1\">0 NaN 0</Translation></Transformations>\n", 2,
          "Translation 1", "finite"},
         {"<Transformations>\n<Rotation id=\"1\">1e39 0 0 1</Rotation></Transformations>\n", 2,
@@ -1662,22 +1681,24 @@ TEST_NO_LEAK(coordinates_beyond_the_supported_range_rejected)
 {
     EXPECT_ERROR(W_BOTH, "<VertexData>\n0 0 0\n0 2e12 0\n</VertexData>\n", DIAG_EINPUT, 3,
                  "VertexData", "range");
-    EXPECT_ERROR(W_BOTH, "<Transformations><Translation id=\"1\">2e12 0 0</Translation>"
-                         "</Transformations>\n"
-                         "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects>\n"
-                         "  <Sphere id=\"1\"><Material>1</Material><Center>1</Center>"
-                         "<Radius>1</Radius><Transformations>t1</Transformations></Sphere>\n"
-                         "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<Transformations><Translation id=\"1\">2e12 0 0</Translation>"
+                 "</Transformations>\n"
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects>\n"
+                 "  <Sphere id=\"1\"><Material>1</Material><Center>1</Center>"
+                 "<Radius>1</Radius><Transformations>t1</Transformations></Sphere>\n"
+                 "</Objects>\n",
                  DIAG_EINPUT, 4, "Sphere 1", "range");
-    EXPECT_ERROR(W_BOTH, "<Transformations><Scaling id=\"1\">1e10 1e10 1e10</Scaling>"
-                         "</Transformations>\n"
-                         "<VertexData>0 0 0 1e6 0 0 0 1 0</VertexData>\n"
-                         "<Objects>\n"
-                         "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
-                         "  <MeshInstance id=\"2\" baseMeshId=\"1\">"
-                         "<Transformations>s1</Transformations></MeshInstance>\n"
-                         "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<Transformations><Scaling id=\"1\">1e10 1e10 1e10</Scaling>"
+                 "</Transformations>\n"
+                 "<VertexData>0 0 0 1e6 0 0 0 1 0</VertexData>\n"
+                 "<Objects>\n"
+                 "  <Mesh id=\"1\"><Material>1</Material><Faces>1 2 3</Faces></Mesh>\n"
+                 "  <MeshInstance id=\"2\" baseMeshId=\"1\">"
+                 "<Transformations>s1</Transformations></MeshInstance>\n"
+                 "</Objects>\n",
                  DIAG_EINPUT, 5, "MeshInstance 2", "range");
     /* just inside (SCENE_XML_MAX_COORD is 1e12) */
     struct scene *s = s_ok_frag(W_BOTH, "<VertexData>0 0 0 9e11 0 0 0 1 0</VertexData>\n"
@@ -1706,16 +1727,13 @@ TEST_NO_LEAK(vertex_id_zero_or_past_the_end_rejected)
          "Indices of Triangle 1", "vertex 4"},
         {"<Sphere id=\"1\"><Material>1</Material><Center>0</Center><Radius>1</Radius>"
          "</Sphere>\n",
-         3,
-         "Center of Sphere 1", "vertex 0"},
+         3, "Center of Sphere 1", "vertex 0"},
         {"<Sphere id=\"1\"><Material>1</Material><Center>4</Center><Radius>1</Radius>"
          "</Sphere>\n",
-         3,
-         "Center of Sphere 1", "vertex 4"},
+         3, "Center of Sphere 1", "vertex 4"},
         {"<Plane id=\"1\"><Material>1</Material><Point>4</Point><Normal>0 1 0</Normal>"
          "</Plane>\n",
-         3,
-         "Point of Plane 1", "vertex 4"},
+         3, "Point of Plane 1", "vertex 4"},
     };
     for (size_t i = 0; i < NELEM(cases); i++) {
         char *f = s_cat("<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n<Objects>\n", cases[i].objects,
@@ -1724,24 +1742,28 @@ TEST_NO_LEAK(vertex_id_zero_or_past_the_end_rejected)
         free(f);
     }
     /* no VertexData at all */
-    EXPECT_ERROR(W_BOTH, "<Objects>\n<Sphere id=\"1\"><Material>1</Material><Center>1</Center>"
-                         "<Radius>1</Radius></Sphere>\n</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<Objects>\n<Sphere id=\"1\"><Material>1</Material><Center>1</Center>"
+                 "<Radius>1</Radius></Sphere>\n</Objects>\n",
                  DIAG_EINPUT, 2, "Center of Sphere 1", "vertex 1");
 }
 
 TEST_NO_LEAK(counts_not_multiple_of_three_rejected)
 {
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
-                         "<Objects><Mesh id=\"1\"><Material>1</Material>\n"
-                         "  <Faces>1 2 3 1 2</Faces></Mesh></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
+                 "<Objects><Mesh id=\"1\"><Material>1</Material>\n"
+                 "  <Faces>1 2 3 1 2</Faces></Mesh></Objects>\n",
                  DIAG_EINPUT, 3, "Faces of Mesh 1", "multiple of 3");
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
-                         "<Objects><Triangle id=\"1\"><Material>1</Material>\n"
-                         "  <Indices>1 2</Indices></Triangle></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
+                 "<Objects><Triangle id=\"1\"><Material>1</Material>\n"
+                 "  <Indices>1 2</Indices></Triangle></Objects>\n",
                  DIAG_EINPUT, 3, "Indices of Triangle 1", NULL);
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
-                         "<Objects><Triangle id=\"1\"><Material>1</Material>\n"
-                         "  <Indices>1 2 3 1</Indices></Triangle></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0 1 0 0 0 1 0</VertexData>\n"
+                 "<Objects><Triangle id=\"1\"><Material>1</Material>\n"
+                 "  <Indices>1 2 3 1</Indices></Triangle></Objects>\n",
                  DIAG_EINPUT, 3, "Indices of Triangle 1", NULL);
     EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0 1</VertexData>\n", DIAG_EINPUT, 1, "VertexData",
                  "multiple of 3");
@@ -1788,11 +1810,12 @@ TEST_NO_LEAK(count_error_on_multiline_text_points_into_the_values)
  * not shift the line of a later error. */
 TEST_NO_LEAK(error_lines_survive_comments_inside_values)
 {
-    EXPECT_ERROR(W_BOTH, "<VertexData>\n"
-                         "  0 0 0 <!-- the first\n"
-                         "  vertex -->\n"
-                         "  1 abc 0\n"
-                         "</VertexData>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>\n"
+                 "  0 0 0 <!-- the first\n"
+                 "  vertex -->\n"
+                 "  1 abc 0\n"
+                 "</VertexData>\n",
                  DIAG_EINPUT, 4, "VertexData", "'abc'");
 }
 
@@ -1803,14 +1826,10 @@ TEST_NO_LEAK(image_resolution_invalid_rejected)
         int code;
         const char *needle;
     } cases[] = {
-        {"0 0", DIAG_EINPUT, "range"},
-        {"100000 100000", DIAG_EINPUT, "range"},
-        {"800.5 600", DIAG_EINPUT, "'800.5'"},
-        {"800", DIAG_EINPUT, "found 1"},
-        {"", DIAG_EINPUT, "found 0"},
-        {"800 600 1", DIAG_EINPUT, "more than 2"},
-        {"-800 600", DIAG_EINPUT, "range"},
-        {"800 0x10", DIAG_EINPUT, "'0x10'"},
+        {"0 0", DIAG_EINPUT, "range"},          {"100000 100000", DIAG_EINPUT, "range"},
+        {"800.5 600", DIAG_EINPUT, "'800.5'"},  {"800", DIAG_EINPUT, "found 1"},
+        {"", DIAG_EINPUT, "found 0"},           {"800 600 1", DIAG_EINPUT, "more than 2"},
+        {"-800 600", DIAG_EINPUT, "range"},     {"800 0x10", DIAG_EINPUT, "'0x10'"},
         {"32768 32768", DIAG_ELIMIT, "pixels"},
     };
     for (size_t i = 0; i < NELEM(cases); i++) {
@@ -1825,12 +1844,10 @@ TEST_NO_LEAK(image_resolution_invalid_rejected)
 
 TEST_NO_LEAK(camera_missing_children_rejected)
 {
-    static const char *const std_tags[] = {"Position",     "Gaze",           "Up",
-                                           "NearPlane",    "NearDistance",   "ImageResolution",
-                                           "ImageName"};
-    static const char *const lookat_tags[] = {"Position",     "GazePoint",      "Up",
-                                              "FovY",         "NearDistance",   "ImageResolution",
-                                              "ImageName"};
+    static const char *const std_tags[] = {
+        "Position", "Gaze", "Up", "NearPlane", "NearDistance", "ImageResolution", "ImageName"};
+    static const char *const lookat_tags[] = {"Position",     "GazePoint",       "Up",       "FovY",
+                                              "NearDistance", "ImageResolution", "ImageName"};
     for (size_t i = 0; i < NELEM(std_tags); i++) {
         char *f = s_camera_frag(CAM_STD, std_tags[i], "");
         char needle[64];
@@ -1890,8 +1907,8 @@ TEST_NO_LEAK(camera_invalid_values_rejected)
 /* The output is written under ImageName: it must be a plain file name. */
 TEST_NO_LEAK(image_name_must_be_a_plain_file_name)
 {
-    static const char *const bad[] = {"a/b.png", "..", ".", "../up.png", "/tmp/x.png", "",
-                                      "   ", " .. ", "a\tb.png"};
+    static const char *const bad[] = {"a/b.png", "..",  ".",    "../up.png", "/tmp/x.png",
+                                      "",        "   ", " .. ", "a\tb.png"};
     for (size_t i = 0; i < NELEM(bad); i++) {
         char line[128];
         snprintf(line, sizeof line, "<ImageName>%s</ImageName>", bad[i]);
@@ -2003,8 +2020,7 @@ TEST_NO_LEAK(empty_document_rejected)
 TEST_NO_LEAK(max_recursion_depth_limits)
 {
     char frag[128];
-    snprintf(frag, sizeof frag, "<MaxRecursionDepth>%d</MaxRecursionDepth>\n",
-             SCENE_XML_MAX_DEPTH);
+    snprintf(frag, sizeof frag, "<MaxRecursionDepth>%d</MaxRecursionDepth>\n", SCENE_XML_MAX_DEPTH);
     struct scene *s = s_ok_frag(W_BOTH, frag);
     CHECK(s && s->max_depth == SCENE_XML_MAX_DEPTH);
     scene_destroy(&s);
@@ -2025,26 +2041,30 @@ TEST_NO_LEAK(max_recursion_depth_limits)
 
 TEST_NO_LEAK(sphere_radius_must_be_positive)
 {
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects><Sphere id=\"3\"><Material>1</Material><Center>1</Center>\n"
-                         "  <Radius>-1</Radius></Sphere></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects><Sphere id=\"3\"><Material>1</Material><Center>1</Center>\n"
+                 "  <Radius>-1</Radius></Sphere></Objects>\n",
                  DIAG_EINPUT, 3, "Radius of Sphere 3", NULL);
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects><Sphere id=\"3\"><Material>1</Material><Center>1</Center>\n"
-                         "  <Radius>0</Radius></Sphere></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects><Sphere id=\"3\"><Material>1</Material><Center>1</Center>\n"
+                 "  <Radius>0</Radius></Sphere></Objects>\n",
                  DIAG_EINPUT, 3, "Radius of Sphere 3", NULL);
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects>\n"
-                         "  <Sphere id=\"3\"><Material>1</Material><Center>1</Center></Sphere>\n"
-                         "</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects>\n"
+                 "  <Sphere id=\"3\"><Material>1</Material><Center>1</Center></Sphere>\n"
+                 "</Objects>\n",
                  DIAG_EINPUT, 3, "Sphere 3 has no Radius", NULL);
 }
 
 TEST_NO_LEAK(plane_normal_must_be_non_zero)
 {
-    EXPECT_ERROR(W_BOTH, "<VertexData>0 0 0</VertexData>\n"
-                         "<Objects><Plane id=\"2\"><Material>1</Material><Point>1</Point>\n"
-                         "  <Normal>0 0 0</Normal></Plane></Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<VertexData>0 0 0</VertexData>\n"
+                 "<Objects><Plane id=\"2\"><Material>1</Material><Point>1</Point>\n"
+                 "  <Normal>0 0 0</Normal></Plane></Objects>\n",
                  DIAG_EINPUT, 3, "Normal of Plane 2", NULL);
 }
 
@@ -2152,11 +2172,13 @@ TEST_NO_LEAK(negative_light_values_rejected)
 {
     EXPECT_ERROR(W_BOTH, "<Lights>\n  <AmbientLight>1 -1 1</AmbientLight>\n</Lights>\n",
                  DIAG_EINPUT, 2, "AmbientLight", NULL);
-    EXPECT_ERROR(W_BOTH, "<Lights><PointLight id=\"2\"><Position>0 0 0</Position>\n"
-                         "  <Intensity>1 1 -5</Intensity></PointLight></Lights>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<Lights><PointLight id=\"2\"><Position>0 0 0</Position>\n"
+                 "  <Intensity>1 1 -5</Intensity></PointLight></Lights>\n",
                  DIAG_EINPUT, 2, "Intensity of PointLight 2", NULL);
-    EXPECT_ERROR(W_BOTH, "<Lights>\n  <PointLight id=\"2\"><Intensity>1 1 1</Intensity>"
-                         "</PointLight>\n</Lights>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<Lights>\n  <PointLight id=\"2\"><Intensity>1 1 1</Intensity>"
+                 "</PointLight>\n</Lights>\n",
                  DIAG_EINPUT, 2, "PointLight 2 has no Position", NULL);
 }
 
@@ -2164,8 +2186,9 @@ TEST_NO_LEAK(mesh_without_faces_rejected)
 {
     EXPECT_ERROR(W_BOTH, "<Objects>\n  <Mesh id=\"6\"><Material>1</Material></Mesh>\n</Objects>\n",
                  DIAG_EINPUT, 2, "Mesh 6", "Faces");
-    EXPECT_ERROR(W_BOTH, "<Objects>\n  <Mesh id=\"6\"><Material>1</Material>\n"
-                         "    <Faces plyFile=\"\"/></Mesh>\n</Objects>\n",
+    EXPECT_ERROR(W_BOTH,
+                 "<Objects>\n  <Mesh id=\"6\"><Material>1</Material>\n"
+                 "    <Faces plyFile=\"\"/></Mesh>\n</Objects>\n",
                  DIAG_EINPUT, 3, "Mesh 6", "plyFile");
 }
 
@@ -2290,59 +2313,52 @@ TEST_NO_LEAK(load_file_missing_xml_is_enoent)
     scene_destroy(&s);
 }
 
-TEST_MAIN(RUN(scene_level_values_are_read); RUN(scene_level_defaults_when_absent);
-          RUN(values_with_whitespace_and_newlines_are_trimmed); RUN(elements_in_any_order);
-          RUN(empty_and_unknown_elements_are_ignored);
-          RUN(camera_standard_basis_and_near_plane);
-          RUN(camera_up_not_perpendicular_is_reorthogonalised);
-          RUN(camera_near_plane_with_five_values_uses_first_four);
-          RUN(camera_lookat_uses_fovy_and_aspect); RUN(several_cameras_kept_in_document_order);
-          RUN(camera_transformations_move_position_gaze_and_up);
-          RUN(camera_scaling_along_gaze_moves_image_plane); RUN(camera_num_samples_ignored);
-          RUN(ambient_and_point_lights_read_in_order);
-          RUN(point_light_transformations_move_position);
-          RUN(material_types_and_coefficients); RUN(material_missing_phong_exponent_is_one);
-          RUN(untyped_material_mirror_reflectance_ignored); RUN(material_unknown_type_rejected);
-          RUN(material_defined_twice_rejected); RUN(material_negative_coefficient_rejected);
-          RUN(transformation_primitives_give_their_matrices);
-          RUN(transformation_references_apply_left_to_right);
-          RUN(duplicate_transformations_blocks_merged);
-          RUN(conflicting_duplicate_transformation_rejected);
-          RUN(transformation_wrong_value_count_rejected);
-          RUN(mesh_inline_faces_are_one_based_and_compacted);
-          RUN(meshes_sharing_vertices_are_compacted_independently);
-          RUN(mesh_ply_file_goes_to_callback_verbatim);
-          RUN(mesh_with_ply_file_and_inline_faces_rejected);
-          RUN(mesh_shading_mode_smooth_flat_or_absent); RUN(mesh_unknown_shading_mode_rejected);
-          RUN(faces_vertex_offset_added_to_indices); RUN(triangle_indices_are_vertex_ids);
-          RUN(sphere_center_is_a_vertex_id); RUN(plane_point_is_a_vertex_id_and_normal_literal);
-          RUN(two_spheres_with_the_same_id_both_kept);
-          RUN(mesh_instance_material_inherited_or_overridden);
-          RUN(mesh_instance_reset_transform); RUN(mesh_instance_chain_composes);
-          RUN(mesh_instance_reset_inside_a_chain);
-          RUN(mesh_instance_base_defined_after_the_instance); RUN(mesh_instance_cycle_rejected);
-          RUN(mesh_instance_undefined_base_rejected); RUN(mesh_instance_ambiguous_base_rejected);
-          RUN(deep_instance_chain_does_not_overflow_the_stack);
-          RUN(mesh_instance_mirroring_accepted); RUN(mesh_instance_bad_reset_transform_rejected);
-          RUN(undefined_material_names_material_and_object);
-          RUN(object_without_material_rejected); RUN(undefined_transformation_rejected);
-          RUN(bad_number_rejected_with_its_line);
-          RUN(non_finite_and_out_of_range_numbers_rejected);
-          RUN(coordinates_beyond_the_supported_range_rejected);
-          RUN(vertex_id_zero_or_past_the_end_rejected); RUN(counts_not_multiple_of_three_rejected);
-          RUN(count_error_on_multiline_text_points_into_the_values);
-          RUN(error_lines_survive_comments_inside_values);
-          RUN(image_resolution_invalid_rejected); RUN(camera_missing_children_rejected);
-          RUN(camera_invalid_values_rejected); RUN(image_name_must_be_a_plain_file_name);
-          RUN(duplicate_image_name_across_cameras_rejected); RUN(scene_without_camera_rejected);
-          RUN(root_element_must_be_scene); RUN(malformed_xml_reports_the_line);
-          RUN(entity_expansion_is_bounded); RUN(empty_document_rejected);
-          RUN(max_recursion_depth_limits);
-          RUN(sphere_radius_must_be_positive); RUN(plane_normal_must_be_non_zero);
-          RUN(singular_transformation_on_an_object_rejected);
-          RUN(missing_ply_is_enoent_naming_path_and_mesh);
-          RUN(broken_ply_keeps_its_location_and_names_the_mesh);
-          RUN(negative_light_values_rejected); RUN(mesh_without_faces_rejected);
-          RUN(list_plys_reports_every_ply_file_in_order);
-          RUN(load_file_resolves_ply_against_the_xml_directory);
-          RUN(load_file_missing_xml_is_enoent))
+TEST_MAIN(
+    RUN(scene_level_values_are_read); RUN(scene_level_defaults_when_absent);
+    RUN(values_with_whitespace_and_newlines_are_trimmed); RUN(elements_in_any_order);
+    RUN(empty_and_unknown_elements_are_ignored); RUN(camera_standard_basis_and_near_plane);
+    RUN(camera_up_not_perpendicular_is_reorthogonalised);
+    RUN(camera_near_plane_with_five_values_uses_first_four);
+    RUN(camera_lookat_uses_fovy_and_aspect); RUN(several_cameras_kept_in_document_order);
+    RUN(camera_transformations_move_position_gaze_and_up);
+    RUN(camera_scaling_along_gaze_moves_image_plane); RUN(camera_num_samples_ignored);
+    RUN(ambient_and_point_lights_read_in_order); RUN(point_light_transformations_move_position);
+    RUN(material_types_and_coefficients); RUN(material_missing_phong_exponent_is_one);
+    RUN(untyped_material_mirror_reflectance_ignored); RUN(material_unknown_type_rejected);
+    RUN(material_defined_twice_rejected); RUN(material_negative_coefficient_rejected);
+    RUN(transformation_primitives_give_their_matrices);
+    RUN(transformation_references_apply_left_to_right);
+    RUN(duplicate_transformations_blocks_merged);
+    RUN(conflicting_duplicate_transformation_rejected);
+    RUN(transformation_wrong_value_count_rejected);
+    RUN(mesh_inline_faces_are_one_based_and_compacted);
+    RUN(meshes_sharing_vertices_are_compacted_independently);
+    RUN(mesh_ply_file_goes_to_callback_verbatim); RUN(mesh_with_ply_file_and_inline_faces_rejected);
+    RUN(mesh_shading_mode_smooth_flat_or_absent); RUN(mesh_unknown_shading_mode_rejected);
+    RUN(faces_vertex_offset_added_to_indices); RUN(triangle_indices_are_vertex_ids);
+    RUN(sphere_center_is_a_vertex_id); RUN(plane_point_is_a_vertex_id_and_normal_literal);
+    RUN(two_spheres_with_the_same_id_both_kept);
+    RUN(mesh_instance_material_inherited_or_overridden); RUN(mesh_instance_reset_transform);
+    RUN(mesh_instance_chain_composes); RUN(mesh_instance_reset_inside_a_chain);
+    RUN(mesh_instance_base_defined_after_the_instance); RUN(mesh_instance_cycle_rejected);
+    RUN(mesh_instance_undefined_base_rejected); RUN(mesh_instance_ambiguous_base_rejected);
+    RUN(deep_instance_chain_does_not_overflow_the_stack); RUN(mesh_instance_mirroring_accepted);
+    RUN(mesh_instance_bad_reset_transform_rejected);
+    RUN(undefined_material_names_material_and_object); RUN(object_without_material_rejected);
+    RUN(undefined_transformation_rejected); RUN(bad_number_rejected_with_its_line);
+    RUN(non_finite_and_out_of_range_numbers_rejected);
+    RUN(coordinates_beyond_the_supported_range_rejected);
+    RUN(vertex_id_zero_or_past_the_end_rejected); RUN(counts_not_multiple_of_three_rejected);
+    RUN(count_error_on_multiline_text_points_into_the_values);
+    RUN(error_lines_survive_comments_inside_values); RUN(image_resolution_invalid_rejected);
+    RUN(camera_missing_children_rejected); RUN(camera_invalid_values_rejected);
+    RUN(image_name_must_be_a_plain_file_name); RUN(duplicate_image_name_across_cameras_rejected);
+    RUN(scene_without_camera_rejected); RUN(root_element_must_be_scene);
+    RUN(malformed_xml_reports_the_line); RUN(entity_expansion_is_bounded);
+    RUN(empty_document_rejected); RUN(max_recursion_depth_limits);
+    RUN(sphere_radius_must_be_positive); RUN(plane_normal_must_be_non_zero);
+    RUN(singular_transformation_on_an_object_rejected);
+    RUN(missing_ply_is_enoent_naming_path_and_mesh);
+    RUN(broken_ply_keeps_its_location_and_names_the_mesh); RUN(negative_light_values_rejected);
+    RUN(mesh_without_faces_rejected); RUN(list_plys_reports_every_ply_file_in_order);
+    RUN(load_file_resolves_ply_against_the_xml_directory); RUN(load_file_missing_xml_is_enoent))

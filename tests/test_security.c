@@ -150,11 +150,14 @@ TEST(security_allow_list_takes_comments_pub_files_and_hash_keys)
 
 TEST(security_plain_text_only_where_no_other_machine_listens)
 {
-    static const char *local[] = {"inproc://x", "ipc:///tmp/s", "tcp://127.0.0.1:5555",
-                                  "tcp://127.1.2.3:1", "tcp://localhost:5555", "tcp://[::1]:5555"};
-    static const char *remote[] = {"tcp://0.0.0.0:5555", "tcp://*:5555", "tcp://10.0.0.1:5555",
-                                   "tcp://127.0.0.1.evil.com:5555", "tcp://1270.0.0.1:5",
-                                   "tcp://host:5555", "tcp://eth0:5555", "pgm://x", "tcp://127.0.0:5"};
+    static const char *local[] = {"inproc://x",           "ipc:///tmp/s",
+                                  "tcp://127.0.0.1:5555", "tcp://127.1.2.3:1",
+                                  "tcp://localhost:5555", "tcp://[::1]:5555"};
+    static const char *remote[] = {"tcp://0.0.0.0:5555",  "tcp://*:5555",
+                                   "tcp://10.0.0.1:5555", "tcp://127.0.0.1.evil.com:5555",
+                                   "tcp://1270.0.0.1:5",  "tcp://host:5555",
+                                   "tcp://eth0:5555",     "pgm://x",
+                                   "tcp://127.0.0:5"};
     for (size_t i = 0; i < sizeof local / sizeof *local; i++)
         if (!security_endpoint_is_local(local[i])) {
             fprintf(stderr, "  %s not taken as local\n", local[i]);

@@ -17,7 +17,7 @@ TEST(eta_leaves_restored_tiles_out_of_the_rate)
 {
     /* 80 restored, 10 rendered in 10 s: 10 left take 10 s, not 10 * 10/90 s */
     CHECK(status_eta_s(10.0, 80, 90, 100) == 10.0);
-    CHECK(status_eta_s(4.0, 80, 80, 100) == -1.0); /* none rendered yet */
+    CHECK(status_eta_s(4.0, 80, 80, 100) == -1.0);  /* none rendered yet */
     CHECK(status_eta_s(4.0, 100, 100, 100) == 0.0); /* all restored */
 }
 

@@ -5,12 +5,12 @@
 #include "core/vec3.h"
 #include "tests/test.h"
 
-#define CHECK_VEC(a, ex, ey, ez, tol)      \
-    do {                                   \
-        vec3 cv_ = (a);                    \
-        CHECK_NEAR(cv_.x, (ex), (tol));    \
-        CHECK_NEAR(cv_.y, (ey), (tol));    \
-        CHECK_NEAR(cv_.z, (ez), (tol));    \
+#define CHECK_VEC(a, ex, ey, ez, tol)   \
+    do {                                \
+        vec3 cv_ = (a);                 \
+        CHECK_NEAR(cv_.x, (ex), (tol)); \
+        CHECK_NEAR(cv_.y, (ey), (tol)); \
+        CHECK_NEAR(cv_.z, (ez), (tol)); \
     } while (0)
 
 static int s_vec_eq(vec3 a, vec3 b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
@@ -161,8 +161,6 @@ TEST_MAIN(RUN(vec3_cross_of_axes_is_right_handed);
           RUN(vec3_normalize_gives_unit_vector_along_input);
           RUN(vec3_normalize_is_unit_for_huge_and_tiny_finite_vectors);
           RUN(vec3_isfinite_rejects_nan_and_inf_in_any_component);
-          RUN(aabb_empty_is_empty_with_zero_area);
-          RUN(aabb_extend_by_one_point_is_that_point);
-          RUN(aabb_extend_grows_to_cover_all_points);
-          RUN(aabb_half_area_matches_hand_value);
+          RUN(aabb_empty_is_empty_with_zero_area); RUN(aabb_extend_by_one_point_is_that_point);
+          RUN(aabb_extend_grows_to_cover_all_points); RUN(aabb_half_area_matches_hand_value);
           RUN(aabb_union_covers_both_and_empty_is_neutral))

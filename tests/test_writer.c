@@ -45,8 +45,7 @@ static int s_same_as_file(const struct film *f, const char *path)
     diag_clear(&d);
     if (image_png_read(path, &rgb, &w, &h, &d) != 0)
         return 0;
-    int same = w == f->width && h == f->height &&
-               memcmp(rgb, f->rgb, (size_t)3 * w * h) == 0;
+    int same = w == f->width && h == f->height && memcmp(rgb, f->rgb, (size_t)3 * w * h) == 0;
     free(rgb);
     return same;
 }

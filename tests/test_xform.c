@@ -11,17 +11,17 @@
 #define TOL 1e-12
 
 /* Checks every entry of mat4 m against 16 row-major values (the caller's line). */
-#define CHECK_MAT(mat, expect, tol)                                                      \
-    do {                                                                                 \
-        mat4 cm_ = (mat);                                                                \
-        const double *ce_ = (expect);                                                    \
-        for (int r_ = 0; r_ < 4; r_++)                                                   \
-            for (int c_ = 0; c_ < 4; c_++)                                               \
-                if (!(fabs(cm_.m[r_][c_] - ce_[4 * r_ + c_]) <= (tol))) {                \
-                    fprintf(stderr, "  %s:%d: m[%d][%d] = %.17g, expected %.17g\n",      \
-                            __FILE__, __LINE__, r_, c_, cm_.m[r_][c_], ce_[4 * r_ + c_]); \
-                    test_failures_in_this_test++;                                        \
-                }                                                                        \
+#define CHECK_MAT(mat, expect, tol)                                                           \
+    do {                                                                                      \
+        mat4 cm_ = (mat);                                                                     \
+        const double *ce_ = (expect);                                                         \
+        for (int r_ = 0; r_ < 4; r_++)                                                        \
+            for (int c_ = 0; c_ < 4; c_++)                                                    \
+                if (!(fabs(cm_.m[r_][c_] - ce_[4 * r_ + c_]) <= (tol))) {                     \
+                    fprintf(stderr, "  %s:%d: m[%d][%d] = %.17g, expected %.17g\n", __FILE__, \
+                            __LINE__, r_, c_, cm_.m[r_][c_], ce_[4 * r_ + c_]);               \
+                    test_failures_in_this_test++;                                             \
+                }                                                                             \
     } while (0)
 
 #define CHECK_VEC(a, ex, ey, ez, tol)   \
@@ -186,8 +186,8 @@ TEST(xform_chain_r1_t1_s2_applies_left_to_right)
 TEST(xform_invert_matches_hand_inverse)
 {
     /* (T(1,2,3) * S(2,4,8))^-1 = S(1/2,1/4,1/8) * T(-1,-2,-3) */
-    static const double e[16] = {0.5,   0, 0,    -0.5, 0, 0.25, 0, -0.5,
-                                 0,     0, 0.125, -0.375, 0, 0,   0, 1};
+    static const double e[16] = {0.5, 0, 0,     -0.5,   0, 0.25, 0, -0.5,
+                                 0,   0, 0.125, -0.375, 0, 0,    0, 1};
     mat4 m = xform_mul(xform_translate(1, 2, 3), xform_scale(2, 4, 8)), inv;
     REQUIRE(xform_invert(m, &inv) == 0);
     CHECK_MAT(inv, e, TOL);
@@ -214,10 +214,10 @@ static mat4 s_random_affine(int kind)
         double sx = s_rand_range(0.5, 2) * (s_rand01() < 0.5 ? -1 : 1);
         double sy = s_rand_range(0.5, 2) * (s_rand01() < 0.5 ? -1 : 1);
         double sz = s_rand_range(0.5, 2) * (s_rand01() < 0.5 ? -1 : 1);
-        mat4 r = xform_rotate(s_rand_range(-180, 180), s_rand_range(-1, 1),
-                              s_rand_range(-1, 1), s_rand_range(-1, 1));
-        mat4 t = xform_translate(s_rand_range(-10, 10), s_rand_range(-10, 10),
-                                 s_rand_range(-10, 10));
+        mat4 r = xform_rotate(s_rand_range(-180, 180), s_rand_range(-1, 1), s_rand_range(-1, 1),
+                              s_rand_range(-1, 1));
+        mat4 t =
+            xform_translate(s_rand_range(-10, 10), s_rand_range(-10, 10), s_rand_range(-10, 10));
         return xform_mul(t, xform_mul(r, xform_scale(sx, sy, sz)));
     }
     double v[16] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1};
@@ -353,26 +353,20 @@ TEST(xform_is_identity_detects_every_entry)
         }
 }
 
-TEST_MAIN(RUN(xform_identity_matches_hand_matrix);
-          RUN(xform_translate_matches_hand_matrix);
-          RUN(xform_scale_matches_hand_matrix);
-          RUN(xform_rotate_90_about_x_matches_hand_matrix);
+TEST_MAIN(RUN(xform_identity_matches_hand_matrix); RUN(xform_translate_matches_hand_matrix);
+          RUN(xform_scale_matches_hand_matrix); RUN(xform_rotate_90_about_x_matches_hand_matrix);
           RUN(xform_rotate_90_about_y_matches_hand_matrix);
           RUN(xform_rotate_90_about_z_matches_hand_matrix);
           RUN(xform_rotate_30_about_negative_z_matches_hand_matrix);
-          RUN(xform_rotate_normalises_non_unit_axis);
-          RUN(xform_rotate_about_zero_axis_is_identity);
-          RUN(xform_from_rows_is_row_major);
-          RUN(xform_transpose_matches_hand_matrix);
+          RUN(xform_rotate_normalises_non_unit_axis); RUN(xform_rotate_about_zero_axis_is_identity);
+          RUN(xform_from_rows_is_row_major); RUN(xform_transpose_matches_hand_matrix);
           RUN(xform_mul_applies_right_operand_first);
-          RUN(xform_chain_r1_t1_s2_applies_left_to_right);
-          RUN(xform_invert_matches_hand_inverse);
+          RUN(xform_chain_r1_t1_s2_applies_left_to_right); RUN(xform_invert_matches_hand_inverse);
           RUN(xform_invert_accepts_small_uniform_scale);
           RUN(xform_invert_round_trip_on_random_matrices);
           RUN(xform_invert_singular_fails_and_leaves_out_unchanged);
           RUN(xform_invert_non_finite_fails_and_leaves_out_unchanged);
           RUN(xform_det3_sign_marks_mirroring);
           RUN(xform_normal_stays_perpendicular_under_non_uniform_scale);
-          RUN(xform_normal_uses_transpose_of_the_inverse);
-          RUN(xform_vector_ignores_translation);
+          RUN(xform_normal_uses_transpose_of_the_inverse); RUN(xform_vector_ignores_translation);
           RUN(xform_is_identity_detects_every_entry))

@@ -16,8 +16,8 @@
 #include <string.h>
 
 #include "base/diag.h"
-#include "core/image_png.h"
 #include "base/xmalloc.h"
+#include "core/image_png.h"
 
 int main(int argc, char **argv)
 {

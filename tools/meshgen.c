@@ -72,10 +72,10 @@
 /* --- tuning constants --------------------------------------------------------------- */
 
 /* Knot: a (KNOT_P, KNOT_Q) torus knot; P and Q must be coprime or the curve is a link. */
-#define KNOT_P 3              /* windings around the torus's axis of symmetry (z) */
-#define KNOT_Q 2              /* windings through the torus's hole */
-#define KNOT_MAJOR 2.0        /* torus radius (axis to tube centre), curve units; > KNOT_MINOR */
-#define KNOT_MINOR 1.0        /* radius of the torus tube the curve winds on, curve units */
+#define KNOT_P 3       /* windings around the torus's axis of symmetry (z) */
+#define KNOT_Q 2       /* windings through the torus's hole */
+#define KNOT_MAJOR 2.0 /* torus radius (axis to tube centre), curve units; > KNOT_MINOR */
+#define KNOT_MINOR 1.0 /* radius of the torus tube the curve winds on, curve units */
 /* Curve units to output units. The curve reaches (MAJOR + MINOR) * SCALE = 0.87 from the
  * axis, so the tube's outside stays within 0.99; strands come no closer than ~0.49 and the
  * curve's radius of curvature stays above ~0.45, both well over 2 * KNOT_TUBE_RADIUS. */
@@ -85,18 +85,18 @@
 #define KNOT_SIDES 40         /* vertices around each ring; >= 3 */
 
 /* Terrain: a heightfield over [-1,1] x [-1,1] in the xz plane, y up. */
-#define TERRAIN_QUADS 256       /* quads per side; 2 * QUADS^2 triangles */
-#define TERRAIN_AMPLITUDE 0.15  /* height = AMPLITUDE * fBm; fBm in [-1, 1], here -0.59..0.64 */
-#define TERRAIN_FREQUENCY 2.0   /* first-octave lattice cells per unit of x or z; 1..4 */
-#define TERRAIN_OCTAVES 5       /* finest: 4 * 2^4 = 64 cells across, 4 quads per cell; 1..6 */
-#define TERRAIN_SEED 0x7e22a1u  /* any value; changes the landscape */
+#define TERRAIN_QUADS 256      /* quads per side; 2 * QUADS^2 triangles */
+#define TERRAIN_AMPLITUDE 0.15 /* height = AMPLITUDE * fBm; fBm in [-1, 1], here -0.59..0.64 */
+#define TERRAIN_FREQUENCY 2.0  /* first-octave lattice cells per unit of x or z; 1..4 */
+#define TERRAIN_OCTAVES 5      /* finest: 4 * 2^4 = 64 cells across, 4 quads per cell; 1..6 */
+#define TERRAIN_SEED 0x7e22a1u /* any value; changes the landscape */
 
 /* Blob: an icosphere displaced radially, radius 1 + AMPLITUDE * fBm(direction). */
-#define BLOB_LEVELS 5           /* subdivisions: 20 * 4^LEVELS triangles; 0..10 */
-#define BLOB_AMPLITUDE 0.15     /* radius within 1 +- AMPLITUDE (here 0.866..1.094); < 1 */
-#define BLOB_FREQUENCY 1.5      /* first-octave lattice cells per unit of the direction */
-#define BLOB_OCTAVES 4          /* finest: 12 cells per unit, ~75 round the equator; 1..5 */
-#define BLOB_SEED 0xb10bu       /* any value; changes the lumps */
+#define BLOB_LEVELS 5       /* subdivisions: 20 * 4^LEVELS triangles; 0..10 */
+#define BLOB_AMPLITUDE 0.15 /* radius within 1 +- AMPLITUDE (here 0.866..1.094); < 1 */
+#define BLOB_FREQUENCY 1.5  /* first-octave lattice cells per unit of the direction */
+#define BLOB_OCTAVES 4      /* finest: 12 cells per unit, ~75 round the equator; 1..5 */
+#define BLOB_SEED 0xb10bu   /* any value; changes the lumps */
 
 /* fBm: each octave has LACUNARITY times the frequency and GAIN times the amplitude of
  * the one before; 2 and 0.5 are the classic values (1/f noise). */
@@ -133,8 +133,8 @@ static dvec3 s_normalize(dvec3 a) { return s_scale(a, 1.0 / sqrt(s_dot(a, a))); 
  * the remaining |x| <= pi/4 (the first omitted term is below 1e-19). */
 static void s_sincos_turns(double turns, double *s, double *c)
 {
-    double f = turns - floor(turns);    /* [0, 1], exact */
-    double q = floor(f * 4.0 + 0.5);    /* nearest quarter turn, 0..4 */
+    double f = turns - floor(turns);                /* [0, 1], exact */
+    double q = floor(f * 4.0 + 0.5);                /* nearest quarter turn, 0..4 */
     double x = (f - q * 0.25) * (2.0 * MESHGEN_PI); /* [-pi/4, pi/4] */
     double x2 = x * x, sn = 1.0, cs = 1.0;
     for (int k = 9; k >= 1; k--) {
@@ -143,10 +143,18 @@ static void s_sincos_turns(double turns, double *s, double *c)
     }
     sn *= x;
     switch ((int)q & 3) {
-    case 0: *s = sn, *c = cs; break;
-    case 1: *s = cs, *c = -sn; break;
-    case 2: *s = -sn, *c = -cs; break;
-    default: *s = -cs, *c = sn; break;
+    case 0:
+        *s = sn, *c = cs;
+        break;
+    case 1:
+        *s = cs, *c = -sn;
+        break;
+    case 2:
+        *s = -sn, *c = -cs;
+        break;
+    default:
+        *s = -cs, *c = sn;
+        break;
     }
 }
 
@@ -191,8 +199,8 @@ static uint32_t s_pcg_hash(uint32_t v)
 /* The random value in [-1, 1) at lattice point (x, y, z); a multiple of 2^-23, exact. */
 static double s_lattice(int32_t x, int32_t y, int32_t z, uint32_t seed)
 {
-    uint32_t h = s_pcg_hash(seed + s_pcg_hash((uint32_t)x + s_pcg_hash((uint32_t)y +
-                                                                     s_pcg_hash((uint32_t)z))));
+    uint32_t h = s_pcg_hash(
+        seed + s_pcg_hash((uint32_t)x + s_pcg_hash((uint32_t)y + s_pcg_hash((uint32_t)z))));
     return (double)(h >> 8) * (2.0 / 16777216.0) - 1.0;
 }
 
@@ -235,8 +243,8 @@ static double s_fbm(dvec3 p, int octaves, uint32_t seed)
 struct meshgen_mesh {
     uint32_t nverts, ntris;
     uint32_t max_verts, max_tris;
-    double *pos;     /* 3 * max_verts: x y z */
-    uint32_t *tris;  /* 3 * max_tris, counter-clockwise seen from outside */
+    double *pos;    /* 3 * max_verts: x y z */
+    uint32_t *tris; /* 3 * max_tris, counter-clockwise seen from outside */
 };
 
 static void s_mesh_init(struct meshgen_mesh *m, uint32_t max_verts, uint32_t max_tris)
@@ -400,8 +408,7 @@ static void s_build_terrain(struct meshgen_mesh *m)
  * kept in `edges` (base/hashmap.h) under a key that packs the two vertex indices, smaller
  * first, so both directions of an edge find it. Vertex numbering depends only on face
  * order, never on the hash. */
-static uint32_t s_midpoint(struct meshgen_mesh *m, struct hashmap *edges, uint32_t a,
-                           uint32_t b)
+static uint32_t s_midpoint(struct meshgen_mesh *m, struct hashmap *edges, uint32_t a, uint32_t b)
 {
     uint64_t key = a < b ? (uint64_t)a << 32 | b : (uint64_t)b << 32 | a, v;
     if (hashmap_get_u64(edges, key, &v))
@@ -418,16 +425,15 @@ static uint32_t s_midpoint(struct meshgen_mesh *m, struct hashmap *edges, uint32
 static void s_build_blob(struct meshgen_mesh *m)
 {
     static const signed char ico_v[12][3] = {
-        {-1, 1, 0}, {1, 1, 0}, {-1, -1, 0}, {1, -1, 0}, {0, -1, 1}, {0, 1, 1},
-        {0, -1, -1}, {0, 1, -1}, {1, 0, -1}, {1, 0, 1}, {-1, 0, -1}, {-1, 0, 1},
+        {-1, 1, 0},  {1, 1, 0},  {-1, -1, 0}, {1, -1, 0}, {0, -1, 1},  {0, 1, 1},
+        {0, -1, -1}, {0, 1, -1}, {1, 0, -1},  {1, 0, 1},  {-1, 0, -1}, {-1, 0, 1},
     };
     /* The golden-ratio coordinate of each vertex: which of x y z holds the +-1 times phi. */
     static const unsigned char ico_phi_axis[12] = {1, 1, 1, 1, 2, 2, 2, 2, 0, 0, 0, 0};
     static const unsigned char ico_f[20][3] = {
-        {0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11},
-        {1, 5, 9}, {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-        {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8}, {3, 8, 9},
-        {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1},
+        {0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+        {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+        {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1},
     };
     const double phi = (1.0 + sqrt(5.0)) / 2.0;
 
@@ -561,8 +567,8 @@ static const struct {
 
 static void s_usage(const char *why)
 {
-    fprintf(stderr, "tessera-meshgen: %s; usage: tessera-meshgen NAME OUT.ply | --list (NAME:",
-            why);
+    fprintf(stderr,
+            "tessera-meshgen: %s; usage: tessera-meshgen NAME OUT.ply | --list (NAME:", why);
     for (size_t i = 0; i < MESHGEN_NSHAPES; i++)
         fprintf(stderr, " %s", s_shapes[i].name);
     fprintf(stderr, ")\n");

@@ -9,10 +9,10 @@
 
 #include "base/fileio.h"
 #include "base/hashmap.h"
+#include "base/xmalloc.h"
 #include "core/mesh.h"
 #include "core/ply.h"
 #include "core/scene_xml.h"
-#include "base/xmalloc.h"
 
 struct s_blob {
     uint8_t hash[PROTO_HASH_SIZE];
@@ -20,13 +20,13 @@ struct s_blob {
     size_t size;
     void (*release)(void *owner); /* how `data` goes (cache_put_blob) */
     void *owner;
-    int unverified; /* `data` not yet checked against the hash (s_verify, on a loader) */
-    int checking;   /* a loader is hashing it; another waits (cache.cv) */
-    int on_disk;   /* its file is there (its content is checked when read: s_bytes) */
-    int dirty;     /* held in memory, not yet written to disk (s_persist, on a loader) */
-    int readers;   /* holds of `data` (s_bytes): it is freed only when none is left */
-    int drop_data; /* parsed: free `data` when the last reader lets go */
-    int parsing;   /* a loader is parsing it into `mesh`; another waits (cache.cv) */
+    int unverified;    /* `data` not yet checked against the hash (s_verify, on a loader) */
+    int checking;      /* a loader is hashing it; another waits (cache.cv) */
+    int on_disk;       /* its file is there (its content is checked when read: s_bytes) */
+    int dirty;         /* held in memory, not yet written to disk (s_persist, on a loader) */
+    int readers;       /* holds of `data` (s_bytes): it is freed only when none is left */
+    int drop_data;     /* parsed: free `data` when the last reader lets go */
+    int parsing;       /* a loader is parsing it into `mesh`; another waits (cache.cv) */
     struct mesh *mesh; /* parsed PLY, shared by the scenes that use it */
 };
 
@@ -340,7 +340,8 @@ static const uint8_t *s_bytes(struct cache *c, const uint8_t *hash, size_t *size
     struct diag d;
     diag_clear(&d);
     int ok = fileio_read_all(path, PROTO_MAX_BLOB, &buf, &len, &d) == 0;
-    if (!ok || !s_hash_is((const uint8_t *)buf, len, hash)) { /* gone, or damaged since it was written */
+    if (!ok ||
+        !s_hash_is((const uint8_t *)buf, len, hash)) { /* gone, or damaged since it was written */
         free(buf);
         (void)unlink(path);
         pthread_mutex_lock(&c->mu);
@@ -391,8 +392,8 @@ static struct mesh *s_resolve(void *ctx, const char *name, struct diag *d)
             f = e;
     }
     if (!f) {
-        diag_set(d, DIAG_EINPUT, NULL, 0, "plyFile '%s' is not among the files shipped with the scene",
-                 name);
+        diag_set(d, DIAG_EINPUT, NULL, 0,
+                 "plyFile '%s' is not among the files shipped with the scene", name);
         return NULL;
     }
     /* one loader parses a PLY; one that needs it meanwhile waits for its mesh */

@@ -20,7 +20,7 @@ enum { S_FETCH_MANIFEST, S_FETCH_BLOBS, S_LOADING, S_READY, S_FAILED };
 
 struct s_pscene {
     uint8_t hash[PROTO_HASH_SIZE];
-    int state; /* the loop thread's alone: a loader reports in loaded_rc */
+    int state;               /* the loop thread's alone: a loader reports in loaded_rc */
     uint8_t *manifest_bytes; /* our copy of the MANIFEST frame */
     size_t manifest_len;
     struct msg manifest; /* decoded from manifest_bytes */
@@ -32,7 +32,7 @@ struct s_pscene {
     int in_done;
     int loaded_rc; /* the loader's result, under s_loader.mu; state follows it in s_on_loaded */
     int refetches; /* times its blobs were found gone (CACHE_REFETCH) and fetched again */
-    int held; /* the cache holds its scene for the tiles that wait (cache_build_scene) */
+    int held;      /* the cache holds its scene for the tiles that wait (cache_build_scene) */
 };
 
 /* Two loader threads: one loads while tiles render (behind them, niced), the
@@ -149,7 +149,6 @@ static void *s_loader_main(void *arg)
     pthread_mutex_unlock(&L->mu);
     return NULL;
 }
-
 
 /* A tile waiting for its scene. */
 struct s_wait {

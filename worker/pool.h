@@ -16,7 +16,7 @@
 #include "core/scene.h"
 
 struct pool_job {
-    const struct scene *scene;   /* borrowed; must stay alive until the job is popped */
+    const struct scene *scene; /* borrowed; must stay alive until the job is popped */
     struct integrator_tile tile;
     /* 3 * tile.w * tile.h floats: the caller's buffer, or NULL for the render
      * thread's own, which is valid until `after` returns and NULL again when
@@ -30,7 +30,7 @@ struct pool_job {
      * pixels best done while they are in this thread's cache. */
     void (*after)(struct pool_job *job);
     void *user;
-    struct pool_job *next;       /* queue link, owned by the pool while queued */
+    struct pool_job *next; /* queue link, owned by the pool while queued */
 };
 
 /* Starts `nthreads` render threads (at least 1). */

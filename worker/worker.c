@@ -212,8 +212,8 @@ static void s_adapt_credit(struct s_worker *W, double ms)
     uint32_t threads = (uint32_t)pool_threads(W->pool);
     double per_thread = WORKER_QUEUE_MS / (W->tile_ms > 1e-3 ? W->tile_ms : 1e-3);
     uint32_t want = per_thread >= WORKER_MAX_CREDIT_PER_THREAD ? WORKER_MAX_CREDIT_PER_THREAD
-                    : per_thread <= WORKER_CREDIT_PER_THREAD  ? WORKER_CREDIT_PER_THREAD
-                                                              : (uint32_t)per_thread;
+                    : per_thread <= WORKER_CREDIT_PER_THREAD   ? WORKER_CREDIT_PER_THREAD
+                                                               : (uint32_t)per_thread;
     want *= threads;
     if (want >= W->credit + threads) {
         s_send_credit(W, want - W->credit);
@@ -408,7 +408,7 @@ static int s_loop(struct s_worker *W, struct diag *d)
     while (!W->done && !(o->stop && *o->stop)) {
         double now = s_now_ms();
         if (now - last_turn > WORKER_STALL_MS) /* this process was not running: */
-            W->last_recv += now - last_turn; /* the coordinator could not be heard */
+            W->last_recv += now - last_turn;   /* the coordinator could not be heard */
         last_turn = now;
         s_timers(W, now);
         long timeout = W->welcomed ? (long)(W->heartbeat_ms / 2) : WORKER_HELLO_MS / 2;

@@ -54,22 +54,22 @@
 #define WORKER_STALL_MS 500
 
 struct worker_opts {
-    const char *endpoint; /* e.g. tcp://host:5555 or inproc://name */
-    int threads;          /* render threads, >= 1 */
-    const char *name;     /* shown by the coordinator; NULL: host name and pid */
+    const char *endpoint;  /* e.g. tcp://host:5555 or inproc://name */
+    int threads;           /* render threads, >= 1 */
+    const char *name;      /* shown by the coordinator; NULL: host name and pid */
     const char *cache_dir; /* NULL: memory only */
     /* CURVE: this worker's key pair and the coordinator's public key, or
      * NULL for plain text */
     const struct security_keypair *key;
     const char *server_key;
-    int once;             /* return after the coordinator's GOODBYE (in-process use) */
+    int once; /* return after the coordinator's GOODBYE (in-process use) */
     /* before connecting, build a small built-in scene on both loader threads,
      * render a few tiles of it on every render thread and write spare pixel
      * buffers: a standalone worker's first job then finds its code, its
      * threads' heaps and its buffers in memory, as every later job does */
     int warm;
     double patient_after_ms; /* 0: CLIENT_PATIENT_AFTER_MS (proto/client.h) */
-    atomic_int *stop; /* set (by a signal handler, another thread) to stop; may be NULL */
+    atomic_int *stop;        /* set (by a signal handler, another thread) to stop; may be NULL */
 };
 
 /* Runs until *stop is set or, with `once`, the job is done. Uses its own
