@@ -274,7 +274,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     if (fileio_mkdirs(o->outdir, d) != 0)
         goto out;
     if (access(o->outdir, W_OK | X_OK) != 0) {
-        diag_set(d, DIAG_EUSAGE, NULL, 0, "cannot write in the output folder %s: %s", o->outdir,
+        diag_set(d, DIAG_EIO, NULL, 0, "cannot write in the output folder %s: %s", o->outdir,
                  strerror(errno));
         goto out;
     }

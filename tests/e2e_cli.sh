@@ -170,6 +170,7 @@ usage "worker --patience 86401" "--patience" worker --connect tcp://127.0.0.1:1 
 usage "worker --patience 2s" "--patience" worker --connect tcp://127.0.0.1:1 --patience 2s
 usage "unknown subcommand" "unknown command 'frobnicate'" frobnicate "$S"
 usage "missing value: -o last" "-o" render "$S" -o
+usage "-o ''" "-o" render -o '' "$S"
 usage "missing value: -j last" "-j" render "$S" -j
 usage "missing value: --tile last" "--tile" render "$S" --tile
 usage "missing value: --stats last" "--stats" render "$S" --stats
@@ -230,19 +231,38 @@ check_one_line "regular_file"
 [ -f "$TMP/regular_file" ] && [ ! -s "$TMP/regular_file" ] || WHY+="the regular file was changed; "
 report "-o naming a regular file: exit 1, one line"
 
-if [ "$(id -u)" != 0 ]; then
+# A folder the user cannot write in is refused before any rendering. Root writes
+# anywhere, so as root the case runs as the user nobody (setpriv), in a folder
+# of its own that nobody can enter.
+AS=()
+if [ "$(id -u)" = 0 ]; then
+    if command -v setpriv >/dev/null && id nobody >/dev/null 2>&1; then
+        AS=(setpriv --reuid=nobody --regid="$(id -g nobody)" --clear-groups)
+    else
+        AS=(none)
+    fi
+fi
+if [ "${AS[0]:-}" != none ]; then
     WHY=""
-    mkdir -p "$TMP/readonly"
-    chmod 555 "$TMP/readonly"
-    tess render -q -o "$TMP/readonly" "$SCENE"
+    RO=$(mktemp -d "${TMPDIR:-/tmp}/tessera_cli_ro.XXXXXX") || exit 1
+    chmod 755 "$RO"
+    mkdir -p "$RO/readonly"
+    chmod 555 "$RO/readonly"
+    (
+        ulimit -c 0
+        timeout -k 2 "$TIME_LIMIT" "${AS[@]}" "$BIN" render -q -o "$RO/readonly" "$PWD/$SCENE"
+        exit $?
+    ) >"$TMP/stdout" 2>"$TMP/stderr" </dev/null
+    RC=$?
     check_status 1
     check_one_line "readonly"
-    check_no_tmp "$TMP/readonly"
-    [ -z "$(ls -A "$TMP/readonly")" ] || WHY+="files appeared in the read-only folder; "
-    chmod 755 "$TMP/readonly"
-    report "-o read-only folder: exit 1, one line, nothing written"
+    check_no_tmp "$RO/readonly"
+    [ -z "$(ls -A "$RO/readonly")" ] || WHY+="files appeared in the read-only folder; "
+    chmod 755 "$RO/readonly"
+    rm -rf "$RO"
+    report "-o read-only folder${AS:+ (as nobody)}: exit 1 before rendering, one line, nothing written"
 else
-    echo "skip -o read-only folder (running as root)"
+    echo "skip -o read-only folder (root, and no setpriv or no user nobody)"
 fi
 
 # The final name is taken by a folder: the rename fails; the other camera's
