@@ -2,9 +2,9 @@
  *
  * Owns: the non-cryptographic checksum the coordinator compares duplicate
  * tiles by and the journal guards its records with: four multiply-xorshift
- * lanes over little-endian 8-byte words, so the multiplies overlap (about
- * 10-20 GB/s a core, against about 1 GB/s for BLAKE2b, which cost the
- * coordinator a tenth of its time as the journal's checksum). It tells
+ * lanes over little-endian 8-byte words, so the multiplies overlap and it
+ * runs many times faster than a cryptographic hash such as BLAKE2b, cheap
+ * enough for every tile the coordinator takes in. It tells
  * accidents (a torn write, a flipped bit, a differing render) from equal
  * bytes with a 2^-64 chance of missing one; it is no defence against someone
  * who crafts a collision, and nothing that relies on it needs one.

@@ -26,9 +26,9 @@ void *xhuge(size_t count, size_t size);
 /* A large buffer written whole (a film, a span's pixels): from 256 KiB
  * on, rounded up to whole 2 MiB pages, 2 MiB-aligned and madvised for
  * transparent huge pages, because the first write to each 4 KiB page is what
- * costs (measured in this VM: 4-8 us a page, MAP_POPULATE or not, against
- * 0.2 us a page when huge pages back the buffer), mapped on their own, not
- * from malloc's heap; smaller ones come from calloc. Zeroed either way.
+ * costs (mapping it, by a fault or by MAP_POPULATE alike, far more than
+ * zeroing it; a huge page maps 512 at once), mapped on their own, not from
+ * malloc's heap; smaller ones come from calloc. Zeroed either way.
  * Released with xbig_free and the same count and size, or with a size
  * between that asked for and its xbig_capacity (what worker/pool.c keeps). */
 void *xbig(size_t count, size_t size);

@@ -11,8 +11,8 @@
  * application threads) per megabyte, median of RUNS (default 7), next to one
  * memcpy of the same bytes. This is the cost a farm pays over `tessera render`,
  * whose in-process worker hands the coordinator its RESULT frames over
- * inproc:// without a copy: on a 2-core machine it comes out of the render
- * threads' time (docs/BENCHMARKS.md). */
+ * inproc:// without a copy: on a machine whose cores all render it comes out
+ * of the render threads' time (docs/BENCHMARKS.md). */
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -133,7 +133,7 @@ int main(int argc, char **argv)
         return 1;
     }
     /* a raw 64x64 tile; a span of cheap tiles after run-length packing (the
-     * mean RESULT of six spheres images: 26 MB in 166 leases); 16 raw tiles */
+     * mean RESULT of the six spheres images, docs/BENCHMARKS.md); 16 raw tiles */
     static const size_t sizes[] = {49196, 160000, 786476};
     size_t total = (size_t)(mb * 1e6);
     printf("%s, %.0f MB a run, medians of %d runs\n\n", ep, mb, runs);

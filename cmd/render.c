@@ -30,8 +30,8 @@
 #include "worker/worker.h"
 
 /* Tile side: 64 keeps the per-tile messaging cost (one TILE and one RESULT)
- * under ~2% of render time on a two-core machine, where 32 cost ~8%, and still
- * gives an 800x800 image 169 tiles to balance. */
+ * a small part of a tile's render time, which smaller tiles would not, and
+ * still gives an 800x800 image 169 tiles to balance. */
 #define RENDER_DEFAULT_TILE 64
 #define RENDER_MAX_TILE 4096
 #define RENDER_MAX_THREADS 1024

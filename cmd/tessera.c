@@ -55,12 +55,11 @@ int cmd_parse_int(const char *s, long lo, long hi, long *out)
  * largest block freed so far) afresh and gives trimmed heap tops back at
  * twice that. ZeroMQ allocates each message it receives: every RESULT of
  * several tiles (up to COORD_MAX_IN_MESSAGE, under 1 MiB) then arrives in
- * fresh pages, and the first write to a page is what costs (4-8 us a page on
- * a virtual machine, base/xmalloc.h). Blocks up to 32 MiB (glibc's largest
- * threshold) come from the heap, whose freed memory up to 64 MiB is kept for
- * the next message: the farm coordinator's I/O thread spent a fifth less
- * CPU receiving (docs/BENCHMARKS.md). Larger blocks (meshes, blobs) are still
- * mapped and given back when freed. */
+ * fresh pages, and the first write to a page is what costs (base/xmalloc.h).
+ * So blocks up to 32 MiB (glibc's largest threshold) come from the heap,
+ * whose freed memory up to 64 MiB is kept for the next message, which then
+ * arrives in pages already faulted in (docs/BENCHMARKS.md has the figures).
+ * Larger blocks (meshes, blobs) are still mapped and given back when freed. */
 static void s_tune_malloc(void)
 {
     mallopt(M_MMAP_THRESHOLD, 32 << 20);

@@ -47,9 +47,10 @@
  * is known by its CURVE key, or without CURVE by its name. */
 #define COORD_MAX_WORKER_FAULTS 3
 #define COORD_MAX_SESSIONS REGISTRY_MAX_SESSIONS
-/* Leases are sized by time. Over TCP every lease costs the two ends about
- * 0.1 ms of CPU, so while tiles are cheap one lease covers several tiles side
- * by side in a row (jobs.h, "span"): about COORD_SPAN_MS of work, at most
+/* Leases are sized by time. Over TCP every lease costs the two ends CPU of
+ * its own (a TILE and a RESULT through ZeroMQ, however many tiles it
+ * covers), so while tiles are cheap one lease covers several tiles side by
+ * side in a row (jobs.h, "span"): about COORD_SPAN_MS of work, at most
  * COORD_SPAN_MAX_TILES tiles and COORD_SPAN_MAX_PIXELS pixels (16 of the
  * default 64 x 64 tiles), the rest of a row in even spans. A lease is also at
  * most 1 / COORD_SPAN_SHARE of a render thread's fair share of its image's

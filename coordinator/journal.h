@@ -86,8 +86,8 @@ int journal_replay(const char *path, const uint8_t fp[JOURNAL_FINGERPRINT_SIZE],
  * fdatasyncs the file before the rename and fsyncs the folder after it (the
  * old journal is replaced by a complete new one even across a power cut);
  * without, both wait for the next journal_sync, JOURNAL_SYNC_MS later (for a
- * job's first journal, where there is no old one to lose: 1-3 ms of disk
- * waits saved on the loop thread at the job's first tile). */
+ * job's first journal, where there is no old one to lose: the loop thread
+ * does not wait on the disk at the job's first tile). */
 struct journal *journal_create(const char *path, const uint8_t fp[JOURNAL_FINGERPRINT_SIZE],
                                struct diag *d);
 int journal_commit(struct journal *j, int sync, struct diag *d);

@@ -3,9 +3,9 @@
  *
  * Owns: encoding finished films as PNG and committing them under their final
  * names (film_write_png: a temporary, then rename), one at a time, in the
- * order they were handed over, on its own thread. Encoding an 800x800 frame
- * takes ~10-15 ms; done in the loop, it left every worker without new tiles
- * for that long at the end of each image.
+ * order they were handed over, on its own thread. Encoding a frame takes as
+ * long as many tiles do; done in the loop, it would leave every worker
+ * without new tiles for that long at the end of each image.
  *
  * The caller keeps the film and must not change or free it until the write
  * is reported done (the film is complete, so nothing writes to it; reading it

@@ -1,5 +1,5 @@
 /* core/accel_impl.h: internals shared by accel.c and the per-ISA kernel files
- * (accel_sse2.c, accel_avx2.c). Not part of the core's API. */
+ * (accel_sse2.c, accel_avx2.c, accel_avx512.c). Not part of the core's API. */
 #ifndef TESSERA_CORE_ACCEL_IMPL_H
 #define TESSERA_CORE_ACCEL_IMPL_H
 

@@ -1,6 +1,6 @@
 /* core/accel_kernels.inc: the ray-query kernels, compiled once per instruction
- * set. Included by accel_sse2.c (baseline x86-64) and accel_avx2.c (built with
- * -mavx2 -mfma), each of which defines ACCEL_KERNELS_NAME and the exported
+ * set. Included by accel_sse2.c (baseline x86-64), accel_avx2.c (built with
+ * -mavx2 -mfma) and accel_avx512.c, each of which defines ACCEL_KERNELS_NAME and the exported
  * table name before including this file.
  *
  * Node test: the slab test on 8 boxes at once, near/far planes picked per ray
@@ -142,7 +142,7 @@ extern __thread unsigned long long accel_cnt_nodes, accel_cnt_tris;
 /* Two forms of the slab test. The fast one computes t = box * (1/d) - o/d with
  * one fused multiply-subtract per plane. It is wrong for a ray that lies in a
  * box face with a zero direction component (the rounding residual of o/d can
- * exclude it: rays along the shared edge of two quads fell through the crack),
+ * exclude it: a ray along the shared edge of two quads would miss both),
  * and o/d overflows for tiny components. Such rays (rare: axis-aligned ones)
  * take the exact form t = (box - o) * (1/d), where 1/0 = inf and a ray in a
  * face gives 0 * inf = NaN, which the min/max order below treats as "no
@@ -170,8 +170,8 @@ static inline void s_pre_init(struct s_pre *p, vec3 o, vec3 d, float tmin, int c
     p->tmin = tmin;
 }
 
-/* The slab constants of a ray, broadcast once per traversal: built inside
- * the loop, the compiler re-broadcast all seven at every node. */
+/* The slab constants of a ray, broadcast once per traversal rather than at
+ * every node (built inside the loop, the compiler broadcasts all seven each time). */
 struct s_vray {
     s_v8 rdx, rdy, rdz, ordx, ordy, ordz, tmin;
 };

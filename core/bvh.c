@@ -52,8 +52,8 @@ struct s_task {
 };
 
 /* The builder's own arrays (primitive references, binary nodes) are xbig
- * blocks: in a fresh worker process they are new memory, and a first write
- * to each 4 KiB page cost more than the build itself (base/xmalloc.h). */
+ * blocks: in a fresh worker process they are new memory, and the first write
+ * to each 4 KiB page can cost more than the build itself (base/xmalloc.h). */
 struct s_build {
     struct s_prim *prims;
     uint32_t cap_prims; /* xbig_free needs it */
@@ -185,8 +185,7 @@ static inline __m128i s_bin_of(__m128 c, __m128 lo, __m128 k, int nbins)
  * leaf is cheaper (*make_leaf set) or binning cannot separate the centroids.
  *
  * Both passes over the primitives are written for the pipeline, not only for
- * the operation count (the build of a 59k-triangle scene took 27 ms on one
- * thread, most of it here):
+ * the operation count (most of a build's time is spent here):
  * - binning keeps two sets of bins, even and odd primitives: neighbours in a
  *   mesh's order fall in the same bin, and with one set every update would
  *   wait for the last one's store;

@@ -22,7 +22,8 @@
  * parallel on `nthreads` threads. Depth is bounded (BVH_MAX_DEPTH) by falling
  * back to median splits, so traversal stacks have a fixed size.
  *
- * Not here: ray traversal (bvh_kernel.h, accel_*.c), instance transforms
+ * Not here: ray traversal (accel_kernels.inc, compiled per instruction set by
+ * accel_sse2.c, accel_avx2.c and accel_avx512.c), instance transforms
  * (accel.c). */
 #ifndef TESSERA_CORE_BVH_H
 #define TESSERA_CORE_BVH_H

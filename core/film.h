@@ -5,10 +5,10 @@
  * each tile arrives, and the bookkeeping of which pixels have arrived.
  *
  * Rounding. The HW1 text says "clamped to 255 and rounded to the nearest
- * integer", but the official reference images were made by truncation: on
- * every staged scene truncating matches them to a mean error of ~0.01 levels,
- * rounding to ~0.45 (docs/FORMAT-NOTES.md). Truncation is the default so that
- * output matches the references; FILM_NEAREST follows the text. The bytes of an image depend only on the radiance floats, so they
+ * integer", but the official reference images were made by truncation, which
+ * matches them where rounding does not (docs/FORMAT-NOTES.md). Truncation is
+ * the default so that output matches the references; FILM_NEAREST follows
+ * the text. The bytes of an image depend only on the radiance floats, so they
  * are the same whatever the tile size or order.
  *
  * Not here: PNG encoding (image_png.c), scheduling tiles. */

@@ -27,8 +27,9 @@ int image_png_write(const char *path, const uint8_t *rgb, int w, int h, struct d
     img.width = (png_uint_32)w;
     img.height = (png_uint_32)h;
     img.format = PNG_FORMAT_RGB;
-    /* favour speed over size: zlib at default settings took ~6% of a small
-     * scene's render; the files are ~10% larger and decode the same */
+    /* favour speed over size: zlib at its default level costs a noticeable
+     * part of a small scene's render; the files are a little larger and
+     * decode the same */
     img.flags = PNG_IMAGE_FLAG_FAST;
     errno = 0;
     if (!png_image_write_to_stdio(&img, t.f, 0, rgb, (png_int_32)(3 * w), NULL)) {

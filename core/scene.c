@@ -80,9 +80,10 @@ static uint32_t s_owner(const struct scene_object *o, int index)
 /* Decides which meshes are baked into the world-space mesh: those placed
  * once, then those placed several times, smallest total first, while the baked
  * total stays within s->bake_budget. One flat BVH is the fastest
- * structure for static geometry (grass_desert's 12 overlapping instances of a
- * 4.9k-triangle clump traced ~2x faster baked); instancing remains for what
- * would not fit (thousands of copies, huge meshes placed often). */
+ * structure for static geometry (a ray through overlapping instances
+ * descends each one's BVH, where a baked mesh needs one descent); instancing
+ * remains for what would not fit (thousands of copies, huge meshes placed
+ * often). */
 static void s_choose_baked(const struct scene *s, const int *placements, uint8_t *bake)
 {
     uint64_t total = 0;

@@ -1310,8 +1310,8 @@ static int s_read_instance(struct s_parse *P, const xmlNode *n)
 }
 
 /* Resolves the baseMeshId chain of bases[i]: world transform, root mesh,
- * material (§6). Iterative: a chain may be as long as the file (a recursive
- * walk overflowed the stack at ~70,000 links). */
+ * material (§6). Iterative: a chain may be as long as the file, far deeper
+ * than a recursive walk's stack allows. */
 static int s_resolve(struct s_parse *P, int i)
 {
     if (P->bases[i].state == 2)

@@ -3,7 +3,7 @@
  * Owns: the math value types the tracer passes around (vec3, ray, aabb) and the
  * handful of operations on them. Everything is a pure inline function on values.
  *
- * Not here: 4x4 transforms (xform.h), SIMD kernels (bvh_kernel.h). */
+ * Not here: 4x4 transforms (xform.h), SIMD kernels (accel_kernels.inc). */
 #ifndef TESSERA_CORE_VEC3_H
 #define TESSERA_CORE_VEC3_H
 

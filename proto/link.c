@@ -274,15 +274,14 @@ void link_in_release(struct link_in *in)
 
 /* Encoded frames go to ZeroMQ without a copy and ZeroMQ frees them, on its
  * I/O thread (or the receiver's, in-process) once sent. A RESULT is up to
- * 786 KB, and fresh memory for each is paged in as it is written: 77% of a
- * fresh worker's page faults during a job (a fault costs microseconds in a
- * VM). So a RESULT of LINK_POOL_MIN to LINK_POOL_MAX_CAP bytes (its bound,
- * msg_encode_bound) is encoded into a buffer from a pool of the process's
- * (base/bufpool.h), which ZeroMQ's free gives back, for the next one. Its
- * buffers come from malloc, not huge pages: a RESULT whose tiles are runs
- * fills a fraction of its bound, and a huge page would be zeroed whole for
- * it, 2 MiB for a few hundred bytes (9 ms of a fresh worker's loop thread on
- * simple_transform). */
+ * 786 KB, and fresh memory for each would be paged in as it is written, a
+ * fault for every 4 KiB of every RESULT (base/xmalloc.h). So a RESULT of
+ * LINK_POOL_MIN to LINK_POOL_MAX_CAP bytes (its bound, msg_encode_bound) is
+ * encoded into a buffer from a pool of the process's (base/bufpool.h), which
+ * ZeroMQ's free gives back, for the next one. Its buffers come from malloc,
+ * not huge pages: a RESULT whose tiles are runs fills a fraction of its
+ * bound, and a huge page would be zeroed whole for it, 2 MiB for a few
+ * hundred bytes. */
 #define LINK_POOL_MIN ((size_t)64 << 10)
 #define LINK_POOL_MAX_CAP ((size_t)2 << 20)
 

@@ -46,29 +46,27 @@
 #define LINK_TCP_KEEPALIVE_CNT 5
 #define LINK_TCP_MAXRT_MS 30000
 /* How often a DEALER whose peer is not there retries (ms): first after
- * LINK_RECONNECT_MS, doubling up to LINK_RECONNECT_MAX_MS and staying there.
- * A worker waiting for long finds a coordinator within 25 ms of its coming
- * up, at 40 connection attempts a second (each refused at once by the
- * coordinator's host while nothing listens there; a host that does not
- * answer holds one attempt until TCP gives up, so it is not flooded; an
- * attempt costs a waiting worker ~0.3 ms of CPU, so faster polling would
- * cost it more than 1% of a core). 100 ms made a job whose workers were
- * started first wait ~50-70 ms for them (bench/farm.sh).
+ * LINK_RECONNECT_MS, doubling up to LINK_RECONNECT_MAX_MS and staying there,
+ * so a waiting worker finds a new coordinator within 25 ms of its coming up
+ * (a job whose workers were started first waits no longer for them), at 40
+ * attempts a second and under 1% of a core (faster polling would cost more).
+ * Each attempt is refused at once while nothing listens on the coordinator's
+ * host; a host that does not answer holds one attempt until TCP gives up, so
+ * it is not flooded.
  *
  * ZeroMQ adds a random jitter of up to LINK_RECONNECT_MS to every wait; at 1
  * there is none, so workers started together keep trying together and join
- * a new coordinator within a millisecond of each other. With 10, their
- * phases drifted apart over a wait and a second worker joined up to 25 ms
- * after the first, which then rendered the job's first image alone for that
- * long. The coordinator's listen backlog (LINK_BACKLOG) takes such a crowd. */
+ * a new coordinator together: none renders a job's first image alone while
+ * the others' retries come due. The coordinator's listen backlog
+ * (LINK_BACKLOG) takes such a crowd. */
 #define LINK_RECONNECT_MS 1
 #define LINK_RECONNECT_MAX_MS 25
 /* The retry interval of a patient DEALER (link_set_patient; ms), to which
  * ZeroMQ adds a random jitter of up to as much: a worker that has found no
- * coordinator for a while tries 2-4 times a second instead of 40 (its CPU
- * while it waits went from 73 ms to 12 ms in 10 s, and its coordinator's host
- * is sent a tenth of the connection attempts), and still joins within half a
- * second of the coordinator's coming up. */
+ * coordinator for a while tries 2-4 times a second instead of 40, so it
+ * spends a small fraction of the CPU a quick one does and sends its
+ * coordinator's host a tenth of the connection attempts, and still joins
+ * within half a second of the coordinator's coming up. */
 #define LINK_RECONNECT_PATIENT_MS 250
 /* Connections the coordinator's host queues before accepting them
  * (ZMQ_BACKLOG; the kernel caps it at net.core.somaxconn, 4096 by default). */

@@ -208,7 +208,7 @@ void msg_manifest_hash(const struct msg *m, uint8_t out[PROTO_HASH_SIZE])
 
 /* Every little-endian f32 finite and >= 0 (+0 or -0): on the bit patterns,
  * sign clear (or the value -0) and exponent not all ones. A branch-free loop
- * over whole words, so a 32x32 tile costs about a microsecond. */
+ * over whole words, so that it vectorises. */
 static uint32_t s_pixel_bad(uint32_t u)
 {
     uint32_t neg = (u >> 31) & (u != 0x80000000u);
