@@ -11,7 +11,7 @@ struct scene *scene_new(void)
     struct scene *s = xcalloc(1, sizeof *s);
     s->shadow_eps = 1e-3f;
     s->isect_eps = 1e-6f;
-    s->max_depth = 0;
+    s->max_depth = SCENE_DEFAULT_MAX_DEPTH;
     s->bake_budget = SCENE_BAKE_MAX_TRIANGLES;
     return s;
 }

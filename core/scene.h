@@ -30,6 +30,10 @@
  * Memory is ~60 bytes per baked triangle for the BVH plus the mesh itself, so
  * 2M bounds it near 200 MB; instanced copies cost almost nothing each. */
 #define SCENE_BAKE_MAX_TRIANGLES (2u << 20)
+/* MaxRecursionDepth of a scene that does not give one: the course's official
+ * images show mirror bounces in such scenes, and 6 is the depth every staged
+ * scene with reflective materials sets. */
+#define SCENE_DEFAULT_MAX_DEPTH 6
 
 enum scene_shape { SCENE_MESH, SCENE_TRIANGLE, SCENE_SPHERE, SCENE_PLANE };
 

@@ -170,7 +170,7 @@ TEST_NO_LEAK(scene_new_has_format_defaults)
     REQUIRE(s);
     CHECK(s->shadow_eps == 1e-3f);
     CHECK(s->isect_eps == 1e-6f);
-    CHECK_INT(s->max_depth, 0);
+    CHECK_INT(s->max_depth, SCENE_DEFAULT_MAX_DEPTH);
     CHECK_V3(s->background, 0, 0, 0, 0);
     CHECK_V3(s->ambient, 0, 0, 0, 0);
     CHECK_INT(s->ncameras + s->nlights + s->nmaterials + s->nmeshes + s->nobjects, 0);

@@ -317,7 +317,7 @@ TEST_NO_LEAK(scene_level_defaults_when_absent)
     CHECK_V3(s->ambient, 0, 0, 0, 0);
     CHECK(s->shadow_eps == 1e-3f);
     CHECK(s->isect_eps == 1e-6f);
-    CHECK_INT(s->max_depth, 0);
+    CHECK_INT(s->max_depth, 6); /* the course's images bounce in such scenes */
     CHECK_INT(s->ncameras, 1);
     CHECK_INT(s->nlights, 0);
     CHECK_INT(s->nobjects, 0);
@@ -2023,6 +2023,9 @@ TEST_NO_LEAK(max_recursion_depth_limits)
     snprintf(frag, sizeof frag, "<MaxRecursionDepth>%d</MaxRecursionDepth>\n", SCENE_XML_MAX_DEPTH);
     struct scene *s = s_ok_frag(W_BOTH, frag);
     CHECK(s && s->max_depth == SCENE_XML_MAX_DEPTH);
+    scene_destroy(&s);
+    s = s_ok_frag(W_BOTH, "<MaxRecursionDepth>0</MaxRecursionDepth>\n"); /* given: no bounce */
+    CHECK(s && s->max_depth == 0);
     scene_destroy(&s);
     snprintf(frag, sizeof frag, "<MaxRecursionDepth>\n%d\n</MaxRecursionDepth>\n",
              SCENE_XML_MAX_DEPTH + 1);
