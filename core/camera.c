@@ -1,5 +1,5 @@
 /* core/camera.c: see camera.h. The basis and pixel mapping follow the CENG795
- * HW1 text as written down in FORMAT.md §3.1:
+ * HW1 text as written down in docs/FORMAT.md §5:
  *   w = -normalize(gaze), u = normalize(up x w), v = w x u,
  *   s = e - d w + (l + (i + 0.5)(r - l)/W) u + (t - (j + 0.5)(t - b)/H) v. */
 #include "core/camera.h"

@@ -3,9 +3,9 @@
  * Owns: the two camera kinds of the format, reduced to one representation
  * (position, orthonormal u v w, near-plane rectangle, distance, resolution),
  * and the ray through the centre of pixel (i, j), row 0 at the top
- * (FORMAT.md §3). Camera transforms apply to the position as a point and to
+ * (docs/FORMAT.md §5). Camera transforms apply to the position as a point and to
  * gaze and up as directions before the basis is built; a scaling along the gaze
- * moves the image plane (the zoom of §3.3).
+ * moves the image plane (the zoom of §5).
  *
  * Not here: parsing (scene_xml.c), pixel loops (integrator.c). */
 #ifndef TESSERA_CORE_CAMERA_H
@@ -36,7 +36,7 @@ int camera_init(struct camera *c, vec3 pos, vec3 gaze, vec3 up, const float near
                 float near_dist, int width, int height, mat4 world_from_camera);
 
 /* Look-at camera: gaze = gaze_point - pos, FovY the full vertical angle in
- * degrees, t = d tan(FovY/2), r = t W/H (FORMAT.md §3.2). */
+ * degrees, t = d tan(FovY/2), r = t W/H (docs/FORMAT.md §5). */
 int camera_init_lookat(struct camera *c, vec3 pos, vec3 gaze_point, vec3 up, float fovy_deg,
                        float near_dist, int width, int height, mat4 world_from_camera);
 

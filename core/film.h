@@ -1,12 +1,12 @@
 /* core/film.h: an image assembled from tiles of radiance.
  *
  * Owns: the one conversion from the tracer's float radiance (0-255 scale) to
- * 8-bit pixels, clamped to [0, 255] with no gamma (FORMAT.md §9), applied as
+ * 8-bit pixels, clamped to [0, 255] with no gamma (docs/FORMAT.md §13), applied as
  * each tile arrives, and the bookkeeping of which pixels have arrived.
  *
  * Rounding. The HW1 text says "clamped to 255 and rounded to the nearest
  * integer", but the official reference images were made by truncation, which
- * matches them where rounding does not (docs/FORMAT-NOTES.md). Truncation is
+ * matches them where rounding does not (docs/FORMAT.md, section 15). Truncation is
  * the default so that output matches the references; FILM_NEAREST follows
  * the text. The bytes of an image depend only on the radiance floats, so they
  * are the same whatever the tile size or order.

@@ -1,13 +1,13 @@
 /* core/integrator.h: the one function that turns a tile request into pixels.
  *
  * Owns: Whitted-style recursive ray tracing as the CENG795 format defines it
- * (FORMAT.md §4, §5, §9): ambient + Blinn-Phong point lights with 1/d^2
+ * (docs/FORMAT.md §6, §7, §13): ambient + Blinn-Phong point lights with 1/d^2
  * falloff and shadow rays, mirror, conductor (Fresnel with eta + i kappa,
  * times MirrorReflectance) and dielectric (Fresnel reflection + refraction,
  * total internal reflection, Beer's law inside), MaxRecursionDepth,
  * BackgroundColor for primary rays only, and back-face culling when the
  * request asks for it (INTEGRATOR_CULL_BACK: as the official reference
- * images were rendered, docs/FORMAT-NOTES.md).
+ * images were rendered, docs/FORMAT.md, section 15).
  *
  * Every pixel is a pure function of (scene, camera, pixel): no state is
  * carried between pixels, so a tile renders to the same floats whatever the

@@ -1,6 +1,6 @@
 /* core/material.c: Fresnel reflectance. Dielectric: the unpolarised average
  * of the s and p amplitude ratios squared (Hecht, Optics, 4.6). Conductor: the
- * approximation used by the CENG795 course (FORMAT.md §5, after the course
+ * approximation used by the CENG795 course (docs/FORMAT.md §7, after the course
  * slides), with Rs and Rp written in eta^2 + kappa^2. */
 #include "core/material.h"
 

@@ -3,7 +3,7 @@
  * Owns: the material record of the CENG795 format (Blinn-Phong coefficients
  * plus the mirror / conductor / dielectric extras) and the reflectance
  * formulas the integrator applies: unpolarised Fresnel for dielectrics and the
- * course's conductor Fresnel with complex index eta + i kappa (FORMAT.md §5).
+ * course's conductor Fresnel with complex index eta + i kappa (docs/FORMAT.md §7).
  *
  * Not here: the recursion that uses them (integrator.c). */
 #ifndef TESSERA_CORE_MATERIAL_H

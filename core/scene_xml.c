@@ -1,10 +1,10 @@
 /* core/scene_xml.c: the CENG795 XML scene loader; see scene_xml.h and
- * ../shared/scenes/FORMAT.md (the section numbers below are FORMAT.md's).
+ * docs/FORMAT.md (the section numbers below are its own).
  *
  * libxml2 builds the tree (XML_PARSE_NONET: no network; its own errors are
  * captured, never printed); this file walks it by tag name. Definitions that
  * others refer to by id (transformations, materials, vertices, meshes) are
- * read first, whatever their position in the file (§1). */
+ * read first, whatever their position in the file (§2). */
 #include "core/scene_xml.h"
 
 #include <ctype.h>
@@ -62,7 +62,7 @@ struct s_xf {
     int nvals;
 };
 
-/* A Mesh or MeshInstance, for resolving baseMeshId chains (§6). */
+/* A Mesh or MeshInstance, for resolving baseMeshId chains (§10). */
 struct s_base {
     int id;
     long line;
@@ -327,7 +327,7 @@ static int s_id(struct s_parse *P, const xmlNode *n, const char *kind, int *id)
     return rc;
 }
 
-/* ---- §7 transformations ------------------------------------------------------ */
+/* ---- §9 transformations ------------------------------------------------------ */
 
 static int s_read_transformations(struct s_parse *P, const xmlNode *block)
 {
@@ -367,7 +367,7 @@ static int s_read_transformations(struct s_parse *P, const xmlNode *block)
             x.m = xform_from_rows(x.vals);
         int at = s_idmap_get(&P->xf_ids[kind], id);
         if (at >= 0) {
-            /* §1: duplicate blocks repeat the same definitions; merge them */
+            /* §2: duplicate blocks repeat the same definitions; merge them */
             struct s_xf *old = &P->xf[kind][at];
             int same = 1;
             for (int i = 0; i < want; i++)
@@ -389,7 +389,7 @@ static int s_read_transformations(struct s_parse *P, const xmlNode *block)
 }
 
 /* Composes the optional <Transformations> child: "r1 t1 s2" applies left to
- * right, M = S2 T1 R1 (§7). */
+ * right, M = S2 T1 R1 (§9). */
 static int s_transform_of(struct s_parse *P, const xmlNode *owner_node, const char *owner,
                           mat4 *out)
 {
@@ -435,7 +435,7 @@ static int s_transform_of(struct s_parse *P, const xmlNode *owner_node, const ch
     return rc;
 }
 
-/* ---- §5 materials ------------------------------------------------------------ */
+/* ---- §7 materials ------------------------------------------------------------ */
 
 static int s_read_materials(struct s_parse *P, const xmlNode *block)
 {
@@ -494,7 +494,7 @@ static int s_read_materials(struct s_parse *P, const xmlNode *block)
             return s_err(P, s_line(c), "PhongExponent of %s is negative", owner);
         if (m.type == MATERIAL_DIELECTRIC && !(m.ior > 0.0f))
             return s_err(P, s_line(c), "RefractionIndex of %s must be positive", owner);
-        /* §5: untyped materials carry MirrorReflectance that must not reflect */
+        /* §7: untyped materials carry MirrorReflectance that must not reflect */
         if (m.type == MATERIAL_PLAIN)
             m.km = vec3_make(0.0f, 0.0f, 0.0f);
         int idx = scene_add_material(P->s, &m);
@@ -525,7 +525,7 @@ static int s_material_of(struct s_parse *P, const xmlNode *n, const char *owner,
     return idx;
 }
 
-/* ---- §2 vertex data ------------------------------------------------------------ */
+/* ---- §3 vertex data ------------------------------------------------------------ */
 
 static int s_read_vertex_data(struct s_parse *P, const xmlNode *n)
 {
@@ -633,7 +633,7 @@ static int s_check_point(struct s_parse *P, long line, const char *owner, vec3 p
     return s_check_range(P, line, owner, xform_identity(), b);
 }
 
-/* ---- §3 cameras ---------------------------------------------------------------- */
+/* ---- §5 cameras ---------------------------------------------------------------- */
 
 static int s_valid_image_name(const char *s)
 {
@@ -733,7 +733,7 @@ static int s_read_camera(struct s_parse *P, const xmlNode *n)
             return s_err(P, s_line(n), "%s has no NearPlane", owner);
         char what[96];
         snprintf(what, sizeof what, "NearPlane of %s", owner);
-        /* §3.1: a 5th value (equal to NearDistance) appears in two files; ignored */
+        /* §5: a 5th value (equal to NearDistance) appears in two files; ignored */
         if (s_floats_of(P, c, what, np, 4, 5) < 0)
             return -1;
         if (!(np[1] != np[0]) || !(np[3] != np[2]))
@@ -1038,7 +1038,7 @@ static int s_read_camera_path(struct s_parse *P, const xmlNode *n)
     return rc ? -1 : 0;
 }
 
-/* ---- §4 lights -------------------------------------------------------------------- */
+/* ---- §6 lights -------------------------------------------------------------------- */
 
 static int s_read_lights(struct s_parse *P, const xmlNode *block)
 {
@@ -1076,7 +1076,7 @@ static int s_read_lights(struct s_parse *P, const xmlNode *block)
     return 0;
 }
 
-/* ---- §6 objects ---------------------------------------------------------------------- */
+/* ---- §10 objects ---------------------------------------------------------------------- */
 
 static int s_check_invertible(struct s_parse *P, const xmlNode *n, const char *owner, mat4 m)
 {
@@ -1158,7 +1158,7 @@ static int s_add_base(struct s_parse *P, const struct s_base *b)
         P->bases = xreallocarray(P->bases, n ? 2 * (size_t)n : 8, sizeof *P->bases);
     P->bases[n] = *b;
     P->nbases++;
-    /* §1: ids may repeat; only a baseMeshId that hits a repeated id is an error */
+    /* §2: ids may repeat; only a baseMeshId that hits a repeated id is an error */
     s_idmap_put(&P->base_ids, b->id, at == -1 ? n : -2);
     return n;
 }
@@ -1310,7 +1310,7 @@ static int s_read_instance(struct s_parse *P, const xmlNode *n)
 }
 
 /* Resolves the baseMeshId chain of bases[i]: world transform, root mesh,
- * material (§6). Iterative: a chain may be as long as the file, far deeper
+ * material (§10). Iterative: a chain may be as long as the file, far deeper
  * than a recursive walk's stack allows. */
 static int s_resolve(struct s_parse *P, int i)
 {
@@ -1570,7 +1570,7 @@ static int s_parse_scene(struct s_parse *P, const xmlNode *root)
     struct scene *s = P->s;
     if (!root || !s_is(root, "Scene"))
         return s_err(P, root ? s_line(root) : 0, "the root element must be <Scene>");
-    /* definitions first, wherever they are (§1) */
+    /* definitions first, wherever they are (§2) */
     for (const xmlNode *c = root->children; c; c = c->next) {
         if (s_is(c, "Transformations")) {
             if (s_read_transformations(P, c))
@@ -1619,7 +1619,7 @@ static int s_parse_scene(struct s_parse *P, const xmlNode *root)
         return s_err(P, s_line(root), "the scene has no Camera");
     if (s_duplicate_image_names(P))
         return -1;
-    /* place every Mesh and MeshInstance (§6) */
+    /* place every Mesh and MeshInstance (§10) */
     for (int i = 0; i < P->nbases; i++)
         if (s_resolve(P, i))
             return -1;

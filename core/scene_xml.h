@@ -2,7 +2,7 @@
  * libxml2).
  *
  * Owns: turning the text of a scene file into a struct scene, following
- * ../shared/scenes/FORMAT.md rule by rule: elements in any order, values
+ * the format as docs/FORMAT.md states it, rule by rule: elements in any order, values
  * trimmed, duplicate <Transformations> blocks merged, 1-based vertex ids,
  * 5-value NearPlane, missing PhongExponent, untyped materials whose
  * MirrorReflectance is ignored, look-at cameras with FovY, several cameras,

@@ -1,7 +1,7 @@
-/* tests/test_camera.c: camera bases and primary rays against FORMAT.md §3, with the
- * expected directions written out from the §3.1 pixel formula by hand: the example
+/* tests/test_camera.c: camera bases and primary rays against docs/FORMAT.md §5, with the
+ * expected directions written out from the §5 pixel formula by hand: the example
  * camera's corners and centre, an Up that is not perpendicular to Gaze (marching_dragons),
- * degenerate gaze/up, the look-at field of view of §3.2, and camera transforms (§3.3:
+ * degenerate gaze/up, the look-at field of view of §5, and camera transforms (§5:
  * rotation, translation, the zoom of a scaling along the gaze). */
 #include <stdint.h>
 
@@ -38,7 +38,7 @@ static double s_rand_range(double lo, double hi)
     return lo + (hi - lo) * u;
 }
 
-/* The FORMAT.md §3.1 example-like camera: at the origin looking down -z, 800x800. */
+/* The docs/FORMAT.md §5 example-like camera: at the origin looking down -z, 800x800. */
 static int s_example_camera(struct camera *c, int w, int h)
 {
     return camera_init(c, vec3_make(0, 0, 0), vec3_make(0, 0, -1), vec3_make(0, 1, 0), NP_UNIT,
@@ -268,7 +268,7 @@ TEST(camera_translation_moves_only_position)
 
 TEST(camera_scaling_along_gaze_zooms)
 {
-    /* FORMAT.md §3.3: scaling the gaze axis by s moves the image plane to s*d */
+    /* docs/FORMAT.md §5: scaling the gaze axis by s moves the image plane to s*d */
     struct camera c;
     REQUIRE(camera_init(&c, vec3_make(0, 0, 0), vec3_make(0, 0, -1), vec3_make(0, 1, 0), NP_UNIT,
                         1.0f, 800, 800, xform_scale(1, 1, 2)) == 0);

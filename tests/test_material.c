@@ -2,7 +2,7 @@
  * separately here in double precision: the dielectric in Fresnel's sine/tangent form
  * (Hecht, Optics, 4.6: a different algebraic form from the cosine form in material.c),
  * total internal reflection around the critical angle, energy bounds and reciprocity; the
- * conductor against the FORMAT.md §5 formula and its normal-incidence closed form. */
+ * conductor against the docs/FORMAT.md §7 formula and its normal-incidence closed form. */
 #include "core/material.h"
 #include "tests/test.h"
 
@@ -24,7 +24,7 @@ static double s_hecht_dielectric(double ti, double n1, double n2, double *cos_t)
     return 0.5 * (rs * rs + rp * rp);
 }
 
-/* FORMAT.md §5, the course's conductor formula, in double. */
+/* docs/FORMAT.md §7, the course's conductor formula, in double. */
 static double s_format_conductor(double c, double eta, double kappa)
 {
     double ek = eta * eta + kappa * kappa;
@@ -33,7 +33,7 @@ static double s_format_conductor(double c, double eta, double kappa)
     return 0.5 * (rs + rp);
 }
 
-/* The staged conductors (FORMAT.md §5): gold-ish and silver-ish. */
+/* The staged conductors (docs/FORMAT.md §7): gold-ish and silver-ish. */
 static const float CONDUCTORS[2][2] = {{0.370f, 2.820f}, {0.135f, 3.985f}};
 
 /* ------------------------------------------------------------------ dielectric */

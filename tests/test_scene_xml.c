@@ -1,5 +1,5 @@
 /* tests/test_scene_xml.c: the XML scene loader against scenes written in memory, one test per
- * element and per quirk of ../shared/scenes/FORMAT.md (section numbers below are FORMAT.md's),
+ * element and per quirk of docs/FORMAT.md (section numbers below are its own),
  * then hostile input: every error with its line and a message that names the element.
  *
  * Most tests wrap a small fragment into a minimal scene (a camera and Material 1, lines 1-3),
@@ -293,7 +293,7 @@ static void s_check_mat(mat4 m, const double want[16], int at)
 
 #define IDENTITY 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1
 
-/* ================================================================ §2 scene-level values */
+/* ================================================================ §3 scene-level values */
 
 TEST_NO_LEAK(scene_level_values_are_read)
 {
@@ -324,7 +324,7 @@ TEST_NO_LEAK(scene_level_defaults_when_absent)
     scene_destroy(&s);
 }
 
-/* §1: hw1/inputs/spheres.xml has "<ImageResolution> 720 720 </ImageResolution>" and
+/* §2: hw1/inputs/spheres.xml has "<ImageResolution> 720 720 </ImageResolution>" and
  * "<ImageName> spheres.png </ImageName>"; every value is trimmed. */
 TEST_NO_LEAK(values_with_whitespace_and_newlines_are_trimmed)
 {
@@ -365,7 +365,7 @@ TEST_NO_LEAK(values_with_whitespace_and_newlines_are_trimmed)
     scene_destroy(&s);
 }
 
-/* §1: order is not fixed: VertexData after Objects, Radius before Center, Transformations
+/* §2: order is not fixed: VertexData after Objects, Radius before Center, Transformations
  * after Objects and before Material inside an object, Materials and Cameras last. */
 TEST_NO_LEAK(elements_in_any_order)
 {
@@ -417,7 +417,7 @@ TEST_NO_LEAK(elements_in_any_order)
     scene_destroy(&s);
 }
 
-/* §1: empty elements (<TexCoordData />) and elements of later homeworks are ignored. */
+/* §2: empty elements (<TexCoordData />) and elements of later homeworks are ignored. */
 TEST_NO_LEAK(empty_and_unknown_elements_are_ignored)
 {
     struct scene *s = s_ok_frag(W_BOTH, "<TexCoordData />\n"
@@ -431,7 +431,7 @@ TEST_NO_LEAK(empty_and_unknown_elements_are_ignored)
     scene_destroy(&s);
 }
 
-/* ================================================================ §3 cameras */
+/* ================================================================ §5 cameras */
 
 TEST_NO_LEAK(camera_standard_basis_and_near_plane)
 {
@@ -464,7 +464,7 @@ TEST_NO_LEAK(camera_standard_basis_and_near_plane)
     scene_destroy(&s);
 }
 
-/* §3.1: Up need not be perpendicular to Gaze (marching_dragons: Gaze 0 -0.55 -1, Up 0 1 0);
+/* §5: Up need not be perpendicular to Gaze (marching_dragons: Gaze 0 -0.55 -1, Up 0 1 0);
  * v is Up re-orthogonalised. */
 TEST_NO_LEAK(camera_up_not_perpendicular_is_reorthogonalised)
 {
@@ -480,7 +480,7 @@ TEST_NO_LEAK(camera_up_not_perpendicular_is_reorthogonalised)
     scene_destroy(&s);
 }
 
-/* §3.1: spheres.xml has NearPlane "-1 1 -1 1 10"; the 5th value is ignored. */
+/* §5: spheres.xml has NearPlane "-1 1 -1 1 10"; the 5th value is ignored. */
 TEST_NO_LEAK(camera_near_plane_with_five_values_uses_first_four)
 {
     char *f = s_camera_frag(CAM_STD, "NearPlane", "<NearPlane>-2 2 -1 1 10</NearPlane>");
@@ -496,7 +496,7 @@ TEST_NO_LEAK(camera_near_plane_with_five_values_uses_first_four)
     scene_destroy(&s);
 }
 
-/* §3.2: Gaze = GazePoint - Position, t = d tan(FovY/2), r = t W/H, l = -r, b = -t. */
+/* §5: Gaze = GazePoint - Position, t = d tan(FovY/2), r = t W/H, l = -r, b = -t. */
 TEST_NO_LEAK(camera_lookat_uses_fovy_and_aspect)
 {
     struct scene *s =
@@ -537,7 +537,7 @@ TEST_NO_LEAK(camera_lookat_uses_fovy_and_aspect)
     scene_destroy(&s);
 }
 
-/* §2: one image per camera; car_smooth_fixed has two. */
+/* §3: one image per camera; car_smooth_fixed has two. */
 TEST_NO_LEAK(several_cameras_kept_in_document_order)
 {
     struct scene *s = s_ok_frag(
@@ -568,7 +568,7 @@ TEST_NO_LEAK(several_cameras_kept_in_document_order)
     scene_destroy(&s);
 }
 
-/* §3.3: a camera's Transformations apply to Position as a point, Gaze and Up as directions. */
+/* §5: a camera's Transformations apply to Position as a point, Gaze and Up as directions. */
 TEST_NO_LEAK(camera_transformations_move_position_gaze_and_up)
 {
     struct scene *s =
@@ -612,7 +612,7 @@ TEST_NO_LEAK(camera_transformations_move_position_gaze_and_up)
     scene_destroy(&s);
 }
 
-/* §3.3 zoom (camera_zoom_david): a scaling along the gaze moves the image plane to s*d. */
+/* §5 zoom (camera_zoom_david): a scaling along the gaze moves the image plane to s*d. */
 TEST_NO_LEAK(camera_scaling_along_gaze_moves_image_plane)
 {
     struct scene *s = s_ok_frag(
@@ -632,7 +632,7 @@ TEST_NO_LEAK(camera_scaling_along_gaze_moves_image_plane)
     scene_destroy(&s);
 }
 
-/* §3.1: NumSamples (bunny.xml, value 1) is ignored. */
+/* §5: NumSamples (bunny.xml, value 1) is ignored. */
 TEST_NO_LEAK(camera_num_samples_ignored)
 {
     char *f1 = s_camera_frag(CAM_STD, "NearDistance",
@@ -657,7 +657,7 @@ TEST_NO_LEAK(camera_num_samples_ignored)
     scene_destroy(&s2);
 }
 
-/* ================================================================ §4 lights */
+/* ================================================================ §6 lights */
 
 TEST_NO_LEAK(ambient_and_point_lights_read_in_order)
 {
@@ -684,7 +684,7 @@ TEST_NO_LEAK(ambient_and_point_lights_read_in_order)
     scene_destroy(&s);
 }
 
-/* §4: a PointLight's Transformations (translations, rotations) apply to its Position. */
+/* §6: a PointLight's Transformations (translations, rotations) apply to its Position. */
 TEST_NO_LEAK(point_light_transformations_move_position)
 {
     struct scene *s = s_ok_frag(
@@ -710,7 +710,7 @@ TEST_NO_LEAK(point_light_transformations_move_position)
     scene_destroy(&s);
 }
 
-/* ================================================================ §5 materials */
+/* ================================================================ §7 materials */
 
 TEST_NO_LEAK(material_types_and_coefficients)
 {
@@ -763,7 +763,7 @@ TEST_NO_LEAK(material_types_and_coefficients)
     scene_destroy(&s);
 }
 
-/* §5: cornellbox_recursive materials 1, 2, 3, 5, 6 have no PhongExponent: p = 1. */
+/* §7: cornellbox_recursive materials 1, 2, 3, 5, 6 have no PhongExponent: p = 1. */
 TEST_NO_LEAK(material_missing_phong_exponent_is_one)
 {
     struct scene *s =
@@ -785,7 +785,7 @@ TEST_NO_LEAK(material_missing_phong_exponent_is_one)
     scene_destroy(&s);
 }
 
-/* §5: MirrorReflectance of an untyped material must not reflect (Car_smooth reference). */
+/* §7: MirrorReflectance of an untyped material must not reflect (Car_smooth reference). */
 TEST_NO_LEAK(untyped_material_mirror_reflectance_ignored)
 {
     struct scene *s =
@@ -841,7 +841,7 @@ TEST_NO_LEAK(material_negative_coefficient_rejected)
                  DIAG_EINPUT, 3, "DiffuseReflectance", "Material 4");
 }
 
-/* ================================================================ §7 transformations */
+/* ================================================================ §9 transformations */
 
 TEST_NO_LEAK(transformation_primitives_give_their_matrices)
 {
@@ -890,7 +890,7 @@ TEST_NO_LEAK(transformation_primitives_give_their_matrices)
     scene_destroy(&s);
 }
 
-/* §7: "r1 t1 s2" applies R1, then T1, then S2: M = S2 T1 R1 (hand-computed). */
+/* §9: "r1 t1 s2" applies R1, then T1, then S2: M = S2 T1 R1 (hand-computed). */
 TEST_NO_LEAK(transformation_references_apply_left_to_right)
 {
     struct scene *s = s_ok_frag(
@@ -920,7 +920,7 @@ TEST_NO_LEAK(transformation_references_apply_left_to_right)
     scene_destroy(&s);
 }
 
-/* §1: david frames carry two <Transformations> blocks; the second repeats some definitions
+/* §2: david frames carry two <Transformations> blocks; the second repeats some definitions
  * (identical values, written here in another spelling) and adds others. All are merged. */
 TEST_NO_LEAK(duplicate_transformations_blocks_merged)
 {
@@ -976,7 +976,7 @@ TEST_NO_LEAK(transformation_wrong_value_count_rejected)
                  DIAG_EINPUT, 2, "Translation 3", NULL);
 }
 
-/* ================================================================ §6 geometry */
+/* ================================================================ §10 geometry */
 
 static const float V6[6][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {5, 5, 5}, {1, 1, 0}};
 #define V6_XML "<VertexData>\n  0 0 0\n  1 0 0\n  0 1 0\n  0 0 1\n  5 5 5\n  1 1 0\n</VertexData>\n"
@@ -1045,7 +1045,7 @@ TEST_NO_LEAK(meshes_sharing_vertices_are_compacted_independently)
     scene_destroy(&s);
 }
 
-/* §6, §1: <Faces plyFile="..."/> goes to the callback with the attribute exactly as written
+/* §10, §2: <Faces plyFile="..."/> goes to the callback with the attribute exactly as written
  * (relative to the XML's directory, may start with ..); VertexData may be a placeholder. */
 TEST_NO_LEAK(mesh_ply_file_goes_to_callback_verbatim)
 {
@@ -1119,7 +1119,7 @@ TEST_NO_LEAK(mesh_unknown_shading_mode_rejected)
                  DIAG_EINPUT, 10, "Mesh 4", "'phong'");
 }
 
-/* §6: 2019 files write <Faces vertexOffset="1"> 0 1 2 ...; the offset is added to each id. */
+/* §10: 2019 files write <Faces vertexOffset="1"> 0 1 2 ...; the offset is added to each id. */
 TEST_NO_LEAK(faces_vertex_offset_added_to_indices)
 {
     struct scene *s =
@@ -1156,7 +1156,7 @@ TEST_NO_LEAK(triangle_indices_are_vertex_ids)
     scene_destroy(&s);
 }
 
-/* §6: Center is a vertex id, not coordinates. */
+/* §10: Center is a vertex id, not coordinates. */
 TEST_NO_LEAK(sphere_center_is_a_vertex_id)
 {
     struct scene *s = s_ok_frag(W_BOTH, "<VertexData>9 9 9  1 2 3</VertexData>\n"
@@ -1173,7 +1173,7 @@ TEST_NO_LEAK(sphere_center_is_a_vertex_id)
     scene_destroy(&s);
 }
 
-/* §6: Plane (mirror_room): Point is a vertex id, Normal literal x y z. */
+/* §10: Plane (mirror_room): Point is a vertex id, Normal literal x y z. */
 TEST_NO_LEAK(plane_point_is_a_vertex_id_and_normal_literal)
 {
     struct scene *s = s_ok_frag(W_BOTH, "<VertexData>7 7 7  0 -1 0</VertexData>\n"
@@ -1188,7 +1188,7 @@ TEST_NO_LEAK(plane_point_is_a_vertex_id_and_normal_literal)
     scene_destroy(&s);
 }
 
-/* §1: mirror_room.xml has two <Sphere id="1">; both are objects. */
+/* §2: mirror_room.xml has two <Sphere id="1">; both are objects. */
 TEST_NO_LEAK(two_spheres_with_the_same_id_both_kept)
 {
     struct scene *s = s_ok_frag(W_BOTH, "<VertexData>1 0 0  2 0 0</VertexData>\n"
@@ -1217,7 +1217,7 @@ TEST_NO_LEAK(two_spheres_with_the_same_id_both_kept)
     "<DiffuseReflectance>1 1 1</DiffuseReflectance><SpecularReflectance>0 0 0"     \
     "</SpecularReflectance></Material></Materials>\n"
 
-/* §6: Material is optional on a MeshInstance: absent, the base's (recursively). */
+/* §10: Material is optional on a MeshInstance: absent, the base's (recursively). */
 TEST_NO_LEAK(mesh_instance_material_inherited_or_overridden)
 {
     struct scene *s = s_ok_frag(
@@ -1246,7 +1246,7 @@ TEST_NO_LEAK(mesh_instance_material_inherited_or_overridden)
     scene_destroy(&s);
 }
 
-/* §6: resetTransform false (the default): M = T M_base; true: M = T. */
+/* §10: resetTransform false (the default): M = T M_base; true: M = T. */
 TEST_NO_LEAK(mesh_instance_reset_transform)
 {
     struct scene *s =
@@ -1278,7 +1278,7 @@ TEST_NO_LEAK(mesh_instance_reset_transform)
     scene_destroy(&s);
 }
 
-/* §6: an instance of an instance composes: M3 = S1 M2 = S1 R1 T1 (hand-computed), and a
+/* §10: an instance of an instance composes: M3 = S1 M2 = S1 R1 T1 (hand-computed), and a
  * marching_dragons-style chain accumulates offsets. */
 TEST_NO_LEAK(mesh_instance_chain_composes)
 {
@@ -1313,7 +1313,7 @@ TEST_NO_LEAK(mesh_instance_chain_composes)
     scene_destroy(&s);
 }
 
-/* §6 grass_desert: instance 5 (base 4, reset, r1) has M = R1; instance 11 (base 5, no
+/* §10 grass_desert: instance 5 (base 4, reset, r1) has M = R1; instance 11 (base 5, no
  * reset, t3) has M = T3 R1: the reset cuts the chain below it, not above. */
 TEST_NO_LEAK(mesh_instance_reset_inside_a_chain)
 {
@@ -1342,7 +1342,7 @@ TEST_NO_LEAK(mesh_instance_reset_inside_a_chain)
     scene_destroy(&s);
 }
 
-/* §1: references are resolved by id, wherever the base is in the file. */
+/* §2: references are resolved by id, wherever the base is in the file. */
 TEST_NO_LEAK(mesh_instance_base_defined_after_the_instance)
 {
     struct scene *s =
@@ -1408,7 +1408,7 @@ TEST_NO_LEAK(mesh_instance_undefined_base_rejected)
                  DIAG_EINPUT, 10, "MeshInstance 2", "baseMeshId");
 }
 
-/* §1 [H2-24]: meshes and instances share one id namespace; a baseMeshId that hits an id used
+/* §2 [H2-24]: meshes and instances share one id namespace; a baseMeshId that hits an id used
  * by both is ambiguous. */
 TEST_NO_LEAK(mesh_instance_ambiguous_base_rejected)
 {
@@ -1422,9 +1422,9 @@ TEST_NO_LEAK(mesh_instance_ambiguous_base_rejected)
                  DIAG_EINPUT, 13, "MeshInstance 3", "ambiguous");
 }
 
-/* §6 two_berserkers: s2 = 0.75 -0.75 0.75 mirrors (det < 0); accepted. */
+/* §10 two_berserkers: s2 = 0.75 -0.75 0.75 mirrors (det < 0); accepted. */
 /* A long chain declared backwards (each instance before its base) is resolved or refused with
- * an error; it must not overflow the C stack (FORMAT §6 chains are resolved recursively). */
+ * an error; it must not overflow the C stack (FORMAT §10 chains are resolved recursively). */
 TEST_NO_LEAK(deep_instance_chain_does_not_overflow_the_stack)
 {
     enum { N = 150000, LINE_MAX_BYTES = 128 };
@@ -2251,7 +2251,7 @@ static int s_write(const char *path, const char *text)
     return fclose(f) == 0 && ok ? 0 : -1;
 }
 
-/* plyFile is resolved against the directory of the XML file (§1). */
+/* plyFile is resolved against the directory of the XML file (§2). */
 TEST_NO_LEAK(load_file_resolves_ply_against_the_xml_directory)
 {
     char dir[] = "/tmp/tessera_sxml_XXXXXX";

@@ -1,6 +1,6 @@
 /* tests/test_xform.c: 4x4 transforms against matrices worked out by hand and written
  * here literally (never computed by the code under test), the composition order of
- * FORMAT.md §7, inversion (round trips on random well-conditioned matrices, singular and
+ * docs/FORMAT.md §9, inversion (round trips on random well-conditioned matrices, singular and
  * non-finite input), mirroring determinants and the inverse-transpose normal rule. */
 #include <stdint.h>
 
@@ -131,7 +131,7 @@ TEST(xform_from_rows_is_row_major)
 {
     static const double v[16] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 0, 0, 0, 1};
     mat4 m = xform_from_rows(v);
-    CHECK_NEAR(m.m[0][3], 4, 0); /* translation in elements 4, 8, 12 (FORMAT.md §7) */
+    CHECK_NEAR(m.m[0][3], 4, 0); /* translation in elements 4, 8, 12 (docs/FORMAT.md §9) */
     CHECK_NEAR(m.m[1][0], 5, 0);
     CHECK_NEAR(m.m[2][1], 10, 0);
     CHECK_MAT(m, v, 0);
@@ -164,7 +164,7 @@ TEST(xform_mul_applies_right_operand_first)
 
 TEST(xform_chain_r1_t1_s2_applies_left_to_right)
 {
-    /* FORMAT.md §7: "r1 t1 s2" is M = S2*T1*R1, built as M = Mat(tok)*M per token.
+    /* docs/FORMAT.md §9: "r1 t1 s2" is M = S2*T1*R1, built as M = Mat(tok)*M per token.
      * R1 = 90 deg about z, T1 = (1,0,0), S2 = (2,3,4). By hand:
      *   T1*R1    = [0 -1 0 1; 1 0 0 0; 0 0 1 0]
      *   S2*T1*R1 = [0 -2 0 2; 3 0 0 0; 0 0 4 0]
