@@ -37,6 +37,7 @@ struct assembly {
     struct writer *writer;
     struct s_image *images;
     uint32_t nimages, cap_images;
+    uint32_t added, settled;  /* images of the job, and those written or failed */
     struct hashmap *image_of; /* scene_arg << 32 | camera -> image */
     struct film *spare_film;  /* the last one written, for the next image its size */
     struct s_intake intake[ASSEMBLY_INTAKE_MAX];
@@ -102,6 +103,7 @@ void assembly_add_image(struct assembly *a, uint32_t image, const char *path, ui
     im->path = xstrdup(path);
     im->scene_arg = scene_arg;
     im->camera = camera;
+    a->added++;
     if (image >= a->nimages)
         a->nimages = image + 1;
     hashmap_put_u64(a->image_of, (uint64_t)scene_arg << 32 | camera, image);
@@ -267,10 +269,11 @@ static int s_journal_rewrite(struct assembly *a, int sync, struct diag *d)
 }
 
 /* Once an image is written: rewritten when the records no longer needed are at
- * least JOURNAL_COMPACT_BYTES and no fewer than the live ones. */
+ * least JOURNAL_COMPACT_BYTES and no fewer than the live ones, unless every
+ * image is settled (the journal then goes with the job). */
 static void s_journal_maybe_compact(struct assembly *a)
 {
-    if (!a->journal)
+    if (!a->journal || a->settled >= a->added)
         return;
     uint64_t all = journal_bytes(a->journal), live = journal_live_bytes(a->journal);
     uint64_t dead = all > live ? all - live : 0;
@@ -477,6 +480,7 @@ int assembly_collect(struct assembly *a, int wait, struct assembly_event *ev)
     } else {
         ev->kind = ASSEMBLY_WRITTEN;
         im->written = 1;
+        a->settled++;
         s_journal_image(a, im);
         if (a->journal)
             journal_forget(a->journal, im->journal_bytes);
@@ -498,6 +502,7 @@ void assembly_fail_image(struct assembly *a, uint32_t image)
     if (im->failed || im->written || im->writing)
         return;
     im->failed = 1;
+    a->settled++;
     s_film_put(a, &im->film);
     if (a->journal)
         journal_forget(a->journal, im->journal_bytes);
