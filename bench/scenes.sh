@@ -7,9 +7,9 @@
 # RUNS times (alternating scenes between runs, so a burst of load on this
 # shared machine does not hit one scene only) and prints a markdown table of
 # the medians: parse, build (BVHs), render, total (their sum) and wall (the
-# whole process: start-up, PNG encoding included), plus rays/s. The four
-# scenes with a published anchor (the fastest correct CENG795 tracers on this
-# machine) also get the ratio anchor / Tessera wall time.
+# whole process: start-up, PNG encoding included), plus rays/s. The race
+# against the fastest correct course tracers, side by side, is
+# ../shared/peers/race.sh.
 set -eu
 RUNS=${1:-5}
 THREADS=${2:-$(nproc)}
@@ -45,18 +45,14 @@ rows = collections.defaultdict(list)
 for line in open(sys.argv[1]):
     f = line.split()
     rows[f[0]].append([float(x) for x in f[1:]])
-anchor = {'hw1/inputs/cornellbox_recursive.xml': 0.34, 'hw1/inputs/akif_uslu/car_smooth_fixed.xml': 1.5,
-          'hw2/inputs/metal_glass_plates.xml': 3.0, 'hw1/inputs/akif_uslu/ton_Roosendaal_smooth.xml': 7.3}
-print(f'| scene | triangles | parse ms | build ms | render ms | total ms | wall s | Mrays/s | anchor s | anchor / Tessera |')
-print('|---|---|---|---|---|---|---|---|---|---|')
+print(f'| scene | triangles | parse ms | build ms | render ms | total ms | wall s | Mrays/s |')
+print('|---|---|---|---|---|---|---|---|')
 for name in sorted(rows):
     r = rows[name]
     med = lambda i: st.median(x[i] for x in r)
     parse, build, render, wall = med(0), med(1), med(2), med(3)
     tris, rays = r[0][4], r[0][5]
-    a = anchor.get(name)
-    astr = f'{a:.2f} | {a / (wall / 1000):.1f}x' if a else '- | -'
     print(f'| {name} | {int(tris)} | {parse:.1f} | {build:.1f} | {render:.1f} | {parse + build + render:.1f} '
-          f'| {wall / 1000:.3f} | {rays / render / 1000:.1f} | {astr} |')
+          f'| {wall / 1000:.3f} | {rays / render / 1000:.1f} |')
 print(f'\n(medians of {sys.argv[2]} runs, {sys.argv[3]} threads)')
 EOF
