@@ -383,7 +383,10 @@ int link_send(void *sock, const uint8_t *peer, size_t peer_len, const struct msg
 {
     struct link_frame f;
     link_frame_encode(m, &f);
-    return link_send_frame(sock, peer, peer_len, &f, d);
+    int rc = link_send_frame(sock, peer, peer_len, &f, d);
+    if (rc == LINK_BUSY)
+        link_frame_free(&f); /* m stays the caller's, to be sent again */
+    return rc;
 }
 
 int link_send_raw(void *sock, const uint8_t *peer, size_t peer_len, const void *buf, size_t len,

@@ -139,7 +139,8 @@ int link_in_property(const struct link_in *in, const char *name, char *out, size
  * enough, so the caller keeps it and sends again later. Never a drop. */
 #define LINK_BUSY 1
 
-/* Encodes and sends m (to `peer` on a ROUTER). Returns 0, LINK_BUSY, DIAG_EIO
+/* Encodes and sends m (to `peer` on a ROUTER). Returns 0, LINK_BUSY (nothing sent,
+ * nothing kept: m may be sent again), DIAG_EIO
  * when the peer is gone (EHOSTUNREACH) or another DIAG code. Never blocks. */
 int link_send(void *sock, const uint8_t *peer, size_t peer_len, const struct msg *m,
               struct diag *d);
