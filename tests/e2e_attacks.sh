@@ -214,12 +214,17 @@ case_small_disk() {
     check_same "$CD/half/out" "$REF/anim"
     local resumed=$NSAME
     unmount_all
-    # 3. the folder removed under the running job
-    start_proc render_gone "$BIN" render -q -j 2 -o "$CD/gone" --status "$CD/gone_status.json" "$SC/anim.xml"
+    # 3. the folder removed under the running job. The render is stopped (SIGSTOP) while
+    # the folder goes, so that no image is written into it between rm's unlinks and its
+    # rmdir; the job has 6,000 frames, so most of it is still to come when it resumes.
+    sed -e 's|frames="60"|frames="6000"|' "$SC/anim.xml" >"$SC/gone.xml"
+    start_proc render_gone "$BIN" render -q -j 2 -o "$CD/gone" --status "$CD/gone_status.json" "$SC/gone.xml"
     local r=$SPID
     wait_status "$CD/gone_status.json" "$r" "$T_JOB" '[ "$ST_IMAGES_DONE" -ge 1 ]' ||
         WHY+="(setup) no image written before the folder was to go; "
-    rm -rf "$CD/gone"
+    kill -STOP "$r" 2>/dev/null
+    rm -rf "$CD/gone" || WHY+="(setup) could not remove the output folder; "
+    kill -CONT "$r" 2>/dev/null
     if ! wait_pid "$r" "$T_JOB"; then
         WHY+="render into a removed folder did not stop within $T_JOB s; "
         kill_hard "$r"
