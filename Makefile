@@ -14,12 +14,12 @@
 #   make format          reformats them
 #   make clean
 #
-# Dependencies by pkg-config: libxml-2.0, libpng, libzmq, libsodium.
+# Dependencies by pkg-config: libxml-2.0, jansson, libpng, libzmq, libsodium.
 
 V ?= release
 CC ?= gcc
 PKG_CONFIG ?= pkg-config
-PKGS := libxml-2.0 libpng libzmq libsodium
+PKGS := libxml-2.0 jansson libpng libzmq libsodium
 
 ifeq ($(V),asan)
 OUT := build/asan

@@ -9,18 +9,20 @@ void diag_clear(struct diag *d)
 {
     d->code = DIAG_OK;
     d->line = 0;
+    d->col = 0;
     d->err = 0;
     d->file[0] = '\0';
     d->msg[0] = '\0';
 }
 
-static int s_set(struct diag *d, int code, int err, const char *file, int line, const char *fmt,
-                 va_list ap)
+static int s_set(struct diag *d, int code, int err, const char *file, int line, int col,
+                 const char *fmt, va_list ap)
 {
     if (!d || d->code != DIAG_OK)
         return code;
     d->code = code;
     d->line = line;
+    d->col = line > 0 && col > 0 ? col : 0;
     d->err = err;
     snprintf(d->file, sizeof d->file, "%s", file ? file : "");
     vsnprintf(d->msg, sizeof d->msg, fmt, ap);
@@ -35,7 +37,7 @@ int diag_set(struct diag *d, int code, const char *file, int line, const char *f
 {
     va_list ap;
     va_start(ap, fmt);
-    int rc = s_set(d, code, 0, file, line, fmt, ap);
+    int rc = s_set(d, code, 0, file, line, 0, fmt, ap);
     va_end(ap);
     return rc;
 }
@@ -45,7 +47,16 @@ int diag_set_errno(struct diag *d, int code, int err, const char *file, int line
 {
     va_list ap;
     va_start(ap, fmt);
-    int rc = s_set(d, code, err, file, line, fmt, ap);
+    int rc = s_set(d, code, err, file, line, 0, fmt, ap);
+    va_end(ap);
+    return rc;
+}
+
+int diag_set_at(struct diag *d, int code, const char *file, int line, int col, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    int rc = s_set(d, code, 0, file, line, col, fmt, ap);
     va_end(ap);
     return rc;
 }
@@ -54,7 +65,9 @@ void diag_format(const struct diag *d, char *buf, size_t n)
 {
     if (n == 0)
         return;
-    if (d->file[0] && d->line > 0)
+    if (d->file[0] && d->line > 0 && d->col > 0)
+        snprintf(buf, n, "%s:%d:%d: %s", d->file, d->line, d->col, d->msg);
+    else if (d->file[0] && d->line > 0)
         snprintf(buf, n, "%s:%d: %s", d->file, d->line, d->msg);
     else if (d->file[0])
         snprintf(buf, n, "%s: %s", d->file, d->msg);

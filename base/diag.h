@@ -35,6 +35,7 @@ enum diag_code {
 struct diag {
     int code;                 /* DIAG_OK or a negative DIAG_E* */
     int line;                 /* 1-based line in file, 0 when none applies */
+    int col;                  /* 1-based column in that line, 0 when none is known */
     int err;                  /* the system's errno behind it (diag_set_errno), or 0 */
     char file[DIAG_FILE_MAX]; /* "" when the error is not about a file */
     char msg[DIAG_MSG_MAX];
@@ -49,12 +50,18 @@ void diag_clear(struct diag *d);
 int diag_set(struct diag *d, int code, const char *file, int line, const char *fmt, ...)
     __attribute__((format(printf, 5, 6)));
 
+/* diag_set with a column as well: "file:line:col: msg" (a column without a line is
+ * dropped). */
+int diag_set_at(struct diag *d, int code, const char *file, int line, int col, const char *fmt,
+                ...) __attribute__((format(printf, 6, 7)));
+
 /* diag_set for a failed system call: also records its errno in d->err, so that a
  * caller can tell a full disk from a name in the way. */
 int diag_set_errno(struct diag *d, int code, int err, const char *file, int line, const char *fmt,
                    ...) __attribute__((format(printf, 6, 7)));
 
-/* Writes "file:line: msg", "file: msg" or "msg" into buf (always terminated). */
+/* Writes "file:line:col: msg", "file:line: msg", "file: msg" or "msg" into buf (always
+ * terminated). */
 void diag_format(const struct diag *d, char *buf, size_t n);
 
 /* Text of a code from the table; "unknown error" for a value not in it. */

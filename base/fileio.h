@@ -5,7 +5,7 @@
  * protocol by which every output file appears: a reader never sees a
  * half-written file under its final name.
  *
- * Not here: file formats (ply.c, image_png.c), path policy (scene_xml.c). */
+ * Not here: file formats (ply.c, image_png.c), path policy (scene_file.c). */
 #ifndef TESSERA_BASE_FILEIO_H
 #define TESSERA_BASE_FILEIO_H
 

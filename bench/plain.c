@@ -20,7 +20,7 @@
 #include "core/film.h"
 #include "core/integrator.h"
 #include "core/scene.h"
-#include "core/scene_xml.h"
+#include "core/scene_file.h"
 
 struct s_tile {
     int camera, x, y, w, h;
@@ -88,7 +88,7 @@ int main(int argc, char **argv)
         double t0 = s_now_ms();
         struct diag d;
         diag_clear(&d);
-        struct scene *s = scene_xml_load_file(argv[a], &d);
+        struct scene *s = scene_file_load(argv[a], &d);
         if (!s || scene_commit(s, threads, &d) != 0) {
             char msg[DIAG_FILE_MAX + DIAG_MSG_MAX];
             diag_format(&d, msg, sizeof msg);

@@ -12,6 +12,7 @@ int cmd_render(int argc, char **argv);
 int cmd_coordinator(int argc, char **argv);
 int cmd_worker(int argc, char **argv);
 int cmd_keygen(int argc, char **argv);
+int cmd_convert(int argc, char **argv);
 
 /* Number of CPUs this process may run on (at least 1). */
 int cmd_cpu_count(void);

@@ -53,16 +53,27 @@ static void s_push(char ***list, int *n, const char *s)
     (*list)[(*n)++] = xstrdup(s);
 }
 
-static int s_has_xml_suffix(const char *name)
+static int s_has_suffix(const char *name, const char *suffix)
 {
-    size_t l = strlen(name);
-    return l > 4 && !strcmp(name + l - 4, ".xml");
+    size_t l = strlen(name), k = strlen(suffix);
+    return l > k && !strcmp(name + l - k, suffix);
 }
 
-int inputs_expand(char *const *args, int nargs, char ***out, int *n_out, struct diag *d)
+/* 1 if `dir` holds the .json twin of the .xml file `name`. */
+static int s_has_json_twin(const char *dir, const char *name)
+{
+    char path[4096];
+    struct stat st;
+    int n = snprintf(path, sizeof path, "%s/%.*s.json", dir, (int)(strlen(name) - 4), name);
+    return n > 0 && (size_t)n < sizeof path && stat(path, &st) == 0 && S_ISREG(st.st_mode);
+}
+
+int inputs_expand(char *const *args, int nargs, char ***out, int *n_out, int *twins, struct diag *d)
 {
     char **list = NULL;
     int n = 0;
+    if (twins)
+        *twins = 0;
     for (int i = 0; i < nargs; i++) {
         const char *a = args[i];
         struct stat st;
@@ -71,8 +82,14 @@ int inputs_expand(char *const *args, int nargs, char ***out, int *n_out, struct 
             int found = 0;
             struct dirent *e;
             while (dir && (e = readdir(dir)) != NULL) {
-                if (e->d_name[0] == '.' || !s_has_xml_suffix(e->d_name))
+                int xml = s_has_suffix(e->d_name, ".xml");
+                if (e->d_name[0] == '.' || (!xml && !s_has_suffix(e->d_name, ".json")))
                     continue;
+                if (xml && s_has_json_twin(a, e->d_name)) {
+                    if (twins)
+                        ++*twins;
+                    continue;
+                }
                 char path[4096];
                 snprintf(path, sizeof path, "%s/%s", a, e->d_name);
                 s_push(&list, &n, path);
@@ -82,7 +99,8 @@ int inputs_expand(char *const *args, int nargs, char ***out, int *n_out, struct 
                 closedir(dir);
             if (!found) {
                 inputs_free(list, n);
-                return diag_set(d, DIAG_EUSAGE, NULL, 0, "no .xml scene files in directory %s", a);
+                return diag_set(d, DIAG_EUSAGE, NULL, 0,
+                                "no .xml or .json scene files in directory %s", a);
             }
         } else if (strpbrk(a, "*?[") && stat(a, &st) != 0) {
             glob_t g;

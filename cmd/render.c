@@ -597,11 +597,17 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
     diag_clear(&d);
     char **scenes = NULL;
     int nscenes = 0;
-    if (inputs_expand(argv + optind, argc - optind, &scenes, &nscenes, &d) != 0) {
+    int twins = 0;
+    if (inputs_expand(argv + optind, argc - optind, &scenes, &nscenes, &twins, &d) != 0) {
         s_print_diag(cmd, &d);
         zmq_ctx_term(zctx);
         return 2;
     }
+    if (twins)
+        fprintf(stderr,
+                "tessera: %d scene%s given in a directory as both .xml and .json: rendering the "
+                ".json, leaving out the .xml\n",
+                twins, twins > 1 ? "s are" : " is");
     struct coord_report rep;
     memset(&rep, 0, sizeof rep);
     rep.scenes = xcalloc((size_t)nscenes, sizeof *rep.scenes);

@@ -14,13 +14,14 @@ static void s_usage(FILE *f)
     fprintf(f,
             "usage: tessera COMMAND [OPTIONS]\n"
             "\n"
-            "Tessera renders CENG795 XML scenes with its own ray tracer.\n"
+            "Tessera renders CENG795 scenes (XML or JSON) with its own ray tracer.\n"
             "\n"
             "commands:\n"
-            "  render SCENE.xml...   render every camera of every scene to PNG, in this process\n"
+            "  render SCENE...       render every camera of every scene to PNG, in this process\n"
             "  coordinator SCENE...  hand the tiles of the scenes to workers over the network\n"
             "  worker --connect EP   render tiles for a coordinator\n"
             "  keygen NAME           make a CURVE key pair for a secure farm\n"
+            "  convert IN OUT        rewrite a scene file from XML to JSON or back\n"
             "  help                  this text\n"
             "\n"
             "Run 'tessera COMMAND --help' for the options of a command.\n");
@@ -82,6 +83,8 @@ int main(int argc, char **argv)
         return cmd_worker(argc - 1, argv + 1);
     if (!strcmp(cmd, "keygen"))
         return cmd_keygen(argc - 1, argv + 1);
+    if (!strcmp(cmd, "convert"))
+        return cmd_convert(argc - 1, argv + 1);
     if (!strcmp(cmd, "help") || !strcmp(cmd, "--help") || !strcmp(cmd, "-h")) {
         s_usage(stdout);
         return 0;

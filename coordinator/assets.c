@@ -11,7 +11,7 @@
 #include "core/mesh.h"
 #include "core/ply.h"
 #include "core/scene.h"
-#include "core/scene_xml.h"
+#include "core/scene_file.h"
 
 /* Largest scene XML or PLY a coordinator ships (a blob's limit). */
 #define ASSETS_MAX_FILE ((size_t)PROTO_MAX_BLOB)
@@ -183,7 +183,7 @@ int assets_add_scene(struct assets *a, const char *path, struct diag *d)
     memset(&L, 0, sizeof L);
     L.a = a;
     fileio_dirname(path, L.dir, sizeof L.dir);
-    struct scene *s = scene_xml_parse(xml, len, path, s_resolve_ply, &L, d);
+    struct scene *s = scene_file_parse(xml, len, path, s_resolve_ply, &L, d);
     int rc = 0;
     if (!s) {
         free(xml);
@@ -202,6 +202,7 @@ int assets_add_scene(struct assets *a, const char *path, struct diag *d)
         sc->cameras[i].width = (uint32_t)s->cameras[i].width;
         sc->cameras[i].height = (uint32_t)s->cameras[i].height;
         sc->cameras[i].line = s->cameras[i].line;
+        sc->cameras[i].col = s->cameras[i].col;
         snprintf(sc->cameras[i].image_name, sizeof sc->cameras[i].image_name, "%s",
                  s->cameras[i].image_name);
     }

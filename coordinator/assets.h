@@ -23,7 +23,7 @@ struct assets_camera {
     int id;
     uint32_t width, height;
     char image_name[CAMERA_NAME_MAX];
-    int line; /* of its ImageName */
+    int line, col; /* of its ImageName (col: JSON only) */
 };
 
 struct assets_scene {

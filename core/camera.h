@@ -7,7 +7,7 @@
  * gaze and up as directions before the basis is built; a scaling along the gaze
  * moves the image plane (the zoom of §5).
  *
- * Not here: parsing (scene_xml.c), pixel loops (integrator.c). */
+ * Not here: parsing (scene_file.c), pixel loops (integrator.c). */
 #ifndef TESSERA_CORE_CAMERA_H
 #define TESSERA_CORE_CAMERA_H
 
@@ -22,6 +22,7 @@
 struct camera {
     int id;
     int line; /* line of its ImageName in the scene file, 0 if none */
+    int col;  /* and its column (JSON only), 0 if none */
     int width, height;
     vec3 pos;
     vec3 u, v, w;     /* right, up, backwards (w = -gaze), unit length */

@@ -13,7 +13,7 @@
  * reads the file into memory first (a worker gets PLYs as blobs, not paths).
  *
  * Not here: vertex normals (mesh.c), transforms, resolving paths against the
- * scene file (scene_xml.c). */
+ * scene file (scene_file.c). */
 #ifndef TESSERA_CORE_PLY_H
 #define TESSERA_CORE_PLY_H
 

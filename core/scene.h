@@ -1,7 +1,7 @@
 /* core/scene.h: a scene as plain data, then committed for tracing.
  *
  * Owns: the cameras, lights, materials, meshes and placed objects of one scene
- * file, filled in through scene_add_* by a loader (scene_xml.c) or a test,
+ * file, filled in through scene_add_* by a loader (scene_file.c) or a test,
  * and scene_commit, which turns them into ray-query structures:
  *   - loose triangles, meshes placed once, and meshes placed several times
  *     while the total stays within SCENE_BAKE_MAX_TRIANGLES, are baked into
@@ -13,7 +13,7 @@
  *   - planes stay out of the BVH.
  * After commit the scene is immutable and shared by all render threads.
  *
- * Not here: the XML format (scene_xml.c), shading (integrator.c). */
+ * Not here: the XML format (scene_file.c), shading (integrator.c). */
 #ifndef TESSERA_CORE_SCENE_H
 #define TESSERA_CORE_SCENE_H
 

@@ -1,11 +1,11 @@
-/* core/scene_xml.c: the CENG795 XML scene loader; see scene_xml.h and
+/* core/scene_file.c: the CENG795 XML scene loader; see scene_file.h and
  * docs/FORMAT.md (the section numbers below are its own).
  *
  * libxml2 builds the tree (XML_PARSE_NONET: no network; its own errors are
  * captured, never printed); this file walks it by tag name. Definitions that
  * others refer to by id (transformations, materials, vertices, meshes) are
  * read first, whatever their position in the file (§2). */
-#include "core/scene_xml.h"
+#include "core/scene_file.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -25,10 +25,11 @@
 #include "base/hashmap.h"
 #include "base/xmalloc.h"
 #include "core/ply.h"
+#include "core/scene_json.h"
 
 /* Largest scene file accepted: inline vertex data of the largest course
  * scenes is under 5 MB; 1 GiB leaves room and still bounds memory. */
-#define SCENE_XML_MAX_BYTES ((size_t)1 << 30)
+#define SCENE_FILE_MAX_BYTES ((size_t)1 << 30)
 
 /* ---- id maps: int key -> int value (base/hashmap.h) ---------------------- */
 
@@ -82,7 +83,7 @@ struct s_parse {
     const char *name;
     struct diag *d;
     struct scene *s;
-    scene_xml_ply_fn ply;
+    scene_file_ply_fn ply;
     void *ply_ctx;
     struct s_xf *xf[S_XF_KINDS];
     struct hashmap *xf_ids[S_XF_KINDS];
@@ -98,6 +99,19 @@ struct s_parse {
     int32_t *remap;           /* scratch: global vertex -> local index, -1 */
 };
 
+/* Positions of elements and tokens: line * S_COLS + column. XML's parser gives
+ * lines only, so column 0 there; a JSON position always has a column of 1 or more
+ * (scene_json.h). */
+#define S_COLS SCENE_JSON_COLS
+
+static int s_pos_line(long pos)
+{
+    long l = pos / S_COLS;
+    return l > INT_MAX ? INT_MAX : (int)l;
+}
+
+static int s_pos_col(long pos) { return (int)(pos % S_COLS); }
+
 static int s_err(struct s_parse *P, long line, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 
@@ -108,7 +122,7 @@ static int s_err(struct s_parse *P, long line, const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    diag_set(P->d, DIAG_EINPUT, P->name, (int)(line > INT_MAX ? INT_MAX : line), "%s", msg);
+    diag_set_at(P->d, DIAG_EINPUT, P->name, s_pos_line(line), s_pos_col(line), "%s", msg);
     return -1;
 }
 
@@ -125,7 +139,16 @@ static const xmlNode *s_child(const xmlNode *parent, const char *name)
     return NULL;
 }
 
-static long s_line(const xmlNode *n) { return xmlGetLineNo((xmlNode *)n); }
+/* Position of an element (its start tag in XML, its value in JSON); 0 if unknown. */
+static long s_line(const xmlNode *n)
+{
+    if (!n)
+        return 0;
+    if (scene_json_doc(n->doc))
+        return scene_json_pos(n);
+    long l = xmlGetLineNo((xmlNode *)n);
+    return l > 0 ? l * S_COLS : 0;
+}
 
 /* Attribute value (caller frees with xmlFree) or NULL. */
 static char *s_attr(const xmlNode *n, const char *name)
@@ -133,7 +156,7 @@ static char *s_attr(const xmlNode *n, const char *name)
     return (char *)xmlGetProp((xmlNode *)n, (const xmlChar *)name);
 }
 
-/* ---- tokens with line numbers ---------------------------------------------- */
+/* ---- tokens with positions ------------------------------------------------- */
 
 struct s_tok {
     const char *p;
@@ -145,8 +168,8 @@ static int s_tok_next(struct s_tok *t, const char **start, size_t *len)
 {
     const char *p = t->p;
     while (*p && isspace((unsigned char)*p)) {
-        if (*p == '\n')
-            t->line++;
+        if (*p == '\n' && s_pos_col(t->line) == 0) /* XML text: a new line; JSON: one string */
+            t->line += S_COLS;
         p++;
     }
     if (!*p) {
@@ -374,8 +397,8 @@ static int s_read_transformations(struct s_parse *P, const xmlNode *block)
                 same &= old->vals[i] == x.vals[i]; /* numerically: 0 == -0 */
             if (!same)
                 return s_err(P, x.line,
-                             "%s is defined twice with different values (first at line %ld)", what,
-                             old->line);
+                             "%s is defined twice with different values (first at line %d)", what,
+                             s_pos_line(old->line));
             continue;
         }
         int n = P->nxf[kind];
@@ -449,8 +472,8 @@ static int s_read_materials(struct s_parse *P, const xmlNode *block)
         char owner[64];
         snprintf(owner, sizeof owner, "Material %d", m.id);
         if (s_idmap_get(&P->mat_ids, m.id) >= 0)
-            return s_err(P, s_line(c), "%s is defined twice (first at line %ld)", owner,
-                         P->mat_lines[s_idmap_get(&P->mat_ids, m.id)]);
+            return s_err(P, s_line(c), "%s is defined twice (first at line %d)", owner,
+                         s_pos_line(P->mat_lines[s_idmap_get(&P->mat_ids, m.id)]));
         char *type = s_attr(c, "type");
         m.type = MATERIAL_PLAIN;
         if (type) {
@@ -539,9 +562,9 @@ static int s_read_vertex_data(struct s_parse *P, const xmlNode *n)
     long last_line = t.line;
     while (s_tok_next(&t, &s, &len)) {
         last_line = t.line;
-        if (k / 3 >= SCENE_XML_MAX_ITEMS) {
-            rc = diag_set(P->d, DIAG_ELIMIT, P->name, (int)t.line,
-                          "VertexData has more than %u vertices", SCENE_XML_MAX_ITEMS);
+        if (k / 3 >= SCENE_FILE_MAX_ITEMS) {
+            rc = diag_set_at(P->d, DIAG_ELIMIT, P->name, s_pos_line(t.line), s_pos_col(t.line),
+                             "VertexData has more than %u vertices", SCENE_FILE_MAX_ITEMS);
             break;
         }
         if (k == 3 * cap) {
@@ -552,10 +575,10 @@ static int s_read_vertex_data(struct s_parse *P, const xmlNode *n)
             rc = -1;
             break;
         }
-        if (!(fabsf(f[k]) <= SCENE_XML_MAX_COORD)) {
+        if (!(fabsf(f[k]) <= SCENE_FILE_MAX_COORD)) {
             rc = s_err(P, t.line,
                        "VertexData: %.*s is beyond the supported range of coordinates (%g)",
-                       (int)(len > 40 ? 40 : len), s, SCENE_XML_MAX_COORD);
+                       (int)(len > 40 ? 40 : len), s, SCENE_FILE_MAX_COORD);
             break;
         }
         k++;
@@ -598,7 +621,7 @@ static int s_single_vertex(struct s_parse *P, const xmlNode *n, const char *chil
 }
 
 /* World-space range check: the box `local` (object space) under M must stay
- * finite and within SCENE_XML_MAX_COORD. */
+ * finite and within SCENE_FILE_MAX_COORD. */
 static int s_check_range(struct s_parse *P, long line, const char *owner, mat4 m, aabb local)
 {
     if (aabb_is_empty(local))
@@ -609,11 +632,11 @@ static int s_check_range(struct s_parse *P, long line, const char *owner, mat4 m
         /* in double: the float result may already be inf */
         for (int r = 0; r < 3; r++) {
             double v = m.m[r][0] * p.x + m.m[r][1] * p.y + m.m[r][2] * p.z + m.m[r][3];
-            if (!(fabs(v) <= SCENE_XML_MAX_COORD))
+            if (!(fabs(v) <= SCENE_FILE_MAX_COORD))
                 return s_err(P, line,
                              "%s has a transformation that takes it beyond the supported range "
                              "of coordinates (%g)",
-                             owner, SCENE_XML_MAX_COORD);
+                             owner, SCENE_FILE_MAX_COORD);
         }
     }
     return 0;
@@ -670,9 +693,10 @@ static int s_camera_resolution(struct s_parse *P, const xmlNode *res, const char
     if (rc)
         return -1;
     if ((long long)wh[0] * wh[1] > CAMERA_MAX_PIXELS)
-        return diag_set(P->d, DIAG_ELIMIT, P->name, (int)s_line(res),
-                        "ImageResolution of %s is %ldx%ld, more than %lld pixels", owner, wh[0],
-                        wh[1], CAMERA_MAX_PIXELS);
+        return diag_set_at(P->d, DIAG_ELIMIT, P->name, s_pos_line(s_line(res)),
+                           s_pos_col(s_line(res)),
+                           "ImageResolution of %s is %ldx%ld, more than %lld pixels", owner, wh[0],
+                           wh[1], CAMERA_MAX_PIXELS);
     return 0;
 }
 
@@ -776,7 +800,8 @@ static int s_read_camera(struct s_parse *P, const xmlNode *n)
     if (s_check_point(P, s_line(n), owner, cam.pos))
         return -1;
     cam.id = id;
-    cam.line = (int)s_line(in);
+    cam.line = s_pos_line(s_line(in));
+    cam.col = s_pos_col(s_line(in));
     snprintf(cam.image_name, sizeof cam.image_name, "%s", name);
     scene_add_camera(P->s, &cam);
     return 0;
@@ -854,7 +879,7 @@ static int s_path_attrs(struct s_parse *P, const xmlNode *n, struct s_path *pa)
     const char *s;
     size_t len;
     int bad = !s_tok_next(&t, &s, &len) ||
-              s_tok_long(P, &t, s, len, "frames", 1, SCENE_XML_MAX_PATH_FRAMES, &pa->frames);
+              s_tok_long(P, &t, s, len, "frames", 1, SCENE_FILE_MAX_PATH_FRAMES, &pa->frames);
     xmlFree(fa);
     if (bad)
         return P->d->code ? -1 : s_err(P, s_line(n), "%s has an empty frames attribute", pa->owner);
@@ -1005,7 +1030,8 @@ static int s_path_frame(struct s_parse *P, const xmlNode *n, const struct s_path
         return s_err(P, s_line(n), "%s: at frame %ld the gaze is zero or parallel to Up", pa->owner,
                      fr);
     cam.id = pa->id;
-    cam.line = (int)pa->name_line;
+    cam.line = s_pos_line(pa->name_line);
+    cam.col = s_pos_col(pa->name_line);
     /* the pattern was checked to hold exactly one %d */
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wformat-nonliteral"
@@ -1104,9 +1130,9 @@ static struct mesh *s_inline_faces(struct s_parse *P, const xmlNode *faces, cons
         long id;
         uint32_t vi = 0;
         last_line = t.line;
-        if (n / 3 >= SCENE_XML_MAX_ITEMS) {
-            rc = diag_set(P->d, DIAG_ELIMIT, P->name, (int)t.line, "%s has more than %u faces",
-                          what, SCENE_XML_MAX_ITEMS);
+        if (n / 3 >= SCENE_FILE_MAX_ITEMS) {
+            rc = diag_set_at(P->d, DIAG_ELIMIT, P->name, s_pos_line(t.line), s_pos_col(t.line),
+                             "%s has more than %u faces", what, SCENE_FILE_MAX_ITEMS);
             break;
         }
         if (s_tok_long(P, &t, s, len, what, LONG_MIN / 2, LONG_MAX / 2, &id) ||
@@ -1217,11 +1243,11 @@ static int s_read_mesh(struct s_parse *P, const xmlNode *n)
             char msg[DIAG_FILE_MAX + DIAG_MSG_MAX + 32];
             diag_format(&pd, msg, sizeof msg);
             if (pd.code == DIAG_ENOENT || !pd.file[0])
-                diag_set(P->d, pd.code, P->name, (int)s_line(faces), "%s (plyFile of %s)", msg,
-                         owner);
+                diag_set_at(P->d, pd.code, P->name, s_pos_line(s_line(faces)),
+                            s_pos_col(s_line(faces)), "%s (plyFile of %s)", msg, owner);
             else
-                diag_set(P->d, pd.code, pd.file, pd.line, "%s (plyFile of %s at %s:%ld)", pd.msg,
-                         owner, P->name, s_line(faces));
+                diag_set(P->d, pd.code, pd.file, pd.line, "%s (plyFile of %s at %s:%d)", pd.msg,
+                         owner, P->name, s_pos_line(s_line(faces)));
             xmlFree(ply);
             return -1;
         }
@@ -1445,10 +1471,10 @@ static int s_read_objects(struct s_parse *P, const xmlNode *block)
                 for (int k = 0; k < 3; k++)
                     ob = aabb_extend(ob, o.p[k]);
             else if (o.shape == SCENE_SPHERE) {
-                if (!(o.radius <= SCENE_XML_MAX_COORD))
+                if (!(o.radius <= SCENE_FILE_MAX_COORD))
                     return s_err(P, s_line(s_child(c, "Radius")),
                                  "Radius of %s is beyond the supported range (%g)", owner,
-                                 SCENE_XML_MAX_COORD);
+                                 SCENE_FILE_MAX_COORD);
                 vec3 rr = vec3_make(o.radius, o.radius, o.radius);
                 ob.lo = vec3_sub(o.p[0], rr);
                 ob.hi = vec3_add(o.p[0], rr);
@@ -1488,11 +1514,28 @@ static void s_xml_error(void *ctx, xmlErrorPtr e)
         x->msg[--l] = '\0';
 }
 
+/* A UTF-16 text (by its byte order mark or by a NUL beside the first character)
+ * whose first character is '{': JSON saved as UTF-16. */
+static int s_utf16_json(const char *t, size_t len)
+{
+    const unsigned char *u = (const unsigned char *)t;
+    if (len >= 4 && ((u[0] == 0xFF && u[1] == 0xFE) || (u[0] == 0xFE && u[1] == 0xFF)))
+        u += 2, len -= 2;
+    return len >= 2 && ((u[0] == '{' && u[1] == 0) || (u[0] == 0 && u[1] == '{'));
+}
+
+/* The element tree of a scene file in either form, told apart by content: XML
+ * starts with '<' (after a byte order mark and white space), JSON as JSON does. */
 static xmlDoc *s_read_doc(const char *xml, size_t len, const char *name, struct diag *d)
 {
     pthread_once(&s_xml_once, s_xml_init);
     if (len > (size_t)INT_MAX)
         return diag_set(d, DIAG_ELIMIT, name, 0, "scene file is larger than 2 GiB"), NULL;
+    if (s_utf16_json(xml, len))
+        return diag_set(d, DIAG_EINPUT, name, 1, "JSON scene files must be UTF-8, not UTF-16"),
+               NULL;
+    if (scene_json_sniff(xml, len))
+        return scene_json_read(xml, len, name, d);
     xmlParserCtxt *ctx = xmlNewParserCtxt();
     if (!ctx)
         return diag_set(d, DIAG_EINTERNAL, name, 0, "cannot create an XML parser"), NULL;
@@ -1538,6 +1581,29 @@ static xmlDoc *s_read_doc(const char *xml, size_t len, const char *name, struct 
     return doc;
 }
 
+/* The two attributes the course's JSON adds and its XML never has (docs/FORMAT.md
+ * §12): type="xyz" on VertexData, type="triangle" on inline Faces. */
+static void s_drop_json_defaults(xmlNode *n)
+{
+    for (xmlNode *c = n->children; c; c = c->next) {
+        if (c->type != XML_ELEMENT_NODE)
+            continue;
+        xmlAttr *t = xmlHasProp(c, (const xmlChar *)"type");
+        xmlChar *v = t ? xmlNodeGetContent((xmlNode *)t) : NULL;
+        if (v && ((s_is(c, "VertexData") && xmlStrEqual(v, (const xmlChar *)"xyz")) ||
+                  (s_is(c, "Faces") && xmlStrEqual(v, (const xmlChar *)"triangle"))))
+            xmlRemoveProp(t);
+        xmlFree(v);
+        s_drop_json_defaults(c);
+    }
+}
+
+static int s_err_doc(struct diag *d, const char *name, const xmlNode *n, const char *msg)
+{
+    long pos = s_line(n);
+    return diag_set_at(d, DIAG_EINPUT, name, s_pos_line(pos), s_pos_col(pos), "%s", msg);
+}
+
 static int s_cmp_cam_name(const void *a, const void *b)
 {
     const struct camera *x = *(const struct camera *const *)a,
@@ -1560,7 +1626,8 @@ static int s_duplicate_image_names(struct s_parse *P)
     int rc = 0;
     for (int i = 1; i < n && !rc; i++)
         if (!strcmp(v[i - 1]->image_name, v[i]->image_name))
-            rc = s_err(P, v[i]->line, "ImageName '%s' is used by two cameras", v[i]->image_name);
+            rc = s_err(P, (long)v[i]->line * S_COLS + v[i]->col,
+                       "ImageName '%s' is used by two cameras", v[i]->image_name);
     free(v);
     return rc;
 }
@@ -1599,7 +1666,7 @@ static int s_parse_scene(struct s_parse *P, const xmlNode *root)
             if (s_floats_of(P, c, "IntersectionTestEpsilon", &s->isect_eps, 1, 1) < 0)
                 return -1;
         } else if (s_is(c, "MaxRecursionDepth")) {
-            if (s_single_long(P, c, "MaxRecursionDepth", 0, SCENE_XML_MAX_DEPTH, &v))
+            if (s_single_long(P, c, "MaxRecursionDepth", 0, SCENE_FILE_MAX_DEPTH, &v))
                 return -1;
             s->max_depth = (int)v;
         } else if (s_is(c, "Cameras")) {
@@ -1662,8 +1729,8 @@ static void s_parse_free(struct s_parse *P)
     free(P->remap);
 }
 
-struct scene *scene_xml_parse(const char *xml, size_t len, const char *name, scene_xml_ply_fn ply,
-                              void *ply_ctx, struct diag *d)
+struct scene *scene_file_parse(const char *xml, size_t len, const char *name, scene_file_ply_fn ply,
+                               void *ply_ctx, struct diag *d)
 {
     xmlDoc *doc = s_read_doc(xml, len, name, d);
     if (!doc)
@@ -1707,22 +1774,22 @@ static struct mesh *s_ply_from_dir(void *ctx, const char *rel, struct diag *d)
     return mesh_from_ply(&pm);
 }
 
-struct scene *scene_xml_load_file(const char *path, struct diag *d)
+struct scene *scene_file_load(const char *path, struct diag *d)
 {
     char *buf;
     size_t len;
-    if (fileio_read_all(path, SCENE_XML_MAX_BYTES, &buf, &len, d) != 0)
+    if (fileio_read_all(path, SCENE_FILE_MAX_BYTES, &buf, &len, d) != 0)
         return NULL;
     struct s_dir_ctx c;
     fileio_dirname(path, c.dir, sizeof c.dir);
-    struct scene *s = scene_xml_parse(buf, len, path, s_ply_from_dir, &c, d);
+    struct scene *s = scene_file_parse(buf, len, path, s_ply_from_dir, &c, d);
     free(buf);
     return s;
 }
 
-int scene_xml_list_plys(const char *xml, size_t len, const char *name,
-                        void (*fn)(void *ctx, const char *rel_path, int line), void *ctx,
-                        struct diag *d)
+int scene_file_list_plys(const char *xml, size_t len, const char *name,
+                         void (*fn)(void *ctx, const char *rel_path, int line), void *ctx,
+                         struct diag *d)
 {
     xmlDoc *doc = s_read_doc(xml, len, name, d);
     if (!doc)
@@ -1737,11 +1804,49 @@ int scene_xml_list_plys(const char *xml, size_t len, const char *name,
             const xmlNode *f = s_child(o, "Faces");
             char *ply = f ? s_attr(f, "plyFile") : NULL;
             if (ply) {
-                fn(ctx, ply, (int)s_line(f));
+                fn(ctx, ply, s_pos_line(s_line(f)));
                 xmlFree(ply);
             }
         }
     }
     xmlFreeDoc(doc);
+    return 0;
+}
+
+int scene_file_convert(const char *text, size_t len, const char *name, int to_json, char **out,
+                       size_t *out_len, struct diag *d)
+{
+    *out = NULL;
+    *out_len = 0;
+    xmlDoc *doc = s_read_doc(text, len, name, d);
+    if (!doc)
+        return d->code;
+    xmlNode *root = xmlDocGetRootElement(doc);
+    if (!root || !s_is(root, "Scene")) {
+        xmlFreeDoc(doc);
+        return s_err_doc(d, name, root, "the root element must be <Scene>");
+    }
+    if (to_json) {
+        *out = scene_json_write(root, name, d);
+        xmlFreeDoc(doc);
+        if (!*out)
+            return d->code;
+        *out_len = strlen(*out);
+        return 0;
+    }
+    s_drop_json_defaults(root);
+    xmlChar *mem = NULL;
+    int n = 0;
+    xmlDocDumpFormatMemoryEnc(doc, &mem, &n, "UTF-8", 1);
+    xmlFreeDoc(doc);
+    if (!mem || n <= 0) {
+        xmlFree(mem);
+        return diag_set(d, DIAG_EINTERNAL, name, 0, "cannot write XML");
+    }
+    *out = xmalloc((size_t)n + 1);
+    memcpy(*out, mem, (size_t)n);
+    (*out)[n] = '\0';
+    *out_len = (size_t)n;
+    xmlFree(mem);
     return 0;
 }

@@ -9,7 +9,7 @@
  * Names follow the direction of the map: `world_from_object` maps object-space
  * points to world space; its inverse is `object_from_world`.
  *
- * Not here: parsing transform references (scene_xml.c). */
+ * Not here: parsing transform references (scene_file.c). */
 #ifndef TESSERA_CORE_XFORM_H
 #define TESSERA_CORE_XFORM_H
 

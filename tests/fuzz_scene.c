@@ -1,6 +1,6 @@
 /* tests/fuzz_scene.c: libFuzzer target for the scene parser (make fuzz-run).
  *
- * Any bytes go to scene_xml_parse as a scene file; every plyFile it names is a
+ * Any bytes go to scene_file_parse as a scene file; every plyFile it names is a
  * small tetrahedron. A rejection must be a DIAG_E* code with a message. An
  * accepted scene is committed (transforms, baking, BVHs) and one pixel of each
  * camera (at most FUZZ_SCENE_CAMERAS) is rendered, so that a scene the parser
@@ -17,7 +17,7 @@
 #include "core/mesh.h"
 #include "core/ply.h"
 #include "core/scene.h"
-#include "core/scene_xml.h"
+#include "core/scene_file.h"
 
 #define FUZZ_SCENE_CAMERAS 4
 
@@ -43,7 +43,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     struct diag d;
     diag_clear(&d);
-    struct scene *s = scene_xml_parse((const char *)data, size, "fuzz.xml", s_ply, NULL, &d);
+    struct scene *s = scene_file_parse((const char *)data, size, "fuzz.xml", s_ply, NULL, &d);
     if (!s) {
         if (d.code >= 0 || d.msg[0] == '\0')
             abort(); /* a rejection: a code and a message */

@@ -8,7 +8,7 @@
 
 #include "core/integrator.h"
 #include "core/scene.h"
-#include "core/scene_xml.h"
+#include "core/scene_file.h"
 #include "tests/test.h"
 #include "worker/pool.h"
 
@@ -46,7 +46,7 @@ static struct scene *s_scene(void)
 {
     struct diag d;
     diag_clear(&d);
-    struct scene *s = scene_xml_parse(s_xml, sizeof s_xml - 1, "test", NULL, NULL, &d);
+    struct scene *s = scene_file_parse(s_xml, sizeof s_xml - 1, "test", NULL, NULL, &d);
     if (s && scene_commit(s, 1, &d) != 0)
         scene_destroy(&s);
     if (!s)

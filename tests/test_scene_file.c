@@ -1,4 +1,4 @@
-/* tests/test_scene_xml.c: the XML scene loader against scenes written in memory, one test per
+/* tests/test_scene_file.c: the XML scene loader against scenes written in memory, one test per
  * element and per quirk of docs/FORMAT.md (section numbers below are its own),
  * then hostile input: every error with its line and a message that names the element.
  *
@@ -10,7 +10,7 @@
 #include <sys/resource.h>
 #include <sys/stat.h>
 
-#include "core/scene_xml.h"
+#include "core/scene_file.h"
 #include "core/xform.h"
 #include "tests/test.h"
 
@@ -170,7 +170,7 @@ static struct mesh *s_ply_cb(void *ctx, const char *path, struct diag *d)
 static struct scene *s_parse_doc(const char *xml, struct diag *d)
 {
     diag_clear(d);
-    return scene_xml_parse(xml, strlen(xml), "t.xml", s_ply_cb, &g_lib, d);
+    return scene_file_parse(xml, strlen(xml), "t.xml", s_ply_cb, &g_lib, d);
 }
 
 static struct scene *s_parse_frag(int flags, const char *frag, struct diag *d)
@@ -1675,7 +1675,7 @@ TEST_NO_LEAK(non_finite_and_out_of_range_numbers_rejected)
         EXPECT_ERROR(W_BOTH, cases[i].frag, DIAG_EINPUT, cases[i].line, cases[i].n1, cases[i].n2);
 }
 
-/* Float ray arithmetic overflows far out: coordinates beyond SCENE_XML_MAX_COORD, as written or
+/* Float ray arithmetic overflows far out: coordinates beyond SCENE_FILE_MAX_COORD, as written or
  * after transforms, are refused on the element that puts them there. */
 TEST_NO_LEAK(coordinates_beyond_the_supported_range_rejected)
 {
@@ -1700,7 +1700,7 @@ TEST_NO_LEAK(coordinates_beyond_the_supported_range_rejected)
                  "<Transformations>s1</Transformations></MeshInstance>\n"
                  "</Objects>\n",
                  DIAG_EINPUT, 5, "MeshInstance 2", "range");
-    /* just inside (SCENE_XML_MAX_COORD is 1e12) */
+    /* just inside (SCENE_FILE_MAX_COORD is 1e12) */
     struct scene *s = s_ok_frag(W_BOTH, "<VertexData>0 0 0 9e11 0 0 0 1 0</VertexData>\n"
                                         "<Objects><Mesh id=\"1\"><Material>1</Material>"
                                         "<Faces>1 2 3</Faces></Mesh></Objects>\n");
@@ -2001,7 +2001,7 @@ TEST_NO_LEAK(empty_document_rejected)
 {
     struct diag d;
     diag_clear(&d);
-    struct scene *s = scene_xml_parse("", 0, "t.xml", s_ply_cb, &g_lib, &d);
+    struct scene *s = scene_file_parse("", 0, "t.xml", s_ply_cb, &g_lib, &d);
     CHECK(s == NULL);
     CHECK_INT(d.code, DIAG_EINPUT);
     CHECK(!strcmp(d.file, "t.xml"));
@@ -2011,7 +2011,7 @@ TEST_NO_LEAK(empty_document_rejected)
     /* a buffer that is not NUL-terminated is read only up to len */
     diag_clear(&d);
     static const char buf[] = "<Scene>"; /* len 0 of a non-empty buffer */
-    s = scene_xml_parse(buf, 0, "t.xml", s_ply_cb, &g_lib, &d);
+    s = scene_file_parse(buf, 0, "t.xml", s_ply_cb, &g_lib, &d);
     CHECK(s == NULL);
     CHECK_INT(d.code, DIAG_EINPUT);
     scene_destroy(&s);
@@ -2020,15 +2020,15 @@ TEST_NO_LEAK(empty_document_rejected)
 TEST_NO_LEAK(max_recursion_depth_limits)
 {
     char frag[128];
-    snprintf(frag, sizeof frag, "<MaxRecursionDepth>%d</MaxRecursionDepth>\n", SCENE_XML_MAX_DEPTH);
+    snprintf(frag, sizeof frag, "<MaxRecursionDepth>%d</MaxRecursionDepth>\n", SCENE_FILE_MAX_DEPTH);
     struct scene *s = s_ok_frag(W_BOTH, frag);
-    CHECK(s && s->max_depth == SCENE_XML_MAX_DEPTH);
+    CHECK(s && s->max_depth == SCENE_FILE_MAX_DEPTH);
     scene_destroy(&s);
     s = s_ok_frag(W_BOTH, "<MaxRecursionDepth>0</MaxRecursionDepth>\n"); /* given: no bounce */
     CHECK(s && s->max_depth == 0);
     scene_destroy(&s);
     snprintf(frag, sizeof frag, "<MaxRecursionDepth>\n%d\n</MaxRecursionDepth>\n",
-             SCENE_XML_MAX_DEPTH + 1);
+             SCENE_FILE_MAX_DEPTH + 1);
     EXPECT_ERROR(W_BOTH, frag, DIAG_EINPUT, 2, "MaxRecursionDepth", "range");
     EXPECT_ERROR(W_BOTH, "<MaxRecursionDepth>-1</MaxRecursionDepth>\n", DIAG_EINPUT, 1,
                  "MaxRecursionDepth", "range");
@@ -2195,7 +2195,7 @@ TEST_NO_LEAK(mesh_without_faces_rejected)
                  DIAG_EINPUT, 3, "Mesh 6", "plyFile");
 }
 
-/* ================================================================ scene_xml_list_plys */
+/* ================================================================ scene_file_list_plys */
 
 struct ply_list {
     int n;
@@ -2227,7 +2227,7 @@ TEST_NO_LEAK(list_plys_reports_every_ply_file_in_order)
     memset(&l, 0, sizeof l);
     struct diag d;
     diag_clear(&d);
-    CHECK_INT(scene_xml_list_plys(xml, strlen(xml), "t.xml", s_list_cb, &l, &d), 0);
+    CHECK_INT(scene_file_list_plys(xml, strlen(xml), "t.xml", s_list_cb, &l, &d), 0);
     REQUIRE(l.n == 2);
     CHECK(!strcmp(l.path[0], "b.ply"));
     CHECK_INT(l.line[0], 3);
@@ -2235,12 +2235,12 @@ TEST_NO_LEAK(list_plys_reports_every_ply_file_in_order)
     CHECK_INT(l.line[1], 6);
     memset(&l, 0, sizeof l);
     diag_clear(&d);
-    CHECK(scene_xml_list_plys("<Scene>\n<Objects>", 17, "t.xml", s_list_cb, &l, &d) != 0);
+    CHECK(scene_file_list_plys("<Scene>\n<Objects>", 17, "t.xml", s_list_cb, &l, &d) != 0);
     CHECK_INT(d.code, DIAG_EINPUT);
     CHECK_INT(l.n, 0);
 }
 
-/* ================================================================ scene_xml_load_file */
+/* ================================================================ scene_file_load */
 
 static int s_write(const char *path, const char *text)
 {
@@ -2272,7 +2272,7 @@ TEST_NO_LEAK(load_file_resolves_ply_against_the_xml_directory)
     free(xml);
     struct diag d;
     diag_clear(&d);
-    struct scene *s = scene_xml_load_file(xmlp, &d);
+    struct scene *s = scene_file_load(xmlp, &d);
     CHECK(s != NULL);
     if (s) {
         REQUIRE(s->nobjects == 1);
@@ -2290,7 +2290,7 @@ TEST_NO_LEAK(load_file_resolves_ply_against_the_xml_directory)
     REQUIRE(s_write(xmlp, xml) == 0);
     free(xml);
     diag_clear(&d);
-    s = scene_xml_load_file(xmlp, &d);
+    s = scene_file_load(xmlp, &d);
     CHECK(s == NULL);
     CHECK_INT(d.code, DIAG_ENOENT);
     CHECK_CONTAINS(d.msg, missing);
@@ -2309,7 +2309,7 @@ TEST_NO_LEAK(load_file_missing_xml_is_enoent)
 {
     struct diag d;
     diag_clear(&d);
-    struct scene *s = scene_xml_load_file("/nonexistent/tessera/none.xml", &d);
+    struct scene *s = scene_file_load("/nonexistent/tessera/none.xml", &d);
     CHECK(s == NULL);
     CHECK_INT(d.code, DIAG_ENOENT);
     CHECK_CONTAINS(d.msg, "/nonexistent/tessera/none.xml");

@@ -12,7 +12,7 @@
 #include "base/xmalloc.h"
 #include "core/mesh.h"
 #include "core/ply.h"
-#include "core/scene_xml.h"
+#include "core/scene_file.h"
 
 struct s_blob {
     uint8_t hash[PROTO_HASH_SIZE];
@@ -482,7 +482,7 @@ int cache_build_scene(struct cache *c, const struct msg *manifest, int nthreads,
         return CACHE_REFETCH;
     }
     struct s_resolve R = {c, manifest, 0};
-    struct scene *s = scene_xml_parse((const char *)xml, size, name, s_resolve, &R, d);
+    struct scene *s = scene_file_parse((const char *)xml, size, name, s_resolve, &R, d);
     s_bytes_done(c, manifest->u.manifest.xml, owned, xml);
     if (!s)
         return R.gone ? CACHE_REFETCH : d->code;

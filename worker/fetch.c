@@ -14,7 +14,7 @@
 
 #include "base/log.h"
 #include "base/xmalloc.h"
-#include "core/scene_xml.h"
+#include "core/scene_file.h"
 
 enum { S_FETCH_MANIFEST, S_FETCH_BLOBS, S_LOADING, S_READY, S_FAILED };
 
@@ -95,7 +95,7 @@ static const char s_warm_xml[] =
 
 struct scene *fetch_warm_scene(int nthreads, struct diag *d)
 {
-    struct scene *s = scene_xml_parse(s_warm_xml, sizeof s_warm_xml - 1, "warm-up", NULL, NULL, d);
+    struct scene *s = scene_file_parse(s_warm_xml, sizeof s_warm_xml - 1, "warm-up", NULL, NULL, d);
     if (s && scene_commit(s, nthreads, d) != 0)
         scene_destroy(&s);
     return s; /* NULL: no warm-up, nothing else changes */

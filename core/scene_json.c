@@ -1,0 +1,443 @@
+/* core/scene_json.c: JSON scene text to and from the element tree; see scene_json.h. */
+#include "core/scene_json.h"
+
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <jansson.h>
+#include <libxml/parser.h>
+
+#include "base/xmalloc.h"
+
+/* doc->_private of a tree made here; node->_private holds the node's position. */
+static const char s_json_marker = 'j';
+
+int scene_json_doc(const xmlDoc *doc) { return doc && doc->_private == &s_json_marker; }
+
+long scene_json_pos(const xmlNode *n)
+{
+    return n && scene_json_doc(n->doc) ? (long)(intptr_t)n->_private : 0;
+}
+
+/* Length of a UTF-8 byte order mark at the start of text, or 0. */
+static size_t s_bom(const char *t, size_t n)
+{
+    return n >= 3 && !memcmp(t, "\xEF\xBB\xBF", 3) ? 3 : 0;
+}
+
+static int s_ws(unsigned char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
+
+int scene_json_sniff(const char *text, size_t len)
+{
+    size_t i = s_bom(text, len);
+    while (i < len && s_ws((unsigned char)text[i]))
+        i++;
+    if (i == len)
+        return 0;
+    unsigned char c = (unsigned char)text[i];
+    return c == '{' || c == '[' || c == '"' || c == '-' || (c >= '0' && c <= '9') || c == 't' ||
+           c == 'f' || c == 'n';
+}
+
+/* ---- where each value starts ------------------------------------------------------ */
+
+/* A value of the text, in document order (the order of a pre-order walk of the
+ * tree jansson builds: objects iterate in insertion order, and duplicate keys are
+ * refused). `start`..`end` are the bytes of a number, for its own digits. */
+struct s_val {
+    long pos;
+    size_t start, end;
+};
+
+struct s_scan {
+    struct s_val *v;
+    size_t n, cap;
+};
+
+static void s_add(struct s_scan *S, long line, long col, size_t start)
+{
+    if (S->n == S->cap) {
+        S->cap = S->cap ? S->cap * 2 : 256;
+        S->v = xreallocarray(S->v, S->cap, sizeof *S->v);
+    }
+    if (col >= SCENE_JSON_COLS)
+        col = SCENE_JSON_COLS - 1;
+    S->v[S->n++] = (struct s_val){line * SCENE_JSON_COLS + col, start, start};
+}
+
+/* Lists the values of a text jansson has accepted (so every string is closed and
+ * every bracket matched); nesting is bounded by jansson's own limit. Columns count
+ * characters: bytes that do not continue a UTF-8 sequence. */
+static void s_scan_values(const char *t, size_t n, struct s_scan *S)
+{
+    char stack[2048 + 2];
+    size_t depth = 0, i = 0;
+    long line = 1, col = 1;
+    int want_value = 1; /* the next token is a value (or closes an empty container) */
+    while (i < n) {
+        unsigned char c = (unsigned char)t[i];
+        if (c == '\n') {
+            line++, col = 1, i++;
+            continue;
+        }
+        if (s_ws(c)) {
+            col++, i++;
+            continue;
+        }
+        if (c == '}' || c == ']') {
+            depth -= depth > 0;
+            want_value = 0, col++, i++;
+            continue;
+        }
+        if (c == ',') {
+            want_value = depth > 0 && stack[depth - 1] == '[';
+            col++, i++;
+            continue;
+        }
+        if (c == ':') {
+            want_value = 1, col++, i++;
+            continue;
+        }
+        int is_value = want_value;
+        if (is_value)
+            s_add(S, line, col, i);
+        if (c == '"') { /* a key or a string value: skip to the closing quote */
+            for (i++, col++; i < n && t[i] != '"'; i++) {
+                if (t[i] == '\\' && i + 1 < n)
+                    i++, col++;
+                else if (((unsigned char)t[i] & 0xC0) != 0x80)
+                    col++;
+            }
+            i++, col++;
+            want_value = 0;
+        } else if (c == '{' || c == '[') {
+            if (depth < sizeof stack)
+                stack[depth++] = (char)c;
+            want_value = c == '[';
+            col++, i++;
+        } else { /* number, true, false, null */
+            while (i < n && !s_ws((unsigned char)t[i]) && t[i] != ',' && t[i] != ']' && t[i] != '}')
+                i++, col++;
+            if (is_value)
+                S->v[S->n - 1].end = i;
+            want_value = 0;
+        }
+    }
+}
+
+/* ---- JSON to elements ------------------------------------------------------------- */
+
+struct s_build {
+    const char *name;
+    const char *text;
+    struct diag *d;
+    xmlDoc *doc;
+    const struct s_scan *S;
+    size_t k; /* next value of S */
+};
+
+static long s_take(struct s_build *B, const struct s_val **v)
+{
+    static const struct s_val none = {0, 0, 0};
+    *v = B->k < B->S->n ? &B->S->v[B->k] : &none;
+    B->k++;
+    return (*v)->pos;
+}
+
+static int s_fail(struct s_build *B, long pos, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+static int s_fail(struct s_build *B, long pos, const char *fmt, ...)
+{
+    char msg[DIAG_MSG_MAX];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    diag_set_at(B->d, DIAG_EINPUT, B->name, (int)(pos / SCENE_JSON_COLS),
+                (int)(pos % SCENE_JSON_COLS), "%s", msg);
+    return -1;
+}
+
+static const char *s_kind(const json_t *v)
+{
+    switch (json_typeof(v)) {
+    case JSON_OBJECT:
+        return "an object";
+    case JSON_ARRAY:
+        return "an array";
+    case JSON_STRING:
+        return "a string";
+    case JSON_INTEGER:
+    case JSON_REAL:
+        return "a number";
+    case JSON_TRUE:
+        return "true";
+    case JSON_FALSE:
+        return "false";
+    default:
+        return "null";
+    }
+}
+
+/* The text a string or number stands for (a number as written), or NULL. */
+static const char *s_scalar(struct s_build *B, const json_t *v, const struct s_val *at, size_t *len)
+{
+    if (json_is_string(v)) {
+        *len = json_string_length(v);
+        return json_string_value(v);
+    }
+    if (json_is_number(v)) {
+        *len = at->end - at->start;
+        return B->text + at->start;
+    }
+    return NULL;
+}
+
+static xmlNode *s_text_node(struct s_build *B, xmlNode *parent, const char *s, size_t len, long pos)
+{
+    xmlNode *t = xmlNewDocTextLen(B->doc, (const xmlChar *)s, (int)len);
+    t->_private = (void *)(intptr_t)pos;
+    xmlAddChild(parent, t);
+    return t;
+}
+
+static int s_members(struct s_build *B, xmlNode *el, const json_t *obj, int level);
+
+/* The value `v` of key `key` under `parent`: one element, or one per array item. */
+static int s_value(struct s_build *B, xmlNode *parent, const char *key, const json_t *v, int level)
+{
+    const struct s_val *at;
+    long pos = s_take(B, &at);
+    if (json_is_array(v)) {
+        size_t i;
+        const json_t *item;
+        json_array_foreach(v, i, item)
+        {
+            if (json_is_array(item))
+                return s_fail(B, B->k < B->S->n ? B->S->v[B->k].pos : pos,
+                              "%s: an array inside an array (repeat the key's objects in one "
+                              "array)",
+                              key);
+            if (s_value(B, parent, key, item, level))
+                return -1;
+        }
+        return 0;
+    }
+    if (level > SCENE_JSON_MAX_NESTING)
+        return s_fail(B, pos, "%s: nested more than %d levels deep", key, SCENE_JSON_MAX_NESTING);
+    size_t len;
+    const char *s = s_scalar(B, v, at, &len);
+    if (!s && !json_is_object(v) && !json_is_null(v))
+        return s_fail(B, pos, "%s is %s: expected an object, a string, a number or null", key,
+                      s_kind(v));
+    if (!key[0])
+        return s_fail(B, pos, "an empty key");
+    xmlNode *el = xmlNewDocNode(B->doc, NULL, (const xmlChar *)key, NULL);
+    el->_private = (void *)(intptr_t)pos;
+    xmlAddChild(parent, el);
+    if (s)
+        return s_text_node(B, el, s, len, pos), 0;
+    return json_is_null(v) ? 0 : s_members(B, el, v, level + 1); /* null: an empty element */
+}
+
+static int s_members(struct s_build *B, xmlNode *el, const json_t *obj, int level)
+{
+    const char *key;
+    const json_t *v;
+    json_object_foreach((json_t *)obj, key, v)
+    {
+        if (key[0] != '_') {
+            if (s_value(B, el, key, v, level))
+                return -1;
+            continue;
+        }
+        const struct s_val *at;
+        long pos = s_take(B, &at);
+        size_t len;
+        const char *s = json_is_null(v) ? (len = 0, "") : s_scalar(B, v, at, &len);
+        if (!s)
+            return s_fail(B, pos, "%s of %s is %s: expected a string, a number or null", key,
+                          (const char *)el->name, s_kind(v));
+        if (!strcmp(key, "_data")) {
+            s_text_node(B, el, s, len, pos);
+        } else if (!key[1]) {
+            return s_fail(B, pos, "'_' is not an attribute name");
+        } else {
+            char *val = xmalloc(len + 1);
+            memcpy(val, s, len);
+            val[len] = '\0';
+            xmlSetProp(el, (const xmlChar *)key + 1, (const xmlChar *)val);
+            free(val);
+        }
+    }
+    return 0;
+}
+
+xmlDoc *scene_json_read(const char *text, size_t len, const char *name, struct diag *d)
+{
+    size_t bom = s_bom(text, len);
+    text += bom, len -= bom;
+    json_error_t e;
+    json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &e);
+    if (!root) {
+        diag_set_at(d, DIAG_EINPUT, name, e.line > 0 ? e.line : 0, e.column > 0 ? e.column : 0,
+                    "malformed JSON: %s", e.text);
+        return NULL;
+    }
+    struct s_scan S = {NULL, 0, 0};
+    s_scan_values(text, len, &S);
+    struct s_build B = {name, text, d, NULL, &S, 0};
+    B.doc = xmlNewDoc((const xmlChar *)"1.0");
+    B.doc->_private = (void *)&s_json_marker;
+    const struct s_val *at;
+    long pos = s_take(&B, &at);
+    const json_t *scene = json_is_object(root) ? json_object_get(root, "Scene") : NULL;
+    int rc = 0;
+    if (!json_is_object(root)) {
+        rc = s_fail(&B, pos, "the document is %s: expected {\"Scene\": {...}}", s_kind(root));
+    } else if (!scene) {
+        rc = s_fail(&B, pos, "the document has no \"Scene\" key");
+    } else if (json_object_size(root) != 1) {
+        const char *key;
+        const json_t *v;
+        json_object_foreach(root, key, v) if (strcmp(key, "Scene")) break;
+        rc = s_fail(&B, pos, "the document has the key \"%s\" beside \"Scene\"", key);
+    } else if (!json_is_object(scene)) {
+        rc = s_fail(&B, S.n > 1 ? S.v[1].pos : pos, "Scene is %s: expected an object",
+                    s_kind(scene));
+    } else {
+        xmlNode *holder = xmlNewDocNode(B.doc, NULL, (const xmlChar *)"holder", NULL);
+        xmlDocSetRootElement(B.doc, holder);
+        rc = s_value(&B, holder, "Scene", scene, 1);
+        if (rc == 0) {
+            xmlNode *el = holder->children;
+            xmlUnlinkNode(el);
+            xmlDocSetRootElement(B.doc, el);
+            xmlFreeNode(holder);
+        }
+    }
+    if (rc == 0 && B.k != S.n)
+        rc = diag_set(d, DIAG_EINTERNAL, name, 0,
+                      "JSON positions out of step (%zu values read, %zu found)", B.k, S.n);
+    json_decref(root);
+    free(S.v);
+    if (rc) {
+        xmlFreeDoc(B.doc);
+        return NULL;
+    }
+    return B.doc;
+}
+
+/* ---- elements to JSON --------------------------------------------------------------- */
+
+/* Text of n's text children, trimmed, each run of white space one space. */
+static char *s_norm_text(const xmlNode *n)
+{
+    size_t cap = 0;
+    for (const xmlNode *c = n->children; c; c = c->next)
+        if ((c->type == XML_TEXT_NODE || c->type == XML_CDATA_SECTION_NODE) && c->content)
+            cap += strlen((const char *)c->content) + 1;
+    char *out = xmalloc(cap + 1), *w = out;
+    int space = 0;
+    for (const xmlNode *c = n->children; c; c = c->next) {
+        if ((c->type != XML_TEXT_NODE && c->type != XML_CDATA_SECTION_NODE) || !c->content) {
+            space |= c->type == XML_COMMENT_NODE; /* a comment separates tokens */
+            continue;
+        }
+        for (const char *p = (const char *)c->content; *p; p++) {
+            if (s_ws((unsigned char)*p)) {
+                space = 1;
+                continue;
+            }
+            if (space && w > out)
+                *w++ = ' ';
+            space = 0;
+            *w++ = *p;
+        }
+    }
+    *w = '\0';
+    return out;
+}
+
+static int s_is_el(const xmlNode *n, const char *name)
+{
+    return n && n->type == XML_ELEMENT_NODE && !strcmp((const char *)n->name, name);
+}
+
+static json_t *s_elem(const xmlNode *n)
+{
+    char *text = s_norm_text(n);
+    int has_children = 0;
+    for (const xmlNode *c = n->children; c && !has_children; c = c->next)
+        has_children = c->type == XML_ELEMENT_NODE;
+    const char *type = NULL;
+    if (!xmlHasProp((xmlNode *)n, (const xmlChar *)"type")) {
+        if (s_is_el(n, "VertexData"))
+            type = "xyz";
+        else if (s_is_el(n, "Faces") && !xmlHasProp((xmlNode *)n, (const xmlChar *)"plyFile"))
+            type = "triangle";
+    }
+    if (!n->properties && !has_children && !type) {
+        json_t *s =
+            text[0] ? json_string(text) : json_null(); /* empty: null, as the course has it */
+        free(text);
+        return s ? s : json_string("");
+    }
+    json_t *o = json_object();
+    for (const xmlAttr *a = n->properties; a; a = a->next) {
+        xmlChar *v = xmlNodeGetContent((const xmlNode *)a);
+        char key[512];
+        snprintf(key, sizeof key, "_%s", (const char *)a->name);
+        json_object_set_new(o, key, json_string(v ? (const char *)v : ""));
+        xmlFree(v);
+    }
+    if (type)
+        json_object_set_new(o, "_type", json_string(type));
+    if (text[0])
+        json_object_set_new(o, "_data", json_string(text));
+    free(text);
+    /* siblings of one name become one array, at the place of the first */
+    for (const xmlNode *c = n->children; c; c = c->next) {
+        if (c->type != XML_ELEMENT_NODE)
+            continue;
+        const char *k = (const char *)c->name;
+        json_t *v = s_elem(c), *old = json_object_get(o, k);
+        if (!old) {
+            json_object_set_new(o, k, v);
+        } else if (json_is_array(old)) {
+            json_array_append_new(old, v);
+        } else {
+            json_t *a = json_array();
+            json_array_append(a, old);
+            json_array_append_new(a, v);
+            json_object_set_new(o, k, a);
+        }
+    }
+    return o;
+}
+
+char *scene_json_write(const xmlNode *root, const char *name, struct diag *d)
+{
+    if (!s_is_el(root, "Scene")) {
+        diag_set(d, DIAG_EINPUT, name, 0, "the root element must be <Scene>");
+        return NULL;
+    }
+    json_t *doc = json_object();
+    json_object_set_new(doc, "Scene", s_elem(root));
+    char *s = json_dumps(doc, JSON_INDENT(2) | JSON_PRESERVE_ORDER);
+    json_decref(doc);
+    if (!s) {
+        diag_set(d, DIAG_EINTERNAL, name, 0, "cannot write JSON (text that is not UTF-8?)");
+        return NULL;
+    }
+    size_t l = strlen(s);
+    char *out = xmalloc(l + 2);
+    memcpy(out, s, l);
+    out[l] = '\n', out[l + 1] = '\0';
+    free(s);
+    return out;
+}
