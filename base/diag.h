@@ -52,8 +52,8 @@ int diag_set(struct diag *d, int code, const char *file, int line, const char *f
 
 /* diag_set with a column as well: "file:line:col: msg" (a column without a line is
  * dropped). */
-int diag_set_at(struct diag *d, int code, const char *file, int line, int col, const char *fmt,
-                ...) __attribute__((format(printf, 6, 7)));
+int diag_set_at(struct diag *d, int code, const char *file, int line, int col, const char *fmt, ...)
+    __attribute__((format(printf, 6, 7)));
 
 /* diag_set for a failed system call: also records its errno in d->err, so that a
  * caller can tell a full disk from a name in the way. */

@@ -50,7 +50,8 @@ static int s_ends(const char *s, const char *suffix)
 struct s_ply_check {
     char dir[4096];
     char missing[1024];
-    int n;
+    int n;     /* PLY files not found */
+    int files; /* scene files naming one */
 };
 
 static void s_check_ply(void *ctx, const char *rel, int line)
@@ -69,8 +70,9 @@ static void s_check_ply(void *ctx, const char *rel, int line)
     }
 }
 
-/* Converts one file; to_json: 1 JSON, 0 XML. */
-static int s_convert_file(const char *in, const char *out, int to_json)
+/* Converts one file; to_json: 1 JSON, 0 XML. PLY files not found from OUT's folder
+ * are counted into *agg when given, else said at once. */
+static int s_convert_file(const char *in, const char *out, int to_json, struct s_ply_check *agg)
 {
     struct diag d;
     diag_clear(&d);
@@ -117,7 +119,11 @@ static int s_convert_file(const char *in, const char *out, int to_json)
     diag_clear(&d);
     scene_file_list_plys(text, len, in, s_check_ply, &c, &d);
     free(text);
-    if (c.n)
+    if (c.n && agg) {
+        if (!agg->files++)
+            snprintf(agg->missing, sizeof agg->missing, "%s", c.missing);
+        agg->n += c.n;
+    } else if (c.n)
         fprintf(stderr,
                 "tessera convert: note: %s names %d PLY file%s not found from its folder (such as "
                 "%s): copy them beside it or give absolute plyFile paths\n",
@@ -137,6 +143,8 @@ static int s_convert_dir(const char *in, const char *out, int to)
         return 1;
     }
     int done = 0, status = 0;
+    struct s_ply_check agg;
+    memset(&agg, 0, sizeof agg);
     struct dirent *e;
     while ((e = readdir(dir)) != NULL) {
         int is_xml = s_ends(e->d_name, ".xml"), is_json = s_ends(e->d_name, ".json");
@@ -150,12 +158,18 @@ static int s_convert_dir(const char *in, const char *out, int to)
         snprintf(src, sizeof src, "%s/%s", in, e->d_name);
         snprintf(dst, sizeof dst, "%s/%.*s%s", out, (int)stem, e->d_name,
                  to_json ? ".json" : ".xml");
-        int rc = s_convert_file(src, dst, to_json);
+        int rc = s_convert_file(src, dst, to_json, &agg);
         if (rc && !status)
             status = rc;
         done += rc == 0;
     }
     closedir(dir);
+    if (agg.files)
+        fprintf(stderr,
+                "tessera convert: note: %d of the %d files written into %s name PLY files not "
+                "found from there (such as %s): copy them beside them or give absolute plyFile "
+                "paths\n",
+                agg.files, done, out, agg.missing);
     if (!done && !status) {
         fprintf(stderr, "tessera convert: no scene files to convert in %s\n", in);
         return 2;
@@ -166,30 +180,35 @@ static int s_convert_dir(const char *in, const char *out, int to)
 int cmd_convert(int argc, char **argv)
 {
     int to = -1; /* -1: from OUT's name, 1 JSON, 0 XML */
-    int i = 1;
-    for (; i < argc && argv[i][0] == '-' && argv[i][1]; i++) {
-        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+    const char *pos[2] = {NULL, NULL};
+    int npos = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             s_help(stdout);
             return 0;
         }
-        if (!strcmp(argv[i], "--to") && i + 1 < argc) {
-            const char *t = argv[++i];
+        if (!strcmp(a, "--to") || !strncmp(a, "--to=", 5)) {
+            const char *t = a[4] == '=' ? a + 5 : i + 1 < argc ? argv[++i] : "";
             if (strcmp(t, "xml") && strcmp(t, "json")) {
                 fprintf(stderr, "tessera convert: --to takes xml or json, not '%s'\n", t);
                 return 2;
             }
             to = !strcmp(t, "json");
-            continue;
+        } else if (a[0] == '-' && a[1]) {
+            fprintf(stderr, "tessera convert: unknown option %s (see tessera convert --help)\n", a);
+            return 2;
+        } else if (npos < 2 && a[0]) {
+            pos[npos++] = a;
+        } else {
+            npos = 3;
         }
-        fprintf(stderr, "tessera convert: unknown option %s (see tessera convert --help)\n",
-                argv[i]);
-        return 2;
     }
-    if (argc - i != 2 || !argv[i][0] || !argv[i + 1][0]) {
+    if (npos != 2) {
         fprintf(stderr, "tessera convert: give IN and OUT (see tessera convert --help)\n");
         return 2;
     }
-    const char *in = argv[i], *out = argv[i + 1];
+    const char *in = pos[0], *out = pos[1];
     struct stat st;
     if (stat(in, &st) == 0 && S_ISDIR(st.st_mode)) {
         if (!strcmp(out, "-")) {
@@ -215,5 +234,5 @@ int cmd_convert(int argc, char **argv)
         fprintf(stderr, "tessera convert: %s: IN and OUT are the same file\n", out);
         return 2;
     }
-    return s_convert_file(in, out, to);
+    return s_convert_file(in, out, to, NULL);
 }

@@ -91,7 +91,10 @@ int inputs_expand(char *const *args, int nargs, char ***out, int *n_out, int *tw
                     continue;
                 }
                 char path[4096];
-                snprintf(path, sizeof path, "%s/%s", a, e->d_name);
+                size_t al = strlen(a);
+                while (al > 1 && a[al - 1] == '/')
+                    al--; /* "frames/" gives frames/f.xml, not frames//f.xml */
+                snprintf(path, sizeof path, "%.*s/%s", (int)al, a, e->d_name);
                 s_push(&list, &n, path);
                 found++;
             }

@@ -317,7 +317,7 @@ static void s_render_help(FILE *f)
     fprintf(f,
             "usage: tessera render [-o OUTDIR] [-j THREADS] [--tile N] [--stats FILE]\n"
             "                      [--round down|nearest] [--backfaces cull|keep]\n"
-            "                      [--bind ENDPOINT]... [--status FILE] [-q] [-v] SCENE.xml...\n"
+            "                      [--bind ENDPOINT]... [--status FILE] [-q] [-v] SCENE...\n"
             "\n"
             "Renders every camera of every scene given, one PNG per camera, named by the\n"
             "camera's ImageName, into OUTDIR. A scene that fails is reported and the\n"
@@ -358,9 +358,11 @@ static void s_render_help(FILE *f)
             "  -v, --verbose      log workers joining and leaving\n"
             "  -h, --help         this text\n"
             "\n"
-            "SCENE may be a scene file, a directory (its *.xml files) or a quoted glob\n"
-            "pattern; an animation is one scene file per frame, rendered in natural order of\n"
-            "the file names (frame_2 before frame_10), each frame written when complete.\n"
+            "SCENE may be a scene file (XML or the course's 2025 JSON, told apart by\n"
+            "content), a directory (its *.xml and *.json files; a frame there in both forms\n"
+            "renders once, from its .json) or a quoted glob pattern; an animation is one\n"
+            "scene file per frame, rendered in natural order of the file names (frame_2\n"
+            "before frame_10), each frame written when complete.\n"
             "\n"
             "exit status: 0 all scenes rendered, 2 bad input or usage, 1 other failure\n",
             cmd_cpu_count(), RENDER_MAX_TILE, RENDER_DEFAULT_TILE, COORD_HEARTBEAT_MS,
@@ -605,8 +607,8 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
     }
     if (twins)
         fprintf(stderr,
-                "tessera: %d scene%s given in a directory as both .xml and .json: rendering the "
-                ".json, leaving out the .xml\n",
+                "tessera: %d scene%s in a directory as both .xml and .json: rendering the .json, "
+                "leaving out the .xml\n",
                 twins, twins > 1 ? "s are" : " is");
     struct coord_report rep;
     memset(&rep, 0, sizeof rep);
@@ -673,7 +675,7 @@ static void s_coord_help(FILE *f)
     fprintf(f,
             "usage: tessera coordinator [--bind ENDPOINT]... [-o OUTDIR] [--tile N]\n"
             "                           [--round down|nearest] [--backfaces cull|keep]\n"
-            "                           [--status FILE] [--stats FILE] [-q] [-v] SCENE.xml...\n"
+            "                           [--status FILE] [--stats FILE] [-q] [-v] SCENE...\n"
             "\n"
             "Splits every camera image of every scene into tiles and hands them to workers\n"
             "(tessera worker --connect ENDPOINT) that ask for them; writes each image as its\n"

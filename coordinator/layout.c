@@ -52,13 +52,13 @@ static int s_scene_ok(struct farm *F, const char *file, const struct assets_scen
         const char *name = cam->image_name;
         if (s_name_reserved(name))
             diag_set_at(&d, DIAG_EINPUT, file, cam->line, cam->col,
-                     "ImageName '%s' of Camera %d is a name Tessera keeps for its own files in "
-                     "the output folder (the journal, temporaries)",
-                     name, cam->id);
+                        "ImageName '%s' of Camera %d is a name Tessera keeps for its own files in "
+                        "the output folder (the journal, temporaries)",
+                        name, cam->id);
         else if (hashmap_get(names, name, strlen(name) + 1, NULL))
             diag_set_at(&d, DIAG_EINPUT, file, cam->line, cam->col,
-                     "ImageName '%s' of Camera %d is also written by an earlier scene", name,
-                     cam->id);
+                        "ImageName '%s' of Camera %d is also written by an earlier scene", name,
+                        cam->id);
         px += (uint64_t)cam->width * cam->height;
         tiles += jobs_tiles_of(cam->width, cam->height, (uint32_t)F->o->tile);
     }

@@ -1,8 +1,9 @@
-/* core/scene_file.c: the CENG795 XML scene loader; see scene_file.h and
+/* core/scene_file.c: the CENG795 scene loader; see scene_file.h and
  * docs/FORMAT.md (the section numbers below are its own).
  *
- * libxml2 builds the tree (XML_PARSE_NONET: no network; its own errors are
- * captured, never printed); this file walks it by tag name. Definitions that
+ * libxml2 builds the tree of an XML file (XML_PARSE_NONET: no network; its own
+ * errors are captured, never printed), scene_json.c the same tree of a JSON file;
+ * this file walks it by tag name. Definitions that
  * others refer to by id (transformations, materials, vertices, meshes) are
  * read first, whatever their position in the file (§2). */
 #include "core/scene_file.h"
@@ -150,6 +151,17 @@ static long s_line(const xmlNode *n)
     return l > 0 ? l * S_COLS : 0;
 }
 
+/* Position of the text of an element: in JSON that of its string (the "_data" value or
+ * the element's own), in XML the element's. */
+static long s_text_line(const xmlNode *n)
+{
+    if (n && scene_json_doc(n->doc))
+        for (const xmlNode *c = n->children; c; c = c->next)
+            if (c->type == XML_TEXT_NODE)
+                return scene_json_pos(c);
+    return s_line(n);
+}
+
 /* Attribute value (caller frees with xmlFree) or NULL. */
 static char *s_attr(const xmlNode *n, const char *name)
 {
@@ -158,17 +170,37 @@ static char *s_attr(const xmlNode *n, const char *name)
 
 /* ---- tokens with positions ------------------------------------------------- */
 
+/* t.line is the position of the last token: in XML text it moves down a line at each
+ * newline; in a JSON string (one line of the file) it moves along by characters. */
 struct s_tok {
     const char *p;
     long line;
+    size_t pend; /* JSON: length of the last token, not yet added to line */
 };
+
+/* pend of the tokens of an attribute value: they all keep the element's position */
+#define S_TOK_FIXED ((size_t)-1)
+
+static void s_tok_advance(struct s_tok *t, size_t cols)
+{
+    long col = s_pos_col(t->line);
+    long add = (long)cols < S_COLS - 1 - col ? (long)cols : S_COLS - 1 - col;
+    t->line += add;
+}
 
 /* Next whitespace-separated token; 0 at the end. */
 static int s_tok_next(struct s_tok *t, const char **start, size_t *len)
 {
     const char *p = t->p;
+    int json = s_pos_col(t->line) != 0 && t->pend != S_TOK_FIXED;
+    if (json) {
+        s_tok_advance(t, t->pend);
+        t->pend = 0;
+    }
     while (*p && isspace((unsigned char)*p)) {
-        if (*p == '\n' && s_pos_col(t->line) == 0) /* XML text: a new line; JSON: one string */
+        if (json)
+            s_tok_advance(t, 1);
+        else if (*p == '\n')
             t->line += S_COLS;
         p++;
     }
@@ -181,6 +213,10 @@ static int s_tok_next(struct s_tok *t, const char **start, size_t *len)
         p++;
     *start = s;
     *len = (size_t)(p - s);
+    if (json)
+        t->pend = *len;
+    else if (t->pend != S_TOK_FIXED)
+        t->pend = 0;
     t->p = p;
     return 1;
 }
@@ -260,7 +296,7 @@ static int s_floats_of(struct s_parse *P, const xmlNode *n, const char *what, fl
     char *txt = s_text(n);
     if (!txt)
         return s_err(P, s_line(n), "%s is empty", what);
-    struct s_tok t = {txt, s_line(n)};
+    struct s_tok t = {txt, s_text_line(n), 0};
     const char *s;
     size_t len;
     int k = 0, rc = 0;
@@ -311,7 +347,7 @@ static int s_single_long(struct s_parse *P, const xmlNode *n, const char *what, 
                          long *out)
 {
     char *txt = s_text(n);
-    struct s_tok t = {txt ? txt : "", s_line(n)};
+    struct s_tok t = {txt ? txt : "", s_text_line(n), 0};
     const char *s;
     size_t len;
     int rc;
@@ -338,7 +374,7 @@ static int s_id(struct s_parse *P, const xmlNode *n, const char *kind, int *id)
         return s_err(P, s_line(n), "%s has no id attribute", kind);
     char what[64];
     snprintf(what, sizeof what, "id of %s", kind);
-    struct s_tok t = {a, s_line(n)};
+    struct s_tok t = {a, s_line(n), S_TOK_FIXED};
     const char *s;
     size_t len;
     long v = 0;
@@ -421,7 +457,7 @@ static int s_transform_of(struct s_parse *P, const xmlNode *owner_node, const ch
     if (!c)
         return 0;
     char *txt = s_text(c);
-    struct s_tok t = {txt ? txt : "", s_line(c)};
+    struct s_tok t = {txt ? txt : "", s_text_line(c), 0};
     const char *s;
     size_t len;
     int rc = 0;
@@ -553,7 +589,7 @@ static int s_material_of(struct s_parse *P, const xmlNode *n, const char *owner,
 static int s_read_vertex_data(struct s_parse *P, const xmlNode *n)
 {
     char *txt = s_text(n);
-    struct s_tok t = {txt ? txt : "", s_line(n)};
+    struct s_tok t = {txt ? txt : "", s_text_line(n), 0};
     const char *s;
     size_t len;
     size_t cap = P->nverts, k = 3 * (size_t)P->nverts;
@@ -673,7 +709,7 @@ static int s_valid_image_name(const char *s)
 static int s_camera_resolution(struct s_parse *P, const xmlNode *res, const char *owner, long wh[2])
 {
     char *txt = s_text(res);
-    struct s_tok t = {txt ? txt : "", s_line(res)};
+    struct s_tok t = {txt ? txt : "", s_text_line(res), 0};
     const char *s;
     size_t len;
     int k = 0, rc = 0;
@@ -875,7 +911,7 @@ static int s_path_attrs(struct s_parse *P, const xmlNode *n, struct s_path *pa)
     char *fa = s_attr(n, "frames");
     if (!fa)
         return s_err(P, s_line(n), "%s has no frames attribute", pa->owner);
-    struct s_tok t = {fa, s_line(n)};
+    struct s_tok t = {fa, s_line(n), S_TOK_FIXED};
     const char *s;
     size_t len;
     int bad = !s_tok_next(&t, &s, &len) ||
@@ -972,7 +1008,7 @@ static int s_path_keys(struct s_parse *P, const xmlNode *n, const struct s_path 
         char *fr = s_attr(k, "frame");
         if (!fr)
             return s_err(P, s_line(k), "a Key of %s has no frame attribute", owner);
-        struct s_tok t = {fr, s_line(k)};
+        struct s_tok t = {fr, s_line(k), S_TOK_FIXED};
         const char *ts;
         size_t tl;
         int bad = !s_tok_next(&t, &ts, &tl) ||
@@ -1117,7 +1153,7 @@ static struct mesh *s_inline_faces(struct s_parse *P, const xmlNode *faces, cons
                                    long offset)
 {
     char *txt = s_text(faces);
-    struct s_tok t = {txt ? txt : "", s_line(faces)};
+    struct s_tok t = {txt ? txt : "", s_text_line(faces), 0};
     const char *s;
     size_t len;
     uint32_t *idx = NULL;
@@ -1256,7 +1292,7 @@ static int s_read_mesh(struct s_parse *P, const xmlNode *n)
         long offset = 0;
         char *vo = s_attr(faces, "vertexOffset");
         if (vo) {
-            struct s_tok t = {vo, s_line(faces)};
+            struct s_tok t = {vo, s_line(faces), S_TOK_FIXED};
             const char *s;
             size_t len;
             int bad = !s_tok_next(&t, &s, &len) ||
@@ -1302,7 +1338,7 @@ static int s_read_instance(struct s_parse *P, const xmlNode *n)
     if (!base)
         return s_err(P, s_line(n), "%s has no baseMeshId", owner);
     {
-        struct s_tok t = {base, s_line(n)};
+        struct s_tok t = {base, s_line(n), S_TOK_FIXED};
         const char *s;
         size_t len;
         long v = 0;
@@ -1425,7 +1461,7 @@ static int s_read_objects(struct s_parse *P, const xmlNode *block)
                 if (!ind)
                     return s_err(P, s_line(c), "%s has no Indices", owner);
                 char *txt = s_text(ind);
-                struct s_tok t = {txt ? txt : "", s_line(ind)};
+                struct s_tok t = {txt ? txt : "", s_text_line(ind), 0};
                 const char *s;
                 size_t len;
                 int k = 0, rc = 0;
@@ -1536,6 +1572,12 @@ static xmlDoc *s_read_doc(const char *xml, size_t len, const char *name, struct 
                NULL;
     if (scene_json_sniff(xml, len))
         return scene_json_read(xml, len, name, d);
+    size_t lead = len >= 3 && !memcmp(xml, "\xEF\xBB\xBF", 3) ? 3 : 0;
+    while (lead < len &&
+           (xml[lead] == ' ' || xml[lead] == '\t' || xml[lead] == '\r' || xml[lead] == '\n'))
+        lead++;
+    if (lead == len)
+        return diag_set(d, DIAG_EINPUT, name, 0, "the scene file is empty"), NULL;
     xmlParserCtxt *ctx = xmlNewParserCtxt();
     if (!ctx)
         return diag_set(d, DIAG_EINTERNAL, name, 0, "cannot create an XML parser"), NULL;
@@ -1582,7 +1624,7 @@ static xmlDoc *s_read_doc(const char *xml, size_t len, const char *name, struct 
 }
 
 /* The two attributes the course's JSON adds and its XML never has (docs/FORMAT.md
- * §12): type="xyz" on VertexData, type="triangle" on inline Faces. */
+ * §1): type="xyz" on VertexData, type="triangle" on inline Faces. */
 static void s_drop_json_defaults(xmlNode *n)
 {
     for (xmlNode *c = n->children; c; c = c->next) {
@@ -1591,7 +1633,8 @@ static void s_drop_json_defaults(xmlNode *n)
         xmlAttr *t = xmlHasProp(c, (const xmlChar *)"type");
         xmlChar *v = t ? xmlNodeGetContent((xmlNode *)t) : NULL;
         if (v && ((s_is(c, "VertexData") && xmlStrEqual(v, (const xmlChar *)"xyz")) ||
-                  (s_is(c, "Faces") && xmlStrEqual(v, (const xmlChar *)"triangle"))))
+                  (s_is(c, "Faces") && xmlStrEqual(v, (const xmlChar *)"triangle") &&
+                   !xmlHasProp(c, (const xmlChar *)"plyFile"))))
             xmlRemoveProp(t);
         xmlFree(v);
         s_drop_json_defaults(c);
@@ -1602,6 +1645,48 @@ static int s_err_doc(struct diag *d, const char *name, const xmlNode *n, const c
 {
     long pos = s_line(n);
     return diag_set_at(d, DIAG_EINPUT, name, s_pos_line(pos), s_pos_col(pos), "%s", msg);
+}
+
+/* 1 if s holds a character XML 1.0 cannot carry (a control character other than tab,
+ * newline and carriage return). */
+static int s_has_xml_illegal(const xmlChar *s)
+{
+    for (; s && *s; s++)
+        if (*s < 0x20 && *s != '\t' && *s != '\n' && *s != '\r')
+            return 1;
+    return 0;
+}
+
+/* A tree from JSON can hold what XML cannot write: a key that is no element name
+ * ("a b"), a control character in a value. Returns 0, or a DIAG code. */
+static int s_check_xml_names(const xmlNode *n, const char *name, struct diag *d)
+{
+    char msg[DIAG_MSG_MAX];
+    for (const xmlNode *c = n; c; c = c->next) {
+        if (c->type == XML_TEXT_NODE && s_has_xml_illegal(c->content))
+            return s_err_doc(d, name, c, "a value holds a control character XML cannot carry");
+        if (c->type != XML_ELEMENT_NODE)
+            continue;
+        if (xmlValidateName(c->name, 0) != 0) {
+            snprintf(msg, sizeof msg, "the key \"%.80s\" cannot be an XML element name",
+                     (const char *)c->name);
+            return s_err_doc(d, name, c, msg);
+        }
+        for (const xmlAttr *a = c->properties; a; a = a->next) {
+            xmlChar *v = xmlNodeGetContent((const xmlNode *)a);
+            int bad = xmlValidateName(a->name, 0) != 0, ctl = s_has_xml_illegal(v);
+            xmlFree(v);
+            if (bad || ctl) {
+                snprintf(msg, sizeof msg, "the key \"_%.80s\" %s", (const char *)a->name,
+                         bad ? "cannot be an XML attribute name"
+                             : "holds a control character XML cannot carry");
+                return s_err_doc(d, name, c, msg);
+            }
+        }
+        if (s_check_xml_names(c->children, name, d))
+            return d->code;
+    }
+    return 0;
 }
 
 static int s_cmp_cam_name(const void *a, const void *b)
@@ -1833,6 +1918,10 @@ int scene_file_convert(const char *text, size_t len, const char *name, int to_js
             return d->code;
         *out_len = strlen(*out);
         return 0;
+    }
+    if (scene_json_doc(doc) && s_check_xml_names(root, name, d)) {
+        xmlFreeDoc(doc);
+        return d->code;
     }
     s_drop_json_defaults(root);
     xmlChar *mem = NULL;

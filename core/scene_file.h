@@ -1,5 +1,5 @@
-/* core/scene_file.h: the CENG795 XML scene format (the only file that includes
- * libxml2).
+/* core/scene_file.h: the CENG795 scene format, in its XML and its JSON form (with
+ * scene_json.c, the only files that include libxml2).
  *
  * Owns: turning the text of a scene file into a struct scene, following
  * the format as docs/FORMAT.md states it, rule by rule: elements in any order, values
@@ -9,13 +9,15 @@
  * Plane, MeshInstance chains with resetTransform and inherited materials;
  * plus one extension of the project's, <CameraPath> (docs/CAMERA-PATH.md),
  * which expands into one camera per frame of a keyframed camera animation.
- * Every error names the file and line: "x.xml:42: Material 7 referenced by
- * Mesh 3 is not defined". Documents with a DOCTYPE are refused: the format
- * never uses one, and entity declarations are how XML bombs and external
- * entity reads get in.
+ * The form is told by content (docs/FORMAT.md §1): XML is parsed by libxml2, JSON
+ * is made into the same element tree by scene_json.c, and one walk of that tree
+ * reads both. Every error names the file and line, and in JSON the column:
+ * "x.xml:42: Material 7 referenced by Mesh 3 is not defined", "x.json:42:17: ...".
+ * Documents with a DOCTYPE are refused: the format never uses one, and entity
+ * declarations are how XML bombs and external entity reads get in.
  *
  * The parser reads from a memory buffer. PLY files are obtained through a
- * callback, so a local render reads them from disk beside the XML file while a
+ * callback, so a local render reads them from disk beside the scene file while a
  * worker gets them from its content-addressed cache (scene_file_load is
  * the thin adapter for the local case).
  *
@@ -50,7 +52,7 @@ typedef struct mesh *(*scene_file_ply_fn)(void *ctx, const char *rel_path, struc
 /* Parses `len` bytes of XML. `name` is the file name used in diagnostics. On
  * failure returns NULL with *d set. */
 struct scene *scene_file_parse(const char *xml, size_t len, const char *name, scene_file_ply_fn ply,
-                              void *ply_ctx, struct diag *d);
+                               void *ply_ctx, struct diag *d);
 
 /* Reads `path` and parses it, resolving plyFile paths against the directory
  * of `path`. */
@@ -60,8 +62,8 @@ struct scene *scene_file_load(const char *path, struct diag *d);
  * building a scene: what a coordinator needs to ship a scene's files. Returns
  * 0 or a DIAG code (malformed XML). */
 int scene_file_list_plys(const char *xml, size_t len, const char *name,
-                        void (*fn)(void *ctx, const char *rel_path, int line), void *ctx,
-                        struct diag *d);
+                         void (*fn)(void *ctx, const char *rel_path, int line), void *ctx,
+                         struct diag *d);
 
 /* Rewrites a scene file of either form in the other (to_json: JSON in the course's
  * layout, scene_json.h; otherwise XML, without the course JSON's "_type"

@@ -1,6 +1,7 @@
 /* core/scene_json.c: JSON scene text to and from the element tree; see scene_json.h. */
 #include "core/scene_json.h"
 
+#include <limits.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -107,7 +108,7 @@ static void s_scan_values(const char *t, size_t n, struct s_scan *S)
         if (c == '"') { /* a key or a string value: skip to the closing quote */
             for (i++, col++; i < n && t[i] != '"'; i++) {
                 if (t[i] == '\\' && i + 1 < n)
-                    i++, col++;
+                    i++, col += 2; /* an escape: two characters of the text */
                 else if (((unsigned char)t[i] & 0xC0) != 0x80)
                     col++;
             }
@@ -129,6 +130,19 @@ static void s_scan_values(const char *t, size_t n, struct s_scan *S)
 }
 
 /* ---- JSON to elements ------------------------------------------------------------- */
+
+/* Values in v, v included (jansson's own depth limit bounds the recursion). */
+static size_t s_count(json_t *v)
+{
+    size_t n = 1, i;
+    const char *k;
+    json_t *x;
+    if (json_is_object(v))
+        json_object_foreach(v, k, x) n += s_count(x);
+    else if (json_is_array(v))
+        json_array_foreach(v, i, x) n += s_count(x);
+    return n;
+}
 
 struct s_build {
     const char *name;
@@ -197,12 +211,21 @@ static const char *s_scalar(struct s_build *B, const json_t *v, const struct s_v
     return NULL;
 }
 
-static xmlNode *s_text_node(struct s_build *B, xmlNode *parent, const char *s, size_t len, long pos)
+static int s_oom(struct s_build *B)
 {
+    return diag_set(B->d, DIAG_ELIMIT, B->name, 0, "out of memory reading the scene"), -1;
+}
+
+static int s_text_node(struct s_build *B, xmlNode *parent, const char *s, size_t len, long pos)
+{
+    if (len > (size_t)INT_MAX)
+        return s_fail(B, pos, "a string longer than 2 GiB");
     xmlNode *t = xmlNewDocTextLen(B->doc, (const xmlChar *)s, (int)len);
+    if (!t)
+        return s_oom(B);
     t->_private = (void *)(intptr_t)pos;
     xmlAddChild(parent, t);
-    return t;
+    return 0;
 }
 
 static int s_members(struct s_build *B, xmlNode *el, const json_t *obj, int level);
@@ -237,10 +260,12 @@ static int s_value(struct s_build *B, xmlNode *parent, const char *key, const js
     if (!key[0])
         return s_fail(B, pos, "an empty key");
     xmlNode *el = xmlNewDocNode(B->doc, NULL, (const xmlChar *)key, NULL);
+    if (!el)
+        return s_oom(B);
     el->_private = (void *)(intptr_t)pos;
     xmlAddChild(parent, el);
-    if (s)
-        return s_text_node(B, el, s, len, pos), 0;
+    if (s) /* a string's text starts after its quote */
+        return s_text_node(B, el, s, len, json_is_string(v) ? pos + 1 : pos);
     return json_is_null(v) ? 0 : s_members(B, el, v, level + 1); /* null: an empty element */
 }
 
@@ -263,15 +288,18 @@ static int s_members(struct s_build *B, xmlNode *el, const json_t *obj, int leve
             return s_fail(B, pos, "%s of %s is %s: expected a string, a number or null", key,
                           (const char *)el->name, s_kind(v));
         if (!strcmp(key, "_data")) {
-            s_text_node(B, el, s, len, pos);
+            if (s_text_node(B, el, s, len, json_is_string(v) ? pos + 1 : pos))
+                return -1;
         } else if (!key[1]) {
             return s_fail(B, pos, "'_' is not an attribute name");
         } else {
             char *val = xmalloc(len + 1);
             memcpy(val, s, len);
             val[len] = '\0';
-            xmlSetProp(el, (const xmlChar *)key + 1, (const xmlChar *)val);
+            xmlAttr *a = xmlSetProp(el, (const xmlChar *)key + 1, (const xmlChar *)val);
             free(val);
+            if (!a)
+                return s_oom(B);
         }
     }
     return 0;
@@ -281,15 +309,30 @@ xmlDoc *scene_json_read(const char *text, size_t len, const char *name, struct d
 {
     size_t bom = s_bom(text, len);
     text += bom, len -= bom;
+    /* the scan first (it is safe on any text): a document of more values than a scene
+     * can mean is refused before jansson and libxml2 spend ~400 bytes on each */
+    struct s_scan S = {NULL, 0, 0};
+    s_scan_values(text, len, &S);
+    if (S.n > SCENE_JSON_MAX_VALUES) {
+        long at = S.v[SCENE_JSON_MAX_VALUES].pos;
+        free(S.v);
+        diag_set_at(d, DIAG_ELIMIT, name, (int)(at / SCENE_JSON_COLS), (int)(at % SCENE_JSON_COLS),
+                    "more than %d JSON values (numbers of a mesh go in one string, as "
+                    "\"_data\": \"1 2 3 ...\")",
+                    SCENE_JSON_MAX_VALUES);
+        return NULL;
+    }
     json_error_t e;
     json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &e);
     if (!root) {
+        free(S.v);
+        const char *msg = e.text;
+        if (strstr(msg, "JSON_ALLOW_NUL"))
+            msg = "\\u0000 (a NUL character) is not allowed in a scene file";
         diag_set_at(d, DIAG_EINPUT, name, e.line > 0 ? e.line : 0, e.column > 0 ? e.column : 0,
-                    "malformed JSON: %s", e.text);
+                    "malformed JSON: %s", msg);
         return NULL;
     }
-    struct s_scan S = {NULL, 0, 0};
-    s_scan_values(text, len, &S);
     struct s_build B = {name, text, d, NULL, &S, 0};
     B.doc = xmlNewDoc((const xmlChar *)"1.0");
     B.doc->_private = (void *)&s_json_marker;
@@ -303,14 +346,22 @@ xmlDoc *scene_json_read(const char *text, size_t len, const char *name, struct d
         rc = s_fail(&B, pos, "the document has no \"Scene\" key");
     } else if (json_object_size(root) != 1) {
         const char *key;
-        const json_t *v;
-        json_object_foreach(root, key, v) if (strcmp(key, "Scene")) break;
-        rc = s_fail(&B, pos, "the document has the key \"%s\" beside \"Scene\"", key);
+        json_t *v;
+        size_t k = 1; /* the values of the root's members, each with its subtree */
+        json_object_foreach(root, key, v)
+        {
+            if (strcmp(key, "Scene"))
+                break;
+            k += s_count(v);
+        }
+        rc = s_fail(&B, k < S.n ? S.v[k].pos : pos,
+                    "the document has the key \"%s\" beside \"Scene\"", key);
     } else if (!json_is_object(scene)) {
         rc = s_fail(&B, S.n > 1 ? S.v[1].pos : pos, "Scene is %s: expected an object",
                     s_kind(scene));
     } else {
-        xmlNode *holder = xmlNewDocNode(B.doc, NULL, (const xmlChar *)"holder", NULL);
+        xmlNode *holder =
+            B.doc ? xmlNewDocNode(B.doc, NULL, (const xmlChar *)"holder", NULL) : NULL;
         xmlDocSetRootElement(B.doc, holder);
         rc = s_value(&B, holder, "Scene", scene, 1);
         if (rc == 0) {
@@ -368,19 +419,66 @@ static int s_is_el(const xmlNode *n, const char *name)
     return n && n->type == XML_ELEMENT_NODE && !strcmp((const char *)n->name, name);
 }
 
+/* Adds v under key k of object o: the first one as it is, more of them as an array. */
+static void s_put(json_t *o, const char *k, json_t *v)
+{
+    json_t *old = json_object_get(o, k);
+    if (!old) {
+        json_object_set_new(o, k, v);
+    } else if (json_is_array(old)) {
+        json_array_append_new(old, v);
+    } else {
+        json_t *a = json_array();
+        json_array_append(a, old);
+        json_array_append_new(a, v);
+        json_object_set_new(o, k, a);
+    }
+}
+
+/* s_put, unless o[k] already holds a value equal to v (a definition repeated as it was). */
+static void s_put_new(json_t *o, const char *k, json_t *v)
+{
+    json_t *old = json_object_get(o, k);
+    int dup = old && json_equal(old, v);
+    size_t i;
+    json_t *item;
+    if (json_is_array(old))
+        json_array_foreach(old, i, item) dup |= json_equal(item, v);
+    if (dup)
+        json_decref(v);
+    else
+        s_put(o, k, v);
+}
+
+/* 1 for the object of a block of definitions: children only, no attribute, no text. */
+static int s_is_block(const json_t *v)
+{
+    if (!json_is_object(v))
+        return 0;
+    const char *k;
+    json_t *x;
+    json_object_foreach((json_t *)v, k, x) if (k[0] == '_' || json_is_string(x)) return 0;
+    return 1;
+}
+
 static json_t *s_elem(const xmlNode *n)
 {
     char *text = s_norm_text(n);
     int has_children = 0;
     for (const xmlNode *c = n->children; c && !has_children; c = c->next)
         has_children = c->type == XML_ELEMENT_NODE;
+    /* the course's default "_type", always after the other attributes (so that a
+     * conversion's output is a fixed point, wherever a type attribute stood) */
     const char *type = NULL;
-    if (!xmlHasProp((xmlNode *)n, (const xmlChar *)"type")) {
-        if (s_is_el(n, "VertexData"))
-            type = "xyz";
-        else if (s_is_el(n, "Faces") && !xmlHasProp((xmlNode *)n, (const xmlChar *)"plyFile"))
-            type = "triangle";
-    }
+    if (s_is_el(n, "VertexData"))
+        type = "xyz";
+    else if (s_is_el(n, "Faces") && !xmlHasProp((xmlNode *)n, (const xmlChar *)"plyFile"))
+        type = "triangle";
+    xmlChar *given = xmlGetProp((xmlNode *)n, (const xmlChar *)"type");
+    int keep_type = type && given && strcmp((const char *)given, type); /* not the default */
+    if (keep_type)
+        type = NULL;
+    xmlFree(given);
     if (!n->properties && !has_children && !type) {
         json_t *s =
             text[0] ? json_string(text) : json_null(); /* empty: null, as the course has it */
@@ -389,6 +487,8 @@ static json_t *s_elem(const xmlNode *n)
     }
     json_t *o = json_object();
     for (const xmlAttr *a = n->properties; a; a = a->next) {
+        if (type && !strcmp((const char *)a->name, "type"))
+            continue; /* the default: written last */
         xmlChar *v = xmlNodeGetContent((const xmlNode *)a);
         char key[512];
         snprintf(key, sizeof key, "_%s", (const char *)a->name);
@@ -400,21 +500,32 @@ static json_t *s_elem(const xmlNode *n)
     if (text[0])
         json_object_set_new(o, "_data", json_string(text));
     free(text);
-    /* siblings of one name become one array, at the place of the first */
+    /* siblings of one name become one array, at the place of the first; in <Scene>,
+     * a second block of definitions (two <Transformations>) joins the first, without
+     * the definitions it repeats as they were, as the course's files have it and as
+     * the format reads it (docs/FORMAT.md §2) */
+    int scene = s_is_el(n, "Scene");
     for (const xmlNode *c = n->children; c; c = c->next) {
         if (c->type != XML_ELEMENT_NODE)
             continue;
         const char *k = (const char *)c->name;
         json_t *v = s_elem(c), *old = json_object_get(o, k);
-        if (!old) {
-            json_object_set_new(o, k, v);
-        } else if (json_is_array(old)) {
-            json_array_append_new(old, v);
+        if (scene && old && s_is_block(old) && s_is_block(v)) {
+            const char *ck;
+            json_t *cv;
+            json_object_foreach(v, ck, cv)
+            {
+                if (json_is_array(cv)) {
+                    size_t i;
+                    json_t *item;
+                    json_array_foreach(cv, i, item) s_put_new(old, ck, json_incref(item));
+                } else {
+                    s_put_new(old, ck, json_incref(cv));
+                }
+            }
+            json_decref(v);
         } else {
-            json_t *a = json_array();
-            json_array_append(a, old);
-            json_array_append_new(a, v);
-            json_object_set_new(o, k, a);
+            s_put(o, k, v);
         }
     }
     return o;

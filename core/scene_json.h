@@ -2,7 +2,7 @@
  * includes jansson).
  *
  * Owns: turning JSON text into the element tree its XML twin parses into
- * (docs/FORMAT.md §12), and an element tree back into JSON, in the course's layout:
+ * (docs/FORMAT.md §1), and an element tree back into JSON, in the course's layout:
  * the root is {"Scene": {...}}; a key is an element; "_a" is the attribute a;
  * "_data" is the text of an element that also has attributes or children; a
  * string or a number is the text of an element that has neither; an array is the
@@ -13,7 +13,9 @@
  * it keeps no positions, so the line and column where each value starts are taken
  * from the text once jansson has accepted it, and every element and text node of
  * the tree carries its own (scene_json_pos). A number keeps the digits it was
- * written with, so that "0.1" and 0.1 are the same value.
+ * written with, so that "0.1" and 0.1 are the same value. Inside a string, a
+ * token's column counts the string's decoded characters, so it is exact unless an
+ * escape (\n, \u00e9) comes before the token in that string.
  *
  * Not here: the meaning of any element (scene_file.c). */
 #ifndef TESSERA_CORE_SCENE_JSON_H
@@ -31,6 +33,9 @@
 
 /* Most levels of nesting accepted; the format needs six. */
 #define SCENE_JSON_MAX_NESTING 64
+/* Most values (objects, arrays, strings, numbers, literals) in one document: the
+ * course's largest scene has a few thousand; each costs a few hundred bytes as a tree. */
+#define SCENE_JSON_MAX_VALUES (1 << 21)
 
 /* 1 if `text` (after an optional UTF-8 byte order mark and white space) starts as
  * a JSON document would rather than as XML ('<'); 0 otherwise. */

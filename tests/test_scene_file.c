@@ -2007,7 +2007,8 @@ TEST_NO_LEAK(empty_document_rejected)
     CHECK(!strcmp(d.file, "t.xml"));
     CHECK(d.msg[0] != '\0');
     scene_destroy(&s);
-    EXPECT_DOC_ERROR("  \n\n", DIAG_EINPUT, -1, "malformed XML", NULL);
+    CHECK_CONTAINS(d.msg, "the scene file is empty");
+    EXPECT_DOC_ERROR("  \n\n", DIAG_EINPUT, -1, "the scene file is empty", NULL);
     /* a buffer that is not NUL-terminated is read only up to len */
     diag_clear(&d);
     static const char buf[] = "<Scene>"; /* len 0 of a non-empty buffer */
@@ -2020,7 +2021,8 @@ TEST_NO_LEAK(empty_document_rejected)
 TEST_NO_LEAK(max_recursion_depth_limits)
 {
     char frag[128];
-    snprintf(frag, sizeof frag, "<MaxRecursionDepth>%d</MaxRecursionDepth>\n", SCENE_FILE_MAX_DEPTH);
+    snprintf(frag, sizeof frag, "<MaxRecursionDepth>%d</MaxRecursionDepth>\n",
+             SCENE_FILE_MAX_DEPTH);
     struct scene *s = s_ok_frag(W_BOTH, frag);
     CHECK(s && s->max_depth == SCENE_FILE_MAX_DEPTH);
     scene_destroy(&s);
