@@ -6,11 +6,13 @@
 # tests/data/FILE`, and must:
 #   - exit with the expected status (never a signal, never the 10 s timeout),
 #   - write exactly one line to stderr, starting "tessera: " and containing
-#     the expected substring (which carries FILE:LINE where there is a line),
+#     the expected substring (which carries FILE:LINE where there is a line,
+#     FILE:LINE:COL in a JSON scene),
 #   - print no sanitizer report, write nothing to stdout,
 #   - leave the output folder empty: no PNG, no temporary.
 # Then: a few large or deep files generated here at run time (50 MB token,
-# 20 million lines, 100000-deep nesting), special files as the scene or its plyFile
+# 20 million lines, 100000-deep nesting; in JSON 100000-deep nesting, a 100 MB
+# string and a 20-million-number VertexData), special files as the scene or its plyFile
 # (FIFOs, /dev/zero, a symbolic link loop, /proc/self/environ), two scenes on one command line where
 # one is bad, a check that the committed binary fixtures match their
 # generator, and a check that every fixture in tests/data is in the manifest.
@@ -166,7 +168,8 @@ if [ "$nrows" -lt 36 ]; then
     WHY+="only $nrows cases in hostile.tsv (at least 36 expected); "
 fi
 # every fixture is in the manifest, and every manifest file exists
-for f in tests/data/*.xml; do
+for f in tests/data/*.xml tests/data/*.json; do
+    [ -e "$f" ] || continue
     b=$(basename "$f")
     case "$b" in ok_* | anim_* | farm_*) continue ;; esac # valid scenes of other tests
     if ! cut -f1 tests/data/hostile.tsv | grep -qxF "$b"; then
@@ -279,6 +282,98 @@ hostile_case "deep_100k.xml (100000-deep chain)" "$G/deep_100k.xml" 2 \
 hostile_case "deep_unclosed_1m.xml (1000000 unclosed tags)" "$G/deep_unclosed_1m.xml" 2 \
     "deep_unclosed_1m.xml:1: malformed XML"
 rm -f "$G"/*.xml
+# The same in JSON. A valid scene in three pieces: line 14 opens the ImageName
+# string, line 34 the VertexData string (after four vertices, 12 numbers).
+json_head() {
+    cat <<'EOF'
+{
+  "Scene": {
+    "MaxRecursionDepth": "1",
+    "BackgroundColor": "0 0 0",
+    "Cameras": {
+      "Camera": {
+        "_id": "1",
+        "Position": "0 0 0",
+        "Gaze": "0 0 -1",
+        "Up": "0 1 0",
+        "NearPlane": "-1 1 -0.75 0.75",
+        "NearDistance": "1",
+        "ImageResolution": "16 12",
+EOF
+    printf '        "ImageName": "'
+}
+json_mid() {
+    cat <<'EOF'
+generated.png"
+      }
+    },
+    "Lights": {
+      "AmbientLight": "25 25 25",
+      "PointLight": {"_id": "1", "Position": "0 4 0", "Intensity": "1000 1000 1000"}
+    },
+    "Materials": {
+      "Material": {
+        "_id": "1",
+        "AmbientReflectance": "1 1 1",
+        "DiffuseReflectance": "0.5 0.5 0.5",
+        "SpecularReflectance": "0 0 0"
+      }
+    },
+    "Objects": {
+      "Sphere": {"_id": "1", "Material": "1", "Center": "4", "Radius": "0.5"}
+    },
+    "VertexData": {
+      "_type": "xyz",
+EOF
+    printf '      "_data": "-1 -1 -5 1 -1 -5 0 1 -5 0 0 -5'
+}
+json_tail() {
+    printf '"\n    }\n  }\n}\n'
+}
+# 100000 "[", never closed: jansson stops at its depth limit (2048)
+head -c 100000 /dev/zero | tr '\0' '[' >"$G/json_deep_100k.json"
+hostile_case "json_deep_100k.json (100000 unclosed [)" "$G/json_deep_100k.json" 2 \
+    "json_deep_100k.json:1:2049: malformed JSON: maximum parsing depth reached"
+# 100000 nested objects under "Scene" on line 2, closed
+{
+    printf '{"Scene": {\n  "N": '
+    head -c 100000 /dev/zero | sed 's/\x0/{"N": /g'
+    printf 'null'
+    head -c 100001 /dev/zero | tr '\0' '}'
+    printf '}\n'
+} >"$G/json_deep_objects_100k.json"
+hostile_case "json_deep_objects_100k.json (100000-deep objects)" \
+    "$G/json_deep_objects_100k.json" 2 \
+    "json_deep_objects_100k.json:2:12284: malformed JSON: maximum parsing depth reached"
+# a 100 MB ImageName
+{
+    json_head
+    head -c 100000000 /dev/zero | tr '\0' 'x'
+    json_mid
+    json_tail
+} >"$G/json_imagename_100mb.json"
+hostile_case "json_imagename_100mb.json (100 MB string)" "$G/json_imagename_100mb.json" 2 \
+    "json_imagename_100mb.json:14:22: ImageName of Camera 1 is too long"
+# 20000000 numbers in one VertexData string (40 MB on line 34): not a multiple
+# of 3. Columns saturate at 2^20 - 1 (core/scene_json.h).
+{
+    json_head
+    json_mid
+    yes ' 1' | head -n 19999988 | tr -d '\n'
+    json_tail
+} >"$G/json_vertexdata_20m.json"
+hostile_case "json_vertexdata_20m.json (20 million numbers)" "$G/json_vertexdata_20m.json" 2 \
+    "json_vertexdata_20m.json:34:1048575: VertexData has 20000000 numbers, not a multiple of 3"
+# 20 million numbers as a JSON array (40 MB): refused by count before any tree is
+# built (a tree would take about 400 bytes a value)
+{
+    printf '{"Scene": {"VertexData": ['
+    yes '1,' | head -n 19999999 | tr -d '\n'
+    printf '1]}}\n'
+} >"$G/json_array_20m.json"
+hostile_case "json_array_20m.json (an array of 20 million numbers)" "$G/json_array_20m.json" 2 \
+    "json_array_20m.json:1:1048575: more than 2097152 JSON values"
+rm -f "$G"/*.json
 
 echo "== special files as the scene or its plyFile"
 # Anything but a regular file is refused before a byte is read (a FIFO without a

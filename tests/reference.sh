@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # tests/reference.sh BINDIR: renders every HW1/HW2 scene of ../shared and compares
 # each image with its official reference (HW1: the closer of outputs/ and
-# outputs_nobfc/). The bar per image: at least 99.5% of pixels within 2 levels
+# outputs_nobfc/); then renders every 2025 JSON twin and requires the PNG bytes of
+# its XML. The bar per image: at least 99.5% of pixels within 2 levels
 # on every channel, and a mean absolute error of at most 0.5 levels.
 # Scenes whose PLY files are missing must fail with the clear missing-file
 # error; the test checks the message names the path and the path is absent.
@@ -70,6 +71,46 @@ for hw in hw1 hw2; do
         done
     done < <(find "$in" -name '*.xml' | sort)
 done
+
+# The 2025 JSON twins: each renders to the same PNG bytes as its XML (so the bar above
+# holds for it too), or fails with the same exit status when the XML does.
+echo "== JSON twins: the same images, byte for byte, as the XML beside them"
+twins=0 same=0
+for hw in hw1 hw2; do
+    in="$SHARED/scenes/$hw/inputs"
+    while IFS= read -r json; do
+        xml=${json%.json}.xml
+        rel=${json#"$in"/}
+        [ -f "$xml" ] || { printf '%-52s %s\n' "$hw/$rel" "FAIL no XML twin"; fail=1; continue; }
+        twins=$((twins + 1))
+        xo="$tmp/twin/$hw/$rel.xml.d" jo="$tmp/twin/$hw/$rel.json.d"
+        mkdir -p "$xo" "$jo"
+        "$BIN/tessera" render -q -o "$xo" "$xml" 2>"$xo/err.txt"
+        xrc=$?
+        "$BIN/tessera" render -q -o "$jo" "$json" 2>"$jo/err.txt"
+        jrc=$?
+        why=""
+        [ "$xrc" -eq "$jrc" ] || why+="exit $jrc, the XML's $xrc; "
+        if [ "$jrc" -ne 0 ] && [ "$(wc -l <"$jo/err.txt")" -ne 1 ]; then why+="not one line on stderr; "; fi
+        n=0
+        for png in "$xo"/*.png; do
+            [ -f "$png" ] || continue
+            n=$((n + 1))
+            cmp -s "$png" "$jo/$(basename "$png")" || why+="$(basename "$png") differs; "
+        done
+        extra=$(cd "$jo" && for f in *.png; do [ -f "$f" ] && [ ! -f "$xo/$f" ] && echo "$f"; done)
+        [ -z "$extra" ] || why+="images the XML does not write: $extra; "
+        if [ -n "$why" ]; then
+            printf '%-52s %s\n' "$hw/$rel" "FAIL ${why%; }"
+            fail=1
+        else
+            same=$((same + 1))
+            printf '%-52s %s\n' "$hw/$rel" "ok ($n image(s) identical$([ "$jrc" -ne 0 ] && echo ", both exit $jrc: $(head -c 80 "$jo/err.txt")"))"
+        fi
+    done < <(find "$in" -name '*.json' | sort)
+done
+echo "JSON twins: $same of $twins as their XML"
+[ "$twins" -gt 0 ] || { echo "FAIL no JSON twins found under $SHARED/scenes"; fail=1; }
 if [ $fail -ne 0 ]; then
     echo "FAIL reference images: some scenes are below the bar ($MIN_WITHIN% within 2 levels, mae <= $MAX_MAE)"
     exit 1

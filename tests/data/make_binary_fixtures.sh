@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # tests/data/make_binary_fixtures.sh [DIR]: writes the binary and generated
-# hostile fixtures (PLY files, garbage, a PNG posing as a scene, an empty
-# file, a 10000-deep element chain) into DIR (default: this script's folder).
+# hostile fixtures (PLY files, garbage, a PNG posing as a scene, empty files,
+# a 10000-deep element chain; JSON with a byte order mark, in UTF-16, with a
+# NUL, a tab or bytes that are not UTF-8 inside a string, nested 100 deep)
+# into DIR (default: this script's folder).
 # The outputs are committed next to this script; tests/e2e_hostile.sh
 # regenerates them into a temporary folder and fails if they differ, so the
 # committed bytes and this script cannot drift apart. Deterministic: no
@@ -76,4 +78,26 @@ w('png_as_scene.xml', png)
 # 10000 nested elements inside <Scene>, all on line 2; no camera anywhere
 w('deep_nesting.xml', b'<!-- hostile fixture: 10000-deep element chain -->\n<Scene>' +
   b'<N>' * 9999 + b'</N>' * 9999 + b'</Scene>\n')
+# JSON scenes whose bytes matter (a byte order mark, raw control bytes, not
+# UTF-8) or that are easier generated than typed; the error of each is on the
+# line and column given in tests/data/hostile.tsv
+w('json_empty.json', b'')
+bom = b'\xef\xbb\xbf'
+# the mark is not a character: the columns on line 1 are those without it
+w('json_bom_missing_colon.json', bom + b'{"Scene" {}}\n')
+w('json_bom_scene_empty.json', bom + b'{"Scene": {}}\n')
+w('json_bom_gaze_true.json',
+  bom + b'{"Scene": {"Cameras": {"Camera": {"_id": "1", "Gaze": true}}}}\n')
+w('json_utf16le.json', '\ufeff{"Scene": {}}\n'.encode('utf-16-le'))
+w('json_utf16be.json', '\ufeff{"Scene": {}}\n'.encode('utf-16-be'))
+def in_string(raw):  # raw bytes inside the ImageName string, line 3, from column 23
+    return (b'{"Scene": {\n  "Cameras": {"Camera": {"_id": "1",\n    "ImageName": "host' +
+            raw + b'.png"}}\n}}\n')
+w('json_nul_raw.json', in_string(b'\x00ile'))
+w('json_control_char.json', in_string(b'\tile'))
+w('json_invalid_utf8.json', in_string(b'\xff\xfeile'))
+# 100 levels below "Scene" (the reader allows 64): objects, then arrays, on line 2
+w('json_deep_objects_100.json',
+  b'{"Scene": {\n  "Nest": ' + b'{"Nest": ' * 99 + b'null' + b'}' * 99 + b'\n}}\n')
+w('json_deep_arrays_100.json', b'{"Scene": {\n  "Nest": ' + b'[' * 100 + b']' * 100 + b'\n}}\n')
 PY
