@@ -8,8 +8,8 @@
 #   make V=tsan          a ThreadSanitizer build in build/tsan/ (not run by make test:
 #                        libzmq is not built with it, so its I/O threads' copies show up)
 #   make bench           benchmark programs (bench/), never run by the tests
-#   make fuzz-run        fuzz the protocol decoder, the PLY reader and the scene parser,
-#                        FUZZ_SECONDS each (clang + libFuzzer)
+#   make fuzz-run        fuzz the protocol decoder, the PLY reader, the scene parser and
+#                        its JSON form, FUZZ_SECONDS each (clang + libFuzzer)
 #   make format-check    fails if clang-format (.clang-format) would change a C file
 #   make format          reformats them
 #   make clean
@@ -111,9 +111,14 @@ $(OUT)/bench/%: $(OUT)/bench/%.o $(LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) -o $@ $< $(LIB) $(LDLIBS_ALL)
 
-# The project's own scenes: meshes made by the project's generator.
+# The project's own scenes: meshes made by the project's generator, and each XML scene
+# in the course's 2025 JSON form beside it (tessera convert; tests/e2e_json.sh checks
+# that both forms render the same bytes).
 SCENE_PLY := scenes/meshes/knot.ply scenes/meshes/terrain.ply scenes/meshes/blob.ply
-scenes: $(SCENE_PLY)
+SCENE_JSON := $(patsubst %.xml,%.json,$(wildcard scenes/*.xml))
+scenes: $(SCENE_PLY) $(SCENE_JSON)
+scenes/%.json: scenes/%.xml $(BINDIR)/tessera
+	$(BINDIR)/tessera convert $< $@
 scenes/meshes/%.ply: bin/tessera-meshgen
 	@mkdir -p $(dir $@)
 	bin/tessera-meshgen $* $@
@@ -134,11 +139,11 @@ test: test-fast
 	TESSERA_SANITIZE=1 tests/run.sh build/asan build/asan/bin
 
 # libFuzzer (clang only) on what reads outside input: the protocol codec (fuzz_msg), the PLY
-# reader (fuzz_ply) and the scene parser with commit and a pixel of every camera
-# (fuzz_scene). fuzz builds them into build/fuzz/; fuzz-run seeds each corpus (every
-# message type's valid encoding; the PLY and XML files of tests/data and scenes), fuzzes
-# each for FUZZ_SECONDS and prints libFuzzer's final stats lines (the logs and any crash
-# input stay in build/fuzz/).
+# reader (fuzz_ply), the scene parser with commit and a pixel of every camera (fuzz_scene)
+# and the JSON form with its conversions (fuzz_json). fuzz builds them into build/fuzz/;
+# fuzz-run seeds each corpus (every message type's valid encoding; the PLY, XML and JSON
+# files of tests/data and scenes), fuzzes each for FUZZ_SECONDS and prints libFuzzer's
+# final stats lines (the logs and any crash input stay in build/fuzz/).
 FUZZ_CC ?= clang
 FUZZ_SECONDS ?= 30
 FUZZ_DIR := build/fuzz
@@ -147,11 +152,12 @@ FUZZ_CFLAGS := -std=c11 -D_GNU_SOURCE -I. $(WARN) -g -O1 -fno-math-errno -fno-sa
                $(shell $(PKG_CONFIG) --cflags libsodium)
 FUZZ_LIBS := $(shell $(PKG_CONFIG) --libs libsodium) -lm
 FUZZ_DEPS := $(FUZZ_SRC) $(wildcard proto/*.h base/*.h)
-# the tracer core, instrumented, for fuzz_ply and fuzz_scene
+# the tracer core, instrumented, for fuzz_ply, fuzz_scene and fuzz_json
 FUZZ_CORE_OBJ := $(BASE_SRC:%.c=$(FUZZ_DIR)/obj/%.o) $(CORE_SRC:%.c=$(FUZZ_DIR)/obj/%.o)
 FUZZ_CORE_FLAGS := $(FUZZ_CFLAGS) $(PKG_CFLAGS) -pthread -fsanitize=fuzzer-no-link,address,undefined
 
-fuzz: $(FUZZ_DIR)/fuzz_msg $(FUZZ_DIR)/fuzz_seeds $(FUZZ_DIR)/fuzz_ply $(FUZZ_DIR)/fuzz_scene
+fuzz: $(FUZZ_DIR)/fuzz_msg $(FUZZ_DIR)/fuzz_seeds $(FUZZ_DIR)/fuzz_ply $(FUZZ_DIR)/fuzz_scene \
+      $(FUZZ_DIR)/fuzz_json
 
 $(FUZZ_DIR)/fuzz_msg: tests/fuzz_msg.c $(FUZZ_DEPS)
 	@mkdir -p $(dir $@)
@@ -173,7 +179,7 @@ $(FUZZ_DIR)/obj/%.o: %.c $(wildcard base/*.h core/*.h core/*.inc)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CORE_FLAGS) -c -o $@ $<
 
-$(FUZZ_DIR)/fuzz_ply $(FUZZ_DIR)/fuzz_scene: $(FUZZ_DIR)/%: tests/%.c $(FUZZ_CORE_OBJ)
+$(FUZZ_DIR)/fuzz_ply $(FUZZ_DIR)/fuzz_scene $(FUZZ_DIR)/fuzz_json: $(FUZZ_DIR)/%: tests/%.c $(FUZZ_CORE_OBJ)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CORE_FLAGS) -fsanitize=fuzzer -o $@ $< $(FUZZ_CORE_OBJ) $(PKG_LIBS) -lm
 
@@ -193,6 +199,7 @@ fuzz-run: fuzz
 	$(call fuzz_one,msg,4096,)
 	$(call fuzz_one,ply,16384,tests/data/*.ply)
 	$(call fuzz_one,scene,16384,tests/data/*.xml scenes/*.xml)
+	$(call fuzz_one,json,16384,tests/data/*.json scenes/*.json)
 
 # The house style, kept by clang-format (.clang-format): every C file of the tree.
 FORMAT_SRC = $(shell git ls-files '*.c' '*.h' '*.inc' 2>/dev/null)
@@ -206,7 +213,7 @@ format:
 	$(CLANG_FORMAT) -i $(FORMAT_SRC)
 
 clean:
-	rm -rf build bin scenes/meshes
+	rm -rf build bin scenes/meshes $(SCENE_JSON)
 
 .PHONY: all clean test test-fast tests bench scenes fuzz fuzz-run format format-check
 
