@@ -47,15 +47,26 @@ int scene_json_sniff(const char *text, size_t len)
 
 /* A value of the text, in document order (the order of a pre-order walk of the
  * tree jansson builds: objects iterate in insertion order, and duplicate keys are
- * refused). `start`..`end` are the bytes of a number, for its own digits. */
+ * refused). `start`..`end` are the bytes of a number, for its own digits, or of a
+ * lifted string's content. */
 struct s_val {
     long pos;
     size_t start, end;
+    int lifted;
 };
+
+/* jansson reads a string a character at a time, which makes it several times slower
+ * than libxml2 on the long strings of numbers that meshes are written in. A string
+ * value of at least S_LIFT_MIN bytes that needs no decoding (printable ASCII, no
+ * escape) is therefore "lifted": jansson parses the document with that string
+ * emptied, and its value is taken from the text, where it is exactly what jansson
+ * would have decoded. Anything else, and every error, is jansson's. */
+#define S_LIFT_MIN 64
 
 struct s_scan {
     struct s_val *v;
     size_t n, cap;
+    size_t lifted; /* bytes of lifted strings */
 };
 
 static void s_add(struct s_scan *S, long line, long col, size_t start)
@@ -66,11 +77,12 @@ static void s_add(struct s_scan *S, long line, long col, size_t start)
     }
     if (col >= SCENE_JSON_COLS)
         col = SCENE_JSON_COLS - 1;
-    S->v[S->n++] = (struct s_val){line * SCENE_JSON_COLS + col, start, start};
+    S->v[S->n++] = (struct s_val){line * SCENE_JSON_COLS + col, start, start, 0};
 }
 
-/* Lists the values of a text jansson has accepted (so every string is closed and
- * every bracket matched); nesting is bounded by jansson's own limit. Columns count
+/* Lists the values of a text, marking the strings to lift. On a text jansson accepts
+ * (every string closed, every bracket matched) the list is exact; on any other text
+ * it is only used to bound the size and is then thrown away. Columns count
  * characters: bytes that do not continue a UTF-8 sequence. */
 static void s_scan_values(const char *t, size_t n, struct s_scan *S)
 {
@@ -106,11 +118,20 @@ static void s_scan_values(const char *t, size_t n, struct s_scan *S)
         if (is_value)
             s_add(S, line, col, i);
         if (c == '"') { /* a key or a string value: skip to the closing quote */
+            size_t from = i + 1;
+            int plain = 1; /* printable ASCII without escapes */
             for (i++, col++; i < n && t[i] != '"'; i++) {
-                if (t[i] == '\\' && i + 1 < n)
-                    i++, col += 2; /* an escape: two characters of the text */
-                else if (((unsigned char)t[i] & 0xC0) != 0x80)
+                unsigned char b = (unsigned char)t[i];
+                if (b == '\\' && i + 1 < n)
+                    i++, col += 2, plain = 0; /* an escape: two characters of the text */
+                else if ((b & 0xC0) != 0x80)
                     col++;
+                plain &= b >= 0x20 && b < 0x80;
+            }
+            if (is_value && plain && i < n && i - from >= S_LIFT_MIN) {
+                struct s_val *v = &S->v[S->n - 1];
+                v->start = from, v->end = i, v->lifted = 1;
+                S->lifted += i - from;
             }
             i++, col++;
             want_value = 0;
@@ -155,7 +176,7 @@ struct s_build {
 
 static long s_take(struct s_build *B, const struct s_val **v)
 {
-    static const struct s_val none = {0, 0, 0};
+    static const struct s_val none = {0, 0, 0, 0};
     *v = B->k < B->S->n ? &B->S->v[B->k] : &none;
     B->k++;
     return (*v)->pos;
@@ -200,6 +221,10 @@ static const char *s_kind(const json_t *v)
 /* The text a string or number stands for (a number as written), or NULL. */
 static const char *s_scalar(struct s_build *B, const json_t *v, const struct s_val *at, size_t *len)
 {
+    if (at->lifted && json_is_string(v)) {
+        *len = at->end - at->start;
+        return B->text + at->start;
+    }
     if (json_is_string(v)) {
         *len = json_string_length(v);
         return json_string_value(v);
@@ -311,7 +336,7 @@ xmlDoc *scene_json_read(const char *text, size_t len, const char *name, struct d
     text += bom, len -= bom;
     /* the scan first (it is safe on any text): a document of more values than a scene
      * can mean is refused before jansson and libxml2 spend ~400 bytes on each */
-    struct s_scan S = {NULL, 0, 0};
+    struct s_scan S = {NULL, 0, 0, 0};
     s_scan_values(text, len, &S);
     if (S.n > SCENE_JSON_MAX_VALUES) {
         long at = S.v[SCENE_JSON_MAX_VALUES].pos;
@@ -323,7 +348,25 @@ xmlDoc *scene_json_read(const char *text, size_t len, const char *name, struct d
         return NULL;
     }
     json_error_t e;
-    json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &e);
+    const size_t flags = JSON_REJECT_DUPLICATES | JSON_DECODE_ANY;
+    json_t *root = NULL;
+    if (S.lifted) { /* the text without the lifted strings' content */
+        char *lean = xmalloc(len - S.lifted + 1), *w = lean;
+        size_t from = 0;
+        for (size_t k = 0; k < S.n; k++) {
+            if (!S.v[k].lifted)
+                continue;
+            memcpy(w, text + from, S.v[k].start - from);
+            w += S.v[k].start - from;
+            from = S.v[k].end;
+        }
+        memcpy(w, text + from, len - from);
+        w += len - from;
+        root = json_loadb(lean, (size_t)(w - lean), flags, &e);
+        free(lean);
+    }
+    if (!root) /* no string lifted, or an error: then its place in the text as it is */
+        root = json_loadb(text, len, flags, &e);
     if (!root) {
         free(S.v);
         const char *msg = e.text;

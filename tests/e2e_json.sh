@@ -4,11 +4,14 @@
 #   1. The project's scenes in both forms (scenes/*.json are made by `make` with
 #      tessera convert): each JSON renders to the PNG bytes of its XML; conversion is
 #      stable (XML -> JSON -> XML -> JSON gives the same JSON text) for them and for
-#      the XML scenes of tests/data.
+#      the XML scenes of tests/data; a scene without MaxRecursionDepth renders as
+#      depth 6 in both forms.
 #   2. tessera convert on the command line: both directions, standard output, a
 #      folder, and its refusals (exit 2, one line, nothing written).
 #   3. A folder holding frames in both forms renders each frame once (from its .json)
-#      and says so; globs and lists of JSON files are frames like XML files.
+#      and says so; globs and lists of JSON files are frames like XML files; a
+#      coordinator and two workers over TCP render JSON scenes (shipped by content
+#      hash, PLY files included) to the same bytes.
 #   4. A JSON animation (scenes/orbit.json: a <CameraPath> in JSON) stopped by SIGKILL
 #      and run again with --resume ends byte-identical to an uninterrupted render; its
 #      frames become a video with --video (ffmpeg; skipped without it).
@@ -110,7 +113,24 @@ case_own_scenes() {
             ;;
         esac
     done
-    INFO="$n images identical in both forms"
+    # MaxRecursionDepth absent is 6 in both forms: the same bytes as 6, not as 1
+    local m=$CD/depth
+    mkdir -p "$m"
+    cp tests/data/ok_mirrors_default_depth.xml "$m/none.xml"
+    "$BIN" convert "$m/none.xml" "$m/none.json" 2>>"$CD/conv.err"
+    sed 's|<BackgroundColor>|<MaxRecursionDepth>6</MaxRecursionDepth><BackgroundColor>|' \
+        "$m/none.xml" >"$m/six.xml"
+    sed 's|<BackgroundColor>|<MaxRecursionDepth>1</MaxRecursionDepth><BackgroundColor>|' \
+        "$m/none.xml" >"$m/one.xml"
+    for f in none.xml none.json six.xml one.xml; do
+        run "d_$f" render -q -j 2 -o "$m/$f.d" "$m/$f"
+        want_rc "d_$f" 0
+    done
+    local png=mirrors_default_depth.png
+    cmp -s "$m/none.xml.d/$png" "$m/six.xml.d/$png" || WHY+="no MaxRecursionDepth is not depth 6; "
+    cmp -s "$m/none.json.d/$png" "$m/six.xml.d/$png" || WHY+="no MaxRecursionDepth in JSON is not depth 6; "
+    cmp -s "$m/none.xml.d/$png" "$m/one.xml.d/$png" && WHY+="depth 1 renders as the default (the test scene shows nothing); "
+    INFO="$n images identical in both forms; MaxRecursionDepth absent = 6 in both"
 }
 
 # ---- 2. tessera convert -----------------------------------------------------------
@@ -201,6 +221,17 @@ case_both_forms() {
     run list render -q -j 2 -o "$d/list" "$d/frames/f_2.json" "$d/frames/f_0.json" "$d/frames/f_1.json"
     want_rc list 0
     check_same "$d/list" "$d/ref"
+    # the farm: JSON scenes and their PLY files shipped by content hash to two workers
+    start_proc coord "$BIN" coordinator --bind "$EP" -o "$d/farm" -q "$d/frames" scenes/orbit.json
+    local c=$SPID
+    wait_listen "$((10 * SCALE))" || WHY+="the coordinator did not listen on $PORT; "
+    start_worker w1 -j 1 --cache "$d/cache1"
+    start_worker w2 -j 1 --cache "$d/cache2"
+    coord_finish "$c" coord 0 "$T_JOB"
+    run orbit render -q -j 2 -o "$d/orbit" scenes/orbit.json
+    cp "$d/ref"/*.png "$d/orbit/"
+    check_same "$d/farm" "$d/orbit"
+    INFO="farm of two workers: $NSAME images identical"
 }
 
 # ---- 4. a JSON animation: --resume and --video --------------------------------------
@@ -298,7 +329,7 @@ echo "== JSON scenes ($BIN$([ "$SANITIZED" = 1 ] && echo ", sanitizer build: tim
 T_BEGIN=$(now_ms)
 run_case "1. the project's scenes: each JSON renders the bytes of its XML; conversion is stable" case_own_scenes
 run_case "2. tessera convert: both ways, to standard output, folders; refusals write nothing" case_convert_cli
-run_case "3. a folder with frames in both forms renders each once, from the .json; globs and lists" case_both_forms
+run_case "3. a folder with frames in both forms renders each once, from the .json; globs, lists, a farm" case_both_forms
 run_case "4. a JSON animation: killed, --resume ends identical; --video" case_resume_video
 run_case "5. ../shared david frames: converted XML is the course's JSON; JSON frames render as XML, locally and in a farm" case_david
 procs_summary

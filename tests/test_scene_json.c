@@ -334,6 +334,40 @@ TEST_NO_LEAK(camera_path_in_json_gives_the_cameras_of_its_xml_twin)
     scene_destroy(&b);
 }
 
+TEST_NO_LEAK(long_strings_read_the_same_whether_or_not_they_need_decoding)
+{
+    /* the first VertexData is plain ASCII (taken from the text as it is), the second
+     * holds escapes (decoded by jansson): the same numbers */
+    char *plain =
+        s_min(" \"Materials\": {\"Material\": {\"_id\": \"1\"}},\n"
+              " \"VertexData\": \"0 0 0 1 0 0 0 1 0 0.25 0.25 0.125 0.5 0.5 0.5 0.75 0.75 "
+              "0.75 1 1 1\",\n"
+              " \"Objects\": {\"Triangle\": {\"_id\": \"1\", \"Material\": \"1\", "
+              "\"Indices\": \"1 2 3\"}}}}\n");
+    char *esc = s_min(" \"Materials\": {\"Material\": {\"_id\": \"1\"}},\n"
+                      " \"VertexData\": \"0 0 0 1 0 0 0 1 0 0.25 0.25 0.125 0.5\\u0020"
+                      "0.5 0.5 0.75 0.75\\t0.75 1 1 1\",\n"
+                      " \"Objects\": {\"Triangle\": {\"_id\": \"1\", \"Material\": \"1\", "
+                      "\"Indices\": \"1 2 3\"}}}}\n");
+    struct scene *a = s_ok(plain, "p.json"), *b = s_ok(esc, "e.json");
+    REQUIRE(a && b);
+    CHECK(s_same_scene(a, b));
+    scene_destroy(&a);
+    scene_destroy(&b);
+    /* an error after a long string keeps its position in the text as written */
+    char line[DIAG_FILE_MAX + DIAG_MSG_MAX];
+    static const char bad[] = "{\"Scene\": {\"VertexData\": \"0 1 2 3 4 5 6 7 8 9 0 1 2 3 4 5 6 "
+                              "7 8 9 0 1 2 3 4 5 6 7 8 9 0 1 2 3 4\", \"A\": tru}}";
+    s_fails(bad, "b.json", line, sizeof line);
+    CHECK_CONTAINS(line, "b.json:1:");
+    CHECK_CONTAINS(line, "malformed JSON");
+    char expect[64];
+    snprintf(expect, sizeof expect, "b.json:1:%d:", (int)(strstr(bad, "tru") - bad) + 3);
+    CHECK_CONTAINS(line, expect);
+    free(plain);
+    free(esc);
+}
+
 /* ---------------------------------------------------------------- positions and errors */
 
 TEST_NO_LEAK(semantic_errors_name_the_line_and_column_of_the_value)
@@ -535,6 +569,7 @@ TEST_MAIN(RUN(json_from_convert_is_the_same_scene_as_its_xml);
           RUN(numbers_are_read_as_written_and_null_is_an_empty_element);
           RUN(max_recursion_depth_defaults_to_six_in_both_forms);
           RUN(camera_path_in_json_gives_the_cameras_of_its_xml_twin);
+          RUN(long_strings_read_the_same_whether_or_not_they_need_decoding);
           RUN(semantic_errors_name_the_line_and_column_of_the_value);
           RUN(token_errors_in_a_string_point_at_the_string);
           RUN(malformed_json_reports_jansson_position);
