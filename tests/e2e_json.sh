@@ -16,9 +16,10 @@
 #      and run again with --resume ends byte-identical to an uninterrupted render; its
 #      frames become a video with --video (ffmpeg; skipped without it).
 #   5. ../shared: the course's XML frames of both david sequences, converted, equal the
-#      course's JSON frames (as JSON values: 720 of 720); the 360 JSON frames of
-#      camera_around_david render as one sequence byte-identical to the XML sequence,
-#      with `tessera render` and with a coordinator and two workers over TCP (under a
+#      course's JSON frames (as JSON values: 720 of 720); conversion is stable for every
+#      HW scene file in either form; the 360 JSON frames of each sequence render as one
+#      sequence byte-identical to the XML sequence with `tessera render`, and those of
+#      camera_around_david also with a coordinator and two workers over TCP (under a
 #      sanitizer build, every 24th frame). Skipped, visibly, without ../shared.
 #
 # Run from the repository root after make; TESSERA_BIN as for the other scripts,
@@ -295,34 +296,54 @@ print(n)
 EOF
 )
     [ "$same" = 720 ] || WHY+="$same of 720 converted frames equal the course's JSON; "
-    # the frames: all 360, or every 24th under a sanitizer
-    local step=1 k name
+    # every course scene: XML -> JSON -> XML -> JSON gives the same JSON; a course JSON
+    # file, converted to XML and back, is what converting it to JSON gives
+    local f t unstable=0 nconv=0
+    while IFS= read -r f; do
+        t=$d/rt_$nconv
+        nconv=$((nconv + 1))
+        case $f in
+        *.xml) { "$BIN" convert --to json "$f" "$t.1" && "$BIN" convert --to xml "$t.1" "$t.2" &&
+            "$BIN" convert --to json "$t.2" "$t.3"; } 2>/dev/null && cmp -s "$t.1" "$t.3" ;;
+        *) { "$BIN" convert --to json "$f" "$t.1" && "$BIN" convert --to xml "$f" "$t.2" &&
+            "$BIN" convert --to json "$t.2" "$t.3"; } 2>/dev/null && cmp -s "$t.1" "$t.3" ;;
+        esac || {
+            unstable=$((unstable + 1))
+            [ "$unstable" -le 3 ] && WHY+="round trip not stable: ${f#"$SHARED"/}; "
+        }
+        rm -f "$t".[123]
+    done < <(find "$SHARED/scenes/hw1/inputs" "$SHARED/scenes/hw2/inputs" \( -name '*.xml' -o -name '*.json' \) | sort)
+    # the frames of both sequences: all 360, or every 24th under a sanitizer
+    local step=1 k name seqname n=0 rendered=0
     [ "$SANITIZED" = 1 ] && step=24
-    mkdir -p "$d/xf" "$d/jf"
-    ln -s "$(cd "$cam" && pwd)/david_ply" "$d/xf/david_ply"
-    ln -s "$(cd "$cam" && pwd)/david_ply" "$d/jf/david_ply"
-    local n=0
-    for ((k = 0; k < 360; k += step)); do
-        name=$(printf 'davids_camera_%03d' "$k")
-        ln -s "$(cd "$cam" && pwd)/$name.xml" "$d/xf/$name.xml"
-        ln -s "$(cd "$cam" && pwd)/json/$name.json" "$d/jf/$name.json"
-        n=$((n + 1))
+    for seqname in camera light; do
+        local src=$cam prefix=davids_camera
+        [ "$seqname" = light ] && src=$light prefix=davids
+        mkdir -p "$d/xf_$seqname" "$d/jf_$seqname"
+        ln -s "$(cd "$src" && pwd)/david_ply" "$d/xf_$seqname/david_ply"
+        ln -s "$(cd "$src" && pwd)/david_ply" "$d/jf_$seqname/david_ply"
+        for ((k = 0; k < 360; k += step)); do
+            name=$(printf '%s_%03d' "$prefix" "$k")
+            ln -s "$(cd "$src" && pwd)/$name.xml" "$d/xf_$seqname/$name.xml"
+            ln -s "$(cd "$src" && pwd)/json/$name.json" "$d/jf_$seqname/$name.json"
+            n=$((n + 1))
+        done
+        run "xml_$seqname" render -q -j 2 -o "$d/x_$seqname" "$d/xf_$seqname"
+        want_rc "xml_$seqname" 0
+        run "json_$seqname" render -q -j 2 -o "$d/j_$seqname" "$d/jf_$seqname"
+        want_rc "json_$seqname" 0
+        check_same "$d/j_$seqname" "$d/x_$seqname"
+        rendered=$((rendered + NSAME))
     done
-    run xml render -q -j 2 -o "$d/x" "$d/xf"
-    want_rc xml 0
-    run json render -q -j 2 -o "$d/j" "$d/jf"
-    want_rc json 0
-    check_same "$d/j" "$d/x"
-    local rendered=$NSAME
     # the farm: a coordinator and two workers over TCP
-    start_proc coord "$BIN" coordinator --bind "$EP" -o "$d/farm" -q "$d/jf"
+    start_proc coord "$BIN" coordinator --bind "$EP" -o "$d/farm" -q "$d/jf_camera"
     local c=$SPID
     wait_listen "$((10 * SCALE))" || WHY+="the coordinator did not listen on $PORT; "
     start_worker w1 -j 1
     start_worker w2 -j 1
     coord_finish "$c" coord 0 "$T_JOB"
-    check_same "$d/farm" "$d/x"
-    INFO="$same of 720 frames convert to the course's JSON; $rendered of $n JSON frames as the XML with render, $NSAME with a farm of two workers"
+    check_same "$d/farm" "$d/x_camera"
+    INFO="$same of 720 frames convert to the course's JSON; $((nconv - unstable)) of $nconv course scene files convert stably; $rendered of $n JSON frames as the XML with render, $NSAME of camera_around_david with a farm of two workers"
 }
 
 echo "== JSON scenes ($BIN$([ "$SANITIZED" = 1 ] && echo ", sanitizer build: time bounds x$SCALE"))"
