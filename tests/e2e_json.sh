@@ -243,10 +243,15 @@ case_resume_video() {
     local nref
     nref=$(find "$d/ref" -name '*.png' | wc -l)
     [ "$nref" -ge 24 ] || WHY+="orbit.json gave $nref images; "
-    start_proc killed "$BIN" render -q -j 2 -o "$d/out" --status "$d/status.json" scenes/orbit.json
-    local p=$SPID
-    wait_status "$d/status.json" "$p" "$T_JOB" '[ "$ST_IMAGES_DONE" -ge 3 ]' ||
-        WHY+="(setup) no 3 images before the kill; "
+    # -j 1, stopped (SIGSTOP) the moment its third frame is on disk, then killed: what it
+    # wrote is what a crash leaves
+    start_proc killed "$BIN" render -q -j 1 -o "$d/out" scenes/orbit.json
+    local p=$SPID deadline=$(($(now_ms) + T_JOB * 1000))
+    while alive "$p" && [ "$(now_ms)" -lt "$deadline" ] &&
+        [ "$(find "$d/out" -maxdepth 1 -name '*.png' 2>/dev/null | wc -l)" -lt 3 ]; do
+        sleep 0.01
+    done
+    kill -STOP "$p" 2>/dev/null
     kill_hard "$p"
     local before
     before=$(find "$d/out" -name '*.png' | wc -l)
