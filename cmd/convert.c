@@ -11,6 +11,7 @@
 #include "base/fileio.h"
 #include "base/xmalloc.h"
 #include "cmd/cmd.h"
+#include "cmd/inputs.h"
 #include "core/scene_file.h"
 
 /* Largest scene file read (as the loader's own limit). */
@@ -39,12 +40,6 @@ static int s_report(const struct diag *d)
     diag_format(d, line, sizeof line);
     fprintf(stderr, "tessera convert: %s\n", line);
     return diag_exit_status(d->code);
-}
-
-static int s_ends(const char *s, const char *suffix)
-{
-    size_t l = strlen(s), k = strlen(suffix);
-    return l >= k && !strcmp(s + l - k, suffix);
 }
 
 struct s_ply_check {
@@ -147,7 +142,8 @@ static int s_convert_dir(const char *in, const char *out, int to)
     memset(&agg, 0, sizeof agg);
     struct dirent *e;
     while ((e = readdir(dir)) != NULL) {
-        int is_xml = s_ends(e->d_name, ".xml"), is_json = s_ends(e->d_name, ".json");
+        int is_xml = inputs_has_suffix(e->d_name, ".xml"),
+            is_json = inputs_has_suffix(e->d_name, ".json");
         if (e->d_name[0] == '.' || (!is_xml && !is_json))
             continue;
         int to_json = to >= 0 ? to : is_xml;
@@ -218,9 +214,9 @@ int cmd_convert(int argc, char **argv)
         return s_convert_dir(in, out, to);
     }
     if (to < 0) {
-        if (s_ends(out, ".json"))
+        if (inputs_has_suffix(out, ".json"))
             to = 1;
-        else if (s_ends(out, ".xml"))
+        else if (inputs_has_suffix(out, ".xml"))
             to = 0;
         else {
             fprintf(stderr, "tessera convert: %s: name it .xml or .json, or give --to xml|json\n",

@@ -53,10 +53,10 @@ static void s_push(char ***list, int *n, const char *s)
     (*list)[(*n)++] = xstrdup(s);
 }
 
-static int s_has_suffix(const char *name, const char *suffix)
+int inputs_has_suffix(const char *name, const char *suffix)
 {
     size_t l = strlen(name), k = strlen(suffix);
-    return l > k && !strcmp(name + l - k, suffix);
+    return l >= k && !strcmp(name + l - k, suffix);
 }
 
 /* 1 if `dir` holds the .json twin of the .xml file `name`. */
@@ -82,8 +82,8 @@ int inputs_expand(char *const *args, int nargs, char ***out, int *n_out, int *tw
             int found = 0;
             struct dirent *e;
             while (dir && (e = readdir(dir)) != NULL) {
-                int xml = s_has_suffix(e->d_name, ".xml");
-                if (e->d_name[0] == '.' || (!xml && !s_has_suffix(e->d_name, ".json")))
+                int xml = inputs_has_suffix(e->d_name, ".xml");
+                if (e->d_name[0] == '.' || (!xml && !inputs_has_suffix(e->d_name, ".json")))
                     continue;
                 if (xml && s_has_json_twin(a, e->d_name)) {
                     if (twins)

@@ -23,6 +23,9 @@ int inputs_expand(char *const *args, int nargs, char ***out, int *n_out, int *tw
                   struct diag *d);
 void inputs_free(char **list, int n);
 
+/* 1 if name ends in suffix. */
+int inputs_has_suffix(const char *name, const char *suffix);
+
 /* Natural order: runs of digits compare as numbers, the rest byte by byte. */
 int inputs_natural_cmp(const char *a, const char *b);
 

@@ -105,13 +105,8 @@ struct s_parse {
  * (scene_json.h). */
 #define S_COLS SCENE_JSON_COLS
 
-static int s_pos_line(long pos)
-{
-    long l = pos / S_COLS;
-    return l > INT_MAX ? INT_MAX : (int)l;
-}
-
-static int s_pos_col(long pos) { return (int)(pos % S_COLS); }
+static int s_pos_line(long pos) { return scene_json_pos_line(pos); }
+static int s_pos_col(long pos) { return scene_json_pos_col(pos); }
 
 static int s_err(struct s_parse *P, long line, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
@@ -1572,11 +1567,7 @@ static xmlDoc *s_read_doc(const char *xml, size_t len, const char *name, struct 
                NULL;
     if (scene_json_sniff(xml, len))
         return scene_json_read(xml, len, name, d);
-    size_t lead = len >= 3 && !memcmp(xml, "\xEF\xBB\xBF", 3) ? 3 : 0;
-    while (lead < len &&
-           (xml[lead] == ' ' || xml[lead] == '\t' || xml[lead] == '\r' || xml[lead] == '\n'))
-        lead++;
-    if (lead == len)
+    if (scene_json_lead(xml, len) == len)
         return diag_set(d, DIAG_EINPUT, name, 0, "the scene file is empty"), NULL;
     xmlParserCtxt *ctx = xmlNewParserCtxt();
     if (!ctx)

@@ -31,11 +31,17 @@ static size_t s_bom(const char *t, size_t n)
 
 static int s_ws(unsigned char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
 
-int scene_json_sniff(const char *text, size_t len)
+size_t scene_json_lead(const char *text, size_t len)
 {
     size_t i = s_bom(text, len);
     while (i < len && s_ws((unsigned char)text[i]))
         i++;
+    return i;
+}
+
+int scene_json_sniff(const char *text, size_t len)
+{
+    size_t i = scene_json_lead(text, len);
     if (i == len)
         return 0;
     unsigned char c = (unsigned char)text[i];
@@ -192,8 +198,8 @@ static int s_fail(struct s_build *B, long pos, const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    diag_set_at(B->d, DIAG_EINPUT, B->name, (int)(pos / SCENE_JSON_COLS),
-                (int)(pos % SCENE_JSON_COLS), "%s", msg);
+    diag_set_at(B->d, DIAG_EINPUT, B->name, scene_json_pos_line(pos), scene_json_pos_col(pos), "%s",
+                msg);
     return -1;
 }
 
@@ -341,7 +347,7 @@ xmlDoc *scene_json_read(const char *text, size_t len, const char *name, struct d
     if (S.n > SCENE_JSON_MAX_VALUES) {
         long at = S.v[SCENE_JSON_MAX_VALUES].pos;
         free(S.v);
-        diag_set_at(d, DIAG_ELIMIT, name, (int)(at / SCENE_JSON_COLS), (int)(at % SCENE_JSON_COLS),
+        diag_set_at(d, DIAG_ELIMIT, name, scene_json_pos_line(at), scene_json_pos_col(at),
                     "more than %d JSON values (numbers of a mesh go in one string, as "
                     "\"_data\": \"1 2 3 ...\")",
                     SCENE_JSON_MAX_VALUES);

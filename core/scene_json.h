@@ -21,6 +21,7 @@
 #ifndef TESSERA_CORE_SCENE_JSON_H
 #define TESSERA_CORE_SCENE_JSON_H
 
+#include <limits.h>
 #include <stddef.h>
 
 #include <libxml/tree.h>
@@ -31,14 +32,26 @@
  * columns count characters and saturate at SCENE_JSON_COLS - 1. */
 #define SCENE_JSON_COLS (1L << 20)
 
+/* The line and the column of a position (0 when unknown); lines saturate at INT_MAX. */
+static inline int scene_json_pos_line(long pos)
+{
+    long l = pos / SCENE_JSON_COLS;
+    return l > INT_MAX ? INT_MAX : (int)l;
+}
+static inline int scene_json_pos_col(long pos) { return (int)(pos % SCENE_JSON_COLS); }
+
 /* Most levels of nesting accepted; the format needs six. */
 #define SCENE_JSON_MAX_NESTING 64
 /* Most values (objects, arrays, strings, numbers, literals) in one document: the
  * course's largest scene has a few thousand; each costs a few hundred bytes as a tree. */
 #define SCENE_JSON_MAX_VALUES (1 << 21)
 
-/* 1 if `text` (after an optional UTF-8 byte order mark and white space) starts as
- * a JSON document would rather than as XML ('<'); 0 otherwise. */
+/* Bytes of a UTF-8 byte order mark and white space at the start of text: len for a
+ * text that holds nothing else. */
+size_t scene_json_lead(const char *text, size_t len);
+
+/* 1 if `text` (after scene_json_lead) starts as a JSON document would rather than as
+ * XML ('<'); 0 otherwise. */
 int scene_json_sniff(const char *text, size_t len);
 
 /* Parses JSON text into an element tree rooted at <Scene>. `name` is the file name
