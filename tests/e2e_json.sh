@@ -73,6 +73,19 @@ run() {
     RC=$?
 }
 
+# farm_render OUTDIR SCENE...: a coordinator on $EP and two workers (-j 1, each with a
+# cache of its own in $CD) render SCENE... into OUTDIR; the coordinator must exit 0.
+farm_render() {
+    local out=$1
+    shift
+    start_proc coord "$BIN" coordinator --bind "$EP" -o "$out" -q "$@"
+    local c=$SPID
+    wait_listen "$((10 * SCALE))" || WHY+="the coordinator did not listen on $PORT; "
+    start_worker w1 -j 1 --cache "$CD/cache1"
+    start_worker w2 -j 1 --cache "$CD/cache2"
+    coord_finish "$c" coord 0 "$T_JOB"
+}
+
 # want_rc NAME WANT: RC is WANT; a failing run says one line.
 want_rc() {
     [ "$RC" = "$2" ] || WHY+="$1: exit $RC, expected $2 (stderr: $(oneline "$CD/$1.err")); "
@@ -223,12 +236,7 @@ case_both_forms() {
     want_rc list 0
     check_same "$d/list" "$d/ref"
     # the farm: JSON scenes and their PLY files shipped by content hash to two workers
-    start_proc coord "$BIN" coordinator --bind "$EP" -o "$d/farm" -q "$d/frames" scenes/orbit.json
-    local c=$SPID
-    wait_listen "$((10 * SCALE))" || WHY+="the coordinator did not listen on $PORT; "
-    start_worker w1 -j 1 --cache "$d/cache1"
-    start_worker w2 -j 1 --cache "$d/cache2"
-    coord_finish "$c" coord 0 "$T_JOB"
+    farm_render "$d/farm" "$d/frames" scenes/orbit.json
     run orbit render -q -j 2 -o "$d/orbit" scenes/orbit.json
     cp "$d/ref"/*.png "$d/orbit/"
     check_same "$d/farm" "$d/orbit"
@@ -341,12 +349,7 @@ EOF
         rendered=$((rendered + NSAME))
     done
     # the farm: a coordinator and two workers over TCP
-    start_proc coord "$BIN" coordinator --bind "$EP" -o "$d/farm" -q "$d/jf_camera"
-    local c=$SPID
-    wait_listen "$((10 * SCALE))" || WHY+="the coordinator did not listen on $PORT; "
-    start_worker w1 -j 1
-    start_worker w2 -j 1
-    coord_finish "$c" coord 0 "$T_JOB"
+    farm_render "$d/farm" "$d/jf_camera"
     check_same "$d/farm" "$d/x_camera"
     INFO="$same of 720 frames convert to the course's JSON; $((nconv - unstable)) of $nconv course scene files convert stably; $rendered of $n JSON frames as the XML with render, $NSAME of camera_around_david with a farm of two workers"
 }
