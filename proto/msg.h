@@ -38,6 +38,45 @@
 #define PROTO_RUN_BIT 0x80000000u
 #define PROTO_RUN_MIN 3
 
+/* The client's conversation with a service (PROTOCOL.md, "Clients"). */
+#define PROTO_MAX_SCENES 65536      /* scenes one SUBMIT names */
+#define PROTO_MAX_NEED 65536        /* hashes one NEED lists */
+#define PROTO_MAX_CHUNK (1u << 20)  /* bytes of one PUT or DATA */
+#define PROTO_MAX_LIST 65536        /* records one JOBS, WORKERS or IMAGES holds */
+#define PROTO_PRIORITY_MIN (-1000)
+#define PROTO_PRIORITY_MAX 1000
+/* job states (JOBS records) */
+enum proto_job_state {
+    PROTO_JOB_QUEUED = 1,
+    PROTO_JOB_RUNNING,
+    PROTO_JOB_PAUSED,
+    PROTO_JOB_DONE,
+    PROTO_JOB_FAILED,
+    PROTO_JOB_CANCELLED,
+};
+#define PROTO_JOB_STATE_MAX PROTO_JOB_CANCELLED
+/* QUERY.what */
+enum proto_query {
+    PROTO_QUERY_JOBS = 1, /* every job: answered by JOBS */
+    PROTO_QUERY_JOB,      /* one job (QUERY.job): JOBS with one record */
+    PROTO_QUERY_WORKERS,  /* WORKERS */
+    PROTO_QUERY_IMAGES,   /* a job's images: IMAGES */
+};
+#define PROTO_QUERY_MAX PROTO_QUERY_IMAGES
+/* CONTROL.action */
+enum proto_action {
+    PROTO_ACT_PAUSE = 1,
+    PROTO_ACT_RESUME,
+    PROTO_ACT_CANCEL,
+    PROTO_ACT_PRIORITY, /* CONTROL.value is the new priority */
+};
+#define PROTO_ACT_MAX PROTO_ACT_PRIORITY
+/* worker states (WORKERS records) */
+enum proto_worker_state { PROTO_WORKER_IDLE = 1, PROTO_WORKER_BUSY, PROTO_WORKER_SILENT };
+/* image states (IMAGES records) */
+enum proto_image_state { PROTO_IMAGE_PENDING = 1, PROTO_IMAGE_WRITTEN, PROTO_IMAGE_FAILED };
+#define PROTO_NO_ETA UINT32_MAX
+
 /* TILE flags */
 #define PROTO_TILE_CULL 1u /* back-face culling on */
 #define PROTO_TILE_FLAGS_ALL PROTO_TILE_CULL
@@ -55,7 +94,18 @@
     X(MSG_GOODBYE, 9, "GOODBYE")     \
     X(MSG_ERROR, 10, "ERROR")        \
     X(MSG_MANIFEST, 11, "MANIFEST")  \
-    X(MSG_LOADED, 12, "LOADED")
+    X(MSG_LOADED, 12, "LOADED")      \
+    X(MSG_SUBMIT, 13, "SUBMIT")      \
+    X(MSG_NEED, 14, "NEED")          \
+    X(MSG_PUT, 15, "PUT")            \
+    X(MSG_STORED, 16, "STORED")      \
+    X(MSG_QUERY, 17, "QUERY")        \
+    X(MSG_JOBS, 18, "JOBS")          \
+    X(MSG_WORKERS, 19, "WORKERS")    \
+    X(MSG_IMAGES, 20, "IMAGES")      \
+    X(MSG_CONTROL, 21, "CONTROL")    \
+    X(MSG_GET, 22, "GET")            \
+    X(MSG_DATA, 23, "DATA")
 
 enum msg_type {
 #define MSG_X_ENUM(name, value, text) name = value,
@@ -72,6 +122,45 @@ struct msg_str {
 struct msg_file {
     struct msg_str path;
     uint8_t hash[PROTO_HASH_SIZE];
+};
+
+/* One scene of a SUBMIT: its XML blob, its file name, and its plyFile names
+ * with their blobs (files[first_file .. first_file + nfiles - 1] of the
+ * message's flat file list). */
+struct msg_scene {
+    uint8_t xml[PROTO_HASH_SIZE];
+    struct msg_str name;
+    uint32_t first_file, nfiles;
+};
+
+/* A job as a service reports it (JOBS). */
+struct msg_job {
+    uint64_t id;
+    struct msg_str name, owner;
+    uint8_t state;    /* enum proto_job_state */
+    int32_t priority; /* PROTO_PRIORITY_MIN .. PROTO_PRIORITY_MAX */
+    uint32_t images_done, images_failed, images_total;
+    uint64_t tiles_done, tiles_total;
+    uint32_t eta_s;        /* PROTO_NO_ETA: no rate yet */
+    uint64_t submitted_us; /* Unix time, microseconds */
+    uint32_t tile;
+};
+
+/* A worker as a service reports it (WORKERS). */
+struct msg_worker {
+    struct msg_str name;
+    uint32_t threads;
+    uint8_t state;        /* enum proto_worker_state */
+    uint64_t job;         /* the job of its latest tiles, 0: none */
+    uint32_t tiles_per_s; /* over the last minute, times 100 */
+    uint32_t heard_ms;    /* since it was last heard */
+};
+
+/* An image of a job (IMAGES). */
+struct msg_image {
+    struct msg_str name;
+    uint8_t state; /* enum proto_image_state */
+    uint64_t size; /* bytes of the PNG once written, else 0 */
 };
 
 struct msg {
@@ -133,6 +222,70 @@ struct msg {
             uint32_t build_us;
             uint64_t triangles;
         } loaded;
+        /* ---- clients of a service ---- */
+        struct {
+            uint32_t request;
+            uint8_t token[PROTO_HASH_SIZE]; /* the client's: a retried SUBMIT is one job */
+            struct msg_str name, owner;
+            int32_t priority;
+            uint32_t tile, flags; /* tile side; PROTO_TILE_* */
+            uint32_t nscenes, nfiles;
+            struct msg_scene *scenes; /* decode: allocated, freed by msg_release */
+            struct msg_file *files;   /* decode: allocated, freed by msg_release */
+        } submit;
+        struct {
+            uint32_t request;
+            uint32_t count;
+            const uint8_t *hashes; /* count * PROTO_HASH_SIZE bytes (decode: into the frame) */
+        } need;
+        struct {
+            uint8_t hash[PROTO_HASH_SIZE];
+            uint32_t total, offset, len; /* the blob's size; this chunk's place and bytes */
+            const uint8_t *data;         /* decode: into the frame */
+        } put;
+        struct {
+            uint8_t hash[PROTO_HASH_SIZE];
+            uint32_t have; /* bytes the service holds; == total: stored and checked */
+        } stored;
+        struct {
+            uint32_t request;
+            uint8_t what; /* enum proto_query */
+            uint64_t job; /* PROTO_QUERY_JOB, PROTO_QUERY_IMAGES; else 0 */
+        } query;
+        struct {
+            uint32_t request;
+            uint32_t count;
+            struct msg_job *jobs; /* decode: allocated, freed by msg_release */
+        } jobs;
+        struct {
+            uint32_t request;
+            uint32_t count;
+            struct msg_worker *workers; /* decode: allocated */
+        } workers;
+        struct {
+            uint32_t request;
+            uint64_t job;
+            uint32_t count;
+            struct msg_image *images; /* decode: allocated */
+        } images;
+        struct {
+            uint32_t request;
+            uint64_t job;
+            uint8_t action; /* enum proto_action */
+            int32_t value;  /* PROTO_ACT_PRIORITY: the priority; else 0 */
+        } control;
+        struct {
+            uint32_t request;
+            uint64_t job;
+            struct msg_str name; /* an image of the job, looked up, never a path */
+            uint64_t offset;
+        } get;
+        struct {
+            uint32_t request;
+            uint64_t total, offset; /* the image's size; this chunk's place */
+            uint32_t len;
+            const uint8_t *data; /* decode: into the frame */
+        } data;
     } u;
 };
 
