@@ -105,6 +105,8 @@ struct s_load {
     uint32_t nfiles;
     char **names; /* owned copies of the plyFile strings */
     uint64_t triangles;
+    assets_read_fn read; /* NULL: plyFile names are paths from the scene's folder */
+    void *read_ctx;
 };
 
 static struct mesh *s_resolve_ply(void *ctx, const char *rel, struct diag *d)
@@ -112,11 +114,20 @@ static struct mesh *s_resolve_ply(void *ctx, const char *rel, struct diag *d)
     struct s_load *L = ctx;
     struct assets *a = L->a;
     char path[8192];
+    struct s_blob *b = NULL;
+    if (L->read) {
+        size_t len;
+        uint8_t *bytes = L->read(L->read_ctx, rel, &len, d);
+        if (!bytes)
+            return NULL;
+        b = s_add_blob(a, bytes, len);
+        snprintf(path, sizeof path, "%s", rel);
+        goto parse;
+    }
     if (rel[0] == '/')
         snprintf(path, sizeof path, "%s", rel);
     else
         snprintf(path, sizeof path, "%s/%s", L->dir, rel);
-    struct s_blob *b = NULL;
     size_t plen = strlen(path);
     uint64_t at;
     if (hashmap_get(a->path_of, path, plen, &at))
@@ -131,6 +142,7 @@ static struct mesh *s_resolve_ply(void *ctx, const char *rel, struct diag *d)
         hashmap_get(a->blob_of, b->b.hash, PROTO_HASH_SIZE, &bi);
         hashmap_put(a->path_of, path, plen, bi);
     }
+parse:
     if (!b->mesh) {
         struct ply_mesh pm;
         if (ply_parse(b->b.data, b->b.size, path, &pm, d) != 0)
@@ -172,16 +184,34 @@ static double s_now_ms(void)
     return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
+static int s_add_scene(struct assets *a, const char *path, char *xml, size_t len,
+                       assets_read_fn read, void *read_ctx, struct diag *d);
+
 int assets_add_scene(struct assets *a, const char *path, struct diag *d)
 {
-    double t0 = s_now_ms();
     char *xml;
     size_t len;
     if (fileio_read_all(path, ASSETS_MAX_FILE, &xml, &len, d) != 0)
         return d->code;
+    return s_add_scene(a, path, xml, len, NULL, NULL, d);
+}
+
+int assets_add_scene_bytes(struct assets *a, const char *name, char *xml, size_t len,
+                           assets_read_fn read, void *read_ctx, struct diag *d)
+{
+    return s_add_scene(a, name, xml, len, read, read_ctx, d);
+}
+
+/* Takes xml (malloc'd, len bytes) whatever happens. */
+static int s_add_scene(struct assets *a, const char *path, char *xml, size_t len,
+                       assets_read_fn read, void *read_ctx, struct diag *d)
+{
+    double t0 = s_now_ms();
     struct s_load L;
     memset(&L, 0, sizeof L);
     L.a = a;
+    L.read = read;
+    L.read_ctx = read_ctx;
     fileio_dirname(path, L.dir, sizeof L.dir);
     struct scene *s = scene_file_parse(xml, len, path, s_resolve_ply, &L, d);
     int rc = 0;

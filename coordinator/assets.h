@@ -53,6 +53,12 @@ void assets_destroy(struct assets **a);
  * with *d set (the scene is then not added). */
 int assets_add_scene(struct assets *a, const char *path, struct diag *d);
 
+/* The bytes of a scene's plyFile `rel` (malloc'd, *len), or NULL and *d. */
+typedef uint8_t *(*assets_read_fn)(void *ctx, const char *rel, size_t *len, struct diag *d);
+/* The same for a scene given as bytes (xml: malloc'd, taken whatever happens)
+ * named `name`, whose PLY files `read` gives. */
+int assets_add_scene_bytes(struct assets *a, const char *name, char *xml, size_t len,
+                           assets_read_fn read, void *read_ctx, struct diag *d);
 const struct assets_scene *assets_scene(const struct assets *a, int index);
 int assets_scene_count(const struct assets *a);
 /* The scene whose identity is `hash`, or -1. */

@@ -60,11 +60,31 @@ static void s_error_to(struct farm *F, const uint8_t *id, size_t n, int code, co
 
 /* ---- faults ------------------------------------------------------------------- */
 
+/* Every lease of a session, in every job, is void: its tiles return. */
+static uint32_t s_release_everywhere(struct farm *F, uint32_t key)
+{
+    uint32_t all = 0;
+    for (uint32_t i = 0; i < F->njobs; i++) {
+        uint32_t n = jobs_release_worker(F->jobs[i]->jobs, key);
+        F->jobs[i]->rep->tiles_requeued += n;
+        all += n;
+    }
+    return all;
+}
+
+void farm_job_ident(const struct farm *F, const struct farm_job *J, const char *ident,
+                    char out[REGISTRY_IDENT_MAX])
+{
+    if (F->service && J)
+        snprintf(out, REGISTRY_IDENT_MAX, "job%llu/%s", (unsigned long long)J->id, ident);
+    else
+        snprintf(out, REGISTRY_IDENT_MAX, "%s", ident);
+}
+
 /* A session ends (goodbye, violation, gone, forgotten): its tiles return. */
 void conversation_end(struct farm *F, struct registry_worker *w, const char *why)
 {
-    uint32_t n = jobs_release_worker(F->jobs, w->key);
-    F->rep->tiles_requeued += n;
+    uint32_t n = s_release_everywhere(F, w->key);
     log_msg(LOG_INFO, "tessera: worker %s left: %s (%u tiles back in the queue)", w->name, why, n);
     registry_close(F->reg, w);
     conversation_check_suspects(
@@ -72,19 +92,35 @@ void conversation_end(struct farm *F, struct registry_worker *w, const char *why
 }
 
 /* A worker did something only a faulty or hostile worker does; at
- * COORD_MAX_WORKER_FAULTS it is blocklisted for the rest of the job. */
-void conversation_fault(struct farm *F, const char *ident, const char *name, const char *why)
+ * COORD_MAX_WORKER_FAULTS it is blocklisted for the rest of the job (J; NULL:
+ * a fault against the farm, a protocol violation). In a service a job's
+ * blocklist is the job's: the worker goes on with the other jobs. */
+void conversation_fault(struct farm *F, struct farm_job *J, const char *ident, const char *name,
+                        const char *why)
 {
-    if (registry_blocked(F->reg, ident))
+    char judged[REGISTRY_IDENT_MAX];
+    farm_job_ident(F, J, ident, judged);
+    if (registry_blocked(F->reg, judged) || registry_blocked(F->reg, ident))
         return; /* judged already */
-    uint32_t n = registry_fault(F->reg, ident);
-    F->rep->worker_faults++;
+    uint32_t n = registry_fault(F->reg, judged);
+    struct coord_report *rep = J ? J->rep : F->rep;
+    rep->worker_faults++;
     log_msg(LOG_ERROR, "tessera: worker %s: fault %u of %d: %s", name, n, COORD_MAX_WORKER_FAULTS,
             why);
     if (n < COORD_MAX_WORKER_FAULTS)
         return;
-    if (registry_block(F->reg, ident) == 1)
-        F->rep->workers_blocklisted++;
+    if (registry_block(F->reg, judged) == 1)
+        rep->workers_blocklisted++;
+    if (F->service && J) {
+        log_msg(LOG_ERROR, "tessera: worker %s is blocklisted for job %llu", name,
+                (unsigned long long)J->id);
+        for (uint32_t i = 0; i < registry_count(F->reg); i++) {
+            struct registry_worker *w = registry_at(F->reg, i);
+            if (!strcmp(w->ident, ident))
+                J->rep->tiles_requeued += jobs_release_worker(J->jobs, w->key);
+        }
+        return;
+    }
     log_msg(LOG_ERROR, "tessera: worker %s is blocklisted for this job", name);
     for (uint32_t i = 0; i < registry_count(F->reg); i++) {
         struct registry_worker *w = registry_at(F->reg, i);
@@ -105,7 +141,7 @@ void conversation_violation(struct farm *F, struct registry_worker *w, const cha
     F->rep->violations++;
     conversation_goodbye(F, w->id, w->idlen, "protocol violation");
     conversation_end(F, w, why);
-    conversation_fault(F, ident, name, text);
+    conversation_fault(F, NULL, ident, name, text);
 }
 
 /* ---- HELLO -------------------------------------------------------------------- */
@@ -147,6 +183,11 @@ static void s_on_hello(struct farm *F, const struct link_in *in)
         conversation_goodbye(F, in->peer, in->peer_len, "blocklisted for this job");
         return;
     }
+    if (keyed && F->may_work && !F->may_work(F->ctx, key)) {
+        conversation_goodbye(F, in->peer, in->peer_len,
+                             "this key may submit jobs, not take tiles (--allow)");
+        return;
+    }
     uint32_t threads = m->u.hello.threads ? m->u.hello.threads : 1;
     double now = farm_now_ms();
     struct registry_worker *w = registry_find(F->reg, in->peer, in->peer_len);
@@ -158,8 +199,7 @@ static void s_on_hello(struct farm *F, const struct link_in *in)
         return;
     }
     if (w) { /* a reconnect on the same connection: a new session */
-        uint32_t n = jobs_release_worker(F->jobs, registry_restart(F->reg, w));
-        F->rep->tiles_requeued += n;
+        uint32_t n = s_release_everywhere(F, registry_restart(F->reg, w));
         log_msg(LOG_INFO, "tessera: worker %s said HELLO again (%u tiles back in the queue)",
                 w->name, n);
     } else {
@@ -172,7 +212,7 @@ static void s_on_hello(struct farm *F, const struct link_in *in)
         }
         if (evicted) {
             F->rep->sessions_evicted++;
-            F->rep->tiles_requeued += jobs_release_worker(F->jobs, old);
+            s_release_everywhere(F, old);
         }
     }
     snprintf(w->name, sizeof w->name, "%s", name);
@@ -187,12 +227,12 @@ static void s_on_hello(struct farm *F, const struct link_in *in)
 /* ---- results and errors --------------------------------------------------------- */
 
 /* Does a RESULT carry the rectangle of its lease (a span's, for a span)? */
-static int s_rect_matches(const struct farm *F, const struct msg *m)
+static int s_rect_matches(const struct farm_job *J, uint64_t lease, const struct msg *m)
 {
-    if (!jobs_lease_tiles(F->jobs, m->u.result.lease))
+    if (!jobs_lease_tiles(J->jobs, lease))
         return 1; /* its image's records are gone: nothing to check it against */
     struct jobs_rect r;
-    jobs_lease_rect(F->jobs, m->u.result.lease, &r);
+    jobs_lease_rect(J->jobs, lease, &r);
     return m->u.result.x == r.x && m->u.result.y == r.y && m->u.result.w == r.w &&
            m->u.result.h == r.h;
 }
@@ -202,58 +242,70 @@ static int s_rect_matches(const struct farm *F, const struct msg *m)
 static int s_on_result(struct farm *F, struct registry_worker *w, struct link_in *in)
 {
     const struct msg *m = &in->m;
-    uint64_t lease = m->u.result.lease;
-    int mine = registry_answered(w, lease) > 0;
-    if (jobs_tile_of_lease(F->jobs, lease) < 0) {
+    int mine = registry_answered(w, m->u.result.lease) > 0;
+    struct farm_job *J = farm_job_of_lease(F, m->u.result.lease);
+    if (!J) { /* its job is no longer in work (finished, cancelled): late */
+        if (!mine && !F->service) {
+            conversation_violation(F, w, "a result for a tile it was never given");
+            return 0;
+        }
+        F->rep->results_dropped++;
+        if (mine)
+            dispatch_worker(F, w);
+        return 0;
+    }
+    uint64_t lease = farm_local_lease(m->u.result.lease);
+    if (jobs_tile_of_lease(J->jobs, lease) < 0) {
         conversation_violation(F, w, "a result for a tile it was never given");
         return 0;
     }
-    if (!s_rect_matches(F, m)) {
+    if (!s_rect_matches(J, lease, m)) {
         conversation_violation(F, w, "a result's rectangle does not match its lease");
         return 0;
     }
     struct jobs_verdict v;
-    jobs_result(F->jobs, lease, w->key, &v);
+    jobs_result(J->jobs, lease, w->key, &v);
     if (v.foreign) {
         conversation_violation(F, w, "a result for a tile leased to another worker");
         return 0;
     }
     if (!v.accepted)
-        F->rep->results_dropped++;
-    uint32_t image = jobs_tile_image(F->jobs, (uint32_t)v.tile);
-    int arg = F->arg_of_assets[jobs_image(F->jobs, image)->scene];
+        J->rep->results_dropped++;
+    uint32_t image = jobs_tile_image(J->jobs, (uint32_t)v.tile);
+    int arg = farm_arg_of(J, jobs_image(J->jobs, image)->scene);
     uint32_t n = 0;
     for (uint32_t k = 0; k < v.n; k++)
         n += v.accepted >> k & 1;
     if (n) {
-        double us = (double)m->u.result.render_us / v.n, *mean = &F->tile_us[arg];
+        double us = (double)m->u.result.render_us / v.n, *mean = &J->tile_us[arg];
         us = us > 1.0 ? us : 1.0;
         *mean = *mean > 0.0 ? (1.0 - COORD_SPAN_WEIGHT) * *mean + COORD_SPAN_WEIGHT * us : us;
-        F->rep->tiles_rendered += n;
-        F->rays += m->u.result.rays;
-        F->rep->scenes[arg].rays += m->u.result.rays;
+        J->rep->tiles_rendered += n;
+        J->rays += m->u.result.rays;
+        J->rep->scenes[arg].rays += m->u.result.rays;
     }
     if (mine)
         dispatch_worker(F, w);
-    int kept = assembly_take(F->images, in, w->key, (uint32_t)v.tile, v.n, v.accepted, v.duplicate);
+    int kept = assembly_take(J->images, in, w->key, (uint32_t)v.tile, v.n, v.accepted, v.duplicate);
     /* the workers that failed these tiles failed where another succeeded */
     for (uint32_t k = 0; k < v.n; k++) {
         if (!(v.accepted >> k & 1))
             continue;
-        const struct jobs_tile *t = jobs_tile(F->jobs, (uint32_t)v.tile + k);
+        const struct jobs_tile *t = jobs_tile(J->jobs, (uint32_t)v.tile + k);
         for (uint8_t f = 0; f < t->nfailed; f++) {
             char ident[REGISTRY_IDENT_MAX], name[128];
             if (t->failed_by[f] != w->key && registry_who(F->reg, t->failed_by[f], ident, name))
-                conversation_fault(F, ident, name, "failed a tile that another worker rendered");
+                conversation_fault(F, J, ident, name, "failed a tile that another worker rendered");
         }
     }
     return kept;
 }
 
-static void s_fail_image(struct farm *F, uint32_t image, int code, const char *why)
+static void s_fail_image(struct farm *F, struct farm_job *J, uint32_t image, int code,
+                         const char *why)
 {
-    const struct jobs_image *ji = jobs_image(F->jobs, image);
-    if (ji->failed || assembly_image_busy(F->images, image))
+    const struct jobs_image *ji = jobs_image(J->jobs, image);
+    if (ji->failed || assembly_image_busy(J->images, image))
         return;
     const struct assets_scene *sc = assets_scene(F->assets, (int)ji->scene);
     struct diag d;
@@ -261,22 +313,22 @@ static void s_fail_image(struct farm *F, uint32_t image, int code, const char *w
     diag_set(&d, DIAG_EINTERNAL, sc->file, 0, "image %s failed: %s",
              sc->cameras[ji->camera].image_name, why);
     farm_say(&d);
-    farm_fail(F, diag_exit_status(code) == 2 ? 2 : 1);
-    int arg = F->arg_of_assets[ji->scene];
-    F->rep->scenes[arg].ok = 0;
-    F->rep->images_failed++;
-    jobs_fail_image(F->jobs, image);
-    assembly_fail_image(F->images, image);
-    jobs_image_release(F->jobs, image);
-    if (--F->images_left[arg] == 0)
-        F->rep->scenes[arg].render_ms = farm_now_ms() - F->first_tile_ms[arg];
+    farm_fail(J, diag_exit_status(code) == 2 ? 2 : 1);
+    int arg = farm_arg_of(J, ji->scene);
+    J->rep->scenes[arg].ok = 0;
+    J->rep->images_failed++;
+    jobs_fail_image(J->jobs, image);
+    assembly_fail_image(J->images, image);
+    jobs_image_release(J->jobs, image);
+    farm_image_settled(J, image);
 }
 
 /* A tile that failed on COORD_MAX_TILE_FAILURES workers, or on every worker
  * there is, fails its image; the rest of the job goes on. */
-static void s_check_tile(struct farm *F, uint32_t tile, int code, const char *why)
+static void s_check_tile(struct farm *F, struct farm_job *J, uint32_t tile, int code,
+                         const char *why)
 {
-    const struct jobs_tile *t = jobs_tile(F->jobs, tile);
+    const struct jobs_tile *t = jobs_tile(J->jobs, tile);
     if (t->state != JOBS_PENDING || t->nfailed == 0)
         return;
     int everywhere = t->nfailed >= COORD_MAX_TILE_FAILURES;
@@ -297,27 +349,39 @@ static void s_check_tile(struct farm *F, uint32_t tile, int code, const char *wh
     char text[DIAG_MSG_MAX];
     snprintf(text, sizeof text, "a tile failed on %u worker%s: %s", t->nfailed,
              t->nfailed == 1 ? "" : "s", why);
-    s_fail_image(F, jobs_tile_image(F->jobs, tile), code, text);
+    s_fail_image(F, J, jobs_tile_image(J->jobs, tile), code, text);
 }
 
 void conversation_check_suspects(struct farm *F)
 {
-    size_t k = 0;
-    for (size_t i = 0; i < F->nsuspects; i++) {
-        uint32_t tile = F->suspects[i];
-        s_check_tile(F, tile, DIAG_EINTERNAL, "and no other worker is connected");
-        uint8_t st = jobs_tile(F->jobs, tile)->state;
-        if (st == JOBS_PENDING || st == JOBS_LEASED)
-            F->suspects[k++] = tile;
+    for (uint32_t j = 0; j < F->njobs; j++) {
+        struct farm_job *J = F->jobs[j];
+        size_t k = 0;
+        for (size_t i = 0; i < J->nsuspects; i++) {
+            uint32_t tile = J->suspects[i];
+            s_check_tile(F, J, tile, DIAG_EINTERNAL, "and no other worker is connected");
+            uint8_t st = jobs_tile(J->jobs, tile)->state;
+            if (st == JOBS_PENDING || st == JOBS_LEASED)
+                J->suspects[k++] = tile;
+        }
+        J->nsuspects = k;
     }
-    F->nsuspects = k;
+}
+
+void conversation_tile_exhausted(struct farm *F, struct farm_job *J, uint32_t tile)
+{
+    s_fail_image(F, J, jobs_tile_image(J->jobs, tile), DIAG_EINTERNAL,
+                 "a tile was issued the most times a tile may be");
 }
 
 static void s_on_error(struct farm *F, struct registry_worker *w, const struct msg *m)
 {
-    uint64_t lease = m->u.error.lease;
-    if (lease == 0 || !registry_answered(w, lease))
+    if (m->u.error.lease == 0 || !registry_answered(w, m->u.error.lease))
         return; /* not about a lease, or not one it holds (stale) */
+    struct farm_job *J = farm_job_of_lease(F, m->u.error.lease);
+    if (!J)
+        return; /* its job is no longer in work */
+    uint64_t lease = farm_local_lease(m->u.error.lease);
     int code = -(int)m->u.error.code;
     if (code >= 0 || code < -200)
         code = DIAG_EINTERNAL;
@@ -325,31 +389,31 @@ static void s_on_error(struct farm *F, struct registry_worker *w, const struct m
         /* the worker is full (a tile beyond its credit, too many scenes): not
          * the tile's fault; it goes to whoever has room, and the worker gets
          * fewer at once */
-        F->rep->tiles_requeued += jobs_release(F->jobs, lease, w->key, 0);
+        J->rep->tiles_requeued += jobs_release(J->jobs, lease, w->key, 0);
         if (w->window > 1)
             w->window--;
         return;
     }
-    uint32_t n = jobs_release(F->jobs, lease, w->key, 1);
-    F->rep->tile_errors++;
-    F->rep->tiles_requeued += n;
+    uint32_t n = jobs_release(J->jobs, lease, w->key, 1);
+    J->rep->tile_errors++;
+    J->rep->tiles_requeued += n;
     char why[PROTO_MAX_STRING + 64];
     snprintf(why, sizeof why, "%.*s", (int)m->u.error.text.len, m->u.error.text.p);
     for (char *p = why; *p; p++)
         if ((unsigned char)*p < 0x20)
             *p = '?';
     log_msg(LOG_INFO, "tessera: worker %s failed a tile: %s", w->name, why);
-    int64_t first = jobs_tile_of_lease(F->jobs, lease);
-    uint32_t tiles = jobs_lease_tiles(F->jobs, lease);
+    int64_t first = jobs_tile_of_lease(J->jobs, lease);
+    uint32_t tiles = jobs_lease_tiles(J->jobs, lease);
     for (uint32_t k = 0; first >= 0 && k < tiles; k++) {
-        if (F->nsuspects == F->cap_suspects) {
-            F->cap_suspects = F->cap_suspects ? 2 * F->cap_suspects : 64;
-            F->suspects = xreallocarray(F->suspects, F->cap_suspects, sizeof *F->suspects);
+        if (J->nsuspects == J->cap_suspects) {
+            J->cap_suspects = J->cap_suspects ? 2 * J->cap_suspects : 64;
+            J->suspects = xreallocarray(J->suspects, J->cap_suspects, sizeof *J->suspects);
         }
-        F->suspects[F->nsuspects++] = (uint32_t)first + k;
-        s_check_tile(F, (uint32_t)first + k, code, why);
+        J->suspects[J->nsuspects++] = (uint32_t)first + k;
+        s_check_tile(F, J, (uint32_t)first + k, code, why);
     }
-    if (F->nsuspects > 4 * jobs_leased(F->jobs) + 1024)
+    if (J->nsuspects > 4 * jobs_leased(J->jobs) + 1024)
         conversation_check_suspects(F); /* prune settled ones */
 }
 
@@ -397,11 +461,15 @@ static void s_on_fetch(struct farm *F, struct registry_worker *w, const struct m
 static void s_on_loaded(struct farm *F, struct registry_worker *w, const struct msg *m)
 {
     int si = assets_find_scene(F->assets, m->u.loaded.scene);
-    if (si < 0 || F->arg_of_assets[si] < 0)
-        return; /* not a scene of this job's images */
+    struct farm_job *J = NULL;
+    for (uint32_t i = 0; si >= 0 && i < F->njobs && !J; i++)
+        if (farm_arg_of(F->jobs[i], (uint32_t)si) >= 0)
+            J = F->jobs[i];
+    if (!J)
+        return; /* not a scene of the images in work */
     w->loaded = si + 1;
-    F->rep->scene_loads++;
-    struct coord_scene_report *r = &F->rep->scenes[F->arg_of_assets[si]];
+    J->rep->scene_loads++;
+    struct coord_scene_report *r = &J->rep->scenes[farm_arg_of(J, (uint32_t)si)];
     if (r->build_ms == 0.0)
         r->build_ms = m->u.loaded.build_us / 1e3;
     r->triangles = m->u.loaded.triangles;
@@ -412,6 +480,13 @@ int conversation_on_message(struct farm *F, struct link_in *in)
     const struct msg *m = &in->m;
     if (m->type == MSG_HELLO) {
         s_on_hello(F, in);
+        return 0;
+    }
+    if (m->type >= MSG_SUBMIT) { /* a client's request */
+        if (F->on_client)
+            return F->on_client(F->ctx, in);
+        s_error_to(F, in->peer, in->peer_len, DIAG_EUSAGE,
+                   "this is a coordinator of one job, not a service (tessera serve)");
         return 0;
     }
     struct registry_worker *w = registry_find(F->reg, in->peer, in->peer_len);

@@ -27,9 +27,13 @@ void conversation_goodbye(struct farm *F, const uint8_t *id, size_t n, const cha
 
 /* A session ends: its tiles return, tiles failed by every worker left fail. */
 void conversation_end(struct farm *F, struct registry_worker *w, const char *why);
-/* A proven fault of identity `ident` (named `name` in the log); at
- * COORD_MAX_WORKER_FAULTS it is blocklisted and its sessions end. */
-void conversation_fault(struct farm *F, const char *ident, const char *name, const char *why);
+/* A proven fault of identity `ident` (named `name` in the log) in job J (NULL:
+ * against the farm); at COORD_MAX_WORKER_FAULTS it is blocklisted (for J in a
+ * service) and its sessions end (in a service: its tiles of J return). */
+void conversation_fault(struct farm *F, struct farm_job *J, const char *ident, const char *name,
+                        const char *why);
+/* A tile issued JOBS_MAX_EPOCH times fails its image. */
+void conversation_tile_exhausted(struct farm *F, struct farm_job *J, uint32_t tile);
 /* A protocol violation: GOODBYE, the session ends, one fault. */
 void conversation_violation(struct farm *F, struct registry_worker *w, const char *why);
 /* Tiles some worker failed: those failed by every worker there is fail their image. */

@@ -46,14 +46,23 @@ static int s_folder_failed(int err)
            err == ENOTDIR || err == EACCES || err == EPERM;
 }
 
+struct farm_job *farm_job_of_lease(const struct farm *F, uint64_t lease)
+{
+    uint16_t slot = (uint16_t)(lease >> FARM_SLOT_SHIFT);
+    for (uint32_t i = 0; i < F->njobs; i++)
+        if (F->jobs[i]->slot == slot)
+            return F->jobs[i];
+    return NULL;
+}
+
 /* What the image assembly reports: faults, written images, a full disk. */
-static void s_on_event(struct farm *F, const struct assembly_event *ev)
+static void s_on_event(struct farm *F, struct farm_job *J, const struct assembly_event *ev)
 {
     if (ev->kind == ASSEMBLY_DIFFERING) {
-        F->rep->duplicates_differing++;
+        J->rep->duplicates_differing++;
         char ident[REGISTRY_IDENT_MAX], name[128];
         if (registry_who(F->reg, ev->worker, ident, name))
-            conversation_fault(F, ident, name,
+            conversation_fault(F, J, ident, name,
                                "a duplicate result whose pixels differ from the accepted ones");
     } else if (ev->kind == ASSEMBLY_JOURNAL_LOST) {
         char line[DIAG_FILE_MAX + DIAG_MSG_MAX + 16];
@@ -63,49 +72,44 @@ static void s_on_event(struct farm *F, const struct assembly_event *ev)
                 "would render this job's unfinished images again)",
                 line);
     } else if (ev->kind == ASSEMBLY_WRITTEN || ev->kind == ASSEMBLY_WRITE_FAILED) {
-        const struct jobs_image *ji = jobs_image(F->jobs, ev->image);
-        int arg = F->arg_of_assets[ji->scene];
+        const struct jobs_image *ji = jobs_image(J->jobs, ev->image);
+        int arg = farm_arg_of(J, ji->scene);
         if (ev->kind == ASSEMBLY_WRITTEN) {
-            F->images_written++;
-            F->rep->scenes[arg].images++;
+            J->images_written++;
+            J->rep->scenes[arg].images++;
         } else if (!s_folder_failed(ev->d.err)) {
             farm_say(&ev->d); /* this image's own trouble (a folder under its name) */
-            farm_fail(F, 1);
-            F->rep->scenes[arg].ok = 0;
+            farm_fail(J, 1);
+            J->rep->scenes[arg].ok = 0;
         } else {
             /* the output folder cannot take the images (full, read-only, gone):
              * the job stops at the first, keeping what is written and
              * journaled for --resume, instead of rendering every frame to fail
              * it too */
-            if (!F->halted) {
+            if (!J->halted) {
                 char line[DIAG_FILE_MAX + DIAG_MSG_MAX + 16];
                 diag_format(&ev->d, line, sizeof line);
                 log_msg(LOG_ERROR,
                         "tessera: %s; stopping the job (%u of %u images written; "
                         "--resume renders the rest)",
-                        line, F->images_written + (uint32_t)F->rep->skipped,
-                        jobs_image_count(F->jobs) + (uint32_t)F->rep->skipped);
-                F->halted = 1;
+                        line, J->images_written + (uint32_t)J->rep->skipped,
+                        jobs_image_count(J->jobs) + (uint32_t)J->rep->skipped);
+                J->halted = 1;
             }
-            farm_fail(F, 1);
-            F->rep->scenes[arg].ok = 0;
+            farm_fail(J, 1);
+            J->rep->scenes[arg].ok = 0;
         }
-        double now = farm_now_ms();
-        if (--F->images_left[arg] == 0)
-            F->rep->scenes[arg].render_ms = now - F->first_tile_ms[arg];
-        if (F->job_first_tile_ms > 0.0)
-            F->rep->render_ms = now - F->job_first_tile_ms;
+        farm_image_settled(J, ev->image);
     }
 }
 
 /* The socket, bound with its keys; NULL and *d on failure. */
-static void *s_listen(void *zctx, const struct coord_opts *o, struct diag *d)
+static void *s_listen(void *zctx, const struct coord_opts *o, size_t max_in, struct diag *d)
 {
     void *sock = link_socket(zctx, LINK_ROUTER, d);
     if (!sock)
         return NULL;
-    /* nothing a worker sends is larger than a RESULT of one lease */
-    link_set_max_message(sock, COORD_MAX_IN_MESSAGE(o->tile));
+    link_set_max_message(sock, max_in);
     int curve = 0;
     for (int i = 0; i < o->nbinds; i++) {
         /* options apply to the endpoints bound after them: the in-process
@@ -128,11 +132,18 @@ static void *s_listen(void *zctx, const struct coord_opts *o, struct diag *d)
     return sock;
 }
 
-/* Every message waiting (while the intake has room), then the pixels of one
- * result: a worker's next tiles never wait for another worker's pixels. */
-static void s_turn(struct farm *F)
+/* Whether every job's intake has room for another result. */
+static int s_room(const struct farm *F)
 {
-    for (int k = 0; k < 4096 && assembly_has_room(F->images); k++) {
+    for (uint32_t i = 0; i < F->njobs; i++)
+        if (!assembly_has_room(F->jobs[i]->images))
+            return 0;
+    return 1;
+}
+
+static void s_take_messages(struct farm *F)
+{
+    for (int k = 0; k < 4096 && s_room(F); k++) {
         struct link_in in;
         struct diag md;
         diag_clear(&md);
@@ -149,108 +160,184 @@ static void s_turn(struct farm *F)
         if (got == 0 || got == DIAG_EIO)
             break;
     }
-    dispatch_all(F);
-    struct assembly_event ev;
-    if (assembly_step(F->images, &ev))
-        s_on_event(F, &ev);
-    while (assembly_collect(F->images, 0, &ev))
-        s_on_event(F, &ev);
-    double now = farm_now_ms();
-    dispatch_timers(F, now);
-    status_update(F, now, 0, 0);
-    assembly_sync(F->images, now, &ev);
-    s_on_event(F, &ev);
 }
 
-static void s_loop(struct farm *F)
+int farm_job_done(const struct farm_job *J)
 {
-    const struct coord_opts *o = F->o;
-    double last_turn = farm_now_ms();
-    /* the loop ends when every tile is in and every image on disk */
-    while (
-        (!jobs_finished(F->jobs) || assembly_waiting(F->images) || assembly_writing(F->images)) &&
-        !(o->stop && *o->stop) && !F->halted) {
-        zmq_pollitem_t it[2] = {{F->sock, 0, ZMQ_POLLIN, 0},
-                                {NULL, assembly_fd(F->images), ZMQ_POLLIN, 0}};
-        zmq_poll(it, 2, assembly_waiting(F->images) ? 0 : 100);
-        double gap = farm_now_ms() - last_turn;
-        if (gap > COORD_STALL_MS) {
-            /* the coordinator was not running (SIGSTOP, a suspended machine):
-             * a worker's deadline counts only time it could be heard */
-            for (uint32_t i = 0; i < registry_count(F->reg); i++)
-                registry_at(F->reg, i)->last_recv += gap;
-        }
-        s_turn(F);
-        last_turn = farm_now_ms();
+    return J->halted ||
+           (jobs_finished(J->jobs) && !assembly_waiting(J->images) && !assembly_writing(J->images));
+}
+
+/* Every message waiting (while the intakes have room), then the pixels of one
+ * result per job: a worker's next tiles never wait for another worker's pixels. */
+void farm_turn(struct farm *F, int timeout_ms)
+{
+    zmq_pollitem_t stack[17], *it = stack;
+    if (F->njobs + 1 > sizeof stack / sizeof *stack)
+        it = xmallocarray(F->njobs + 1, sizeof *it);
+    it[0] = (zmq_pollitem_t){F->sock, 0, ZMQ_POLLIN, 0};
+    for (uint32_t i = 0; i < F->njobs; i++) {
+        it[i + 1] = (zmq_pollitem_t){NULL, assembly_fd(F->jobs[i]->images), ZMQ_POLLIN, 0};
+        if (assembly_waiting(F->jobs[i]->images))
+            timeout_ms = 0;
     }
+    zmq_poll(it, (int)F->njobs + 1, timeout_ms);
+    if (it != stack)
+        free(it);
+    double gap = farm_now_ms() - F->last_turn;
+    if (F->last_turn > 0 && gap > COORD_STALL_MS) {
+        /* the coordinator was not running (SIGSTOP, a suspended machine):
+         * a worker's deadline counts only time it could be heard */
+        for (uint32_t i = 0; i < registry_count(F->reg); i++)
+            registry_at(F->reg, i)->last_recv += gap;
+    }
+    s_take_messages(F);
+    dispatch_all(F);
+    double now = farm_now_ms();
+    for (uint32_t i = 0; i < F->njobs; i++) {
+        struct farm_job *J = F->jobs[i];
+        struct assembly_event ev;
+        if (assembly_step(J->images, &ev))
+            s_on_event(F, J, &ev);
+        while (assembly_collect(J->images, 0, &ev))
+            s_on_event(F, J, &ev);
+    }
+    dispatch_timers(F, now);
+    for (uint32_t i = 0; i < F->njobs; i++) {
+        struct farm_job *J = F->jobs[i];
+        struct assembly_event ev;
+        status_update(F, J, now, 0, 0);
+        assembly_sync(J->images, now, &ev);
+        s_on_event(F, J, &ev);
+    }
+    for (uint32_t i = 0; F->on_job_end && i < F->njobs; i++) {
+        struct farm_job *J = F->jobs[i];
+        if (J->state != FARM_JOB_FINISHED && farm_job_done(J)) {
+            J->state = FARM_JOB_FINISHED;
+            F->on_job_end(F->ctx, J); /* takes it out of the farm */
+            i = (uint32_t)-1;
+        }
+    }
+    F->last_turn = farm_now_ms();
+}
+
+void farm_job_remove(struct farm *F, struct farm_job *J)
+{
     /* stopped or not, the tiles taken in go into their images (and the
      * journal), and the images complete are written */
     struct assembly_event ev;
-    while (assembly_step(F->images, &ev))
-        s_on_event(F, &ev);
-    while (assembly_collect(F->images, 1, &ev))
-        s_on_event(F, &ev);
-}
-
-/* The job's end: the journal kept or removed, the last status, a line if it
- * stopped, and GOODBYE to every worker. Returns whether GOODBYEs went out. */
-static int s_wind_up(struct farm *F)
-{
-    int stopped = !jobs_finished(F->jobs);
-    assembly_finish(F->images, !stopped);
-    status_update(F, farm_now_ms(), 1, stopped);
-    if (stopped && F->o->stop && *F->o->stop && !F->halted)
-        log_msg(LOG_ERROR,
-                "tessera: stopped: %llu of %llu tiles and %u of %u images done; --resume renders "
-                "the rest",
-                (unsigned long long)jobs_tiles_done(F->jobs),
-                (unsigned long long)jobs_tile_count(F->jobs),
-                F->images_written + (uint32_t)F->rep->skipped,
-                jobs_image_count(F->jobs) + (uint32_t)F->rep->skipped);
+    while (assembly_step(J->images, &ev))
+        s_on_event(F, J, &ev);
+    while (assembly_collect(J->images, 1, &ev))
+        s_on_event(F, J, &ev);
+    int stopped = !jobs_finished(J->jobs);
+    assembly_finish(J->images, !stopped);
+    status_update(F, J, farm_now_ms(), 1, stopped);
     if (stopped)
-        farm_fail(F, 1);
-    int goodbyes = 0;
-    for (uint32_t i = 0; i < registry_count(F->reg); i++) {
-        struct registry_worker *w = registry_at(F->reg, i);
-        conversation_goodbye(F, w->id, w->idlen, "job done");
-        goodbyes = 1;
-    }
-    return goodbyes;
+        farm_fail(J, 1);
+    J->state = FARM_JOB_FINISHED;
+    for (uint32_t i = 0; i < F->njobs; i++)
+        if (F->jobs[i] == J) {
+            memmove(F->jobs + i, F->jobs + i + 1, (F->njobs - i - 1) * sizeof *F->jobs);
+            F->njobs--;
+            break;
+        }
 }
 
-/* The parts of a run, made once its socket listens; the job's images laid out. */
-static int s_setup(struct farm *F, char *const *scenes, int nscenes, struct diag *d)
+void farm_job_free(struct farm_job *J)
 {
-    const struct coord_opts *o = F->o;
-    F->assets = assets_new();
-    F->jobs = jobs_new();
-    F->reg = registry_new();
-    F->assets_of_arg = xcalloc((size_t)nscenes + 1, sizeof *F->assets_of_arg);
-    F->arg_of_assets = xmallocarray((size_t)nscenes + 1, sizeof *F->arg_of_assets);
-    for (int i = 0; i <= nscenes; i++)
-        F->arg_of_assets[i] = -1;
-    F->first_tile_ms = xcalloc((size_t)nscenes + 1, sizeof *F->first_tile_ms);
-    F->tile_us = xcalloc((size_t)nscenes + 1, sizeof *F->tile_us);
-    F->images_left = xcalloc((size_t)nscenes + 1, sizeof *F->images_left);
-    F->t0 = farm_now_ms();
-    struct assembly_opts ao = {o->outdir, o->rounding, o->resume};
-    if (!(F->images = assembly_new(&ao, F->jobs, d)))
+    if (!J)
+        return;
+    assembly_destroy(&J->images);
+    jobs_destroy(&J->jobs);
+    free(J->assets_of_arg);
+    free(J->arg_of_assets);
+    free(J->first_tile_ms);
+    free(J->tile_us);
+    free(J->images_left);
+    free(J->suspects);
+    J->assets_of_arg = J->arg_of_assets = J->images_left = NULL;
+    J->first_tile_ms = J->tile_us = NULL;
+    J->suspects = NULL;
+}
+
+/* A slot no job in work has (leases name their job by it). */
+static uint16_t s_free_slot(const struct farm *F, uint64_t id)
+{
+    for (uint32_t tries = 0;; tries++) {
+        uint16_t slot = (uint16_t)(id + tries);
+        int taken = 0;
+        for (uint32_t i = 0; i < F->njobs && !taken; i++)
+            taken = F->jobs[i]->slot == slot;
+        if (!taken)
+            return slot;
+    }
+}
+
+/* A new job starts at the least service of the running jobs of its priority:
+ * it shares from now on, it is not owed the past. */
+static double s_start_served(const struct farm *F, int priority)
+{
+    double least = -1.0;
+    for (uint32_t i = 0; i < F->njobs; i++) {
+        const struct farm_job *o = F->jobs[i];
+        if (o->priority == priority && o->state == FARM_JOB_RUNNING &&
+            (least < 0 || o->served < least))
+            least = o->served;
+    }
+    return least > 0 ? least : 0.0;
+}
+
+int farm_job_add(struct farm *F, struct farm_job *J, char *const *names, int nscenes,
+                 farm_load_fn load, void *ctx, struct diag *d)
+{
+    const struct farm_job_opts *jo = &J->jo;
+    if (fileio_mkdirs(jo->outdir, d) != 0)
         return d->code;
-    struct coord_report *rep = F->rep;
-    int complete = layout_job(F, scenes, nscenes);
-    rep->tiles_total = jobs_tile_count(F->jobs);
+    if (access(jo->outdir, W_OK | X_OK) != 0)
+        return diag_set(d, DIAG_EIO, NULL, 0, "cannot write in the output folder %s: %s",
+                        jo->outdir, strerror(errno));
+    if (jo->status_path) { /* an unwritable status file is found now, not silently later */
+        struct fileio_tmp t;
+        if (fileio_tmp_open(&t, jo->status_path, d) != 0)
+            return d->code;
+        fileio_tmp_abort(&t);
+    }
+    J->rep->status = 0;
+    J->rep->nscenes = nscenes;
+    J->jobs = jobs_new();
+    J->nscenes = nscenes;
+    J->assets_of_arg = xcalloc((size_t)nscenes + 1, sizeof *J->assets_of_arg);
+    J->arg_of_assets = xmallocarray((size_t)nscenes + 1, sizeof *J->arg_of_assets);
+    J->first_tile_ms = xcalloc((size_t)nscenes + 1, sizeof *J->first_tile_ms);
+    J->tile_us = xcalloc((size_t)nscenes + 1, sizeof *J->tile_us);
+    J->images_left = xcalloc((size_t)nscenes + 1, sizeof *J->images_left);
+    J->t0 = farm_now_ms();
+    struct assembly_opts ao = {jo->outdir, jo->rounding, jo->resume};
+    if (!(J->images = assembly_new(&ao, J->jobs, d)))
+        return d->code;
+    struct coord_report *rep = J->rep;
+    int complete = layout_job(F, J, names, nscenes, load, ctx);
+    rep->tiles_total = jobs_tile_count(J->jobs);
     uint8_t fp[JOURNAL_FINGERPRINT_SIZE];
-    layout_fingerprint(F, nscenes, fp);
-    rep->stale_removed += fileio_remove_stale(o->outdir, JOURNAL_NAME ".tmp.");
+    layout_fingerprint(J, F->assets, nscenes, fp);
+    rep->stale_removed += fileio_remove_stale(jo->outdir, JOURNAL_NAME ".tmp.");
     if (rep->stale_removed)
         log_msg(LOG_ERROR, "tessera: removed %d temporary file%s left by an interrupted run",
                 rep->stale_removed, rep->stale_removed == 1 ? "" : "s");
     uint32_t images = 0;
     int dropped = 0;
     struct assembly_event ev;
-    rep->tiles_restored = assembly_start(F->images, fp, &images, &dropped, &ev);
-    s_on_event(F, &ev);
-    if (o->resume)
+    J->slot = s_free_slot(F, J->id);
+    J->served = s_start_served(F, J->priority);
+    if (F->njobs == F->cap_jobs) {
+        F->cap_jobs = F->cap_jobs ? 2 * F->cap_jobs : 8;
+        F->jobs = xreallocarray(F->jobs, F->cap_jobs, sizeof *F->jobs);
+    }
+    F->jobs[F->njobs++] = J;
+    rep->tiles_restored = assembly_start(J->images, fp, &images, &dropped, &ev);
+    s_on_event(F, J, &ev);
+    if (jo->resume && !F->service)
         log_msg(LOG_ERROR,
                 "tessera: resuming: %d image%s complete on disk, %llu tile%s of %u image%s "
                 "restored from the journal: not rendered again%s",
@@ -260,53 +347,88 @@ static int s_setup(struct farm *F, char *const *scenes, int nscenes, struct diag
     return 0;
 }
 
+int farm_open(struct farm *F, void *zctx, const struct coord_opts *o, size_t max_in, struct diag *d)
+{
+    F->o = o;
+    F->t0 = farm_now_ms();
+    if (getrandom(&F->session, sizeof F->session, 0) != (ssize_t)sizeof F->session)
+        F->session = (uint64_t)time(NULL);
+    F->assets = assets_new();
+    F->reg = registry_new();
+    if (o->server_key && !(F->zap = security_zap_start(zctx, o->allow, d)))
+        return d->code;
+    if (!(F->sock = s_listen(zctx, o, max_in, d)))
+        return d->code;
+    return 0;
+}
+
+void farm_close(struct farm *F, const char *why)
+{
+    int goodbyes = 0;
+    for (uint32_t i = 0; why && F->sock && i < registry_count(F->reg); i++) {
+        struct registry_worker *w = registry_at(F->reg, i);
+        conversation_goodbye(F, w->id, w->idlen, why);
+        goodbyes = 1;
+    }
+    registry_destroy(&F->reg);
+    assets_destroy(&F->assets);
+    free(F->jobs);
+    F->jobs = NULL;
+    F->njobs = 0;
+    link_close_flush(&F->sock, goodbyes ? COORD_GOODBYE_LINGER_MS : 0);
+    if (F->zap && F->rep)
+        F->rep->auth_refused = security_zap_refused(F->zap);
+    if (F->rep)
+        F->rep->io_errors_held = link_io_errors_held();
+    security_zap_stop(&F->zap);
+}
+
+/* The scene files of a one-job run, by path. */
+static int s_load_path(void *ctx, int i, struct assets *a, struct diag *d)
+{
+    char *const *scenes = ctx;
+    return assets_add_scene(a, scenes[i], d);
+}
+
 int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int nscenes,
               struct coord_report *rep, struct diag *d)
 {
     struct farm F;
     memset(&F, 0, sizeof F);
-    F.o = o;
     F.rep = rep;
     rep->status = 0;
     rep->nscenes = nscenes;
-    struct security_zap *zap = NULL;
-    int goodbyes = 0;
-    if (fileio_mkdirs(o->outdir, d) != 0)
-        goto out;
-    if (access(o->outdir, W_OK | X_OK) != 0) {
-        diag_set(d, DIAG_EIO, NULL, 0, "cannot write in the output folder %s: %s", o->outdir,
-                 strerror(errno));
-        goto out;
+    struct farm_job J;
+    memset(&J, 0, sizeof J);
+    J.rep = rep;
+    J.jo = (struct farm_job_opts){o->outdir, o->tile,        o->rounding,    o->tile_flags,
+                                  o->resume, o->status_path, o->on_progress, o->progress_ctx};
+    /* the output folder is checked before the socket binds */
+    int rc = fileio_mkdirs(o->outdir, d);
+    if (rc == 0 && access(o->outdir, W_OK | X_OK) != 0)
+        rc = diag_set(d, DIAG_EIO, NULL, 0, "cannot write in the output folder %s: %s", o->outdir,
+                      strerror(errno));
+    if (rc == 0)
+        rc = farm_open(&F, zctx, o, COORD_MAX_IN_MESSAGE(o->tile), d);
+    if (rc == 0)
+        rc = farm_job_add(&F, &J, scenes, nscenes, s_load_path, (void *)scenes, d);
+    const char *why = NULL;
+    if (rc == 0) {
+        while (!farm_job_done(&J) && !(o->stop && *o->stop))
+            farm_turn(&F, 100);
+        int stopped = !jobs_finished(J.jobs);
+        farm_job_remove(&F, &J);
+        if (stopped && o->stop && *o->stop && !J.halted)
+            log_msg(LOG_ERROR,
+                    "tessera: stopped: %llu of %llu tiles and %u of %u images done; --resume "
+                    "renders the rest",
+                    (unsigned long long)jobs_tiles_done(J.jobs),
+                    (unsigned long long)jobs_tile_count(J.jobs),
+                    J.images_written + (uint32_t)rep->skipped,
+                    jobs_image_count(J.jobs) + (uint32_t)rep->skipped);
+        why = "job done";
     }
-    if (o->status_path) { /* an unwritable status file is found now, not silently later */
-        struct fileio_tmp t;
-        if (fileio_tmp_open(&t, o->status_path, d) != 0)
-            goto out;
-        fileio_tmp_abort(&t);
-    }
-    if (getrandom(&F.session, sizeof F.session, 0) != (ssize_t)sizeof F.session)
-        F.session = (uint64_t)time(NULL);
-    if (o->server_key && !(zap = security_zap_start(zctx, o->allow, d)))
-        goto out;
-    if (!(F.sock = s_listen(zctx, o, d)) || s_setup(&F, scenes, nscenes, d) != 0)
-        goto out;
-    s_loop(&F);
-    goodbyes = s_wind_up(&F);
-out:
-    assembly_destroy(&F.images);
-    registry_destroy(&F.reg);
-    jobs_destroy(&F.jobs);
-    assets_destroy(&F.assets);
-    free(F.assets_of_arg);
-    free(F.arg_of_assets);
-    free(F.first_tile_ms);
-    free(F.tile_us);
-    free(F.images_left);
-    free(F.suspects);
-    link_close_flush(&F.sock, goodbyes ? COORD_GOODBYE_LINGER_MS : 0);
-    if (zap)
-        rep->auth_refused = security_zap_refused(zap);
-    rep->io_errors_held = link_io_errors_held();
-    security_zap_stop(&zap);
+    farm_close(&F, why);
+    farm_job_free(&J);
     return d->code;
 }

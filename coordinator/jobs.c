@@ -38,6 +38,7 @@ struct jobs {
     uint32_t *kept; /* released images that keep their checksums, oldest first (a ring) */
     uint32_t kept_head, nkept, cap_kept;
     uint64_t kept_tiles;
+    int64_t exhausted; /* 1 + a tile issued JOBS_MAX_EPOCH times, not issued again; 0: none */
 };
 
 /* What jobs_tile shows for an image without records: never issued, or settled. */
@@ -49,6 +50,13 @@ static const struct jobs_tile s_failed = {
     .state = JOBS_FAILED, .span = 1, .worker = JOBS_NOBODY, .old_worker = JOBS_NOBODY};
 
 struct jobs *jobs_new(void) { return xcalloc(1, sizeof(struct jobs)); }
+
+int64_t jobs_exhausted(struct jobs *j)
+{
+    int64_t t = j->exhausted - 1;
+    j->exhausted = 0;
+    return t;
+}
 
 void jobs_destroy(struct jobs **jp)
 {
@@ -313,6 +321,10 @@ int64_t jobs_lease_span(struct jobs *j, uint32_t worker, uint32_t max_tiles, dou
             t->queued = 0;
         if (t->state != JOBS_PENDING)
             continue; /* done meanwhile (a late result, a journal), or its image failed */
+        if (t->epoch >= JOBS_MAX_EPOCH) {
+            j->exhausted = (int64_t)idx + 1; /* the caller fails its image */
+            continue;
+        }
         if (s_failed_by(t, worker)) {
             passed[npassed++] = (uint32_t)idx;
             t->queued = 1; /* pushed back below */

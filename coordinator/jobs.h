@@ -44,6 +44,10 @@ enum jobs_state { JOBS_PENDING, JOBS_LEASED, JOBS_DONE, JOBS_FAILED };
 #define JOBS_MAX_FAILED_WORKERS 3
 /* Most tiles a job may have: a lease names its tile in 32 bits. */
 #define JOBS_MAX_TILES 0xfffffff0u
+/* Most issues of one tile: a lease's epoch fits in 16 bits (above it a farm
+ * names the lease's job). A tile issued this often is not issued again
+ * (jobs_exhausted): its image fails. */
+#define JOBS_MAX_EPOCH 0xffffu
 /* Most images a job may have. */
 #define JOBS_MAX_IMAGES (1u << 24)
 /* No worker: a tile's holder when it has none. */
@@ -113,6 +117,10 @@ int64_t jobs_tile_at(const struct jobs *j, uint32_t image, uint32_t x, uint32_t 
 int64_t jobs_lease_span(struct jobs *j, uint32_t worker, uint32_t max_tiles, double deadline_ms,
                         uint64_t *lease);
 int64_t jobs_lease(struct jobs *j, uint32_t worker, double deadline_ms, uint64_t *lease);
+
+/* A tile jobs_lease_span found issued JOBS_MAX_EPOCH times (left pending, never
+ * issued again: the caller fails its image), or -1; each is told once. */
+int64_t jobs_exhausted(struct jobs *j);
 
 /* How many tiles, from the one it names, a lease covers (1 up to
  * JOBS_MAX_SPAN), or 0 when it names none; and their rectangle together. */

@@ -41,7 +41,7 @@ static int s_name_reserved(const char *name)
 
 /* A scene's cameras as images of the job, unless one is refused (a name taken
  * by an earlier scene or kept by Tessera) or the job would pass its bounds. */
-static int s_scene_ok(struct farm *F, const char *file, const struct assets_scene *sc,
+static int s_scene_ok(struct farm_job *J, const char *file, const struct assets_scene *sc,
                       struct hashmap *names, uint64_t *pixels)
 {
     struct diag d;
@@ -60,21 +60,21 @@ static int s_scene_ok(struct farm *F, const char *file, const struct assets_scen
                         "ImageName '%s' of Camera %d is also written by an earlier scene", name,
                         cam->id);
         px += (uint64_t)cam->width * cam->height;
-        tiles += jobs_tiles_of(cam->width, cam->height, (uint32_t)F->o->tile);
+        tiles += jobs_tiles_of(cam->width, cam->height, (uint32_t)J->jo.tile);
     }
     if (!d.code &&
-        (*pixels + px > COORD_MAX_JOB_PIXELS || jobs_tile_count(F->jobs) + tiles > JOBS_MAX_TILES ||
-         jobs_image_count(F->jobs) + (uint64_t)sc->ncameras > JOBS_MAX_IMAGES))
+        (*pixels + px > COORD_MAX_JOB_PIXELS || jobs_tile_count(J->jobs) + tiles > JOBS_MAX_TILES ||
+         jobs_image_count(J->jobs) + (uint64_t)sc->ncameras > JOBS_MAX_IMAGES))
         diag_set(&d, DIAG_ELIMIT, file, 0,
                  "the job would be too large with this scene: %llu images, %llu pixels and "
                  "%llu tiles of %d pixels in all (at most %u images, %llu pixels, %u tiles)",
-                 (unsigned long long)(jobs_image_count(F->jobs) + (uint64_t)sc->ncameras),
+                 (unsigned long long)(jobs_image_count(J->jobs) + (uint64_t)sc->ncameras),
                  (unsigned long long)(*pixels + px),
-                 (unsigned long long)(jobs_tile_count(F->jobs) + tiles), F->o->tile,
+                 (unsigned long long)(jobs_tile_count(J->jobs) + tiles), J->jo.tile,
                  JOBS_MAX_IMAGES, (unsigned long long)COORD_MAX_JOB_PIXELS, JOBS_MAX_TILES);
     if (d.code) {
         farm_say(&d);
-        farm_fail(F, 2);
+        farm_fail(J, 2);
         return 0;
     }
     for (int c = 0; c < sc->ncameras; c++)
@@ -83,68 +83,74 @@ static int s_scene_ok(struct farm *F, const char *file, const struct assets_scen
     return 1;
 }
 
-int layout_job(struct farm *F, char *const *scenes, int nscenes)
+int layout_job(struct farm *F, struct farm_job *J, char *const *scenes, int nscenes,
+               farm_load_fn load, void *ctx)
 {
     int complete = 0;
     uint64_t pixels = 0;
     struct hashmap *names = hashmap_new();
+    J->assets_base = assets_scene_count(F->assets);
+    for (int i = 0; i <= nscenes; i++)
+        J->arg_of_assets[i] = -1;
     for (int i = 0; i < nscenes; i++) {
-        struct coord_scene_report *r = &F->rep->scenes[i];
+        struct coord_scene_report *r = &J->rep->scenes[i];
         r->file = scenes[i];
-        F->assets_of_arg[i] = -1;
+        J->assets_of_arg[i] = -1;
         struct diag d;
         diag_clear(&d);
-        int si = assets_add_scene(F->assets, scenes[i], &d);
+        int si = load(ctx, i, F->assets, &d);
         if (si < 0) {
             farm_say(&d);
-            farm_fail(F, diag_exit_status(d.code));
+            farm_fail(J, diag_exit_status(d.code));
             continue;
         }
+        J->nassets = si - J->assets_base + 1;
         const struct assets_scene *sc = assets_scene(F->assets, si);
         r->parse_ms = sc->parse_ms;
         r->triangles = sc->triangles;
-        if (!s_scene_ok(F, scenes[i], sc, names, &pixels))
+        if (!s_scene_ok(J, scenes[i], sc, names, &pixels))
             continue;
-        F->arg_of_assets[si] = i;
-        F->assets_of_arg[i] = si;
+        J->arg_of_assets[si - J->assets_base] = i;
+        J->assets_of_arg[i] = si;
         r->ok = 1;
         for (int c = 0; c < sc->ncameras; c++) {
             char out[4096];
-            snprintf(out, sizeof out, "%s/%s", F->o->outdir, sc->cameras[c].image_name);
-            F->rep->images =
-                xreallocarray(F->rep->images, (size_t)F->rep->nimages + 1, sizeof *F->rep->images);
-            F->rep->images[F->rep->nimages++] = xstrdup(out);
-            if (F->o->resume) {
-                F->rep->stale_removed += fileio_remove_stale_tmp(out);
+            snprintf(out, sizeof out, "%s/%s", J->jo.outdir, sc->cameras[c].image_name);
+            J->rep->images =
+                xreallocarray(J->rep->images, (size_t)J->rep->nimages + 1, sizeof *J->rep->images);
+            J->rep->images[J->rep->nimages++] = xstrdup(out);
+            if (J->jo.resume) {
+                J->rep->stale_removed += fileio_remove_stale_tmp(out);
                 if (s_output_complete(out, sc->cameras[c].width, sc->cameras[c].height)) {
-                    F->rep->skipped++;
+                    J->rep->skipped++;
                     r->images++;
                     complete++;
                     continue;
                 }
             }
-            int64_t im = jobs_add_image(F->jobs, (uint32_t)si, (uint32_t)c, sc->cameras[c].width,
-                                        sc->cameras[c].height, (uint32_t)F->o->tile);
-            assembly_add_image(F->images, (uint32_t)im, out, (uint32_t)i, (uint32_t)c);
-            F->images_left[i]++;
+            int64_t im = jobs_add_image(J->jobs, (uint32_t)si, (uint32_t)c, sc->cameras[c].width,
+                                        sc->cameras[c].height, (uint32_t)J->jo.tile);
+            assembly_add_image(J->images, (uint32_t)im, out, (uint32_t)i, (uint32_t)c);
+            J->images_left[i]++;
         }
     }
     hashmap_destroy(&names);
     return complete;
 }
 
-void layout_fingerprint(const struct farm *F, int nscenes, uint8_t fp[JOURNAL_FINGERPRINT_SIZE])
+void layout_fingerprint(const struct farm_job *J, const struct assets *a, int nscenes,
+                        uint8_t fp[JOURNAL_FINGERPRINT_SIZE])
 {
     crypto_generichash_state st;
     crypto_generichash_init(&st, NULL, 0, JOURNAL_FINGERPRINT_SIZE);
-    uint32_t head[5] = {1, (uint32_t)F->o->tile, (uint32_t)F->o->rounding, F->o->tile_flags,
+    uint32_t head[5] = {1, (uint32_t)J->jo.tile, (uint32_t)J->jo.rounding, J->jo.tile_flags,
                         (uint32_t)nscenes};
     crypto_generichash_update(&st, (const unsigned char *)"tessera job", 11);
     crypto_generichash_update(&st, (const unsigned char *)head, sizeof head);
     for (int i = 0; i < nscenes; i++) {
         uint8_t h[PROTO_HASH_SIZE] = {0};
-        if (F->assets_of_arg[i] >= 0)
-            memcpy(h, assets_scene(F->assets, F->assets_of_arg[i])->hash, PROTO_HASH_SIZE);
+        if (J->assets_of_arg[i] >= 0)
+            memcpy(h, assets_scene(a, J->assets_of_arg[i])->hash, PROTO_HASH_SIZE);
         crypto_generichash_update(&st, h, sizeof h);
     }
     crypto_generichash_final(&st, fp, JOURNAL_FINGERPRINT_SIZE);

@@ -15,9 +15,11 @@
 #include "coordinator/journal.h"
 
 /* Returns how many images --resume found complete on disk. */
-int layout_job(struct farm *F, char *const *scenes, int nscenes);
+int layout_job(struct farm *F, struct farm_job *J, char *const *scenes, int nscenes,
+               farm_load_fn load, void *ctx);
 /* The job's identity: the scenes' content, in order, and everything else that
  * decides the pixels. */
-void layout_fingerprint(const struct farm *F, int nscenes, uint8_t fp[JOURNAL_FINGERPRINT_SIZE]);
+void layout_fingerprint(const struct farm_job *J, const struct assets *a, int nscenes,
+                        uint8_t fp[JOURNAL_FINGERPRINT_SIZE]);
 
 #endif

@@ -63,6 +63,7 @@ struct registry_worker {
     /* 1 + the assets index of the scene whose MANIFEST went ahead of its last
      * TILE in this session (0: none yet), and of the last it reported loaded */
     int offered, loaded;
+    uint64_t job; /* the service's job of its latest tile (0: none) */
 };
 
 struct registry;

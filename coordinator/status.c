@@ -16,33 +16,33 @@ double status_eta_s(double elapsed_s, uint64_t base, uint64_t done, uint64_t tot
     return elapsed_s * (double)(total - done) / (double)(done - base);
 }
 
-void status_update(struct farm *F, double now, int final, int stopped)
+void status_update(struct farm *F, struct farm_job *J, double now, int final, int stopped)
 {
-    if (!final && now - F->last_progress < COORD_PROGRESS_MS)
+    if (!final && now - J->last_progress < COORD_PROGRESS_MS)
         return;
-    F->last_progress = now;
+    J->last_progress = now;
     struct coord_progress p;
     memset(&p, 0, sizeof p);
-    p.elapsed_s = (now - F->t0) / 1e3;
-    p.tiles_done = jobs_tiles_done(F->jobs);
-    p.tiles_total = jobs_tile_count(F->jobs);
-    p.tiles_restored = F->rep->tiles_restored;
+    p.elapsed_s = (now - J->t0) / 1e3;
+    p.tiles_done = jobs_tiles_done(J->jobs);
+    p.tiles_total = jobs_tile_count(J->jobs);
+    p.tiles_restored = J->rep->tiles_restored;
     /* images a resume found complete count as done: the totals are the job's */
-    p.images_done = jobs_images_done(F->jobs) + (uint32_t)F->rep->skipped;
-    p.images_total = jobs_image_count(F->jobs) + (uint32_t)F->rep->skipped;
+    p.images_done = jobs_images_done(J->jobs) + (uint32_t)J->rep->skipped;
+    p.images_total = jobs_image_count(J->jobs) + (uint32_t)J->rep->skipped;
     p.workers = dispatch_alive(F);
-    p.rays_per_s = p.elapsed_s > 0 ? (double)F->rays / p.elapsed_s : 0.0;
+    p.rays_per_s = p.elapsed_s > 0 ? (double)J->rays / p.elapsed_s : 0.0;
     p.eta_s = status_eta_s(p.elapsed_s, p.tiles_restored, p.tiles_done, p.tiles_total);
     p.final = final;
-    if (F->o->on_progress)
-        F->o->on_progress(F->o->progress_ctx, &p);
-    if (!F->o->status_path || (!final && now - F->last_status < COORD_STATUS_MS))
+    if (J->jo.on_progress)
+        J->jo.on_progress(J->jo.progress_ctx, &p);
+    if (!J->jo.status_path || (!final && now - J->last_status < COORD_STATUS_MS))
         return;
-    F->last_status = now;
+    J->last_status = now;
     struct fileio_tmp t;
     struct diag d;
     diag_clear(&d);
-    if (fileio_tmp_open(&t, F->o->status_path, &d) != 0)
+    if (fileio_tmp_open(&t, J->jo.status_path, &d) != 0)
         return;
     char etas[32] = "null"; /* no rate yet */
     if (p.eta_s >= 0)

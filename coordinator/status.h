@@ -17,6 +17,6 @@
 double status_eta_s(double elapsed_s, uint64_t base, uint64_t done, uint64_t total);
 
 /* `final` at the job's end; `stopped` if it ended before every image was settled. */
-void status_update(struct farm *F, double now_ms, int final, int stopped);
+void status_update(struct farm *F, struct farm_job *J, double now_ms, int final, int stopped);
 
 #endif
