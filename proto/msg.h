@@ -3,8 +3,9 @@
  * Owns: the message table (MSG_TYPES, one X-macro list), the decoded form of
  * every message, msg_encode and msg_decode. The decoder checks every byte it
  * reads against PROTOCOL.md's field rules and limits and rejects anything else
- * with one diagnostic; it allocates only for a MANIFEST's file list, and only
- * after checking the count against the bytes present. Large payloads (blob
+ * with one diagnostic; it allocates only for the lists of a MANIFEST, a SUBMIT,
+ * JOBS, WORKERS and IMAGES, and only after checking their counts against the
+ * bytes present. Large payloads (blob
  * bytes, pixels) are not copied: the decoded message points into the frame,
  * which must outlive it.
  *
@@ -39,10 +40,10 @@
 #define PROTO_RUN_MIN 3
 
 /* The client's conversation with a service (PROTOCOL.md, "Clients"). */
-#define PROTO_MAX_SCENES 65536      /* scenes one SUBMIT names */
-#define PROTO_MAX_NEED 65536        /* hashes one NEED lists */
-#define PROTO_MAX_CHUNK (1u << 20)  /* bytes of one PUT or DATA */
-#define PROTO_MAX_LIST 65536        /* records one JOBS, WORKERS or IMAGES holds */
+#define PROTO_MAX_SCENES 65536     /* scenes one SUBMIT names */
+#define PROTO_MAX_NEED 65536       /* hashes one NEED lists */
+#define PROTO_MAX_CHUNK (1u << 20) /* bytes of one PUT or DATA */
+#define PROTO_MAX_LIST 65536       /* records one JOBS, WORKERS or IMAGES holds */
 #define PROTO_PRIORITY_MIN (-1000)
 #define PROTO_PRIORITY_MAX 1000
 /* job states (JOBS records) */

@@ -5,7 +5,12 @@
  * field rule broken, 32-bit overflow of rectangles, counts that promise more than the frame
  * holds, random garbage and mutations) are rejected with DIAG_EINPUT and a message naming
  * the problem, and whatever the decoder accepts re-encodes to the same bytes (the codec is
- * canonical). msg_manifest_hash is the spec's BLAKE2b of the body after `scene`. */
+ * canonical). msg_manifest_hash is the spec's BLAKE2b of the body after `scene`. The client
+ * messages (SUBMIT ... DATA) are held to the same: SUBMIT, JOBS and the small ones match
+ * hand-written bytes, each field rule is broken once in a hand-built frame, every count is
+ * bounded by the bytes before anything is allocated, and msg_encode refuses (asserts) what the
+ * decoder would reject. A PUT or DATA cut inside its chunk, its length fixed, is the same
+ * message with a shorter chunk: those bytes run to the end of the frame. */
 #include "proto/msg.h"
 
 #include <float.h>
@@ -32,8 +37,10 @@
 #define OFF_LENGTH 4
 #define OFF_RESULT_PIXELS 48 /* after the first packet's head */
 #define OFF_BLOB_SIZE 40
+#define OFF_PUT_DATA 48  /* hash, total, offset */
+#define OFF_DATA_DATA 28 /* request, total, offset */
 
-#define NSAMPLES_MAX 32
+#define NSAMPLES_MAX 64
 
 /* ---- helpers ------------------------------------------------------------------------ */
 
@@ -213,6 +220,202 @@ static float s_pixel1[3];
 static float s_pixels_runs[3 * 7 * 2];
 static struct msg_file s_files[7];
 
+static struct msg_scene s_scenes[3];
+static struct msg_file s_scene_files[5];
+static uint8_t s_need_hashes[3 * PROTO_HASH_SIZE];
+static struct msg_job s_jobs[2];
+static struct msg_worker s_workers[2];
+static struct msg_image s_images[3];
+
+/* The client messages (13-23): every field non-trivial, the edges of every range. */
+static int s_client_samples(struct msg *s, int n)
+{
+    /* SUBMIT: three scenes of 2, 0 and 3 files; a name used in two scenes is two names */
+    static const char *const paths[] = {"ply/dragon.ply", "../x/mesh_1.ply", "ply/dragon.ply", "a",
+                                        "mesh \xc3\xa9.ply"};
+    for (int i = 0; i < 5; i++) {
+        s_scene_files[i].path = s_str(paths[i]);
+        s_fill_hash(s_scene_files[i].hash, 30 + (unsigned)i);
+    }
+    static const char *const names[] = {"dragon.xml", "empty scene.xml", "..x"};
+    static const uint32_t first[] = {0, 2, 2}, count[] = {2, 0, 3};
+    for (int i = 0; i < 3; i++) {
+        s_fill_hash(s_scenes[i].xml, 40 + (unsigned)i);
+        s_scenes[i].name = s_str(names[i]);
+        s_scenes[i].first_file = first[i];
+        s_scenes[i].nfiles = count[i];
+    }
+    s[n].type = MSG_SUBMIT;
+    s[n].u.submit.request = 1;
+    s_fill_hash(s[n].u.submit.token, 22);
+    s[n].u.submit.name = s_str("nightly");
+    s[n].u.submit.owner = s_strn(s_long, PROTO_MAX_STRING);
+    s[n].u.submit.priority = PROTO_PRIORITY_MIN;
+    s[n].u.submit.tile = PROTO_MAX_TILE;
+    s[n].u.submit.flags = PROTO_TILE_CULL;
+    s[n].u.submit.nscenes = 3;
+    s[n].u.submit.nfiles = 5;
+    s[n].u.submit.scenes = s_scenes;
+    s[n++].u.submit.files = s_scene_files;
+    s[n].type = MSG_SUBMIT; /* empty name and owner, one scene of no files */
+    s[n].u.submit.request = UINT32_MAX;
+    s_fill_hash(s[n].u.submit.token, 23);
+    s[n].u.submit.priority = PROTO_PRIORITY_MAX;
+    s[n].u.submit.tile = 1;
+    s[n].u.submit.nscenes = 1;
+    s[n++].u.submit.scenes = &s_scenes[1];
+
+    for (unsigned i = 0; i < 3; i++)
+        s_fill_hash(s_need_hashes + i * PROTO_HASH_SIZE, 50 + i);
+    s[n].type = MSG_NEED;
+    s[n].u.need.request = 2;
+    s[n].u.need.count = 3;
+    s[n++].u.need.hashes = s_need_hashes;
+    s[n].type = MSG_NEED;
+    s[n].u.need.request = 0x80000001u;
+    s[n].u.need.count = 1;
+    s[n++].u.need.hashes = s_need_hashes + PROTO_HASH_SIZE;
+
+    /* PUT and DATA: chunks that end where the blob or image does (so that a byte more runs
+     * past it), an empty blob, the end of an image */
+    s[n].type = MSG_PUT;
+    s_fill_hash(s[n].u.put.hash, 4);
+    s[n].u.put.total = sizeof s_blob_bytes;
+    s[n].u.put.offset = sizeof s_blob_bytes - 100;
+    s[n].u.put.len = 100;
+    s[n++].u.put.data = s_blob_bytes + sizeof s_blob_bytes - 100;
+    s[n].type = MSG_PUT;
+    s_fill_hash(s[n].u.put.hash, 5);
+    s[n++].u.put.data = s_blob_bytes;
+    s[n].type = MSG_PUT;
+    s_fill_hash(s[n].u.put.hash, 6);
+    s[n].u.put.total = PROTO_MAX_BLOB;
+    s[n].u.put.offset = PROTO_MAX_BLOB - 10;
+    s[n].u.put.len = 10;
+    s[n++].u.put.data = s_blob_bytes;
+
+    s[n].type = MSG_STORED;
+    s_fill_hash(s[n].u.stored.hash, 4);
+    s[n++].u.stored.have = 900;
+    s[n].type = MSG_STORED;
+    s_fill_hash(s[n].u.stored.hash, 6);
+    s[n++].u.stored.have = PROTO_MAX_BLOB;
+    s[n].type = MSG_STORED;
+    s_fill_hash(s[n].u.stored.hash, 7);
+    s[n++].u.stored.have = 0;
+
+    static const uint8_t what[] = {PROTO_QUERY_JOBS, PROTO_QUERY_JOB, PROTO_QUERY_WORKERS,
+                                   PROTO_QUERY_IMAGES};
+    static const uint64_t job[] = {0, UINT64_MAX, 0, 1};
+    for (int i = 0; i < 4; i++) {
+        s[n].type = MSG_QUERY;
+        s[n].u.query.request = 10 + (uint32_t)i;
+        s[n].u.query.what = what[i];
+        s[n++].u.query.job = job[i];
+    }
+
+    s_jobs[0] = (struct msg_job){.id = 12,
+                                 .name = s_strn(s_long, PROTO_MAX_STRING),
+                                 .owner = s_str(""),
+                                 .state = PROTO_JOB_RUNNING,
+                                 .priority = -7,
+                                 .images_done = 0x7fffffffu,
+                                 .images_failed = 0x80000000u,
+                                 .images_total = UINT32_MAX,
+                                 .tiles_done = 0x0000001234567890u,
+                                 .tiles_total = 0x0000001234567891u,
+                                 .eta_s = PROTO_NO_ETA,
+                                 .submitted_us = 0x0005f0e1d2c3b4a5u,
+                                 .tile = 64};
+    s_jobs[1] = (struct msg_job){.id = UINT64_MAX,
+                                 .name = s_str("anim"),
+                                 .owner = s_str("ann@render-07"),
+                                 .state = PROTO_JOB_STATE_MAX,
+                                 .priority = PROTO_PRIORITY_MAX,
+                                 .images_done = 3,
+                                 .images_total = 3,
+                                 .tiles_done = UINT64_MAX,
+                                 .tiles_total = UINT64_MAX,
+                                 .eta_s = 0,
+                                 .submitted_us = 1,
+                                 .tile = PROTO_MAX_TILE};
+    s[n].type = MSG_JOBS;
+    s[n].u.jobs.request = 14;
+    s[n].u.jobs.count = 2;
+    s[n++].u.jobs.jobs = s_jobs;
+    s[n].type = MSG_JOBS; /* no jobs */
+    s[n++].u.jobs.request = 15;
+
+    s_workers[0] = (struct msg_worker){.name = s_str("render-07.farm"),
+                                       .threads = PROTO_MAX_THREADS,
+                                       .state = PROTO_WORKER_SILENT,
+                                       .job = UINT64_MAX,
+                                       .tiles_per_s = UINT32_MAX,
+                                       .heard_ms = 0xfedcba98u};
+    s_workers[1] =
+        (struct msg_worker){.name = s_str(""), .threads = 1, .state = PROTO_WORKER_IDLE, .job = 0};
+    s[n].type = MSG_WORKERS;
+    s[n].u.workers.request = 16;
+    s[n].u.workers.count = 2;
+    s[n++].u.workers.workers = s_workers;
+    s[n].type = MSG_WORKERS;
+    s[n++].u.workers.request = 17;
+
+    s_images[0] = (struct msg_image){
+        .name = s_str("frame_0001.png"), .state = PROTO_IMAGE_WRITTEN, .size = UINT64_MAX};
+    s_images[1] =
+        (struct msg_image){.name = s_strn(s_long, PROTO_MAX_STRING), .state = PROTO_IMAGE_PENDING};
+    s_images[2] = (struct msg_image){.name = s_str("x"), .state = PROTO_IMAGE_FAILED};
+    s[n].type = MSG_IMAGES;
+    s[n].u.images.request = 18;
+    s[n].u.images.job = 12;
+    s[n].u.images.count = 3;
+    s[n++].u.images.images = s_images;
+    s[n].type = MSG_IMAGES;
+    s[n].u.images.request = 19;
+    s[n++].u.images.job = UINT64_MAX;
+
+    static const uint8_t action[] = {PROTO_ACT_PAUSE, PROTO_ACT_RESUME, PROTO_ACT_CANCEL,
+                                     PROTO_ACT_PRIORITY, PROTO_ACT_PRIORITY};
+    static const int32_t value[] = {0, 0, 0, PROTO_PRIORITY_MIN, PROTO_PRIORITY_MAX};
+    for (int i = 0; i < 5; i++) {
+        s[n].type = MSG_CONTROL;
+        s[n].u.control.request = 20 + (uint32_t)i;
+        s[n].u.control.job = i ? (uint64_t)i : UINT64_MAX;
+        s[n].u.control.action = action[i];
+        s[n++].u.control.value = value[i];
+    }
+
+    s[n].type = MSG_GET;
+    s[n].u.get.request = 25;
+    s[n].u.get.job = 12;
+    s[n++].u.get.name = s_str("frame_0001.png");
+    s[n].type = MSG_GET;
+    s[n].u.get.request = 26;
+    s[n].u.get.job = UINT64_MAX;
+    s[n].u.get.name = s_strn(s_long, PROTO_MAX_STRING);
+    s[n++].u.get.offset = UINT64_MAX;
+
+    s[n].type = MSG_DATA;
+    s[n].u.data.request = 25;
+    s[n].u.data.total = sizeof s_blob_bytes;
+    s[n].u.data.offset = sizeof s_blob_bytes - 100;
+    s[n].u.data.len = 100;
+    s[n++].u.data.data = s_blob_bytes;
+    s[n].type = MSG_DATA; /* the end of the largest image */
+    s[n].u.data.request = 26;
+    s[n].u.data.total = UINT64_MAX;
+    s[n].u.data.offset = UINT64_MAX;
+    s[n++].u.data.data = s_blob_bytes;
+    s[n].type = MSG_DATA;
+    s[n].u.data.request = 27;
+    s[n].u.data.total = UINT64_MAX;
+    s[n].u.data.offset = UINT64_MAX - 100;
+    s[n].u.data.len = 100;
+    s[n++].u.data.data = s_blob_bytes + 1;
+    return n;
+}
+
 static int s_samples(struct msg *s)
 {
     int n = 0;
@@ -380,6 +583,7 @@ static int s_samples(struct msg *s)
     s[n].u.loaded.build_us = 0;
     s[n++].u.loaded.triangles = 0;
 
+    n = s_client_samples(s, n);
     if (n > NSAMPLES_MAX)
         abort();
     return n;
@@ -393,6 +597,150 @@ static void s_check_str(struct msg_str want, struct msg_str got)
 }
 
 #define CHECK_HASH(a, b) CHECK(memcmp((a), (b), PROTO_HASH_SIZE) == 0)
+
+static void s_check_bytes(const uint8_t *want, const uint8_t *got, size_t n)
+{
+    if (n)
+        CHECK(got && memcmp(got, want, n) == 0);
+}
+
+/* The decoded SUBMIT: the same scenes, each with the same files in the same order. */
+static void s_check_submit(const struct msg *want, const struct msg *got)
+{
+    CHECK_INT(got->u.submit.request, want->u.submit.request);
+    CHECK_HASH(got->u.submit.token, want->u.submit.token);
+    s_check_str(want->u.submit.name, got->u.submit.name);
+    s_check_str(want->u.submit.owner, got->u.submit.owner);
+    CHECK_INT(got->u.submit.priority, want->u.submit.priority);
+    CHECK_INT(got->u.submit.tile, want->u.submit.tile);
+    CHECK_INT(got->u.submit.flags, want->u.submit.flags);
+    CHECK_INT(got->u.submit.nscenes, want->u.submit.nscenes);
+    CHECK_INT(got->u.submit.nfiles, want->u.submit.nfiles);
+    if (got->u.submit.nscenes != want->u.submit.nscenes)
+        return;
+    uint32_t next = 0; /* decoded, the files lie scene after scene */
+    for (uint32_t i = 0; i < want->u.submit.nscenes; i++) {
+        const struct msg_scene *ws = &want->u.submit.scenes[i], *gs = &got->u.submit.scenes[i];
+        CHECK_HASH(gs->xml, ws->xml);
+        s_check_str(ws->name, gs->name);
+        CHECK_INT(gs->nfiles, ws->nfiles);
+        CHECK_INT(gs->first_file, next);
+        if (gs->nfiles != ws->nfiles || (uint64_t)next + gs->nfiles > got->u.submit.nfiles)
+            return;
+        for (uint32_t k = 0; k < ws->nfiles; k++) {
+            const struct msg_file *wf = &want->u.submit.files[ws->first_file + k];
+            const struct msg_file *gf = &got->u.submit.files[gs->first_file + k];
+            s_check_str(wf->path, gf->path);
+            CHECK_HASH(gf->hash, wf->hash);
+        }
+        next += gs->nfiles;
+    }
+}
+
+static void s_check_job(const struct msg_job *want, const struct msg_job *got)
+{
+    CHECK(got->id == want->id);
+    s_check_str(want->name, got->name);
+    s_check_str(want->owner, got->owner);
+    CHECK_INT(got->state, want->state);
+    CHECK_INT(got->priority, want->priority);
+    CHECK_INT(got->images_done, want->images_done);
+    CHECK_INT(got->images_failed, want->images_failed);
+    CHECK_INT(got->images_total, want->images_total);
+    CHECK(got->tiles_done == want->tiles_done);
+    CHECK(got->tiles_total == want->tiles_total);
+    CHECK_INT(got->eta_s, want->eta_s);
+    CHECK(got->submitted_us == want->submitted_us);
+    CHECK_INT(got->tile, want->tile);
+}
+
+static void s_check_lists(const struct msg *want, const struct msg *got)
+{
+    switch (want->type) {
+    case MSG_JOBS:
+        CHECK_INT(got->u.jobs.request, want->u.jobs.request);
+        CHECK_INT(got->u.jobs.count, want->u.jobs.count);
+        for (uint32_t i = 0; i < want->u.jobs.count && i < got->u.jobs.count; i++)
+            s_check_job(&want->u.jobs.jobs[i], &got->u.jobs.jobs[i]);
+        break;
+    case MSG_WORKERS:
+        CHECK_INT(got->u.workers.request, want->u.workers.request);
+        CHECK_INT(got->u.workers.count, want->u.workers.count);
+        for (uint32_t i = 0; i < want->u.workers.count && i < got->u.workers.count; i++) {
+            const struct msg_worker *a = &want->u.workers.workers[i],
+                                    *b = &got->u.workers.workers[i];
+            s_check_str(a->name, b->name);
+            CHECK_INT(b->threads, a->threads);
+            CHECK_INT(b->state, a->state);
+            CHECK(b->job == a->job);
+            CHECK_INT(b->tiles_per_s, a->tiles_per_s);
+            CHECK_INT(b->heard_ms, a->heard_ms);
+        }
+        break;
+    default: /* IMAGES */
+        CHECK_INT(got->u.images.request, want->u.images.request);
+        CHECK(got->u.images.job == want->u.images.job);
+        CHECK_INT(got->u.images.count, want->u.images.count);
+        for (uint32_t i = 0; i < want->u.images.count && i < got->u.images.count; i++) {
+            const struct msg_image *a = &want->u.images.images[i], *b = &got->u.images.images[i];
+            s_check_str(a->name, b->name);
+            CHECK_INT(b->state, a->state);
+            CHECK(b->size == a->size);
+        }
+        break;
+    }
+}
+
+/* The client messages without lists. */
+static void s_check_client(const struct msg *want, const struct msg *got)
+{
+    switch (want->type) {
+    case MSG_NEED:
+        CHECK_INT(got->u.need.request, want->u.need.request);
+        CHECK_INT(got->u.need.count, want->u.need.count);
+        if (got->u.need.count == want->u.need.count)
+            s_check_bytes(want->u.need.hashes, got->u.need.hashes,
+                          (size_t)want->u.need.count * PROTO_HASH_SIZE);
+        break;
+    case MSG_PUT:
+        CHECK_HASH(got->u.put.hash, want->u.put.hash);
+        CHECK_INT(got->u.put.total, want->u.put.total);
+        CHECK_INT(got->u.put.offset, want->u.put.offset);
+        CHECK_INT(got->u.put.len, want->u.put.len);
+        if (got->u.put.len == want->u.put.len)
+            s_check_bytes(want->u.put.data, got->u.put.data, want->u.put.len);
+        break;
+    case MSG_STORED:
+        CHECK_HASH(got->u.stored.hash, want->u.stored.hash);
+        CHECK_INT(got->u.stored.have, want->u.stored.have);
+        break;
+    case MSG_QUERY:
+        CHECK_INT(got->u.query.request, want->u.query.request);
+        CHECK_INT(got->u.query.what, want->u.query.what);
+        CHECK(got->u.query.job == want->u.query.job);
+        break;
+    case MSG_CONTROL:
+        CHECK_INT(got->u.control.request, want->u.control.request);
+        CHECK(got->u.control.job == want->u.control.job);
+        CHECK_INT(got->u.control.action, want->u.control.action);
+        CHECK_INT(got->u.control.value, want->u.control.value);
+        break;
+    case MSG_GET:
+        CHECK_INT(got->u.get.request, want->u.get.request);
+        CHECK(got->u.get.job == want->u.get.job);
+        s_check_str(want->u.get.name, got->u.get.name);
+        CHECK(got->u.get.offset == want->u.get.offset);
+        break;
+    default: /* DATA */
+        CHECK_INT(got->u.data.request, want->u.data.request);
+        CHECK(got->u.data.total == want->u.data.total);
+        CHECK(got->u.data.offset == want->u.data.offset);
+        CHECK_INT(got->u.data.len, want->u.data.len);
+        if (got->u.data.len == want->u.data.len)
+            s_check_bytes(want->u.data.data, got->u.data.data, want->u.data.len);
+        break;
+    }
+}
 
 /* Every field of a decoded message equals the one that was encoded. */
 static void s_check_same(const struct msg *want, const struct msg *got)
@@ -488,6 +836,23 @@ static void s_check_same(const struct msg *want, const struct msg *got)
         CHECK_INT(got->u.loaded.build_us, want->u.loaded.build_us);
         CHECK(got->u.loaded.triangles == want->u.loaded.triangles);
         break;
+    case MSG_SUBMIT:
+        s_check_submit(want, got);
+        break;
+    case MSG_JOBS:
+    case MSG_WORKERS:
+    case MSG_IMAGES:
+        s_check_lists(want, got);
+        break;
+    case MSG_NEED:
+    case MSG_PUT:
+    case MSG_STORED:
+    case MSG_QUERY:
+    case MSG_CONTROL:
+    case MSG_GET:
+    case MSG_DATA:
+        s_check_client(want, got);
+        break;
     default:
         CHECK(!"unexpected type");
     }
@@ -523,6 +888,12 @@ static void s_round_trip(const struct msg *s, const char *what)
             s_check_same(s, &m);
             if (m.type == MSG_BLOB) /* zero-copy: the bytes stay in the frame */
                 CHECK(m.u.blob.data == f + 8 + PROTO_HASH_SIZE + 4);
+            if (m.type == MSG_NEED)
+                CHECK(m.u.need.hashes == f + 8 + 8);
+            if (m.type == MSG_PUT)
+                CHECK(m.u.put.data == f + OFF_PUT_DATA);
+            if (m.type == MSG_DATA)
+                CHECK(m.u.data.data == f + OFF_DATA_DATA);
             struct wire_w w2;
             s_reencode(&m, &w2);
             CHECK(w2.len == w.len && memcmp(w2.buf, w.buf, w.len) == 0);
@@ -916,6 +1287,34 @@ TEST(msg_hello_has_the_exact_byte_layout)
 
 /* ---- hostile frames ------------------------------------------------------------------ */
 
+/* Where the bytes of a PUT's or DATA's chunk begin (they run to the end of the frame), else 0. */
+static size_t s_chunk_at(int type)
+{
+    return type == MSG_PUT ? OFF_PUT_DATA : type == MSG_DATA ? OFF_DATA_DATA : 0;
+}
+
+/* A frame cut inside a PUT's or DATA's chunk, its length field fixed, is the same message with
+ * a shorter chunk (the chunk is what the frame holds after the fixed fields): the bare prefix
+ * is still rejected by the length field, as for every type. */
+static void s_check_shorter_chunk(const struct msg *s, const uint8_t *frame, size_t len)
+{
+    uint8_t *p = s_copy(frame, len);
+    s_put32(p + OFF_LENGTH, (uint32_t)(len - 8));
+    struct msg m;
+    struct diag d;
+    diag_clear(&d);
+    int rc = msg_decode(p, len, &m, &d);
+    CHECK_INT(rc, 0);
+    if (rc == 0) {
+        uint32_t got = m.type == MSG_PUT ? m.u.put.len : m.u.data.len;
+        CHECK_INT(got, len - s_chunk_at(s->type));
+        CHECK(m.type == MSG_PUT ? m.u.put.offset == s->u.put.offset
+                                : m.u.data.offset == s->u.data.offset);
+        msg_release(&m);
+    }
+    free(p);
+}
+
 TEST(msg_truncated_at_every_offset_is_rejected)
 {
     struct msg s[NSAMPLES_MAX];
@@ -924,6 +1323,7 @@ TEST(msg_truncated_at_every_offset_is_rejected)
         struct wire_w w;
         s_encode(&s[i], &w);
         char what[80];
+        size_t chunk = s_chunk_at(s[i].type);
         for (size_t len = 0; len < w.len; len++) {
             /* the bare prefix: the header's length no longer matches */
             snprintf(what, sizeof what, "sample %d (%s) cut to %zu", i, msg_type_name(s[i].type),
@@ -931,6 +1331,10 @@ TEST(msg_truncated_at_every_offset_is_rejected)
             CHECK(s_rejects(w.buf, len, len < 8 ? "header" : "length", what));
             if (len < 8)
                 continue;
+            if (chunk && len > chunk) {
+                s_check_shorter_chunk(&s[i], w.buf, len);
+                continue;
+            }
             /* the prefix with its length field fixed: the body decoder meets the end */
             uint8_t *p = s_copy(w.buf, len);
             s_put32(p + OFF_LENGTH, (uint32_t)(len - 8));
@@ -979,9 +1383,12 @@ TEST(msg_trailing_bytes_are_rejected)
             for (size_t k = 0; k < extra; k++)
                 wire_put_u8(&w, (uint8_t)(0x41 + k));
             s_end(&w);
-            /* a BLOB's or RESULT's extra bytes disagree with its size; others trail */
+            /* a BLOB's or RESULT's extra bytes disagree with its size, a PUT's or DATA's
+             * run past the end of its blob or image (every sample's chunk ends there);
+             * others trail */
             const char *word = s[i].type == MSG_BLOB     ? "blob size"
                                : s[i].type == MSG_RESULT ? "pixel"
+                               : s_chunk_at(s[i].type)   ? "past"
                                                          : "trailing";
             char what[80];
             snprintf(what, sizeof what, "sample %d (%s) + %zu bytes", i, msg_type_name(s[i].type),
@@ -1026,7 +1433,7 @@ TEST(msg_other_protocol_version_is_rejected)
 
 TEST(msg_unknown_type_is_rejected)
 {
-    static const uint8_t types[] = {0, 13, 14, 100, 200, 255};
+    static const uint8_t types[] = {0, 24, 25, 100, 200, 255};
     for (size_t k = 0; k < sizeof types; k++)
         for (size_t body = 0; body <= 64; body += 16) {
             struct wire_w w;
@@ -1381,26 +1788,38 @@ TEST(msg_manifest_count_beyond_the_bytes_is_rejected)
     wire_w_free(&w);
 }
 
+/* Limits the address space to what the process uses and 64 MiB, so that an allocation sized
+ * by an unchecked count (gigabytes) fails and aborts the test. Not under AddressSanitizer,
+ * whose shadow memory needs the address space. */
+static int s_limit_address_space(void)
+{
+#if TEST_ASAN
+    fprintf(stderr, "  (address-space limit skipped under AddressSanitizer)\n");
+    return 1;
+#else
+    long pages = 0;
+    FILE *fp = fopen("/proc/self/statm", "r");
+    if (!fp)
+        return 0;
+    int got = fscanf(fp, "%ld", &pages);
+    fclose(fp);
+    struct rlimit rl;
+    if (got != 1 || getrlimit(RLIMIT_AS, &rl) != 0)
+        return 0;
+    rl.rlim_cur = (rlim_t)pages * (rlim_t)sysconf(_SC_PAGESIZE) + ((rlim_t)64 << 20);
+    if (setrlimit(RLIMIT_AS, &rl) != 0)
+        return 0;
+    void *big = malloc((size_t)1 << 30); /* the limit bites */
+    free(big);
+    return big == NULL;
+#endif
+}
+
 /* The decoder must bound count by the bytes present before it allocates: with the address
  * space limited, a count of 4e9 in a tiny frame allocating would abort the process. */
 TEST(msg_manifest_huge_count_is_rejected_before_allocating)
 {
-#if TEST_ASAN
-    fprintf(stderr, "  (address-space limit skipped under AddressSanitizer)\n");
-#else
-    long pages = 0;
-    FILE *fp = fopen("/proc/self/statm", "r");
-    REQUIRE(fp != NULL);
-    REQUIRE(fscanf(fp, "%ld", &pages) == 1);
-    fclose(fp);
-    struct rlimit rl;
-    REQUIRE(getrlimit(RLIMIT_AS, &rl) == 0);
-    rl.rlim_cur = (rlim_t)pages * (rlim_t)sysconf(_SC_PAGESIZE) + ((rlim_t)64 << 20);
-    REQUIRE(setrlimit(RLIMIT_AS, &rl) == 0);
-    void *big = malloc((size_t)1 << 30); /* the limit bites */
-    CHECK(big == NULL);
-    free(big);
-#endif
+    REQUIRE(s_limit_address_space());
     static const char *const one[] = {"a.ply"};
     const uint32_t counts[] = {4000000000u, UINT32_MAX, 0x80000000u, PROTO_MAX_FILES,
                                PROTO_MAX_FILES + 1};
@@ -1546,8 +1965,1161 @@ TEST(msg_welcome_timeout_must_exceed_heartbeat)
     }
 }
 
+/* ---- the client messages: frames written field by field, past the encoder's asserts ---- */
+
+/* A SUBMIT up to its scenes: the given name and owner, raw priority bits, tile, flags and
+ * scene count; s_submit_scene appends scenes, s_end closes the frame. */
+static void s_submit_head_named(struct wire_w *w, struct msg_str name, struct msg_str owner,
+                                uint32_t priority, uint32_t tile, uint32_t flags, uint32_t nscenes)
+{
+    uint8_t h[PROTO_HASH_SIZE];
+    s_begin(w, MSG_SUBMIT);
+    wire_put_u32(w, 7);
+    s_fill_hash(h, 1);
+    wire_put_bytes(w, h, sizeof h);
+    wire_put_str(w, name.p, name.len);
+    wire_put_str(w, owner.p, owner.len);
+    wire_put_u32(w, priority);
+    wire_put_u32(w, tile);
+    wire_put_u32(w, flags);
+    wire_put_u32(w, nscenes);
+}
+
+static void s_submit_head(struct wire_w *w, uint32_t priority, uint32_t tile, uint32_t flags,
+                          uint32_t nscenes)
+{
+    s_submit_head_named(w, s_str("job"), s_str("ann"), priority, tile, flags, nscenes);
+}
+
+/* One scene: `nfiles` in its count field, then the n paths given (lens NULL: C strings). */
+static void s_submit_scene(struct wire_w *w, const char *name, size_t name_len, uint32_t nfiles,
+                           const char *const *paths, const size_t *lens, size_t n)
+{
+    uint8_t h[PROTO_HASH_SIZE];
+    s_fill_hash(h, 2);
+    wire_put_bytes(w, h, sizeof h);
+    wire_put_str(w, name, name_len);
+    wire_put_u32(w, nfiles);
+    for (size_t i = 0; i < n; i++) {
+        wire_put_str(w, paths[i], lens ? lens[i] : strlen(paths[i]));
+        s_fill_hash(h, 100 + (unsigned)i);
+        wire_put_bytes(w, h, sizeof h);
+    }
+}
+
+/* A SUBMIT of one scene "s.xml" holding the n paths given. */
+static void s_submit_one(struct wire_w *w, const char *const *paths, const size_t *lens, size_t n)
+{
+    s_submit_head(w, 0, 64, 0, 1);
+    s_submit_scene(w, "s.xml", 5, (uint32_t)n, paths, lens, n);
+    s_end(w);
+}
+
+static void s_raw_job(struct wire_w *w, const struct msg_job *j)
+{
+    wire_put_u64(w, j->id);
+    wire_put_str(w, j->name.p, j->name.len);
+    wire_put_str(w, j->owner.p, j->owner.len);
+    wire_put_u8(w, j->state);
+    wire_put_u32(w, (uint32_t)j->priority);
+    wire_put_u32(w, j->images_done);
+    wire_put_u32(w, j->images_failed);
+    wire_put_u32(w, j->images_total);
+    wire_put_u64(w, j->tiles_done);
+    wire_put_u64(w, j->tiles_total);
+    wire_put_u32(w, j->eta_s);
+    wire_put_u64(w, j->submitted_us);
+    wire_put_u32(w, j->tile);
+}
+
+static void s_raw_worker(struct wire_w *w, const struct msg_worker *k)
+{
+    wire_put_str(w, k->name.p, k->name.len);
+    wire_put_u32(w, k->threads);
+    wire_put_u8(w, k->state);
+    wire_put_u64(w, k->job);
+    wire_put_u32(w, k->tiles_per_s);
+    wire_put_u32(w, k->heard_ms);
+}
+
+static void s_raw_image(struct wire_w *w, const struct msg_image *im)
+{
+    wire_put_str(w, im->name.p, im->name.len);
+    wire_put_u8(w, im->state);
+    wire_put_u64(w, im->size);
+}
+
+/* A JOBS, WORKERS or IMAGES frame (IMAGES of job 9): `count` in the count field, then n
+ * records of what `recs` points to. */
+static void s_list_frame(struct wire_w *w, int type, uint32_t count, const void *recs, size_t n)
+{
+    s_begin(w, (uint8_t)type);
+    wire_put_u32(w, 5);
+    if (type == MSG_IMAGES)
+        wire_put_u64(w, 9);
+    wire_put_u32(w, count);
+    for (size_t i = 0; i < n; i++) {
+        if (type == MSG_JOBS)
+            s_raw_job(w, (const struct msg_job *)recs + i);
+        else if (type == MSG_WORKERS)
+            s_raw_worker(w, (const struct msg_worker *)recs + i);
+        else
+            s_raw_image(w, (const struct msg_image *)recs + i);
+    }
+    s_end(w);
+}
+
+static struct msg_job s_job_ok(void)
+{
+    return (struct msg_job){.id = 3,
+                            .name = s_str("anim"),
+                            .owner = s_str("ann"),
+                            .state = PROTO_JOB_QUEUED,
+                            .priority = 0,
+                            .images_done = 1,
+                            .images_failed = 1,
+                            .images_total = 4,
+                            .tiles_done = 10,
+                            .tiles_total = 100,
+                            .eta_s = 60,
+                            .submitted_us = 1700000000000000u,
+                            .tile = 64};
+}
+
+static struct msg_worker s_worker_ok(void)
+{
+    return (struct msg_worker){
+        .name = s_str("w1"), .threads = 8, .state = PROTO_WORKER_BUSY, .job = 3};
+}
+
+static struct msg_image s_image_ok(void)
+{
+    return (struct msg_image){.name = s_str("f.png"), .state = PROTO_IMAGE_WRITTEN, .size = 99};
+}
+
+static void s_need_frame(struct wire_w *w, uint32_t count, size_t nhashes)
+{
+    uint8_t h[PROTO_HASH_SIZE];
+    s_begin(w, MSG_NEED);
+    wire_put_u32(w, 3);
+    wire_put_u32(w, count);
+    for (size_t i = 0; i < nhashes; i++) {
+        s_fill_hash(h, (unsigned)i);
+        wire_put_bytes(w, h, sizeof h);
+    }
+    s_end(w);
+}
+
+/* A PUT of a blob of `total` bytes: `len` bytes from `offset`. */
+static void s_put_frame(struct wire_w *w, uint32_t total, uint32_t offset, size_t len)
+{
+    uint8_t h[PROTO_HASH_SIZE];
+    s_begin(w, MSG_PUT);
+    s_fill_hash(h, 4);
+    wire_put_bytes(w, h, sizeof h);
+    wire_put_u32(w, total);
+    wire_put_u32(w, offset);
+    if (len)
+        memset(wire_put_space(w, len), 0xab, len);
+    s_end(w);
+}
+
+static void s_data_frame(struct wire_w *w, uint64_t total, uint64_t offset, size_t len)
+{
+    s_begin(w, MSG_DATA);
+    wire_put_u32(w, 4);
+    wire_put_u64(w, total);
+    wire_put_u64(w, offset);
+    if (len)
+        memset(wire_put_space(w, len), 0xcd, len);
+    s_end(w);
+}
+
+static void s_query_frame(struct wire_w *w, uint8_t what, uint64_t job)
+{
+    s_begin(w, MSG_QUERY);
+    wire_put_u32(w, 1);
+    wire_put_u8(w, what);
+    wire_put_u64(w, job);
+    s_end(w);
+}
+
+static void s_control_frame(struct wire_w *w, uint64_t job, uint8_t action, uint32_t value)
+{
+    s_begin(w, MSG_CONTROL);
+    wire_put_u32(w, 2);
+    wire_put_u64(w, job);
+    wire_put_u8(w, action);
+    wire_put_u32(w, value);
+    s_end(w);
+}
+
+static void s_get_frame(struct wire_w *w, uint64_t job, const char *name, size_t len)
+{
+    s_begin(w, MSG_GET);
+    wire_put_u32(w, 3);
+    wire_put_u64(w, job);
+    wire_put_str(w, name, len);
+    wire_put_u64(w, 0);
+    s_end(w);
+}
+
+/* Checks w is accepted (word NULL) and re-encodes to the same bytes, or rejected with a
+ * diagnostic containing word. */
+static void s_expect(const struct wire_w *w, const char *word, const char *what)
+{
+    if (word) {
+        CHECK(s_rejects_w(w, word, what));
+        return;
+    }
+    int accepted = 0;
+    CHECK(s_canonical(w->buf, w->len, &accepted));
+    if (!accepted)
+        fprintf(stderr, "  %s: rejected\n", what);
+    CHECK(accepted);
+}
+
+TEST(msg_submit_has_the_exact_byte_layout)
+{
+    static const uint8_t want[] = {
+        0x54, 0x53, 0x02, 0x0d, 0x85, 0x00, 0x00, 0x00, /* header: SUBMIT, 133 */
+        0x2a, 0x00, 0x00, 0x00,                         /* request 42 */
+        0xc0, 0xc1, 0xc2, 0xc3, 0xc4, 0xc5, 0xc6, 0xc7, /* token */
+        0xc8, 0xc9, 0xca, 0xcb, 0xcc, 0xcd, 0xce, 0xcf, /* */
+        0xd0, 0xd1, 0xd2, 0xd3, 0xd4, 0xd5, 0xd6, 0xd7, /* */
+        0xd8, 0xd9, 0xda, 0xdb, 0xdc, 0xdd, 0xde, 0xdf, /* */
+        0x01, 0x00, 0x6a,                               /* name "j" */
+        0x00, 0x00,                                     /* owner "" */
+        0xfe, 0xff, 0xff, 0xff,                         /* priority -2 */
+        0x20, 0x00, 0x00, 0x00,                         /* tile 32 */
+        0x01, 0x00, 0x00, 0x00,                         /* flags CULL */
+        0x01, 0x00, 0x00, 0x00,                         /* nscenes 1 */
+        0xe0, 0xe1, 0xe2, 0xe3, 0xe4, 0xe5, 0xe6, 0xe7, /* scene 0: xml */
+        0xe8, 0xe9, 0xea, 0xeb, 0xec, 0xed, 0xee, 0xef, /* */
+        0xf0, 0xf1, 0xf2, 0xf3, 0xf4, 0xf5, 0xf6, 0xf7, /* */
+        0xf8, 0xf9, 0xfa, 0xfb, 0xfc, 0xfd, 0xfe, 0xff, /* */
+        0x03, 0x00, 0x73, 0x2e, 0x78,                   /* name "s.x" */
+        0x01, 0x00, 0x00, 0x00,                         /* nfiles 1 */
+        0x01, 0x00, 0x6d,                               /* path "m" */
+        0x00, 0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07, /* blob */
+        0x08, 0x09, 0x0a, 0x0b, 0x0c, 0x0d, 0x0e, 0x0f, /* */
+        0x10, 0x11, 0x12, 0x13, 0x14, 0x15, 0x16, 0x17, /* */
+        0x18, 0x19, 0x1a, 0x1b, 0x1c, 0x1d, 0x1e, 0x1f, /* */
+    };
+    struct msg_scene sc;
+    struct msg_file f;
+    memset(&sc, 0, sizeof sc);
+    memset(&f, 0, sizeof f);
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_SUBMIT;
+    m.u.submit.request = 42;
+    for (int i = 0; i < PROTO_HASH_SIZE; i++) {
+        m.u.submit.token[i] = (uint8_t)(0xc0 + i);
+        sc.xml[i] = (uint8_t)(0xe0 + i);
+        f.hash[i] = (uint8_t)i;
+    }
+    m.u.submit.name = s_str("j");
+    m.u.submit.owner = s_str("");
+    m.u.submit.priority = -2;
+    m.u.submit.tile = 32;
+    m.u.submit.flags = PROTO_TILE_CULL;
+    sc.name = s_str("s.x");
+    sc.nfiles = 1;
+    f.path = s_str("m");
+    m.u.submit.nscenes = 1;
+    m.u.submit.nfiles = 1;
+    m.u.submit.scenes = &sc;
+    m.u.submit.files = &f;
+    s_check_layout(&m, want, sizeof want);
+}
+
+TEST(msg_jobs_has_the_exact_byte_layout)
+{
+    static const uint8_t want[] = {
+        0x54, 0x53, 0x02, 0x12, 0x48, 0x00, 0x00, 0x00, /* header: JOBS, 72 */
+        0x09, 0x00, 0x00, 0x00,                         /* request 9 */
+        0x01, 0x00, 0x00, 0x00,                         /* count 1 */
+        0x0c, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, /* id 12 */
+        0x02, 0x00, 0x6a, 0x31,                         /* name "j1" */
+        0x01, 0x00, 0x61,                               /* owner "a" */
+        0x03,                                           /* state PAUSED */
+        0x18, 0xfc, 0xff, 0xff,                         /* priority -1000 */
+        0x02, 0x00, 0x00, 0x00,                         /* images_done 2 */
+        0x01, 0x00, 0x00, 0x00,                         /* images_failed 1 */
+        0x05, 0x00, 0x00, 0x00,                         /* images_total 5 */
+        0x10, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, /* tiles_done 16 */
+        0x00, 0x01, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, /* tiles_total 2^32 + 256 */
+        0xff, 0xff, 0xff, 0xff,                         /* eta_s: none */
+        0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11, /* submitted_us */
+        0x40, 0x00, 0x00, 0x00,                         /* tile 64 */
+    };
+    struct msg_job j = {.id = 12,
+                        .name = s_str("j1"),
+                        .owner = s_str("a"),
+                        .state = PROTO_JOB_PAUSED,
+                        .priority = -1000,
+                        .images_done = 2,
+                        .images_failed = 1,
+                        .images_total = 5,
+                        .tiles_done = 16,
+                        .tiles_total = ((uint64_t)1 << 32) + 256,
+                        .eta_s = PROTO_NO_ETA,
+                        .submitted_us = 0x1122334455667788u,
+                        .tile = 64};
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_JOBS;
+    m.u.jobs.request = 9;
+    m.u.jobs.count = 1;
+    m.u.jobs.jobs = &j;
+    s_check_layout(&m, want, sizeof want);
+}
+
+/* The fixed layouts of the smaller client messages, byte by byte (i32 as two's complement). */
+TEST(msg_small_client_messages_have_the_exact_byte_layout)
+{
+    static const uint8_t query[] = {
+        0x54, 0x53, 0x02, 0x11, 0x0d, 0x00, 0x00, 0x00, /* header: QUERY, 13 */
+        0x05, 0x00, 0x00, 0x00,                         /* request 5 */
+        0x04,                                           /* what IMAGES */
+        0x07, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x80, /* job 2^63 + 7 */
+    };
+    static const uint8_t control[] = {
+        0x54, 0x53, 0x02, 0x15, 0x11, 0x00, 0x00, 0x00, /* header: CONTROL, 17 */
+        0x06, 0x00, 0x00, 0x00,                         /* request 6 */
+        0x0c, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, /* job 12 */
+        0x04,                                           /* action PRIORITY */
+        0xff, 0xff, 0xff, 0xff,                         /* value -1 */
+    };
+    static const uint8_t data[] = {
+        0x54, 0x53, 0x02, 0x17, 0x17, 0x00, 0x00, 0x00, /* header: DATA, 23 */
+        0x07, 0x00, 0x00, 0x00,                         /* request 7 */
+        0x00, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, /* total 2^32 */
+        0xfd, 0xff, 0xff, 0xff, 0x00, 0x00, 0x00, 0x00, /* offset 2^32 - 3 */
+        0x61, 0x62, 0x63,                               /* 3 bytes */
+    };
+    static const uint8_t stored[] = {
+        0x54, 0x53, 0x02, 0x10, 0x24, 0x00, 0x00, 0x00, /* header: STORED, 36 */
+        0x00, 0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07, /* blob */
+        0x08, 0x09, 0x0a, 0x0b, 0x0c, 0x0d, 0x0e, 0x0f, /* */
+        0x10, 0x11, 0x12, 0x13, 0x14, 0x15, 0x16, 0x17, /* */
+        0x18, 0x19, 0x1a, 0x1b, 0x1c, 0x1d, 0x1e, 0x1f, /* */
+        0x00, 0x00, 0x10, 0x00,                         /* have 1 MiB */
+    };
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_QUERY;
+    m.u.query.request = 5;
+    m.u.query.what = PROTO_QUERY_IMAGES;
+    m.u.query.job = ((uint64_t)1 << 63) + 7;
+    s_check_layout(&m, query, sizeof query);
+    memset(&m, 0, sizeof m);
+    m.type = MSG_CONTROL;
+    m.u.control.request = 6;
+    m.u.control.job = 12;
+    m.u.control.action = PROTO_ACT_PRIORITY;
+    m.u.control.value = -1;
+    s_check_layout(&m, control, sizeof control);
+    memset(&m, 0, sizeof m);
+    m.type = MSG_DATA;
+    m.u.data.request = 7;
+    m.u.data.total = (uint64_t)1 << 32;
+    m.u.data.offset = ((uint64_t)1 << 32) - 3;
+    m.u.data.len = 3;
+    m.u.data.data = (const uint8_t *)"abc";
+    s_check_layout(&m, data, sizeof data);
+    memset(&m, 0, sizeof m);
+    m.type = MSG_STORED;
+    for (int i = 0; i < PROTO_HASH_SIZE; i++)
+        m.u.stored.hash[i] = (uint8_t)i;
+    m.u.stored.have = 1u << 20;
+    s_check_layout(&m, stored, sizeof stored);
+}
+
+TEST(msg_submit_field_rules_are_checked)
+{
+    static const struct {
+        uint32_t priority, tile, flags;
+        const char *word; /* NULL: accepted */
+    } cases[] = {
+        {0, 64, 0, NULL},
+        {(uint32_t)PROTO_PRIORITY_MIN, 1, PROTO_TILE_CULL, NULL},
+        {(uint32_t)PROTO_PRIORITY_MAX, PROTO_MAX_TILE, 0, NULL},
+        {(uint32_t)(PROTO_PRIORITY_MIN - 1), 64, 0, "priority"},
+        {(uint32_t)(PROTO_PRIORITY_MAX + 1), 64, 0, "priority"},
+        {0x80000000u, 64, 0, "priority"}, /* INT32_MIN */
+        {0x7fffffffu, 64, 0, "priority"}, /* INT32_MAX */
+        {0xffffffffu, 64, 0, NULL},       /* -1 */
+        {0, 0, 0, "tile"},
+        {0, PROTO_MAX_TILE + 1, 0, "tile"},
+        {0, UINT32_MAX, 0, "tile"},
+        {0, 64, 2, "flags"},
+        {0, 64, 0x80000001u, "flags"},
+        {0, 64, UINT32_MAX, "flags"},
+    };
+    struct wire_w w;
+    wire_w_init(&w);
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        s_submit_head(&w, cases[k].priority, cases[k].tile, cases[k].flags, 1);
+        s_submit_scene(&w, "s.xml", 5, 0, NULL, NULL, 0);
+        s_end(&w);
+        char what[80];
+        snprintf(what, sizeof what, "SUBMIT priority bits 0x%x, tile %u, flags 0x%x",
+                 cases[k].priority, cases[k].tile, cases[k].flags);
+        s_expect(&w, cases[k].word, what);
+    }
+    /* no scenes, with and without bytes after the count */
+    s_submit_head(&w, 0, 64, 0, 0);
+    s_end(&w);
+    CHECK(s_rejects_w(&w, "scene count", "SUBMIT of no scenes"));
+    s_submit_head(&w, 0, 64, 0, 0);
+    s_submit_scene(&w, "s.xml", 5, 0, NULL, NULL, 0);
+    s_end(&w);
+    CHECK(s_rejects_w(&w, "scene count", "SUBMIT of no scenes, a scene after it"));
+    /* the decoded priority is the signed value */
+    s_submit_head(&w, (uint32_t)-1000, 64, 0, 1);
+    s_submit_scene(&w, "s.xml", 5, 0, NULL, NULL, 0);
+    s_end(&w);
+    struct msg m;
+    struct diag d;
+    diag_clear(&d);
+    REQUIRE(msg_decode(w.buf, w.len, &m, &d) == 0);
+    CHECK_INT(m.u.submit.priority, -1000);
+    msg_release(&m);
+    wire_w_free(&w);
+}
+
+TEST(msg_submit_scene_names_are_file_names)
+{
+    static const struct {
+        const char *name;
+        size_t len;
+        const char *word; /* NULL: accepted */
+    } cases[] = {
+        {"dragon.xml", 10, NULL}, {"a", 1, NULL},     {"scene \xc3\xa9.xml", 12, NULL},
+        {"a\\b.xml", 7, NULL}, /* only '/' separates */
+        {"", 0, "scene name"},    {"/", 1, "'/'"},    {"a/b.xml", 7, "'/'"},
+        {"/abs.xml", 8, "'/'"},   {"dir/", 4, "'/'"}, {"../s.xml", 8, "'/'"},
+        {"a\0b.xml", 7, "NUL"},
+    };
+    struct wire_w w;
+    wire_w_init(&w);
+    static const char *const one[] = {"p"}; /* a file, so that an empty name is not too short */
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        s_submit_head(&w, 0, 64, 0, 1);
+        s_submit_scene(&w, cases[k].name, cases[k].len, 1, one, NULL, 1);
+        s_end(&w);
+        char what[80];
+        snprintf(what, sizeof what, "scene name case %zu", k);
+        s_expect(&w, cases[k].word, what);
+    }
+    /* the rule holds for every scene, not only the first */
+    s_submit_head(&w, 0, 64, 0, 3);
+    s_submit_scene(&w, "a.xml", 5, 0, NULL, NULL, 0);
+    s_submit_scene(&w, "b.xml", 5, 0, NULL, NULL, 0);
+    s_submit_scene(&w, "c/d.xml", 7, 0, NULL, NULL, 0);
+    s_end(&w);
+    CHECK(s_rejects_w(&w, "'/'", "the third scene's name"));
+    wire_w_free(&w);
+}
+
+TEST_NO_LEAK(msg_submit_paths_follow_the_manifest_rules)
+{
+    struct wire_w w;
+    wire_w_init(&w);
+    static const char *const ok[] = {"ply/dragon.ply", "../x/mesh_1.ply", "X.ply", "x.ply",
+                                     "x.ply2"};
+    s_submit_one(&w, ok, NULL, 5);
+    s_expect(&w, NULL, "distinct paths");
+    static const char *const dup[] = {"x.ply", "y.ply", "x.ply"};
+    s_submit_one(&w, dup, NULL, 3);
+    CHECK(s_rejects_w(&w, "twice", "x.ply twice in one scene"));
+    static const char *const empty[] = {"a.ply", ""};
+    s_submit_one(&w, empty, NULL, 2);
+    CHECK(s_rejects_w(&w, "empty", "an empty path"));
+    static const char *const nul[] = {"a.ply", "b\0c.ply"};
+    static const size_t nul_len[] = {5, 7};
+    s_submit_one(&w, nul, nul_len, 2);
+    CHECK(s_rejects_w(&w, "NUL", "a NUL inside a path"));
+    /* one path in two scenes is two lookup keys, one in each scene: accepted */
+    static const char *const one[] = {"x.ply"};
+    s_submit_head(&w, 0, 64, 0, 2);
+    s_submit_scene(&w, "a.xml", 5, 1, one, NULL, 1);
+    s_submit_scene(&w, "b.xml", 5, 1, one, NULL, 1);
+    s_end(&w);
+    s_expect(&w, NULL, "x.ply in two scenes");
+    /* a duplicate in the second scene, behind a first scene of other files */
+    s_submit_head(&w, 0, 64, 0, 2);
+    s_submit_scene(&w, "a.xml", 5, 2, ok, NULL, 2);
+    s_submit_scene(&w, "b.xml", 5, 3, dup, NULL, 3);
+    s_end(&w);
+    CHECK(s_rejects_w(&w, "twice", "a duplicate in the second scene"));
+    wire_w_free(&w);
+}
+
+TEST_NO_LEAK(msg_submit_counts_beyond_the_bytes_are_rejected)
+{
+    static const char *const two[] = {"a.ply", "b.ply"};
+    struct wire_w w;
+    wire_w_init(&w);
+    s_submit_one(&w, two, NULL, 2);
+    s_expect(&w, NULL, "nfiles 2 with 2 files");
+    const uint32_t nfiles[] = {3, 1000, PROTO_MAX_FILES, PROTO_MAX_FILES + 1, UINT32_MAX};
+    for (size_t k = 0; k < sizeof nfiles / sizeof nfiles[0]; k++) {
+        s_submit_head(&w, 0, 64, 0, 1);
+        s_submit_scene(&w, "s.xml", 5, nfiles[k], two, NULL, 2);
+        s_end(&w);
+        char what[64];
+        snprintf(what, sizeof what, "nfiles %u with 2 files", nfiles[k]);
+        CHECK(s_rejects_w(&w, "file count", what));
+    }
+    s_submit_head(&w, 0, 64, 0, 1);
+    s_submit_scene(&w, "s.xml", 5, 1, two, NULL, 2);
+    s_end(&w);
+    CHECK(s_rejects_w(&w, "trailing", "nfiles 1 with 2 files"));
+    const uint32_t nscenes[] = {2, 3, PROTO_MAX_SCENES, PROTO_MAX_SCENES + 1, UINT32_MAX};
+    for (size_t k = 0; k < sizeof nscenes / sizeof nscenes[0]; k++) {
+        s_submit_head(&w, 0, 64, 0, nscenes[k]);
+        s_submit_scene(&w, "s.xml", 5, 0, NULL, NULL, 0);
+        s_end(&w);
+        char what[64];
+        snprintf(what, sizeof what, "nscenes %u with 1 scene", nscenes[k]);
+        CHECK(s_rejects_w(&w, "scene count", what));
+    }
+    s_submit_head(&w, 0, 64, 0, 1);
+    s_submit_scene(&w, "a.xml", 5, 0, NULL, NULL, 0);
+    s_submit_scene(&w, "b.xml", 5, 0, NULL, NULL, 0);
+    s_end(&w);
+    CHECK(s_rejects_w(&w, "trailing", "nscenes 1 with 2 scenes"));
+    wire_w_free(&w);
+}
+
+/* PROTO_MAX_SCENES scenes of a file each, and a scene of PROTO_MAX_FILES files, round-trip
+ * (the flat file list grows scene by scene); one more of either is rejected. */
+TEST_NO_LEAK(msg_submit_with_the_most_scenes_and_files_round_trips)
+{
+    const uint32_t n = PROTO_MAX_SCENES;
+    struct msg_scene *sc = xcalloc(n, sizeof *sc);
+    struct msg_file *f = xcalloc(PROTO_MAX_FILES, sizeof *f);
+    char *names = xmalloc((size_t)n * 16);
+    for (uint32_t i = 0; i < n; i++) {
+        char *p = names + (size_t)i * 16;
+        int len = snprintf(p, 16, "s%05u.xml", i);
+        sc[i].name = s_strn(p, (size_t)len);
+        s_fill_hash(sc[i].xml, i);
+        sc[i].first_file = i;
+        sc[i].nfiles = 1;
+        f[i].path = s_strn(p, (size_t)len); /* any non-empty key */
+        s_fill_hash(f[i].hash, i + 7);
+    }
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_SUBMIT;
+    m.u.submit.priority = 5;
+    m.u.submit.tile = 16;
+    m.u.submit.nscenes = n;
+    m.u.submit.nfiles = n;
+    m.u.submit.scenes = sc;
+    m.u.submit.files = f;
+    s_round_trip(&m, "SUBMIT of 65536 scenes");
+    /* one scene of the most files */
+    sc[0].nfiles = PROTO_MAX_FILES;
+    m.u.submit.nscenes = 1;
+    m.u.submit.nfiles = PROTO_MAX_FILES;
+    s_round_trip(&m, "SUBMIT of a scene of 65536 files");
+    /* one more of each, written by hand (the encoder asserts the limits) */
+    struct wire_w w;
+    wire_w_init(&w);
+    s_submit_head(&w, 0, 64, 0, n + 1);
+    for (uint32_t i = 0; i <= n; i++)
+        s_submit_scene(&w, "s.xml", 5, 0, NULL, NULL, 0);
+    s_end(&w);
+    CHECK(s_rejects_w(&w, "scene count", "65537 scenes, all present"));
+    const char **paths = xmallocarray((size_t)PROTO_MAX_FILES + 1, sizeof *paths);
+    char *pn = xmalloc(((size_t)PROTO_MAX_FILES + 1) * 16);
+    for (size_t i = 0; i <= PROTO_MAX_FILES; i++) {
+        snprintf(pn + i * 16, 16, "m%06zu.ply", i);
+        paths[i] = pn + i * 16;
+    }
+    s_submit_one(&w, paths, NULL, (size_t)PROTO_MAX_FILES + 1);
+    CHECK(s_rejects_w(&w, "file count", "a scene of 65537 files, all present"));
+    s_submit_one(&w, paths, NULL, PROTO_MAX_FILES);
+    s_expect(&w, NULL, "a scene of 65536 files written by hand");
+    wire_w_free(&w);
+    free(pn);
+    free(paths);
+    free(names);
+    free(f);
+    free(sc);
+}
+
+/* Every count of a client message is bounded by the bytes present before anything is
+ * allocated for it: the rejection names the count (not a truncation met while reading what a
+ * too-large allocation was made for), and with the address space limited nothing aborts. */
+TEST(msg_client_huge_counts_are_rejected_before_allocating)
+{
+    REQUIRE(s_limit_address_space());
+    const uint32_t counts[] = {4000000000u,    UINT32_MAX,         0x80000000u,
+                               PROTO_MAX_LIST, PROTO_MAX_LIST + 1, 2};
+    static const char *const one[] = {"a.ply"};
+    struct msg_job j = s_job_ok();
+    struct msg_worker k = s_worker_ok();
+    struct msg_image im = s_image_ok();
+    struct wire_w w;
+    wire_w_init(&w);
+    for (size_t c = 0; c < sizeof counts / sizeof counts[0]; c++) {
+        for (size_t n = 0; n <= 1; n++) {
+            char what[80];
+            snprintf(what, sizeof what, "count %u, %zu present", counts[c], n);
+            s_submit_head(&w, 0, 64, 0, counts[c]);
+            if (n)
+                s_submit_scene(&w, "s.xml", 5, 0, NULL, NULL, 0);
+            s_end(&w);
+            CHECK(s_rejects_w(&w, "scene count", what));
+            s_submit_head(&w, 0, 64, 0, 1);
+            s_submit_scene(&w, "s.xml", 5, counts[c], one, NULL, n);
+            s_end(&w);
+            CHECK(s_rejects_w(&w, "file count", what));
+            s_need_frame(&w, counts[c], n);
+            CHECK(s_rejects_w(&w, "hash count", what));
+            s_list_frame(&w, MSG_JOBS, counts[c], &j, n);
+            CHECK(s_rejects_w(&w, "job count", what));
+            s_list_frame(&w, MSG_WORKERS, counts[c], &k, n);
+            CHECK(s_rejects_w(&w, "worker count", what));
+            s_list_frame(&w, MSG_IMAGES, counts[c], &im, n);
+            CHECK(s_rejects_w(&w, "image count", what));
+        }
+    }
+    wire_w_free(&w);
+}
+
+TEST(msg_need_count_must_match_the_hashes)
+{
+    struct wire_w w;
+    wire_w_init(&w);
+    s_need_frame(&w, 1, 1);
+    s_expect(&w, NULL, "NEED of 1");
+    s_need_frame(&w, 0, 0);
+    CHECK(s_rejects_w(&w, "hash count", "NEED of 0"));
+    s_need_frame(&w, 0, 1);
+    CHECK(s_rejects_w(&w, "hash count", "NEED of 0, a hash after it"));
+    s_need_frame(&w, 3, 2);
+    CHECK(s_rejects_w(&w, "hash count", "NEED of 3 with 2 hashes"));
+    s_need_frame(&w, 2, 3);
+    CHECK(s_rejects_w(&w, "trailing", "NEED of 2 with 3 hashes"));
+    s_need_frame(&w, 2, 2);
+    wire_put_u8(&w, 0);
+    s_end(&w);
+    CHECK(s_rejects_w(&w, "trailing", "NEED of 2 and a byte"));
+    s_need_frame(&w, PROTO_MAX_NEED, PROTO_MAX_NEED);
+    s_expect(&w, NULL, "NEED of the most hashes");
+    s_need_frame(&w, PROTO_MAX_NEED + 1, PROTO_MAX_NEED + 1);
+    CHECK(s_rejects_w(&w, "hash count", "NEED of one more, all present"));
+    wire_w_free(&w);
+}
+
+TEST(msg_put_chunk_lies_within_its_blob)
+{
+    static const struct {
+        uint32_t total, offset;
+        size_t len;
+        const char *word; /* NULL: accepted */
+    } cases[] = {
+        {1000, 0, 1000, NULL},
+        {1000, 999, 1, NULL},
+        {1000, 0, 1, NULL},
+        {0, 0, 0, NULL}, /* the whole of an empty blob */
+        {PROTO_MAX_BLOB, PROTO_MAX_BLOB - 1, 1, NULL},
+        {PROTO_MAX_BLOB, PROTO_MAX_BLOB - PROTO_MAX_CHUNK, PROTO_MAX_CHUNK, NULL},
+        {1000, 901, 100, "past"},
+        {1000, 1000, 1, "past"},
+        {1000, UINT32_MAX, 1, "past"},
+        {PROTO_MAX_BLOB, UINT32_MAX - 4, 10, "past"}, /* offset + len wraps 32 bits */
+        {0, 1, 0, "past"},
+        {0, 0, 1, "past"},
+        {1000, 0, 0, "empty chunk"},
+        {1000, 1000, 0, "empty chunk"},
+        {PROTO_MAX_BLOB + 1, 0, 1, "blob size"},
+        {UINT32_MAX, 0, 1, "blob size"},
+        {PROTO_MAX_BLOB, 0, PROTO_MAX_CHUNK + 1, "1 MiB"},
+    };
+    struct wire_w w;
+    wire_w_init(&w);
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        s_put_frame(&w, cases[k].total, cases[k].offset, cases[k].len);
+        char what[80];
+        snprintf(what, sizeof what, "PUT of %zu bytes at %u of %u", cases[k].len, cases[k].offset,
+                 cases[k].total);
+        s_expect(&w, cases[k].word, what);
+    }
+    wire_w_free(&w);
+}
+
+TEST(msg_stored_holds_at_most_the_largest_blob)
+{
+    struct msg m;
+    memset(&m, 0, sizeof m);
+    m.type = MSG_STORED;
+    m.u.stored.have = PROTO_MAX_BLOB;
+    struct wire_w w;
+    s_encode(&m, &w);
+    s_expect(&w, NULL, "have = PROTO_MAX_BLOB");
+    const uint32_t bad[] = {PROTO_MAX_BLOB + 1, UINT32_MAX};
+    for (size_t k = 0; k < 2; k++) {
+        s_put32(w.buf + 8 + PROTO_HASH_SIZE, bad[k]);
+        CHECK(s_rejects_w(&w, "stored", "have past the largest blob"));
+    }
+    wire_w_free(&w);
+}
+
+TEST(msg_query_names_a_job_exactly_when_it_asks_about_one)
+{
+    static const struct {
+        uint8_t what;
+        uint64_t job;
+        const char *word;
+    } cases[] = {
+        {PROTO_QUERY_JOBS, 0, NULL},
+        {PROTO_QUERY_WORKERS, 0, NULL},
+        {PROTO_QUERY_JOB, 1, NULL},
+        {PROTO_QUERY_IMAGES, UINT64_MAX, NULL},
+        {PROTO_QUERY_JOB, 0, "job 0"},
+        {PROTO_QUERY_IMAGES, 0, "job 0"},
+        {PROTO_QUERY_JOBS, 1, "names a job"},
+        {PROTO_QUERY_WORKERS, UINT64_MAX, "names a job"},
+        {0, 0, "unknown query"},
+        {PROTO_QUERY_MAX + 1, 1, "unknown query"},
+        {255, 0, "unknown query"},
+    };
+    struct wire_w w;
+    wire_w_init(&w);
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        s_query_frame(&w, cases[k].what, cases[k].job);
+        char what[64];
+        snprintf(what, sizeof what, "QUERY %u of job %llu", cases[k].what,
+                 (unsigned long long)cases[k].job);
+        s_expect(&w, cases[k].word, what);
+    }
+    wire_w_free(&w);
+}
+
+TEST_NO_LEAK(msg_jobs_record_rules_are_checked)
+{
+    struct msg_job base = s_job_ok(), j[2];
+    struct wire_w w;
+    wire_w_init(&w);
+    for (int k = 0; k < 17; k++) {
+        const char *word = NULL;
+        j[0] = j[1] = base;
+        struct msg_job *b = &j[1]; /* a bad record behind a good one */
+        switch (k) {
+        case 0:
+            break;
+        case 1: /* done equals total: accepted */
+            b->tiles_done = b->tiles_total = UINT64_MAX;
+            b->images_done = 3, b->images_failed = 1, b->images_total = 4;
+            break;
+        case 2:
+            b->tiles_done = 101, word = "tiles";
+            break;
+        case 3:
+            b->tiles_done = UINT64_MAX, b->tiles_total = 0, word = "tiles";
+            break;
+        case 4:
+            b->id = 0, word = "job 0";
+            break;
+        case 5:
+            b->state = 0, word = "state";
+            break;
+        case 6:
+            b->state = PROTO_JOB_STATE_MAX + 1, word = "state";
+            break;
+        case 7:
+            b->priority = PROTO_PRIORITY_MAX + 1, word = "priority";
+            break;
+        case 8:
+            b->priority = INT32_MIN, word = "priority";
+            break;
+        case 9:
+            b->images_done = 3, b->images_failed = 2, b->images_total = 4, word = "images";
+            break;
+        case 10: /* the sum wraps to 0 in 32 bits */
+            b->images_done = UINT32_MAX, b->images_failed = 1, b->images_total = 0;
+            word = "images";
+            break;
+        case 11:
+            b->tile = 0, word = "tile side";
+            break;
+        case 12:
+            b->tile = PROTO_MAX_TILE + 1, word = "tile side";
+            break;
+        case 13: /* every state and both ends of the priorities */
+            b->state = PROTO_JOB_CANCELLED, b->priority = PROTO_PRIORITY_MIN;
+            j[0].state = PROTO_JOB_QUEUED, j[0].priority = PROTO_PRIORITY_MAX;
+            break;
+        case 14:
+            b->images_done = UINT32_MAX, b->images_failed = 0, b->images_total = UINT32_MAX;
+            break;
+        case 15: /* empty strings */
+            b->name = s_str(""), b->owner = s_str("");
+            break;
+        default:
+            b->name = s_strn("a\0b", 3), word = "NUL";
+            break;
+        }
+        s_list_frame(&w, MSG_JOBS, 2, j, 2);
+        char what[64];
+        snprintf(what, sizeof what, "JOBS record case %d", k);
+        s_expect(&w, word, what);
+    }
+    wire_w_free(&w);
+}
+
+TEST_NO_LEAK(msg_workers_record_rules_are_checked)
+{
+    static const struct {
+        uint32_t threads;
+        uint8_t state;
+        const char *word;
+    } cases[] = {
+        {1, PROTO_WORKER_IDLE, NULL},
+        {PROTO_MAX_THREADS, PROTO_WORKER_SILENT, NULL},
+        {0, PROTO_WORKER_IDLE, "thread"},
+        {PROTO_MAX_THREADS + 1, PROTO_WORKER_BUSY, "thread"},
+        {UINT32_MAX, PROTO_WORKER_BUSY, "thread"},
+        {8, 0, "state"},
+        {8, PROTO_WORKER_SILENT + 1, "state"},
+        {8, 255, "state"},
+    };
+    struct msg_worker k[2];
+    struct wire_w w;
+    wire_w_init(&w);
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        k[0] = k[1] = s_worker_ok();
+        k[1].threads = cases[c].threads;
+        k[1].state = cases[c].state;
+        s_list_frame(&w, MSG_WORKERS, 2, k, 2);
+        char what[64];
+        snprintf(what, sizeof what, "worker of %u threads, state %u", cases[c].threads,
+                 cases[c].state);
+        s_expect(&w, cases[c].word, what);
+    }
+    wire_w_free(&w);
+}
+
+TEST_NO_LEAK(msg_images_record_rules_are_checked)
+{
+    static const struct {
+        const char *name;
+        size_t len;
+        uint8_t state;
+        uint64_t size;
+        const char *word;
+    } cases[] = {
+        {"f.png", 5, PROTO_IMAGE_WRITTEN, UINT64_MAX, NULL},
+        {"f.png", 5, PROTO_IMAGE_WRITTEN, 0, NULL},
+        {"f.png", 5, PROTO_IMAGE_PENDING, 0, NULL},
+        {"f.png", 5, PROTO_IMAGE_FAILED, 0, NULL},
+        {"../out/f.png", 12, PROTO_IMAGE_PENDING, 0, NULL}, /* a lookup key, never a path */
+        {"f.png", 5, PROTO_IMAGE_PENDING, 1, "size"},
+        {"f.png", 5, PROTO_IMAGE_PENDING, UINT64_MAX, "size"},
+        {"f.png", 5, PROTO_IMAGE_FAILED, 12345, "size"},
+        {"f.png", 5, 0, 0, "state"},
+        {"f.png", 5, PROTO_IMAGE_FAILED + 1, 0, "state"},
+        {"", 0, PROTO_IMAGE_PENDING, 0, "empty"},
+        {"f\0.png", 6, PROTO_IMAGE_PENDING, 0, "NUL"},
+    };
+    struct msg_image im[2];
+    struct wire_w w;
+    wire_w_init(&w);
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        im[0] = s_image_ok();
+        im[1] =
+            (struct msg_image){s_strn(cases[c].name, cases[c].len), cases[c].state, cases[c].size};
+        s_list_frame(&w, MSG_IMAGES, 2, im, 2);
+        char what[64];
+        snprintf(what, sizeof what, "IMAGES record case %zu", c);
+        s_expect(&w, cases[c].word, what);
+    }
+    /* an IMAGES reply is of one job, never of job 0 */
+    im[0] = s_image_ok();
+    s_list_frame(&w, MSG_IMAGES, 1, im, 1);
+    memset(w.buf + 8 + 4, 0, 8);
+    CHECK(s_rejects_w(&w, "job 0", "IMAGES of job 0"));
+    wire_w_free(&w);
+}
+
+/* JOBS, WORKERS and IMAGES: the count is exactly the records present, at most PROTO_MAX_LIST;
+ * an empty list is a list. */
+TEST_NO_LEAK(msg_list_counts_must_match_the_records)
+{
+    static const int types[] = {MSG_JOBS, MSG_WORKERS, MSG_IMAGES};
+    static const char *const words[] = {"job count", "worker count", "image count"};
+    const size_t max = PROTO_MAX_LIST;
+    struct msg_job *j = xcalloc(max + 1, sizeof *j);
+    struct msg_worker *k = xcalloc(max + 1, sizeof *k);
+    struct msg_image *im = xcalloc(max + 1, sizeof *im);
+    for (size_t i = 0; i <= max; i++) {
+        j[i] = s_job_ok();
+        k[i] = s_worker_ok();
+        im[i] = s_image_ok();
+    }
+    const void *recs[] = {j, k, im};
+    struct wire_w w;
+    wire_w_init(&w);
+    for (int t = 0; t < 3; t++) {
+        const char *name = msg_type_name(types[t]);
+        s_list_frame(&w, types[t], 0, recs[t], 0);
+        s_expect(&w, NULL, name);
+        s_list_frame(&w, types[t], 3, recs[t], 3);
+        s_expect(&w, NULL, name);
+        s_list_frame(&w, types[t], 4, recs[t], 3); /* within the bound, then truncated */
+        CHECK(s_rejects_w(&w, NULL, name));
+        s_list_frame(&w, types[t], 100, recs[t], 3);
+        CHECK(s_rejects_w(&w, words[t], name));
+        s_list_frame(&w, types[t], 2, recs[t], 3);
+        CHECK(s_rejects_w(&w, "trailing", name));
+        s_list_frame(&w, types[t], 0, recs[t], 1);
+        CHECK(s_rejects_w(&w, "trailing", name));
+        s_list_frame(&w, types[t], (uint32_t)max, recs[t], max);
+        s_expect(&w, NULL, name);
+        s_list_frame(&w, types[t], (uint32_t)max + 1, recs[t], max + 1);
+        CHECK(s_rejects_w(&w, words[t], name));
+    }
+    wire_w_free(&w);
+    free(im);
+    free(k);
+    free(j);
+}
+
+TEST(msg_control_value_follows_the_action)
+{
+    static const struct {
+        uint64_t job;
+        uint8_t action;
+        uint32_t value; /* the i32's bits */
+        const char *word;
+    } cases[] = {
+        {1, PROTO_ACT_PAUSE, 0, NULL},
+        {UINT64_MAX, PROTO_ACT_CANCEL, 0, NULL},
+        {3, PROTO_ACT_PRIORITY, (uint32_t)PROTO_PRIORITY_MIN, NULL},
+        {3, PROTO_ACT_PRIORITY, PROTO_PRIORITY_MAX, NULL},
+        {3, PROTO_ACT_PRIORITY, 0, NULL},
+        {3, PROTO_ACT_PRIORITY, (uint32_t)(PROTO_PRIORITY_MIN - 1), "value"},
+        {3, PROTO_ACT_PRIORITY, PROTO_PRIORITY_MAX + 1, "value"},
+        {3, PROTO_ACT_PRIORITY, 0x80000000u, "value"},
+        {3, PROTO_ACT_PAUSE, 1, "value"},
+        {3, PROTO_ACT_RESUME, 0xffffffffu, "value"},
+        {3, PROTO_ACT_CANCEL, 5, "value"},
+        {3, 0, 0, "action"},
+        {3, PROTO_ACT_MAX + 1, 0, "action"},
+        {0, PROTO_ACT_PAUSE, 0, "job 0"},
+    };
+    struct wire_w w;
+    wire_w_init(&w);
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        s_control_frame(&w, cases[k].job, cases[k].action, cases[k].value);
+        char what[80];
+        snprintf(what, sizeof what, "CONTROL job %llu, action %u, value bits 0x%x",
+                 (unsigned long long)cases[k].job, cases[k].action, cases[k].value);
+        s_expect(&w, cases[k].word, what);
+    }
+    wire_w_free(&w);
+}
+
+TEST(msg_get_names_an_image_of_a_job)
+{
+    struct wire_w w;
+    wire_w_init(&w);
+    s_get_frame(&w, 1, "f.png", 5);
+    s_expect(&w, NULL, "GET f.png of job 1");
+    s_get_frame(&w, 1, "../../etc/passwd", 16); /* looked up, never opened: accepted */
+    s_expect(&w, NULL, "GET of a path-like name");
+    s_get_frame(&w, 0, "f.png", 5);
+    CHECK(s_rejects_w(&w, "job 0", "GET of job 0"));
+    s_get_frame(&w, 1, "", 0);
+    CHECK(s_rejects_w(&w, "empty", "GET of an empty name"));
+    s_get_frame(&w, 1, "f\0.png", 6);
+    CHECK(s_rejects_w(&w, "NUL", "GET of a name with a NUL"));
+    wire_w_free(&w);
+}
+
+TEST(msg_data_chunk_lies_within_its_image)
+{
+    static const struct {
+        uint64_t total, offset;
+        size_t len;
+        const char *word;
+    } cases[] = {
+        {1000, 0, 1000, NULL},
+        {1000, 999, 1, NULL},
+        {1000, 1000, 0, NULL}, /* the end */
+        {0, 0, 0, NULL},       /* an empty image */
+        {UINT64_MAX, UINT64_MAX - 1, 1, NULL},
+        {(uint64_t)1 << 40, 0, PROTO_MAX_CHUNK, NULL},
+        {1000, 901, 100, "past"},
+        {1000, 1001, 0, "past"},
+        {1000, UINT64_MAX, 0, "past"},
+        {UINT64_MAX, UINT64_MAX, 1, "past"}, /* offset + len wraps 64 bits */
+        {1000, UINT64_MAX - 10, 20, "past"},
+        {0, 0, 1, "past"},
+        {1000, 0, 0, "empty chunk"},
+        {1000, 999, 0, "empty chunk"},
+        {(uint64_t)1 << 40, 0, PROTO_MAX_CHUNK + 1, "1 MiB"},
+    };
+    struct wire_w w;
+    wire_w_init(&w);
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        s_data_frame(&w, cases[k].total, cases[k].offset, cases[k].len);
+        char what[96];
+        snprintf(what, sizeof what, "DATA of %zu bytes at %llu of %llu", cases[k].len,
+                 (unsigned long long)cases[k].offset, (unsigned long long)cases[k].total);
+        s_expect(&w, cases[k].word, what);
+    }
+    wire_w_free(&w);
+}
+
+/* msg_encode asserts the field rules on what it is given: a message the decoder would reject
+ * is never written. Each is encoded in a child process, which must abort. */
+static int s_encode_aborts(const struct msg *m)
+{
+    fflush(stderr);
+    pid_t pid = fork();
+    if (pid == 0) {
+        if (!freopen("/dev/null", "w", stderr))
+            _exit(3);
+        struct wire_w w;
+        s_encode(m, &w);
+        wire_w_free(&w);
+        _exit(0);
+    }
+    int st = 0;
+    if (pid < 0 || waitpid(pid, &st, 0) < 0)
+        return 0;
+    return WIFSIGNALED(st) && WTERMSIG(st) == SIGABRT;
+}
+
+TEST(msg_encode_asserts_the_client_field_rules)
+{
+    struct msg s[NSAMPLES_MAX];
+    int n = s_samples(s);
+    struct msg m, *sub = NULL, *jobs = NULL, *put = NULL, *data = NULL, *images = NULL;
+    for (int i = 0; i < n; i++) {
+        if (s[i].type == MSG_SUBMIT && !sub)
+            sub = &s[i];
+        if (s[i].type == MSG_JOBS && !jobs)
+            jobs = &s[i];
+        if (s[i].type == MSG_PUT && !put)
+            put = &s[i];
+        if (s[i].type == MSG_DATA && !data)
+            data = &s[i];
+        if (s[i].type == MSG_IMAGES && !images)
+            images = &s[i];
+    }
+    REQUIRE(sub && jobs && put && data && images);
+    m = *sub;
+    m.u.submit.priority = PROTO_PRIORITY_MAX + 1;
+    CHECK(s_encode_aborts(&m));
+    m = *sub;
+    m.u.submit.tile = 0;
+    CHECK(s_encode_aborts(&m));
+    m = *sub;
+    m.u.submit.nscenes = 0;
+    CHECK(s_encode_aborts(&m));
+    struct msg_scene sc[3];
+    struct msg_file f[5];
+    memcpy(sc, sub->u.submit.scenes, sizeof sc);
+    memcpy(f, sub->u.submit.files, sizeof f);
+    m = *sub;
+    m.u.submit.scenes = sc;
+    m.u.submit.files = f;
+    sc[2].name = s_str("a/b.xml");
+    CHECK(s_encode_aborts(&m));
+    sc[2].name = sub->u.submit.scenes[2].name;
+    f[3].path = f[2].path; /* the third scene's first two paths the same */
+    CHECK(s_encode_aborts(&m));
+    f[3].path = sub->u.submit.files[3].path;
+    m.u.submit.nfiles = 4; /* the last scene's files run past the list */
+    CHECK(s_encode_aborts(&m));
+    struct msg_job j[2];
+    memcpy(j, jobs->u.jobs.jobs, sizeof j);
+    m = *jobs;
+    m.u.jobs.jobs = j;
+    j[1].tiles_done = 1, j[1].tiles_total = 0;
+    CHECK(s_encode_aborts(&m));
+    m = *put;
+    m.u.put.offset += 1;
+    CHECK(s_encode_aborts(&m));
+    m = *data;
+    m.u.data.total -= 1;
+    CHECK(s_encode_aborts(&m));
+    struct msg_image im[3];
+    memcpy(im, images->u.images.images, sizeof im);
+    m = *images;
+    m.u.images.images = im;
+    im[1].size = 5; /* a pending image */
+    CHECK(s_encode_aborts(&m));
+    memset(&m, 0, sizeof m);
+    m.type = MSG_QUERY;
+    m.u.query.what = PROTO_QUERY_JOB;
+    CHECK(s_encode_aborts(&m));
+    memset(&m, 0, sizeof m);
+    m.type = MSG_CONTROL;
+    m.u.control.job = 1;
+    m.u.control.action = PROTO_ACT_PRIORITY;
+    m.u.control.value = PROTO_PRIORITY_MIN - 1;
+    CHECK(s_encode_aborts(&m));
+    memset(&m, 0, sizeof m);
+    m.type = MSG_NEED;
+    CHECK(s_encode_aborts(&m));
+}
+
+/* The client messages' frames of s_string_frame (which 5 to 13), closed. */
+static void s_client_string_frame(struct wire_w *w, int which, const char *s, size_t len)
+{
+    static const char *const one[1] = {"p"};
+    const char *path[1] = {s};
+    struct msg_job j = s_job_ok();
+    struct msg_worker k = s_worker_ok();
+    struct msg_image im = s_image_ok();
+    switch (which) {
+    case 5:
+    case 6:
+        s_submit_head_named(w, which == 5 ? s_strn(s, len) : s_str("j"),
+                            which == 5 ? s_str("") : s_strn(s, len), 0, 64, 0, 1);
+        s_submit_scene(w, "s.xml", 5, 0, NULL, NULL, 0);
+        break;
+    case 7:
+        s_submit_head(w, 0, 64, 0, 1);
+        s_submit_scene(w, s, len, 0, one, NULL, 0);
+        break;
+    case 8:
+        s_submit_head(w, 0, 64, 0, 1);
+        s_submit_scene(w, "s.xml", 5, 1, path, &len, 1);
+        break;
+    case 9:
+    case 10:
+        *(which == 9 ? &j.name : &j.owner) = s_strn(s, len);
+        s_list_frame(w, MSG_JOBS, 1, &j, 1);
+        return;
+    case 11:
+        k.name = s_strn(s, len);
+        s_list_frame(w, MSG_WORKERS, 1, &k, 1);
+        return;
+    case 12:
+        im.name = s_strn(s, len);
+        s_list_frame(w, MSG_IMAGES, 1, &im, 1);
+        return;
+    default:
+        s_get_frame(w, 1, s, len);
+        return;
+    }
+    s_end(w);
+}
+
 /* Frames whose one string is `len` bytes long (all present): HELLO name, GOODBYE reason,
- * ERROR text, MANIFEST name, MANIFEST file name. */
+ * ERROR text, MANIFEST name, MANIFEST file name, and every string of the client messages. */
 static void s_string_frame(struct wire_w *w, int which, const char *s, size_t len)
 {
     uint8_t h[PROTO_HASH_SIZE];
@@ -1577,7 +3149,7 @@ static void s_string_frame(struct wire_w *w, int which, const char *s, size_t le
         wire_put_str(w, s, len);
         wire_put_u32(w, 0);
         break;
-    default:
+    case 4:
         s_begin(w, MSG_MANIFEST);
         wire_put_bytes(w, h, sizeof h);
         wire_put_bytes(w, h, sizeof h);
@@ -1586,17 +3158,41 @@ static void s_string_frame(struct wire_w *w, int which, const char *s, size_t le
         wire_put_str(w, s, len);
         wire_put_bytes(w, h, sizeof h);
         break;
+    default:
+        s_client_string_frame(w, which, s, len);
+        return;
     }
     s_end(w);
 }
 
-static const char *const s_string_frame_names[] = {"HELLO name", "GOODBYE reason", "ERROR text",
-                                                   "MANIFEST name", "MANIFEST file name"};
+#define S_NSTRING_FRAMES 14
 
-/* Bytes after the string in an s_string_frame (a MANIFEST's count, a file's hash). */
+static const char *const s_string_frame_names[S_NSTRING_FRAMES] = {
+    "HELLO name",  "GOODBYE reason", "ERROR text",        "MANIFEST name",    "MANIFEST file name",
+    "SUBMIT name", "SUBMIT owner",   "SUBMIT scene name", "SUBMIT file path", "JOBS name",
+    "JOBS owner",  "WORKERS name",   "IMAGES name",       "GET name"};
+
+/* Bytes after the string in an s_string_frame (a MANIFEST's count, a file's hash, the rest of
+ * a SUBMIT, a record, a GET). */
 static size_t s_string_frame_tail(int which)
 {
-    return which == 3 ? 4 : which == 4 ? PROTO_HASH_SIZE : 0;
+    static const size_t tail[S_NSTRING_FRAMES] = {
+        0,
+        0,
+        0,
+        4,
+        PROTO_HASH_SIZE,
+        2 + 16 + PROTO_HASH_SIZE + 7 + 4, /* owner "", 4 u32, the scene "s.xml" */
+        16 + PROTO_HASH_SIZE + 7 + 4,     /* 4 u32, the scene */
+        4,                                /* nfiles */
+        PROTO_HASH_SIZE,                  /* the file's blob */
+        5 + 49,                           /* owner "ann", the record's numbers */
+        49,                               /* the record's numbers */
+        21,                               /* threads, state, job, tiles_per_s, heard_ms */
+        9,                                /* state, size */
+        8,                                /* offset */
+    };
+    return tail[which];
 }
 
 TEST(msg_strings_longer_than_the_limit_are_rejected)
@@ -1605,7 +3201,7 @@ TEST(msg_strings_longer_than_the_limit_are_rejected)
     memset(s, 'q', sizeof s);
     struct wire_w w;
     wire_w_init(&w);
-    for (int which = 0; which < 5; which++) {
+    for (int which = 0; which < S_NSTRING_FRAMES; which++) {
         s_string_frame(&w, which, s, PROTO_MAX_STRING);
         CHECK(s_accepts(w.buf, w.len, s_string_frame_names[which]));
         s_string_frame(&w, which, s, PROTO_MAX_STRING + 1);
@@ -1632,7 +3228,7 @@ TEST(msg_overlong_string_message_names_the_string)
     memset(s, 'q', sizeof s);
     struct wire_w w;
     wire_w_init(&w);
-    for (int which = 0; which < 5; which++) {
+    for (int which = 0; which < S_NSTRING_FRAMES; which++) {
         s_string_frame(&w, which, s, PROTO_MAX_STRING + 1);
         CHECK(s_rejects_w(&w, "string", s_string_frame_names[which]));
     }
@@ -1646,7 +3242,7 @@ TEST(msg_strings_with_a_nul_byte_are_rejected)
     static const char s[] = "job\0done";
     struct wire_w w;
     wire_w_init(&w);
-    for (int which = 0; which < 5; which++) {
+    for (int which = 0; which < S_NSTRING_FRAMES; which++) {
         s_string_frame(&w, which, s, sizeof s - 1);
         CHECK(s_rejects_w(&w, "NUL", s_string_frame_names[which]));
     }
@@ -1674,16 +3270,17 @@ TEST(msg_random_bytes_never_crash_and_accepted_ones_are_canonical)
 /* Random bodies behind a valid header reach every body decoder. */
 TEST(msg_random_bodies_never_crash_and_accepted_ones_are_canonical)
 {
-    static const size_t typical[] = {0, 4, 18, 20, 32, 36, 44, 48, 60, 72, 84, 110};
+    static const size_t typical[] = {0, 4, 13, 17, 18, 20, 28, 32, 36, 44, 48, 60, 72, 84, 110};
     uint8_t buf[8 + 300];
     int accepted, n_accepted = 0;
     s_seed(2);
     for (int i = 0; i < 100000; i++) {
-        size_t body = s_below(2) ? typical[s_below(12)] : s_below(301);
+        size_t body =
+            s_below(2) ? typical[s_below(sizeof typical / sizeof typical[0])] : s_below(301);
         buf[0] = 0x54;
         buf[1] = 0x53;
         buf[2] = PROTO_VERSION;
-        buf[3] = (uint8_t)s_below(14);
+        buf[3] = (uint8_t)s_below(MSG_DATA + 2); /* every type and an unknown one */
         s_put32(buf + 4, (uint32_t)body);
         for (size_t k = 0; k < body; k++) /* small values make plausible lengths and counts */
             buf[8 + k] = (uint8_t)(s_below(3) ? s_below(4) : s_rand());
@@ -1894,7 +3491,9 @@ TEST(msg_type_names_follow_the_table)
     CHECK(strcmp(msg_type_name(MSG_RESULT), "RESULT") == 0);
     CHECK(strcmp(msg_type_name(MSG_LOADED), "LOADED") == 0);
     CHECK(strcmp(msg_type_name(0), "UNKNOWN") == 0);
-    CHECK(strcmp(msg_type_name(13), "UNKNOWN") == 0);
+    CHECK(strcmp(msg_type_name(MSG_SUBMIT), "SUBMIT") == 0);
+    CHECK(strcmp(msg_type_name(MSG_DATA), "DATA") == 0);
+    CHECK(strcmp(msg_type_name(24), "UNKNOWN") == 0);
     CHECK(strcmp(msg_type_name(-1), "UNKNOWN") == 0);
 }
 
@@ -1920,6 +3519,20 @@ TEST_MAIN(
     RUN(msg_manifest_more_than_the_most_files_is_rejected);
     RUN(msg_manifest_bad_names_are_rejected); RUN(msg_manifest_duplicate_names_are_rejected);
     RUN(msg_hello_field_rules_are_checked); RUN(msg_welcome_timeout_must_exceed_heartbeat);
+    RUN(msg_submit_has_the_exact_byte_layout); RUN(msg_jobs_has_the_exact_byte_layout);
+    RUN(msg_small_client_messages_have_the_exact_byte_layout);
+    RUN(msg_submit_field_rules_are_checked); RUN(msg_submit_scene_names_are_file_names);
+    RUN(msg_submit_paths_follow_the_manifest_rules);
+    RUN(msg_submit_counts_beyond_the_bytes_are_rejected);
+    RUN(msg_submit_with_the_most_scenes_and_files_round_trips);
+    RUN(msg_client_huge_counts_are_rejected_before_allocating);
+    RUN(msg_need_count_must_match_the_hashes); RUN(msg_put_chunk_lies_within_its_blob);
+    RUN(msg_stored_holds_at_most_the_largest_blob);
+    RUN(msg_query_names_a_job_exactly_when_it_asks_about_one);
+    RUN(msg_jobs_record_rules_are_checked); RUN(msg_workers_record_rules_are_checked);
+    RUN(msg_images_record_rules_are_checked); RUN(msg_list_counts_must_match_the_records);
+    RUN(msg_control_value_follows_the_action); RUN(msg_get_names_an_image_of_a_job);
+    RUN(msg_data_chunk_lies_within_its_image); RUN(msg_encode_asserts_the_client_field_rules);
     RUN(msg_strings_longer_than_the_limit_are_rejected);
     RUN(msg_overlong_string_message_names_the_string);
     RUN(msg_strings_with_a_nul_byte_are_rejected);
