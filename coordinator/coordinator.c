@@ -288,6 +288,19 @@ static double s_start_served(const struct farm *F, int priority)
     return least > 0 ? least : 0.0;
 }
 
+void farm_job_set(struct farm *F, struct farm_job *J, int state, int priority)
+{
+    int back = (state == FARM_JOB_RUNNING && J->state != FARM_JOB_RUNNING) ||
+               priority != J->priority;
+    J->state = FARM_JOB_PAUSED; /* not among those it is measured against */
+    if (back) {
+        double least = s_start_served(F, priority);
+        J->served = J->served > least ? J->served : least;
+    }
+    J->state = state;
+    J->priority = priority;
+}
+
 int farm_job_add(struct farm *F, struct farm_job *J, char *const *names, int nscenes,
                  farm_load_fn load, void *ctx, struct diag *d)
 {

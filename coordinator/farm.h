@@ -182,5 +182,9 @@ int farm_job_done(const struct farm_job *J);
  * results are dropped). J stays the caller's (farm_job_free). */
 void farm_job_remove(struct farm *F, struct farm_job *J);
 void farm_job_free(struct farm_job *J);
+/* A job paused, resumed, or moved to another priority. A job that comes back
+ * to running, or to a new priority, shares from now on: it is not owed the
+ * tiles it did not get meanwhile. */
+void farm_job_set(struct farm *F, struct farm_job *J, int state, int priority);
 
 #endif
