@@ -12,7 +12,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/wait.h>
 #include <unistd.h>
 #include <zmq.h>
 
@@ -23,16 +22,13 @@
 #include "cmd/cmd.h"
 #include "cmd/inputs.h"
 #include "cmd/progress.h"
+#include "cmd/video.h"
 #include "coordinator/coordinator.h"
 #include "core/accel.h"
 #include "core/film.h"
 #include "proto/msg.h"
 #include "worker/worker.h"
 
-/* Tile side: 64 keeps the per-tile messaging cost (one TILE and one RESULT)
- * a small part of a tile's render time, which smaller tiles would not, and
- * still gives an 800x800 image 169 tiles to balance. */
-#define RENDER_DEFAULT_TILE 64
 #define RENDER_MAX_TILE 4096
 #define RENDER_MAX_THREADS 1024
 #define RENDER_MAX_BINDS 16
@@ -365,7 +361,7 @@ static void s_render_help(FILE *f)
             "before frame_10), each frame written when complete.\n"
             "\n"
             "exit status: 0 all scenes rendered, 2 bad input or usage, 1 other failure\n",
-            cmd_cpu_count(), RENDER_MAX_TILE, RENDER_DEFAULT_TILE, COORD_HEARTBEAT_MS,
+            cmd_cpu_count(), RENDER_MAX_TILE, CMD_DEFAULT_TILE, COORD_HEARTBEAT_MS,
             COORD_TIMEOUT_MS);
 }
 
@@ -389,79 +385,13 @@ static void s_job_defaults(struct s_job_opts *jo)
     memset(jo, 0, sizeof *jo);
     jo->outdir = ".";
     jo->threads = cmd_cpu_count();
-    jo->tile = RENDER_DEFAULT_TILE;
+    jo->tile = CMD_DEFAULT_TILE;
     jo->rounding = FILM_TRUNCATE;
     jo->cull = 1;
     jo->fps = 30;
     jo->heartbeat_ms = COORD_HEARTBEAT_MS;
     jo->timeout_ms = COORD_TIMEOUT_MS;
     jo->min_workers = 1;
-}
-
-/* The path of program `name` on PATH into out, or 0 if it is not there. */
-static int s_find_program(const char *name, char *out, size_t n)
-{
-    const char *path = getenv("PATH");
-    if (!path || !*path)
-        path = "/usr/local/bin:/usr/bin:/bin";
-    while (*path) {
-        const char *colon = strchr(path, ':');
-        size_t len = colon ? (size_t)(colon - path) : strlen(path);
-        snprintf(out, n, "%.*s/%s", (int)len, len ? path : ".", name);
-        if (access(out, X_OK) == 0)
-            return 1;
-        path += len + (colon ? 1 : 0);
-    }
-    return 0;
-}
-
-/* Assembles the job's images, in order, into a video with ffmpeg: the frames
- * are linked under numbered names in a temporary folder (whatever their own
- * names), encoded with H.264 (yuv420p, sides padded to even), written to a
- * temporary name and renamed when ffmpeg succeeded. */
-static int s_make_video(const char *ffmpeg, const struct coord_report *rep, const char *video,
-                        long fps, struct diag *d)
-{
-    if (rep->nimages == 0)
-        return diag_set(d, DIAG_EUSAGE, NULL, 0, "no frames to make %s from", video);
-    char dir[] = "/tmp/tessera-video.XXXXXX";
-    if (!mkdtemp(dir))
-        return diag_set(d, DIAG_EIO, NULL, 0, "cannot create a temporary folder for the video");
-    int rc = 0;
-    for (int i = 0; i < rep->nimages && !rc; i++) {
-        char link[4096], target[4096];
-        snprintf(link, sizeof link, "%s/frame_%06d.png", dir, i);
-        if (!realpath(rep->images[i], target) || symlink(target, link) != 0)
-            rc = diag_set(d, DIAG_EIO, NULL, 0, "cannot link frame %s", rep->images[i]);
-    }
-    char tmp[4096], pattern[4096], rate[32];
-    snprintf(tmp, sizeof tmp, "%s.tmp.%ld.mp4", video, (long)getpid());
-    snprintf(pattern, sizeof pattern, "%s/frame_%%06d.png", dir);
-    snprintf(rate, sizeof rate, "%ld", fps);
-    if (!rc) {
-        pid_t pid = fork();
-        if (pid == 0) {
-            execl(ffmpeg, "ffmpeg", "-hide_banner", "-loglevel", "error", "-y", "-framerate", rate,
-                  "-i", pattern, "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264",
-                  "-pix_fmt", "yuv420p", "-crf", "18", tmp, (char *)NULL);
-            _exit(127);
-        }
-        int st = 0;
-        if (pid < 0 || waitpid(pid, &st, 0) < 0 || !WIFEXITED(st) || WEXITSTATUS(st) != 0)
-            rc = diag_set(d, DIAG_EIO, NULL, 0, "ffmpeg could not make %s (exit status %d)", video,
-                          WIFEXITED(st) ? WEXITSTATUS(st) : -1);
-        else if (rename(tmp, video) != 0)
-            rc = diag_set(d, DIAG_EIO, NULL, 0, "cannot rename the video onto %s", video);
-        if (rc)
-            unlink(tmp);
-    }
-    for (int i = 0; i < rep->nimages; i++) {
-        char link[4096];
-        snprintf(link, sizeof link, "%s/frame_%06d.png", dir, i);
-        unlink(link);
-    }
-    rmdir(dir);
-    return rc;
 }
 
 /* Keys and the plain-text rule for the endpoints a job binds: -1 to go on,
@@ -525,7 +455,7 @@ static int s_after_job(const char *cmd, const struct s_job_opts *jo, const char 
     struct diag d;
     if (jo->video_path && status == 0 && !s_stop) {
         diag_clear(&d);
-        if (s_make_video(ffmpeg, rep, jo->video_path, jo->fps, &d) != 0) {
+        if (video_make(ffmpeg, rep->images, rep->nimages, jo->video_path, jo->fps, &d) != 0) {
             s_print_diag(cmd, &d);
             status = 1;
         }
@@ -544,20 +474,11 @@ static int s_after_job(const char *cmd, const struct s_job_opts *jo, const char 
 static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **argv, int local)
 {
     char ffmpeg[4096];
-    if (jo->video_path && !s_find_program("ffmpeg", ffmpeg, sizeof ffmpeg)) {
-        fprintf(stderr,
-                "tessera %s: --video needs ffmpeg, which is not installed (apt-get install "
-                "ffmpeg); without --video the frames are rendered all the same\n",
-                cmd);
-        return 2;
-    }
     if (jo->video_path) {
-        /* the video's folder is made now, not found missing after the frames */
-        char vdir[4096];
+        /* ffmpeg and the video's folder now, not found missing after the frames */
         struct diag vd;
         diag_clear(&vd);
-        fileio_dirname(jo->video_path, vdir, sizeof vdir);
-        if (fileio_mkdirs(vdir, &vd) != 0) {
+        if (video_prepare(jo->video_path, ffmpeg, sizeof ffmpeg, &vd) != 0) {
             s_print_diag(cmd, &vd);
             return 2;
         }
@@ -703,7 +624,7 @@ static void s_coord_help(FILE *f)
             "                     as for tessera render\n"
             "      --status FILE  rewrite a JSON progress status every second\n"
             "  -h, --help         this text\n",
-            COORD_DEFAULT_BIND, RENDER_DEFAULT_TILE, COORD_HEARTBEAT_MS, COORD_TIMEOUT_MS);
+            COORD_DEFAULT_BIND, CMD_DEFAULT_TILE, COORD_HEARTBEAT_MS, COORD_TIMEOUT_MS);
 }
 
 int cmd_coordinator(int argc, char **argv)

@@ -1,11 +1,8 @@
 /* cmd/tessera.c: main() of the tessera command: dispatches to a subcommand. */
-#include <errno.h>
 #include <malloc.h>
-#include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 #include "cmd/cmd.h"
 
@@ -22,35 +19,35 @@ static void s_usage(FILE *f)
             "  worker --connect EP   render tiles for a coordinator\n"
             "  keygen NAME           make a CURVE key pair for a secure farm\n"
             "  convert IN OUT        rewrite a scene file from XML to JSON or back\n"
+            "\n"
+            "commands of a service (tessera serve; --to EP, default $TESSERA_SERVER or\n"
+            "tcp://127.0.0.1:5555):\n"
+            "  submit SCENE...       send scenes to the service as a job (--wait: and fetch\n"
+            "                        its images as they are written)\n"
+            "  jobs                  the service's jobs, a table (--json for scripts)\n"
+            "  job ID                one job and its images\n"
+            "  cancel ID, pause ID, resume ID, priority ID N\n"
+            "                        change a job\n"
+            "  fetch ID -o DIR       download the images of a job written so far\n"
+            "  workers               the service's workers\n"
+            "\n"
             "  help                  this text\n"
             "\n"
             "Run 'tessera COMMAND --help' for the options of a command.\n");
 }
 
-int cmd_cpu_count(void)
-{
-    cpu_set_t set;
-    if (sched_getaffinity(0, sizeof set, &set) == 0) {
-        int n = CPU_COUNT(&set);
-        if (n > 0)
-            return n;
-    }
-    long n = sysconf(_SC_NPROCESSORS_ONLN);
-    return n > 0 ? (int)n : 1;
-}
-
-int cmd_parse_int(const char *s, long lo, long hi, long *out)
-{
-    if (!s || !*s)
-        return -1;
-    char *e;
-    errno = 0;
-    long v = strtol(s, &e, 10);
-    if (*e || errno || v < lo || v > hi)
-        return -1;
-    *out = v;
-    return 0;
-}
+static const struct {
+    const char *name;
+    int (*run)(int argc, char **argv);
+} s_commands[] = {
+    {"render", cmd_render},     {"coordinator", cmd_coordinator},
+    {"worker", cmd_worker},     {"keygen", cmd_keygen},
+    {"convert", cmd_convert},   {"submit", cmd_submit},
+    {"fetch", cmd_fetch},       {"jobs", cmd_jobs},
+    {"job", cmd_job},           {"cancel", cmd_cancel},
+    {"pause", cmd_pause},       {"resume", cmd_resume},
+    {"priority", cmd_priority}, {"workers", cmd_workers},
+};
 
 /* glibc maps every allocation above its mmap threshold (128 KiB, raised to the
  * largest block freed so far) afresh and gives trimmed heap tops back at
@@ -75,16 +72,9 @@ int main(int argc, char **argv)
         return 2;
     }
     const char *cmd = argv[1];
-    if (!strcmp(cmd, "render"))
-        return cmd_render(argc - 1, argv + 1);
-    if (!strcmp(cmd, "coordinator"))
-        return cmd_coordinator(argc - 1, argv + 1);
-    if (!strcmp(cmd, "worker"))
-        return cmd_worker(argc - 1, argv + 1);
-    if (!strcmp(cmd, "keygen"))
-        return cmd_keygen(argc - 1, argv + 1);
-    if (!strcmp(cmd, "convert"))
-        return cmd_convert(argc - 1, argv + 1);
+    for (size_t i = 0; i < sizeof s_commands / sizeof s_commands[0]; i++)
+        if (!strcmp(cmd, s_commands[i].name))
+            return s_commands[i].run(argc - 1, argv + 1);
     if (!strcmp(cmd, "help") || !strcmp(cmd, "--help") || !strcmp(cmd, "-h")) {
         s_usage(stdout);
         return 0;
