@@ -14,6 +14,7 @@ int cmd_coordinator(int argc, char **argv);
 int cmd_worker(int argc, char **argv);
 int cmd_keygen(int argc, char **argv);
 int cmd_convert(int argc, char **argv);
+int cmd_serve(int argc, char **argv);
 /* the client commands of a service (submit.c, jobs.c) */
 int cmd_submit(int argc, char **argv);
 int cmd_fetch(int argc, char **argv);

@@ -16,9 +16,11 @@ static void s_usage(FILE *f)
             "commands:\n"
             "  render SCENE...       render every camera of every scene to PNG, in this process\n"
             "  coordinator SCENE...  hand the tiles of the scenes to workers over the network\n"
-            "  worker --connect EP   render tiles for a coordinator\n"
+            "  worker --connect EP   render tiles for a coordinator or a service\n"
             "  keygen NAME           make a CURVE key pair for a secure farm\n"
             "  convert IN OUT        rewrite a scene file from XML to JSON or back\n"
+            "  serve --data DIR      run the farm as a service: jobs from many users, queued\n"
+            "                        by priority, sharing the workers; survives a restart\n"
             "\n"
             "commands of a service (tessera serve; --to EP, default $TESSERA_SERVER or\n"
             "tcp://127.0.0.1:5555):\n"
@@ -47,6 +49,7 @@ static const struct {
     {"job", cmd_job},           {"cancel", cmd_cancel},
     {"pause", cmd_pause},       {"resume", cmd_resume},
     {"priority", cmd_priority}, {"workers", cmd_workers},
+    {"serve", cmd_serve},
 };
 
 /* glibc maps every allocation above its mmap threshold (128 KiB, raised to the

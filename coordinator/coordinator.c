@@ -290,8 +290,8 @@ static double s_start_served(const struct farm *F, int priority)
 
 void farm_job_set(struct farm *F, struct farm_job *J, int state, int priority)
 {
-    int back = (state == FARM_JOB_RUNNING && J->state != FARM_JOB_RUNNING) ||
-               priority != J->priority;
+    int back =
+        (state == FARM_JOB_RUNNING && J->state != FARM_JOB_RUNNING) || priority != J->priority;
     J->state = FARM_JOB_PAUSED; /* not among those it is measured against */
     if (back) {
         double least = s_start_served(F, priority);

@@ -123,9 +123,8 @@ static json_t *s_job_json(const struct s_job *j)
         }
         char xh[2 * PROTO_HASH_SIZE + 1];
         s_hex(j->xml[i], xh);
-        json_array_append_new(scenes,
-                              json_pack("{sssssO}", "name", j->scene_names[i], "xml", xh, "files",
-                                        files));
+        json_array_append_new(
+            scenes, json_pack("{sssssO}", "name", j->scene_names[i], "xml", xh, "files", files));
         json_decref(files);
     }
     json_t *o = json_pack("{sIsssssssssIsIsIsI}", "id", (json_int_t)j->id, "token", hex, "name",
@@ -698,8 +697,7 @@ static struct s_job *s_job_of(const struct msg *m, const struct s_who *who)
 
 /* The blobs of a job the store lacks (into need, at most PROTO_MAX_NEED,
  * each once); the bytes of those it has in *bytes. */
-static uint32_t s_missing(struct service *S, const struct s_job *j, uint8_t *need,
-                          uint64_t *bytes)
+static uint32_t s_missing(struct service *S, const struct s_job *j, uint8_t *need, uint64_t *bytes)
 {
     struct hashmap *seen = hashmap_new();
     uint32_t n = 0;
@@ -757,7 +755,8 @@ static uint32_t s_unfinished_of(const struct service *S, const char *owner, cons
     uint32_t n = 0;
     for (uint32_t i = 0; i < S->njobs; i++) {
         const struct s_job *j = S->jobs[i];
-        n += !s_final(j->state) && !strcmp(j->owner_key, key) && (key[0] || !strcmp(j->owner, owner));
+        n += !s_final(j->state) && !strcmp(j->owner_key, key) &&
+             (key[0] || !strcmp(j->owner, owner));
     }
     return n;
 }
@@ -849,8 +848,7 @@ static void s_on_control(struct service *S, const struct link_in *in, const stru
     uint32_t rq = m->u.control.request;
     struct s_job *j = s_find(S, m->u.control.job);
     if (!j)
-        return s_error(S, in, rq, DIAG_ENOENT, "no job %llu",
-                       (unsigned long long)m->u.control.job);
+        return s_error(S, in, rq, DIAG_ENOENT, "no job %llu", (unsigned long long)m->u.control.job);
     if (!who->may || (who->key[0] && strcmp(j->owner_key, who->key) && !who->admin))
         return s_error(S, in, rq, DIAG_EAUTH, "job %llu belongs to %s", (unsigned long long)j->id,
                        j->owner);
@@ -909,8 +907,9 @@ static void s_reply_workers(struct service *S, const struct link_in *in, uint32_
         m.u.workers.count++;
         r->name = s_str(w->name);
         r->threads = w->threads ? w->threads : 1;
-        r->state = w->silent ? PROTO_WORKER_SILENT
-                             : w->tiles_out ? PROTO_WORKER_BUSY : PROTO_WORKER_IDLE;
+        r->state = w->silent      ? PROTO_WORKER_SILENT
+                   : w->tiles_out ? PROTO_WORKER_BUSY
+                                  : PROTO_WORKER_IDLE;
         r->job = w->job;
         double s = (now - w->welcomed_ms) / 1e3;
         r->tiles_per_s = s > 0 ? (uint32_t)(100.0 * (double)w->answered / s) : 0;

@@ -39,16 +39,14 @@ struct store {
     uint64_t seq, bytes;
 };
 
-static void s_path(const struct store *s, const uint8_t hash[PROTO_HASH_SIZE], char *out,
-                   size_t n)
+static void s_path(const struct store *s, const uint8_t hash[PROTO_HASH_SIZE], char *out, size_t n)
 {
     char hex[2 * PROTO_HASH_SIZE + 1];
     msg_hash_hex(hash, hex);
     s_fmt(out, n, "%s/%.2s/%s", s->dir, hex, hex);
 }
 
-static void s_part(const struct store *s, const uint8_t hash[PROTO_HASH_SIZE], char *out,
-                   size_t n)
+static void s_part(const struct store *s, const uint8_t hash[PROTO_HASH_SIZE], char *out, size_t n)
 {
     char hex[2 * PROTO_HASH_SIZE + 1];
     msg_hash_hex(hash, hex);

@@ -1,0 +1,331 @@
+#!/usr/bin/env bash
+# tests/e2e_serve.sh: `tessera serve` and its clients, end to end, with real processes,
+# real sockets and real files.
+#
+#   1. A service and two workers: `tessera submit --wait` renders two scenes into -o,
+#      byte-identical to `tessera render`; the job id is the last line of stdout; the
+#      same scenes submitted again send no blob; `tessera jobs --json` lists both, done.
+#   2. One worker, three jobs at two priorities: a still submitted at priority 5 after
+#      a 48-frame animation at 0 is done while the animation is not; a paused job
+#      takes no new tiles (its images stay put) and ends once resumed; a cancelled job
+#      is cancelled and keeps what it wrote; every image byte-identical to render.
+#   3. kill -9 the service in the middle of a job, start it again on the same --data:
+#      the job comes back, the worker reconnects by itself, the images are identical.
+#   4. CURVE: submitter keys own their jobs (another submitter's cancel is refused in
+#      one line and changes nothing), a worker key cannot submit.
+#   5. 1,000 one-image jobs (200 under a sanitizer), ten submitted at a time with
+#      --wait: all done, none lost or duplicated; the service's RSS before and after.
+#
+# Run from the repository root after make; TESSERA_BIN as for the other scripts,
+# TESSERA_SERVE_CASES (e.g. "1 3") to run only those cases, TESSERA_TEST_KEEP=1 to
+# keep the logs. Prints one ok/FAIL line per case and a summary; exits 1 if any failed.
+# shellcheck disable=SC2317  # functions reached through run_case "$fn"
+set -u
+
+BINDIR=${TESSERA_BINDIR:-bin}
+BIN=${TESSERA_BIN:-$BINDIR/tessera}
+case "$BIN" in
+*/*) BIN="$(cd "$(dirname "$BIN")" 2>/dev/null && pwd)/$(basename "$BIN")" ;;
+*) BIN=$(command -v "$BIN") ;;
+esac
+if [ ! -x "$BIN" ]; then
+    echo "e2e_serve: no tessera binary at '${TESSERA_BIN:-$BINDIR/tessera}' (build it, or set TESSERA_BIN)"
+    exit 1
+fi
+SCALE=1
+SANITIZED=0
+if grep -qa '__asan_init' "$BIN" 2>/dev/null; then
+    SCALE=5
+    SANITIZED=1
+fi
+T_JOB=$((120 * SCALE))
+T_STOP=$((5 * SCALE))
+
+PROCS_NAME=e2e_serve
+PROCS_CASES=${TESSERA_SERVE_CASES:-}
+# shellcheck source=tests/procs.sh
+. "$(dirname "$0")/procs.sh"
+
+start_worker() {
+    local name=$1
+    shift
+    start_proc "$name" "$BIN" worker --connect "$EP" --name "$name" "$@"
+}
+
+# serve NAME DATA ARGS...: a service on $EP; waits until it listens. SERVE its pid.
+serve() {
+    local name=$1 data=$2
+    shift 2
+    start_proc "$name" "$BIN" serve --bind "$EP" --data "$data" "$@"
+    SERVE=$SPID
+    wait_listen "$((10 * SCALE))" || WHY+="the service did not listen on $PORT; "
+}
+
+# stop_serve: SIGTERM; the service must exit 0.
+stop_serve() {
+    kill -TERM "$SERVE" 2>/dev/null
+    if ! wait_pid "$SERVE" "$T_STOP"; then
+        WHY+="the service did not stop within ${T_STOP} s of SIGTERM; "
+        kill_hard "$SERVE"
+    elif [ "$RC" -ne 0 ]; then
+        WHY+="the service exited $RC on SIGTERM (stderr: $(oneline "$CD/${PNAME[$SERVE]:-serve}.err")); "
+    fi
+}
+
+# client NAME ARGS...: tessera ARGS --to $EP in the foreground; RC its status.
+client() {
+    local name=$1 cmd=$2
+    shift 2
+    "$BIN" "$cmd" --to "$EP" "$@" >"$CD/$name.out" 2>"$CD/$name.err" </dev/null
+    RC=$?
+}
+
+want_rc() {
+    [ "$RC" = "$2" ] || WHY+="$1: exit $RC, expected $2 (stderr: $(oneline "$CD/$1.err")); "
+}
+
+# jobfield ID FIELD: a field of `tessera job ID --json`.
+jobfield() {
+    "$BIN" job "$1" --to "$EP" --json 2>/dev/null |
+        python3 -c 'import json,sys; print(json.load(sys.stdin)[sys.argv[1]])' "$2" 2>/dev/null
+}
+
+# wait_job ID STATE SECONDS: until job ID is in STATE.
+wait_job() {
+    local deadline=$(($(now_ms) + $3 * 1000)) s
+    while :; do
+        s=$(jobfield "$1" state)
+        [ "$s" = "$2" ] && return 0
+        if [ "$(now_ms)" -ge "$deadline" ]; then
+            WHY+="job $1 is '$s' after $3 s, expected $2; "
+            return 1
+        fi
+        sleep 0.1
+    done
+}
+
+# wait_images ID N SECONDS: until job ID has at least N images done.
+wait_images() {
+    local deadline=$(($(now_ms) + $3 * 1000)) n
+    while :; do
+        n=$(jobfield "$1" images_done)
+        [ "${n:-0}" -ge "$2" ] 2>/dev/null && return 0
+        if [ "$(now_ms)" -ge "$deadline" ]; then
+            WHY+="job $1 has ${n:-?} images after $3 s, expected $2; "
+            return 1
+        fi
+        sleep 0.05
+    done
+}
+
+# reference NAME SCENE...: tessera render of the scenes into $CD/ref_NAME.
+reference() {
+    local name=$1
+    shift
+    "$BIN" render -q -j 2 -o "$CD/ref_$name" "$@" >"$CD/ref_$name.out" 2>"$CD/ref_$name.err" ||
+        WHY+="render of the reference $name failed; "
+}
+
+# same_pngs A B: every PNG of B is in A with the same bytes, and as many. NSAME.
+same_pngs() {
+    local f n=0 m
+    m=$(find "$2" -name '*.png' | wc -l)
+    for f in "$2"/*.png; do
+        [ -f "$f" ] || continue
+        if cmp -s "$f" "$1/$(basename "$f")"; then n=$((n + 1)); else WHY+="$1/$(basename "$f") differs from $f; "; fi
+    done
+    [ "$(find "$1" -name '*.png' | wc -l)" = "$m" ] || WHY+="$1 has $(find "$1" -name '*.png' | wc -l) PNGs, $2 has $m; "
+    NSAME=$n
+}
+
+# ---- 1. submit --wait ---------------------------------------------------------------
+case_submit() {
+    reference a scenes/quick.xml scenes/cornell_knot.xml
+    serve serve "$CD/data"
+    start_worker w1 -j 1 --cache "$CD/c1"
+    start_worker w2 -j 1 --cache "$CD/c2"
+    client s1 submit --wait -o "$CD/out1" scenes/quick.xml scenes/cornell_knot.xml
+    want_rc s1 0
+    local id
+    id=$(tail -n 1 "$CD/s1.out")
+    [[ "$id" =~ ^[0-9]+$ ]] || WHY+="submit's last line of stdout is '$id', not a job id; "
+    same_pngs "$CD/out1" "$CD/ref_a"
+    local got=$NSAME
+    client s2 submit --wait -o "$CD/out2" scenes/quick.xml scenes/cornell_knot.xml
+    want_rc s2 0
+    grep -q ' 0 blobs sent' "$CD/s2.err" || WHY+="the second submit sent blobs: $(oneline "$CD/s2.err"); "
+    same_pngs "$CD/out2" "$CD/ref_a"
+    client j jobs --json
+    want_rc j 0
+    python3 - "$CD/j.out" <<'PY' || WHY+="jobs --json: $(oneline "$CD/j.out"); "
+import json, sys
+js = json.load(open(sys.argv[1]))
+assert len(js) == 2 and all(j["state"] == "done" and j["images_done"] == j["images_total"] == 2 for j in js), js
+PY
+    stop_case_workers
+    stop_serve
+    INFO="$got + $NSAME images identical to render; resubmission: $(grep -o '[0-9]* blobs sent[^,]*' "$CD/s2.err" | head -1)"
+}
+
+# The workers of a case (names w*) stop; the service stays.
+stop_case_workers() {
+    local p
+    for p in "${PIDS[@]}"; do
+        case "${PNAME[$p]:-}" in w*) stop_worker "$p" ;; esac
+    done
+}
+
+# ---- 2. priorities, pause, resume, cancel ---------------------------------------
+case_priority() {
+    reference anim scenes/orbit.xml
+    reference still scenes/quick.xml
+    serve serve "$CD/data"
+    start_worker w1 -j 1 --cache "$CD/c1"
+    client sa submit --priority 0 --name anim scenes/orbit.xml
+    want_rc sa 0
+    local anim still third
+    anim=$(tail -n 1 "$CD/sa.out")
+    wait_images "$anim" 1 "$T_JOB"
+    client ss submit --priority 5 --name still --wait -o "$CD/still" scenes/quick.xml
+    want_rc ss 0
+    still=$(tail -n 1 "$CD/ss.out")
+    local left
+    left=$(jobfield "$anim" images_done)
+    [ "${left:-48}" -lt 48 ] || WHY+="the animation was done ($left of 48) before the still of priority 5; "
+    same_pngs "$CD/still" "$CD/ref_still"
+    # pause: nothing new goes out; what was out finishes
+    client p pause "$anim"
+    want_rc p 0
+    [ "$(jobfield "$anim" state)" = paused ] || WHY+="job $anim is not paused; "
+    sleep 1
+    local n1 n2
+    n1=$(jobfield "$anim" tiles_done)
+    sleep 1
+    n2=$(jobfield "$anim" tiles_done)
+    [ "$n1" = "$n2" ] || WHY+="a paused job went on: $n1 then $n2 tiles; "
+    # a third job, cancelled while queued behind
+    client st submit --priority 0 --name third scenes/orbit.xml
+    third=$(tail -n 1 "$CD/st.out")
+    client c cancel "$third"
+    want_rc c 0
+    [ "$(jobfield "$third" state)" = cancelled ] || WHY+="job $third is not cancelled; "
+    client c2 cancel "$third"
+    [ "$RC" != 0 ] || WHY+="cancelling a cancelled job succeeded; "
+    client r resume "$anim"
+    want_rc r 0
+    wait_job "$anim" done "$T_JOB"
+    client f fetch "$anim" -o "$CD/anim"
+    want_rc f 0
+    same_pngs "$CD/anim" "$CD/ref_anim"
+    stop_case_workers
+    stop_serve
+    INFO="the still done with the animation at $left of 48 images; paused at $n1 tiles, still $n2 a second later; $NSAME animation frames identical"
+}
+
+# ---- 3. kill -9 and restart ---------------------------------------------------------
+case_restart() {
+    reference anim scenes/orbit.xml
+    serve serve1 "$CD/data"
+    start_worker w1 -j 1 --cache "$CD/c1"
+    client s submit --name anim scenes/orbit.xml
+    want_rc s 0
+    local id at
+    id=$(tail -n 1 "$CD/s.out")
+    wait_images "$id" 8 "$T_JOB"
+    at=$(jobfield "$id" images_done)
+    kill_hard "$SERVE"
+    serve serve2 "$CD/data"
+    wait_job "$id" done "$T_JOB"
+    client f fetch "$id" -o "$CD/anim"
+    want_rc f 0
+    same_pngs "$CD/anim" "$CD/ref_anim"
+    stop_case_workers
+    stop_serve
+    INFO="killed at $at of 48 images; after the restart $NSAME of 48 identical"
+}
+
+# ---- 4. CURVE: who may do what ---------------------------------------------------------
+case_keys() {
+    local k=$CD/keys n
+    mkdir -p "$k"
+    for n in svc w1 alice bob; do "$BIN" keygen "$k/$n" >/dev/null 2>&1 || WHY+="keygen $n failed; "; done
+    cat "$k/w1.pub" >"$k/workers.allow"
+    { echo "$(cat "$k/alice.pub") alice"; echo "$(cat "$k/bob.pub") bob"; } >"$k/submitters"
+    serve serve "$CD/data" --key "$k/svc.key" --allow "$k/workers.allow" --submitters "$k/submitters"
+    start_worker w1 -j 1 --cache "$CD/c1" --key "$k/w1.key" --server-key "$k/svc.pub"
+    client sa submit --key "$k/alice.key" --server-key "$k/svc.pub" scenes/orbit.xml
+    want_rc sa 0
+    local id
+    id=$(tail -n 1 "$CD/sa.out")
+    client cb cancel "$id" --key "$k/bob.key" --server-key "$k/svc.pub"
+    [ "$RC" = 1 ] || WHY+="bob cancelled alice's job (exit $RC); "
+    grep -q 'belongs to alice' "$CD/cb.err" || WHY+="bob's refusal: $(oneline "$CD/cb.err"); "
+    [ "$(wc -l <"$CD/cb.err")" = 1 ] || WHY+="bob's refusal is not one line; "
+    client sw submit --key "$k/w1.key" --server-key "$k/svc.pub" scenes/quick.xml
+    [ "$RC" = 1 ] || WHY+="a worker key submitted a job (exit $RC); "
+    grep -q 'may not submit' "$CD/sw.err" || WHY+="the worker key's refusal: $(oneline "$CD/sw.err"); "
+    client ca cancel "$id" --key "$k/alice.key" --server-key "$k/svc.pub"
+    want_rc ca 0
+    local st
+    st=$("$BIN" job "$id" --to "$EP" --key "$k/alice.key" --server-key "$k/svc.pub" --json 2>/dev/null |
+        python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])')
+    [ "$st" = cancelled ] || WHY+="alice's cancel left the job '$st'; "
+    stop_case_workers
+    stop_serve
+    INFO="bob refused: $(oneline "$CD/cb.err" 120); worker key refused: $(oneline "$CD/sw.err" 120)"
+}
+
+# ---- 5. a thousand jobs ---------------------------------------------------------------
+rss_kb() { awk '/^VmRSS/ { print $2 }' "/proc/$1/status" 2>/dev/null; }
+
+case_many() {
+    local n=1000
+    [ "$SANITIZED" = 1 ] && n=200
+    reference one tests/data/ok_scene.xml
+    serve serve "$CD/data" --max-queued 100000
+    start_worker w1 -j 1 --cache "$CD/c1"
+    start_worker w2 -j 1 --cache "$CD/c2"
+    local r0 r1 i k t0 bad=0 img
+    img=$(ls "$CD/ref_one" | head -1)
+    client warm submit --wait -o "$CD/warm" tests/data/ok_scene.xml
+    r0=$(rss_kb "$SERVE")
+    t0=$(now_ms)
+    local batch
+    for ((i = 0; i < n; i += 10)); do
+        batch=()
+        for ((k = i; k < i + 10; k++)); do
+            "$BIN" submit --to "$EP" --wait -o "$CD/m/$k" tests/data/ok_scene.xml \
+                >"$CD/m_$k.out" 2>"$CD/m_$k.err" </dev/null &
+            batch+=($!)
+        done
+        wait "${batch[@]}"
+        for ((k = i; k < i + 10; k++)); do
+            cmp -s "$CD/m/$k/$img" "$CD/ref_one/$img" || bad=$((bad + 1))
+        done
+    done
+    local secs
+    secs=$(since "$t0")
+    r1=$(rss_kb "$SERVE")
+    [ "$bad" = 0 ] || WHY+="$bad of $n jobs did not give the reference image; "
+    client j jobs --json
+    python3 - "$CD/j.out" "$((n + 1))" <<'PY' || WHY+="jobs --json after the run: $(oneline "$CD/j.out"); "
+import json, sys
+js = json.load(open(sys.argv[1]))
+ids = [j["id"] for j in js]
+assert len(js) == int(sys.argv[2]) and len(set(ids)) == len(ids), (len(js), len(set(ids)))
+assert all(j["state"] == "done" for j in js)
+PY
+    [ "$((r1 - r0))" -lt 262144 ] || WHY+="the service grew from $r0 to $r1 kB over $n jobs; "
+    stop_case_workers
+    stop_serve
+    INFO="$n jobs in $secs s; service RSS $r0 kB before, $r1 kB after"
+}
+
+echo "== tessera serve ($BIN$([ "$SANITIZED" = 1 ] && echo ", sanitizer build: time bounds x$SCALE"))"
+T_BEGIN=$(now_ms)
+run_case "1. submit --wait: images identical to render; a resubmission sends no blob" case_submit
+run_case "2. priorities, pause, resume and cancel with one worker" case_priority
+run_case "3. kill -9 the service mid-job, start it again: the job ends, identical" case_restart
+run_case "4. CURVE: jobs belong to their submitter; a worker key cannot submit" case_keys
+run_case "5. 1,000 one-image jobs, ten at a time: all done, none lost or duplicated" case_many
+procs_summary
