@@ -94,8 +94,7 @@ static int s_read_submitters(const char *path, struct service_submitter **out, i
         struct service_submitter *s = &(*out)[(*n)++];
         memset(s, 0, sizeof *s);
         snprintf(s->key, sizeof s->key, "%s", z);
-        snprintf(s->name, sizeof s->name, "%s",
-                 k >= 2 && strcmp(name, "admin") ? name : key);
+        snprintf(s->name, sizeof s->name, "%s", k >= 2 && strcmp(name, "admin") ? name : key);
         if (!strcmp(s->name, key))
             s->name[8] = '\0'; /* a short form of the key */
         s->admin = admin;
@@ -115,36 +114,56 @@ struct s_opts {
 static int s_parse(int argc, char **argv, struct s_opts *so)
 {
     static const struct option lo[] = {
-        {"data", 1, 0, 'd'},        {"bind", 1, 0, 'b'},         {"key", 1, 0, 'k'},
-        {"allow", 1, 0, 'a'},       {"submitters", 1, 0, 's'},   {"insecure", 0, 0, 'I'},
-        {"heartbeat-ms", 1, 0, 'H'}, {"timeout-ms", 1, 0, 'T'},  {"max-submit-bytes", 1, 0, 'B'},
-        {"max-files", 1, 0, 'F'},   {"max-queued", 1, 0, 'Q'},   {"max-disk", 1, 0, 'D'},
-        {"verbose", 0, 0, 'v'},     {"help", 0, 0, 'h'},         {0, 0, 0, 0}};
+        {"data", 1, 0, 'd'},         {"bind", 1, 0, 'b'},       {"key", 1, 0, 'k'},
+        {"allow", 1, 0, 'a'},        {"submitters", 1, 0, 's'}, {"insecure", 0, 0, 'I'},
+        {"heartbeat-ms", 1, 0, 'H'}, {"timeout-ms", 1, 0, 'T'}, {"max-submit-bytes", 1, 0, 'B'},
+        {"max-files", 1, 0, 'F'},    {"max-queued", 1, 0, 'Q'}, {"max-disk", 1, 0, 'D'},
+        {"verbose", 0, 0, 'v'},      {"help", 0, 0, 'h'},       {0, 0, 0, 0}};
     int c;
     long v;
     optind = 1;
     opterr = 0;
     while ((c = getopt_long(argc, argv, "vh", lo, NULL)) != -1) {
         switch (c) {
-        case 'd': so->data = optarg; break;
+        case 'd':
+            so->data = optarg;
+            break;
         case 'b':
             if (so->nbinds == SERVE_MAX_BINDS)
                 return s_usage("at most 16 --bind endpoints%s", "");
             so->binds[so->nbinds++] = optarg;
             break;
-        case 'k': so->key = optarg; break;
-        case 'a': so->allow = optarg; break;
-        case 's': so->submitters = optarg; break;
-        case 'I': so->insecure = 1; break;
-        case 'v': so->verbose = 1; break;
-        case 'h': s_help(stdout); return 0;
-        case 'H': case 'T': case 'F': case 'Q':
+        case 'k':
+            so->key = optarg;
+            break;
+        case 'a':
+            so->allow = optarg;
+            break;
+        case 's':
+            so->submitters = optarg;
+            break;
+        case 'I':
+            so->insecure = 1;
+            break;
+        case 'v':
+            so->verbose = 1;
+            break;
+        case 'h':
+            s_help(stdout);
+            return 0;
+        case 'H':
+        case 'T':
+        case 'F':
+        case 'Q':
             if (cmd_parse_int(optarg, 1, 1000000000L, &v) != 0)
                 return s_usage("not a positive number: '%s'", optarg);
-            *(c == 'H' ? &so->heartbeat_ms : c == 'T' ? &so->timeout_ms
-              : c == 'F' ? &so->max_files : &so->max_queued) = v;
+            *(c == 'H'   ? &so->heartbeat_ms
+              : c == 'T' ? &so->timeout_ms
+              : c == 'F' ? &so->max_files
+                         : &so->max_queued) = v;
             break;
-        case 'B': case 'D': {
+        case 'B':
+        case 'D': {
             char *e;
             long long n = strtoll(optarg, &e, 10);
             if (*e || n < 1)

@@ -124,6 +124,15 @@ int transfer_put(struct remote *r, const uint8_t hash[PROTO_HASH_SIZE], const ui
         int got = remote_next(r, remote_wait_ms(r, &w), &in, d);
         if (got < 0)
             return got;
+        if (got == 1 && in.m.type == MSG_ERROR && in.m.u.error.lease == 0) {
+            /* the service refuses the upload (its bound, the key) */
+            char text[DIAG_MSG_MAX];
+            remote_clean(in.m.u.error.text.p, in.m.u.error.text.len, text, sizeof text);
+            int code = -(int)in.m.u.error.code;
+            link_in_release(&in);
+            return diag_set(d, code < 0 && code >= DIAG_EAUTH ? code : DIAG_EINTERNAL, NULL, 0,
+                            "%s", text);
+        }
         if (got == 1) {
             int ours =
                 in.m.type == MSG_STORED && !memcmp(in.m.u.stored.hash, hash, PROTO_HASH_SIZE);

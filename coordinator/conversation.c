@@ -281,6 +281,8 @@ static int s_on_result(struct farm *F, struct registry_worker *w, struct link_in
         us = us > 1.0 ? us : 1.0;
         *mean = *mean > 0.0 ? (1.0 - COORD_SPAN_WEIGHT) * *mean + COORD_SPAN_WEIGHT * us : us;
         J->rep->tiles_rendered += n;
+        J->spent_us += (double)m->u.result.render_us * n / v.n;
+        J->spent_tiles += n;
         J->rays += m->u.result.rays;
         J->rep->scenes[arg].rays += m->u.result.rays;
     }

@@ -111,15 +111,19 @@ static int s_pick(const struct farm *F, const struct registry_worker *w, const u
     return best;
 }
 
-/* What a lease costs its job's share: its tiles at the scene's tile time (us),
- * or at the farm's last measured one while the scene has none. */
-static double s_cost(struct farm *F, const struct farm_job *J, int arg, uint32_t tiles)
+/* What a lease costs its job's share: its tiles at the job's mean tile time so
+ * far (us; a mean over all its tiles, not the scene's recent one, so that two
+ * jobs of the same work are charged alike), or at the farm's last one while
+ * the job has none. */
+static double s_cost(struct farm *F, const struct farm_job *J, uint32_t tiles)
 {
-    double us = J->tile_us[arg];
-    if (us > 0.0)
+    double us;
+    if (J->spent_tiles > 0) {
+        us = J->spent_us / (double)J->spent_tiles;
         F->tile_us = us;
-    else
+    } else {
         us = F->tile_us > 0.0 ? F->tile_us : 1000.0;
+    }
     return us * tiles;
 }
 
@@ -160,7 +164,7 @@ static int s_send_tile(struct farm *F, struct farm_job *J, struct registry_worke
     }
     uint32_t tiles = jobs_lease_tiles(J->jobs, lease);
     J->rep->leases++;
-    J->served += s_cost(F, J, arg, tiles);
+    J->served += s_cost(F, J, tiles);
     w->job = J->id;
     registry_book(w, m.u.tile.lease, tiles);
     return 0;

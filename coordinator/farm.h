@@ -67,6 +67,8 @@ struct farm_job {
     /* its fair share: the cost of the tiles it was issued (tiles at its
      * measured tile time, ms), on the farm's virtual clock */
     double served;
+    double spent_us; /* render time of its accepted tiles, as their results say */
+    uint64_t spent_tiles;
     double t0, last_status, last_progress;
     uint32_t *suspects; /* tiles some worker failed, not yet settled */
     size_t nsuspects, cap_suspects;

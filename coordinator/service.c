@@ -830,7 +830,9 @@ static void s_on_put(struct service *S, const struct link_in *in, const struct s
     diag_clear(&d);
     int64_t have = store_put(S->store, m->u.put.hash, m->u.put.total, m->u.put.offset,
                              m->u.put.data, m->u.put.len, S->o->max_disk, &d);
-    if (have < 0)
+    if (have < 0 && d.code == DIAG_EINPUT)
+        have = 0; /* the bytes did not match the hash: dropped, sent again from 0 */
+    else if (have < 0)
         return s_error(S, in, 0, d.code, "%s", d.msg);
     struct msg r;
     memset(&r, 0, sizeof r);

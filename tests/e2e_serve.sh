@@ -15,6 +15,16 @@
 #      one line and changes nothing), a worker key cannot submit.
 #   5. 1,000 one-image jobs (200 under a sanitizer), ten submitted at a time with
 #      --wait: all done, none lost or duplicated; the service's RSS before and after.
+#   6. Bounds: unfinished jobs per submitter, files per job, the store's disk use:
+#      past each, one line and a non-zero exit, and the jobs accepted before go on.
+#   7. kill -9 in the middle of an upload (the client stopped half-way through a
+#      30 MB PLY file): after the restart there is no job and no partial file; the
+#      client, resumed, completes the submission and the job renders identically.
+#      kill -9 while an image is being written (its temporary on disk): after the
+#      restart the job ends with every image identical and no temporary left.
+#   8. Two equal jobs at one priority share one worker: over 1,000 tiles while both
+#      run, each gets half within 10% (the tiles in flight, up to a few leases of
+#      16, are what a smaller window would measure).
 #
 # Run from the repository root after make; TESSERA_BIN as for the other scripts,
 # TESSERA_SERVE_CASES (e.g. "1 3") to run only those cases, TESSERA_TEST_KEEP=1 to
@@ -321,6 +331,141 @@ PY
     INFO="$n jobs in $secs s; service RSS $r0 kB before, $r1 kB after"
 }
 
+# ---- 6. bounds -------------------------------------------------------------------------
+case_bounds() {
+    serve serve "$CD/data" --max-queued 1 --max-files 3 --max-disk 1000000
+    client s1 submit --name first scenes/quick.xml
+    want_rc s1 0
+    local first
+    first=$(tail -n 1 "$CD/s1.out")
+    client s2 submit --name second scenes/orbit.xml
+    [ "$RC" != 0 ] || WHY+="a second unfinished job of one submitter was taken past --max-queued 1; "
+    grep -q 'unfinished jobs: at most 1' "$CD/s2.err" || WHY+="--max-queued: $(oneline "$CD/s2.err"); "
+    [ "$(wc -l <"$CD/s2.err")" -le 2 ] || WHY+="--max-queued refusal: $(wc -l <"$CD/s2.err") lines; "
+    client s3 submit --name files scenes/terrain_flyover.xml
+    grep -q 'at most 3 files a job' "$CD/s3.err" || WHY+="--max-files: $(oneline "$CD/s3.err"); "
+    start_worker w1 -j 2 --cache "$CD/c1"
+    wait_job "$first" done "$T_JOB"
+    client s4 submit --name big scenes/cornell_knot.xml
+    [ "$RC" != 0 ] || WHY+="a job past --max-disk was taken; "
+    grep -q 'max-disk' "$CD/s4.err" || WHY+="--max-disk: $(oneline "$CD/s4.err"); "
+    client j jobs --json
+    python3 - "$CD/j.out" <<'PY' || WHY+="jobs after the refusals: $(oneline "$CD/j.out"); "
+import json, sys
+js = json.load(open(sys.argv[1]))
+assert [j["name"] for j in js] == ["first"] and js[0]["state"] == "done", js
+PY
+    stop_case_workers
+    stop_serve
+    INFO="$(oneline "$CD/s2.err" 90) $(oneline "$CD/s4.err" 90)"
+}
+
+# ---- 7. kill -9 mid-upload, and while an image is being written -----------------
+# A scene of tests/data/ok_scene.xml whose PLY file is padded to 30 MB with unused vertices.
+big_scene() {
+    mkdir -p "$1"
+    sed 's|ok_tetra.ply|big.ply|' tests/data/ok_scene.xml >"$1/scene.xml"
+    python3 - "$1/big.ply" <<'PY'
+import struct, sys
+n = 2_500_000
+with open(sys.argv[1], "wb") as f:
+    f.write(b"ply\nformat binary_little_endian 1.0\nelement vertex %d\nproperty float x\n"
+            b"property float y\nproperty float z\nelement face 4\n"
+            b"property list uchar int vertex_indices\nend_header\n" % (4 + n))
+    f.write(struct.pack("<12f", 0, 0, -3, 1, 0, -4, -1, 0, -4, 0, 1, -3.5))
+    f.write(bytes(12 * n))
+    for t in ((0, 1, 2), (0, 3, 1), (1, 3, 2), (2, 3, 0)):
+        f.write(struct.pack("<B3i", 3, *t))
+PY
+}
+
+case_cut() {
+    big_scene "$CD/big"
+    reference big "$CD/big/scene.xml"
+    serve serve1 "$CD/data"
+    start_proc sub "$BIN" submit --to "$EP" --timeout-ms 60000 --name cut "$CD/big/scene.xml"
+    local sub=$SPID i part=""
+    kill -STOP "$sub"
+    for ((i = 0; i < 4000; i++)); do
+        part=$(find "$CD/data/blobs/incoming" -type f -size +0 2>/dev/null | head -1)
+        [ -n "$part" ] && break
+        kill -CONT "$sub"
+        sleep 0.002
+        kill -STOP "$sub"
+    done
+    [ -n "$part" ] || WHY+="never caught the upload half-way; "
+    local cut_at
+    cut_at=$(stat -c %s "$part" 2>/dev/null)
+    kill_hard "$SERVE"
+    serve serve2 "$CD/data"
+    client j0 jobs --json
+    [ "$(tr -d ' \n' <"$CD/j0.out")" = "[]" ] || WHY+="a job after a submission cut off: $(oneline "$CD/j0.out"); "
+    [ -z "$(find "$CD/data/blobs/incoming" -type f)" ] || WHY+="a partial upload is left after the restart; "
+    kill -CONT "$sub"
+    wait_pid "$sub" "$T_JOB"
+    [ "$RC" = 0 ] || WHY+="the resumed submission exited $RC: $(oneline "$CD/sub.err"); "
+    local id
+    id=$(tail -n 1 "$CD/sub.out")
+    start_worker w1 -j 2 --cache "$CD/c1"
+    wait_job "$id" done "$T_JOB"
+    client f fetch "$id" -o "$CD/cutout"
+    same_pngs "$CD/cutout" "$CD/ref_big"
+    local n1=$NSAME
+    # kill -9 while an image is being written
+    sed 's|<ImageResolution>64 48</ImageResolution>|<ImageResolution>2400 1800</ImageResolution>|' \
+        tests/data/ok_scene.xml >"$CD/big/large.xml"
+    cp tests/data/ok_tetra.ply "$CD/big/"
+    reference large "$CD/big/large.xml"
+    client s2 submit --name large "$CD/big/large.xml"
+    local id2 tmp=""
+    id2=$(tail -n 1 "$CD/s2.out")
+    for ((i = 0; i < 20000; i++)); do
+        tmp=$(find "$CD/data/jobs/$id2/images" -name '.*.png.tmp.*' 2>/dev/null | head -1)
+        [ -n "$tmp" ] && break
+        sleep 0.005
+    done
+    [ -n "$tmp" ] || WHY+="never saw an image being written; "
+    kill_hard "$SERVE"
+    serve serve3 "$CD/data"
+    wait_job "$id2" done "$T_JOB"
+    client f2 fetch "$id2" -o "$CD/largeout"
+    same_pngs "$CD/largeout" "$CD/ref_large"
+    [ -z "$(find "$CD/data/jobs/$id2/images" -name '.*.tmp.*')" ] || WHY+="a temporary is left in job $id2's images; "
+    stop_case_workers
+    stop_serve
+    INFO="upload cut at $cut_at bytes: no job, then $n1 images identical; killed while writing $(basename "$tmp"): $NSAME identical"
+}
+
+# ---- 8. fair share ---------------------------------------------------------------------
+case_share() {
+    serve serve "$CD/data"
+    client a submit --name a scenes/orbit.xml
+    client b submit --name b scenes/orbit.xml
+    local a b
+    a=$(tail -n 1 "$CD/a.out")
+    b=$(tail -n 1 "$CD/b.out")
+    start_worker w1 -j 1 --cache "$CD/c1"
+    wait_images "$a" 1 "$T_JOB"
+    local a0 b0 a1 b1 da db
+    a0=$(jobfield "$a" tiles_done)
+    b0=$(jobfield "$b" tiles_done)
+    local deadline=$(($(now_ms) + T_JOB * 1000))
+    while :; do
+        a1=$(jobfield "$a" tiles_done)
+        b1=$(jobfield "$b" tiles_done)
+        [ $((a1 - a0 + b1 - b0)) -ge 1000 ] && break
+        [ "$(now_ms)" -lt "$deadline" ] || break
+        sleep 0.1
+    done
+    da=$((a1 - a0))
+    db=$((b1 - b0))
+    python3 -c "import sys; a, b = $da, $db; sys.exit(0 if a + b >= 1000 and abs(a - b) <= 0.1 * (a + b) / 2 else 1)" ||
+        WHY+="shares over $((da + db)) tiles: $da and $db; "
+    stop_case_workers
+    stop_serve
+    INFO="over $((da + db)) tiles: $da and $db"
+}
+
 echo "== tessera serve ($BIN$([ "$SANITIZED" = 1 ] && echo ", sanitizer build: time bounds x$SCALE"))"
 T_BEGIN=$(now_ms)
 run_case "1. submit --wait: images identical to render; a resubmission sends no blob" case_submit
@@ -328,4 +473,7 @@ run_case "2. priorities, pause, resume and cancel with one worker" case_priority
 run_case "3. kill -9 the service mid-job, start it again: the job ends, identical" case_restart
 run_case "4. CURVE: jobs belong to their submitter; a worker key cannot submit" case_keys
 run_case "5. 1,000 one-image jobs, ten at a time: all done, none lost or duplicated" case_many
+run_case "6. bounds: jobs per submitter, files per job, disk: one line each, nothing accepted lost" case_bounds
+run_case "7. kill -9 mid-upload and mid-write: no half job; the jobs end identical" case_cut
+run_case "8. two equal jobs share one worker within 10%" case_share
 procs_summary
