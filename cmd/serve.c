@@ -93,8 +93,8 @@ static int s_read_submitters(const char *path, struct service_submitter **out, i
         *out = realloc(*out, (size_t)(*n + 1) * sizeof **out);
         struct service_submitter *s = &(*out)[(*n)++];
         memset(s, 0, sizeof *s);
-        snprintf(s->key, sizeof s->key, "%s", z);
-        snprintf(s->name, sizeof s->name, "%s", k >= 2 && strcmp(name, "admin") ? name : key);
+        snprintf(s->key, sizeof s->key, "%.40s", z);
+        snprintf(s->name, sizeof s->name, "%.63s", k >= 2 && strcmp(name, "admin") ? name : key);
         if (!strcmp(s->name, key))
             s->name[8] = '\0'; /* a short form of the key */
         s->admin = admin;
@@ -232,7 +232,7 @@ int cmd_serve(int argc, char **argv)
         for (int i = 0; i < workers.n; i++)
             memcpy(all.keys[i], workers.keys[i], sizeof *all.keys);
         for (int i = 0; i < nsubs; i++)
-            snprintf(all.keys[workers.n + i], sizeof *all.keys, "%s", subs[i].key);
+            snprintf(all.keys[workers.n + i], sizeof *all.keys, "%.40s", subs[i].key);
     }
     signal(SIGINT, s_on_signal);
     signal(SIGTERM, s_on_signal);

@@ -8,8 +8,9 @@
  * every image is written (assembly.c) or the job is stopped; progress for a
  * person (a callback) and a JSON status file.
  *
- * The same code runs as `tessera coordinator` (over TCP) and inside
- * `tessera render` (with its workers on inproc://).
+ * The same code runs as `tessera coordinator` (over TCP), inside `tessera
+ * render` (with its workers on inproc://), and, with many jobs at once, as
+ * `tessera serve` (service.h).
  *
  * Not here: the job table (jobs.c), workers' sessions (registry.c), images
  * and the journal (assembly.c), scene files (assets.c), drawing progress

@@ -1,12 +1,16 @@
-/* coordinator/farm.h: one job's run, as the coordinator's parts share it.
+/* coordinator/farm.h: a farm's run, as the coordinator's parts share it.
  *
- * Owns: the state of a running job that more than one part of the coordinator
- * reads or changes (the socket, the job table, the workers, the images, the
- * report, per-scene figures), and the few helpers they all use.
+ * Owns: the state that more than one part of the coordinator reads or changes:
+ * the farm's (the socket, the workers, the scenes and blobs by content, the
+ * jobs in work) and each job's (struct farm_job: its job table, its images,
+ * its report, per-scene figures, its place in the schedule), and the few
+ * helpers they all use. A one-job run (coord_run) is a farm of one job; a
+ * service (service.c) adds and removes jobs as they come and go.
  *
  * Who does what with it:
- *   coordinator.c   sets it up, runs the loop, winds it up (coord_run)
- *   layout.c        the job's images from its scenes (bounds, names, --resume)
+ *   coordinator.c   sets it up, runs the turns, adds and removes jobs (coord_run)
+ *   service.c       the jobs of a service, from its clients
+ *   layout.c        a job's images from its scenes (bounds, names, --resume)
  *   conversation.c  what each message from a worker does; faults, blocklist
  *   dispatch.c      who gets which tiles, and the timers (silence, deadlines)
  *   status.c        progress for a person, the status file

@@ -57,6 +57,8 @@ struct s_job {
     uint32_t *first_file, *scene_files;
     struct s_file *files;
     struct farm_job *fj; /* in work: the farm's job */
+    double accepted_ms;  /* when its SUBMIT was accepted (farm_now_ms; 0: before this start) */
+    int first_said;      /* its first tile out has been logged */
     struct coord_report rep;
     /* its images once known (laid out, or recorded at its end): names, states */
     char **images;
@@ -362,7 +364,8 @@ static void s_load_jobs(struct service *S)
             log_msg(LOG_ERROR, "tessera: %s is not a job this service can read: left alone", p);
     }
     closedir(d);
-    qsort(S->jobs, S->njobs, sizeof *S->jobs, s_by_id);
+    if (S->njobs)
+        qsort(S->jobs, S->njobs, sizeof *S->jobs, s_by_id);
     uint32_t open = 0;
     for (uint32_t i = 0; i < S->njobs; i++)
         open += !s_final(S->jobs[i]->state);
@@ -814,6 +817,7 @@ static void s_on_submit(struct service *S, const struct link_in *in, const struc
         return s_job_free(j);
     }
     s_add_job(S, j);
+    j->accepted_ms = farm_now_ms();
     log_msg(LOG_ERROR, "tessera: job %llu submitted by %s: %u scene%s, priority %d",
             (unsigned long long)j->id, j->owner, j->nscenes, j->nscenes == 1 ? "" : "s",
             j->priority);
@@ -1057,6 +1061,23 @@ static int s_on_client(void *ctx, struct link_in *in)
     return 0;
 }
 
+/* How long a job submitted to this service waited for its first tile, once
+ * (-v: bench/serve.sh reads it). */
+static void s_say_first_tiles(struct service *S)
+{
+    for (uint32_t i = 0; i < S->njobs; i++) {
+        struct s_job *j = S->jobs[i];
+        if (!j->fj || j->first_said || j->accepted_ms == 0.0 || j->fj->job_first_tile_ms == 0.0)
+            continue;
+        j->first_said = 1;
+        uint64_t at_us = s_now_us() - (uint64_t)((farm_now_ms() - j->fj->job_first_tile_ms) * 1e3);
+        log_msg(LOG_INFO,
+                "tessera: job %llu: first tile out %.2f ms after its submission (at %llu us)",
+                (unsigned long long)j->id, j->fj->job_first_tile_ms - j->accepted_ms,
+                (unsigned long long)at_us);
+    }
+}
+
 /* A worker's HELLO: with CURVE only worker keys take tiles. */
 static int s_may_work(void *ctx, const char *key)
 {
@@ -1097,6 +1118,7 @@ int service_run(void *zctx, const struct service_opts *o, struct diag *d)
         while (!(o->stop && *o->stop)) {
             farm_turn(&S.F, 100);
             s_schedule(&S);
+            s_say_first_tiles(&S);
         }
         for (uint32_t i = 0; i < S.njobs; i++)
             if (S.jobs[i]->fj)

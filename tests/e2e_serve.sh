@@ -10,7 +10,8 @@
 #      takes no new tiles (its images stay put) and ends once resumed; a cancelled job
 #      is cancelled and keeps what it wrote; every image byte-identical to render.
 #   3. kill -9 the service in the middle of a job, start it again on the same --data:
-#      the job comes back, the worker reconnects by itself, the images are identical.
+#      the job comes back, the worker reconnects by itself, the `submit --wait` that was
+#      waiting carries on and exits 0 with every image, all identical to render.
 #   4. CURVE: submitter keys own their jobs (another submitter's cancel is refused in
 #      one line and changes nothing), a worker key cannot submit.
 #   5. 1,000 one-image jobs (200 under a sanitizer), ten submitted at a time with
@@ -82,12 +83,14 @@ stop_serve() {
     fi
 }
 
-# client NAME ARGS...: tessera ARGS --to $EP in the foreground; RC its status.
+# client NAME ARGS...: tessera ARGS --to $EP in the foreground, for at most T_JOB
+# seconds (a --wait waits for a service that is gone); RC its status.
 client() {
     local name=$1 cmd=$2
     shift 2
-    "$BIN" "$cmd" --to "$EP" "$@" >"$CD/$name.out" 2>"$CD/$name.err" </dev/null
+    timeout -k 5 "$T_JOB" "$BIN" "$cmd" --to "$EP" "$@" >"$CD/$name.out" 2>"$CD/$name.err" </dev/null
     RC=$?
+    [ "$RC" != 124 ] || WHY+="tessera $cmd did not end within $T_JOB s; "
 }
 
 want_rc() {
@@ -96,7 +99,7 @@ want_rc() {
 
 # jobfield ID FIELD: a field of `tessera job ID --json`.
 jobfield() {
-    "$BIN" job "$1" --to "$EP" --json 2>/dev/null |
+    timeout -k 5 "$T_STOP" "$BIN" job "$1" --to "$EP" --json 2>/dev/null |
         python3 -c 'import json,sys; print(json.load(sys.stdin)[sys.argv[1]])' "$2" 2>/dev/null
 }
 
@@ -237,21 +240,29 @@ case_restart() {
     reference anim scenes/orbit.xml
     serve serve1 "$CD/data"
     start_worker w1 -j 1 --cache "$CD/c1"
-    client s submit --name anim scenes/orbit.xml
-    want_rc s 0
-    local id at
-    id=$(tail -n 1 "$CD/s.out")
+    # a client waits on the job through the restart
+    start_proc waiter "$BIN" submit --to "$EP" --wait --name anim -o "$CD/anim" scenes/orbit.xml
+    local waiter=$SPID id="" at k
+    for ((k = 0; k < 100 * T_JOB; k++)); do
+        id=$(tail -n 1 "$CD/waiter.out" 2>/dev/null)
+        [ -n "$id" ] && break
+        sleep 0.01
+    done
     wait_images "$id" 8 "$T_JOB"
     at=$(jobfield "$id" images_done)
     kill_hard "$SERVE"
     serve serve2 "$CD/data"
     wait_job "$id" done "$T_JOB"
-    client f fetch "$id" -o "$CD/anim"
-    want_rc f 0
+    wait_pid "$waiter" "$T_JOB"
+    [ "$RC" = 0 ] || WHY+="submit --wait across the restart exited $RC: $(oneline "$CD/waiter.err"); "
     same_pngs "$CD/anim" "$CD/ref_anim"
+    local waited=$NSAME
+    client f fetch "$id" -o "$CD/fetched"
+    want_rc f 0
+    same_pngs "$CD/fetched" "$CD/ref_anim"
     stop_case_workers
     stop_serve
-    INFO="killed at $at of 48 images; after the restart $NSAME of 48 identical"
+    INFO="killed at $at of 48 images; after the restart submit --wait got $waited of 48 identical, fetch $NSAME"
 }
 
 # ---- 4. CURVE: who may do what ---------------------------------------------------------
@@ -304,7 +315,7 @@ case_many() {
     for ((i = 0; i < n; i += 10)); do
         batch=()
         for ((k = i; k < i + 10; k++)); do
-            "$BIN" submit --to "$EP" --wait -o "$CD/m/$k" tests/data/ok_scene.xml \
+            timeout -k 5 "$T_JOB" "$BIN" submit --to "$EP" --wait -o "$CD/m/$k" tests/data/ok_scene.xml \
                 >"$CD/m_$k.out" 2>"$CD/m_$k.err" </dev/null &
             batch+=($!)
         done
