@@ -33,7 +33,7 @@
     "      --to EP        the service (default $" REMOTE_ARGS_ENV ", else\n"                 \
     "                     " REMOTE_ARGS_ENDPOINT ")\n"                                       \
     "      --key FILE     this client's CURVE key pair (tessera keygen); its .pub goes on\n" \
-    "                     the service's --allow list\n"                                      \
+    "                     the service's --submitters list\n"                                 \
     "      --server-key K the service's public key (a .pub file or the key): the traffic\n"  \
     "                     is encrypted and goes to nobody else\n"                            \
     "      --insecure     plain text to a service on another machine (not needed for\n"      \

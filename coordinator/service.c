@@ -520,7 +520,7 @@ static void s_schedule(struct service *S)
         int active = 0, lowest = PROTO_PRIORITY_MAX + 1;
         for (uint32_t i = 0; i < S->njobs; i++) {
             struct s_job *j = S->jobs[i];
-            if (j->fj) {
+            if (j->fj && j->state != PROTO_JOB_PAUSED) { /* a paused job holds no place */
                 active++;
                 lowest = j->priority < lowest ? j->priority : lowest;
             } else if (j->state == PROTO_JOB_QUEUED && (!best || j->priority > best->priority)) {
