@@ -20,13 +20,22 @@ struct s_blob {
     struct assets_blob b;
     uint8_t *owned;
     struct mesh *mesh; /* parsed once, for validation and reuse (PLY blobs) */
+    uint32_t refs;     /* scenes that reference it (assets_release_scenes) */
+};
+
+/* The blobs a scene references, each once (its XML and its PLY files). */
+struct s_refs {
+    uint32_t *blob;
+    uint32_t n;
 };
 
 struct assets {
     struct assets_scene *scenes;
     int nscenes;
     struct hashmap *scene_of; /* scene hash -> index of its latest scene */
-    struct s_blob **blobs;    /* each allocated once: pointers to them stay valid */
+    struct s_refs *refs;      /* per scene */
+    struct s_blob **blobs;    /* each allocated once: pointers to them stay valid; NULL
+                                 once released */
     size_t nblobs;
     struct hashmap *blob_of; /* content hash -> index in blobs */
     struct hashmap *path_of; /* a file read from disk, by full path -> index in blobs (a
@@ -52,9 +61,13 @@ void assets_destroy(struct assets **ap)
         free(a->scenes[i].file);
         free(a->scenes[i].manifest);
         free(a->scenes[i].cameras);
+        free(a->refs[i].blob);
     }
     free(a->scenes);
+    free(a->refs);
     for (size_t i = 0; i < a->nblobs; i++) {
+        if (!a->blobs[i])
+            continue;
         free(a->blobs[i]->owned);
         mesh_destroy(&a->blobs[i]->mesh);
         free(a->blobs[i]);
@@ -95,6 +108,88 @@ static struct s_blob *s_add_blob(struct assets *a, uint8_t *data, size_t size)
     a->nblobs++;
     a->blob_bytes += size;
     return b;
+}
+
+/* The new scene (index a->nscenes) holds its XML blob and its files' blobs. */
+static void s_take_refs(struct assets *a, struct s_blob *xml, const struct msg_file *files,
+                        uint32_t nfiles)
+{
+    a->refs = xreallocarray(a->refs, (size_t)a->nscenes + 1, sizeof *a->refs);
+    struct s_refs *r = &a->refs[a->nscenes];
+    r->blob = xmallocarray((size_t)nfiles + 1, sizeof *r->blob);
+    r->n = 0;
+    for (uint32_t i = 0; i <= nfiles; i++) {
+        uint64_t bi;
+        const uint8_t *h = i == 0 ? xml->b.hash : files[i - 1].hash;
+        if (!hashmap_get(a->blob_of, h, PROTO_HASH_SIZE, &bi))
+            continue;
+        int seen = 0;
+        for (uint32_t k = 0; k < r->n && !seen; k++)
+            seen = r->blob[k] == (uint32_t)bi;
+        if (seen)
+            continue;
+        r->blob[r->n++] = (uint32_t)bi;
+        a->blobs[bi]->refs++;
+    }
+}
+
+/* A blob no scene references any more goes: its bytes, its mesh, its names. */
+static void s_unref(struct assets *a, uint32_t bi)
+{
+    struct s_blob *b = a->blobs[bi];
+    if (!b || --b->refs > 0)
+        return;
+    hashmap_remove(a->blob_of, b->b.hash, PROTO_HASH_SIZE, NULL);
+    size_t it = 0;
+    const void *key;
+    size_t klen;
+    uint64_t v;
+    while (hashmap_next(a->path_of, &it, &key, &klen, &v))
+        if (v == bi) {
+            char path[8192];
+            if (klen < sizeof path) {
+                memcpy(path, key, klen);
+                hashmap_remove(a->path_of, path, klen, NULL);
+                it = 0; /* the table changed: from the start */
+            }
+        }
+    a->blob_bytes -= b->b.size;
+    free(b->owned);
+    mesh_destroy(&b->mesh);
+    free(b);
+    a->blobs[bi] = NULL;
+}
+
+void assets_release_scenes(struct assets *a, int first, int n)
+{
+    for (int i = first; i < first + n && i < a->nscenes; i++) {
+        struct assets_scene *sc = &a->scenes[i];
+        if (!sc->manifest)
+            continue;
+        uint64_t at;
+        if (hashmap_get(a->scene_of, sc->hash, PROTO_HASH_SIZE, &at) && at == (uint64_t)i) {
+            /* the hash names another live scene of the same content, if there is one */
+            hashmap_remove(a->scene_of, sc->hash, PROTO_HASH_SIZE, NULL);
+            for (int k = a->nscenes - 1; k >= 0; k--)
+                if (k != i && a->scenes[k].manifest &&
+                    !memcmp(a->scenes[k].hash, sc->hash, PROTO_HASH_SIZE) &&
+                    !(k >= first && k < first + n)) {
+                    hashmap_put(a->scene_of, sc->hash, PROTO_HASH_SIZE, (uint64_t)k);
+                    break;
+                }
+        }
+        for (uint32_t k = 0; k < a->refs[i].n; k++)
+            s_unref(a, a->refs[i].blob[k]);
+        free(a->refs[i].blob);
+        a->refs[i].blob = NULL;
+        a->refs[i].n = 0;
+        free(sc->manifest);
+        free(sc->cameras);
+        sc->manifest = NULL;
+        sc->manifest_len = 0;
+        sc->cameras = NULL;
+        sc->ncameras = 0;
+    }
 }
 
 /* The files one scene references while it is being loaded. */
@@ -258,6 +353,7 @@ static int s_add_scene(struct assets *a, const char *path, char *xml, size_t len
     sc->manifest = w.buf;
     sc->manifest_len = w.len;
     sc->parse_ms = s_now_ms() - t0;
+    s_take_refs(a, xb, L.files, L.nfiles);
     hashmap_put(a->scene_of, sc->hash, PROTO_HASH_SIZE, (uint64_t)a->nscenes);
     rc = a->nscenes++;
     scene_destroy(&s);

@@ -59,6 +59,11 @@ typedef uint8_t *(*assets_read_fn)(void *ctx, const char *rel, size_t *len, stru
  * named `name`, whose PLY files `read` gives. */
 int assets_add_scene_bytes(struct assets *a, const char *name, char *xml, size_t len,
                            assets_read_fn read, void *read_ctx, struct diag *d);
+/* Scenes first .. first + n - 1 are no longer needed (a service's job left
+ * work): their manifests and cameras go, and every blob no other scene
+ * references (its bytes, its parsed mesh). Their indices stay, naming nothing
+ * (assets_find_scene finds another scene of the same content, if any). */
+void assets_release_scenes(struct assets *a, int first, int n);
 const struct assets_scene *assets_scene(const struct assets *a, int index);
 int assets_scene_count(const struct assets *a);
 /* The scene whose identity is `hash`, or -1. */

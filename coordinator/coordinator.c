@@ -236,6 +236,7 @@ void farm_job_remove(struct farm *F, struct farm_job *J)
     if (stopped)
         farm_fail(J, 1);
     J->state = FARM_JOB_FINISHED;
+    assets_release_scenes(F->assets, J->assets_base, J->nassets);
     for (uint32_t i = 0; i < F->njobs; i++)
         if (F->jobs[i] == J) {
             memmove(F->jobs + i, F->jobs + i + 1, (F->njobs - i - 1) * sizeof *F->jobs);

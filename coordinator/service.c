@@ -65,7 +65,7 @@ struct s_job {
     uint8_t *image_state;
     uint32_t nimages, images_done, images_failed;
     uint64_t tiles_done, tiles_total;
-    char dir[4096];
+    char *dir; /* DIR/jobs/ID */
 };
 
 struct service {
@@ -180,6 +180,7 @@ static void s_job_free(struct s_job *j)
         return;
     free(j->name);
     free(j->owner);
+    free(j->dir);
     for (uint32_t i = 0; i < j->nscenes; i++)
         free(j->scene_names[i]);
     for (uint32_t i = 0; i < j->nfiles; i++)
@@ -225,7 +226,7 @@ static struct s_job *s_load_job(const char *dir)
     if (!o)
         return NULL;
     struct s_job *j = xcalloc(1, sizeof *j);
-    s_fmt(j->dir, sizeof j->dir, "%s", dir);
+    j->dir = xstrdup(dir);
     json_int_t id = 0, tile = 0, flags = 0, sub = 0, prio = 0;
     const char *tok = NULL, *name = NULL, *owner = NULL, *okey = NULL;
     json_t *scenes = NULL;
@@ -737,7 +738,10 @@ static int s_validate(struct service *S, struct s_job *j, struct diag *d)
 static int s_persist(struct service *S, struct s_job *j, struct diag *d)
 {
     char tmp[4200], path[4300];
-    s_fmt(j->dir, sizeof j->dir, "%s/jobs/%llu", S->o->data, (unsigned long long)j->id);
+    char dir[4200];
+    s_fmt(dir, sizeof dir, "%s/jobs/%llu", S->o->data, (unsigned long long)j->id);
+    free(j->dir);
+    j->dir = xstrdup(dir);
     s_fmt(tmp, sizeof tmp, "%s.tmp", j->dir);
     s_remove_dir(tmp);
     if (fileio_mkdirs(tmp, d) != 0)
