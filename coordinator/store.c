@@ -62,8 +62,8 @@ static uint64_t s_walk(const char *dir)
         return 0;
     struct dirent *e;
     while ((e = readdir(d))) {
-        if (strlen(e->d_name) != 2)
-            continue;
+        if (strlen(e->d_name) != 2 || e->d_name[0] == '.')
+            continue; /* the XX folders only (not "..") */
         char sub[4200];
         s_fmt(sub, sizeof sub, "%s/%s", dir, e->d_name);
         DIR *d2 = opendir(sub);
