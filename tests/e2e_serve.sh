@@ -12,8 +12,10 @@
 #   3. kill -9 the service in the middle of a job, start it again on the same --data:
 #      the job comes back, the worker reconnects by itself, the `submit --wait` that was
 #      waiting carries on and exits 0 with every image, all identical to render.
-#   4. CURVE: submitter keys own their jobs (another submitter's cancel is refused in
-#      one line and changes nothing), a worker key cannot submit.
+#   4. CURVE, two submitters, three jobs at two priorities, two workers: the still of
+#      priority 5 submitted last is done before both animations; a submitter cannot
+#      cancel or pause the other's job (one line, nothing changes), its owner can; a
+#      worker key cannot submit; every image byte-identical to render.
 #   5. 1,000 one-image jobs (200 under a sanitizer), ten submitted at a time with
 #      --wait: all done, none lost or duplicated; the service's RSS before and after.
 #   6. Bounds: unfinished jobs per submitter, files per job, the store's disk use:
@@ -98,8 +100,9 @@ want_rc() {
 }
 
 # jobfield ID FIELD: a field of `tessera job ID --json`.
+KEYS=()
 jobfield() {
-    timeout -k 5 "$T_STOP" "$BIN" job "$1" --to "$EP" --json 2>/dev/null |
+    timeout -k 5 "$T_STOP" "$BIN" job "$1" --to "$EP" "${KEYS[@]}" --json 2>/dev/null |
         python3 -c 'import json,sys; print(json.load(sys.stdin)[sys.argv[1]])' "$2" 2>/dev/null
 }
 
@@ -265,35 +268,71 @@ case_restart() {
     INFO="killed at $at of 48 images; after the restart submit --wait got $waited of 48 identical, fetch $NSAME"
 }
 
-# ---- 4. CURVE: who may do what ---------------------------------------------------------
+# ---- 4. CURVE: two submitters, three jobs at two priorities, two workers ---------------
 case_keys() {
     local k=$CD/keys n
     mkdir -p "$k"
-    for n in svc w1 alice bob; do "$BIN" keygen "$k/$n" >/dev/null 2>&1 || WHY+="keygen $n failed; "; done
-    cat "$k/w1.pub" >"$k/workers.allow"
+    for n in svc w1 w2 alice bob; do "$BIN" keygen "$k/$n" >/dev/null 2>&1 || WHY+="keygen $n failed; "; done
+    cat "$k/w1.pub" "$k/w2.pub" >"$k/workers.allow"
     { echo "$(cat "$k/alice.pub") alice"; echo "$(cat "$k/bob.pub") bob"; } >"$k/submitters"
+    reference anim scenes/orbit.xml
+    reference still scenes/quick.xml
     serve serve "$CD/data" --key "$k/svc.key" --allow "$k/workers.allow" --submitters "$k/submitters"
+    local A=(--key "$k/alice.key" --server-key "$k/svc.pub") B=(--key "$k/bob.key" --server-key "$k/svc.pub")
     start_worker w1 -j 1 --cache "$CD/c1" --key "$k/w1.key" --server-key "$k/svc.pub"
-    client sa submit --key "$k/alice.key" --server-key "$k/svc.pub" scenes/orbit.xml
+    start_worker w2 -j 1 --cache "$CD/c2" --key "$k/w2.key" --server-key "$k/svc.pub"
+    client sa submit "${A[@]}" --name a scenes/orbit.xml
     want_rc sa 0
-    local id
-    id=$(tail -n 1 "$CD/sa.out")
-    client cb cancel "$id" --key "$k/bob.key" --server-key "$k/svc.pub"
+    client sb submit "${B[@]}" --name b scenes/orbit.xml
+    want_rc sb 0
+    local a b
+    a=$(tail -n 1 "$CD/sa.out")
+    b=$(tail -n 1 "$CD/sb.out")
+    KEYS=("${A[@]}")
+    wait_images "$a" 1 "$T_JOB"
+    # the still of priority 5, submitted last, is done before either animation
+    client sc submit "${B[@]}" --name still --priority 5 --wait -o "$CD/still" scenes/quick.xml
+    want_rc sc 0
+    local ia ib
+    ia=$(jobfield "$a" images_done)
+    ib=$(jobfield "$b" images_done)
+    [ "${ia:-48}" -lt 48 ] && [ "${ib:-48}" -lt 48 ] ||
+        WHY+="an animation was done ($ia, $ib of 48) before the still of priority 5; "
+    same_pngs "$CD/still" "$CD/ref_still"
+    # ownership: bob cannot touch alice's job; a refusal is one line and changes nothing
+    client cb cancel "$a" "${B[@]}"
     [ "$RC" = 1 ] || WHY+="bob cancelled alice's job (exit $RC); "
     grep -q 'belongs to alice' "$CD/cb.err" || WHY+="bob's refusal: $(oneline "$CD/cb.err"); "
     [ "$(wc -l <"$CD/cb.err")" = 1 ] || WHY+="bob's refusal is not one line; "
+    client pb pause "$a" "${B[@]}"
+    [ "$RC" = 1 ] || WHY+="bob paused alice's job (exit $RC); "
+    [ "$(jobfield "$a" state)" = running ] || WHY+="alice's job is '$(jobfield "$a" state)' after bob's refusals; "
+    client pa pause "$a" "${A[@]}"
+    want_rc pa 0
+    [ "$(jobfield "$a" state)" = paused ] || WHY+="alice's pause left her job '$(jobfield "$a" state)'; "
+    client ra resume "$a" "${A[@]}"
+    want_rc ra 0
+    # a worker key may not submit; bob cancels a job of his own
     client sw submit --key "$k/w1.key" --server-key "$k/svc.pub" scenes/quick.xml
     [ "$RC" = 1 ] || WHY+="a worker key submitted a job (exit $RC); "
     grep -q 'may not submit' "$CD/sw.err" || WHY+="the worker key's refusal: $(oneline "$CD/sw.err"); "
-    client ca cancel "$id" --key "$k/alice.key" --server-key "$k/svc.pub"
-    want_rc ca 0
-    local st
-    st=$("$BIN" job "$id" --to "$EP" --key "$k/alice.key" --server-key "$k/svc.pub" --json 2>/dev/null |
-        python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])')
-    [ "$st" = cancelled ] || WHY+="alice's cancel left the job '$st'; "
+    client sd submit "${B[@]}" --name d scenes/orbit.xml
+    local dd
+    dd=$(tail -n 1 "$CD/sd.out")
+    client cd cancel "$dd" "${B[@]}"
+    want_rc cd 0
+    [ "$(jobfield "$dd" state)" = cancelled ] || WHY+="bob's cancel left his job '$(jobfield "$dd" state)'; "
+    wait_job "$a" done "$T_JOB"
+    wait_job "$b" done "$T_JOB"
+    client fa fetch "$a" -o "$CD/a" "${A[@]}"
+    same_pngs "$CD/a" "$CD/ref_anim"
+    local na=$NSAME
+    client fb fetch "$b" -o "$CD/b" "${B[@]}"
+    same_pngs "$CD/b" "$CD/ref_anim"
+    KEYS=()
     stop_case_workers
     stop_serve
-    INFO="bob refused: $(oneline "$CD/cb.err" 120); worker key refused: $(oneline "$CD/sw.err" 120)"
+    INFO="the still done with the animations at $ia and $ib of 48; bob refused: $(oneline "$CD/cb.err" 80); worker key: $(oneline "$CD/sw.err" 80); $na + $NSAME frames identical"
 }
 
 # ---- 5. a thousand jobs ---------------------------------------------------------------
@@ -482,7 +521,7 @@ T_BEGIN=$(now_ms)
 run_case "1. submit --wait: images identical to render; a resubmission sends no blob" case_submit
 run_case "2. priorities, pause, resume and cancel with one worker" case_priority
 run_case "3. kill -9 the service mid-job, start it again: the job ends, identical" case_restart
-run_case "4. CURVE: jobs belong to their submitter; a worker key cannot submit" case_keys
+run_case "4. CURVE: two submitters, three jobs, two priorities, two workers; ownership" case_keys
 run_case "5. 1,000 one-image jobs, ten at a time: all done, none lost or duplicated" case_many
 run_case "6. bounds: jobs per submitter, files per job, disk: one line each, nothing accepted lost" case_bounds
 run_case "7. kill -9 mid-upload and mid-write: no half job; the jobs end identical" case_cut
