@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <sys/random.h>
 #include <sys/stat.h>
 #include <sys/time.h>
@@ -359,6 +360,10 @@ static void s_load_jobs(struct service *S)
             continue;
         }
         struct s_job *j = s_load_job(p);
+        char *end;
+        unsigned long long id = strtoull(e->d_name, &end, 10);
+        if (!*end && id >= S->next_id)
+            S->next_id = id + 1; /* never reused, even if unreadable */
         if (j)
             s_add_job(S, j);
         else
@@ -1104,9 +1109,22 @@ int service_run(void *zctx, const struct service_opts *o, struct diag *d)
     s_fmt(dir, sizeof dir, "%s/jobs", o->data);
     if (fileio_mkdirs(dir, d) != 0)
         return d->code;
+    /* one service on a data folder: a second would run its jobs twice */
+    s_fmt(dir, sizeof dir, "%s/.lock", o->data);
+    int lock = open(dir, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (lock < 0 || flock(lock, LOCK_EX | LOCK_NB) != 0) {
+        int err = errno;
+        if (lock >= 0)
+            close(lock);
+        if (err == EWOULDBLOCK)
+            return diag_set(d, DIAG_EUSAGE, o->data, 0, "another service runs on this data folder");
+        return diag_set(d, DIAG_EIO, o->data, 0, "cannot lock the data folder: %s", strerror(err));
+    }
     s_fmt(dir, sizeof dir, "%s/blobs", o->data);
-    if (!(S.store = store_open(dir, d)))
+    if (!(S.store = store_open(dir, d))) {
+        close(lock);
         return d->code;
+    }
     S.F.rep = &S.frep;
     S.F.service = 1;
     S.F.on_client = s_on_client;
@@ -1133,5 +1151,6 @@ int service_run(void *zctx, const struct service_opts *o, struct diag *d)
         s_job_free(S.jobs[i]);
     free(S.jobs);
     store_close(&S.store);
+    close(lock);
     return d->code;
 }

@@ -19,7 +19,8 @@
 #   5. 1,000 one-image jobs (200 under a sanitizer), ten submitted at a time with
 #      --wait: all done, none lost or duplicated; the service's RSS before and after.
 #   6. Bounds: unfinished jobs per submitter, files per job, the store's disk use:
-#      past each, one line and a non-zero exit, and the jobs accepted before go on.
+#      past each, one line and a non-zero exit, and the jobs accepted before go on; a
+#      second service on the same --data is refused in one line.
 #   7. kill -9 in the middle of an upload (the client stopped half-way through a
 #      30 MB PLY file): after the restart there is no job and no partial file; the
 #      client, resumed, completes the submission and the job renders identically.
@@ -384,6 +385,13 @@ PY
 # ---- 6. bounds -------------------------------------------------------------------------
 case_bounds() {
     serve serve "$CD/data" --max-queued 1 --max-files 3 --max-disk 1000000
+    # a second service on the same data folder would run its jobs twice: refused
+    timeout -k 5 "$T_STOP" "$BIN" serve --bind "tcp://127.0.0.1:$((PORT + 1))" --data "$CD/data" \
+        >"$CD/second.out" 2>"$CD/second.err" </dev/null
+    RC=$?
+    [ "$RC" = 2 ] || WHY+="a second service on the data folder: exit $RC; "
+    grep -q 'another service runs on this data folder' "$CD/second.err" ||
+        WHY+="a second service: $(oneline "$CD/second.err"); "
     client s1 submit --name first scenes/quick.xml
     want_rc s1 0
     local first

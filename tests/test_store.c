@@ -168,8 +168,7 @@ TEST_NO_LEAK(store_keeps_many_uploads_apart_and_ends_the_oldest_past_its_bound)
     /* the oldest was ended to make room: it starts again from 0 */
     CHECK_INT(store_put(s, h[0], 200, 100, b[0] + 100, 100, 0, &d), 0);
     /* a newer one goes on */
-    CHECK_INT(store_put(s, h[STORE_MAX_UPLOADS], 200, 100, b[STORE_MAX_UPLOADS] + 100, 100, 0,
-                        &d),
+    CHECK_INT(store_put(s, h[STORE_MAX_UPLOADS], 200, 100, b[STORE_MAX_UPLOADS] + 100, 100, 0, &d),
               200);
     CHECK(store_has(s, h[STORE_MAX_UPLOADS], NULL));
     store_close(&s);
