@@ -217,6 +217,43 @@ static int s_state_of_word(const char *w)
     return PROTO_JOB_QUEUED;
 }
 
+/* The job's state file, when there is one (a job without is queued). */
+static void s_read_state(struct s_job *j)
+{
+    char path[4200];
+    json_error_t err;
+    s_fmt(path, sizeof path, "%s/state", j->dir);
+    json_t *st = json_load_file(path, 0, &err);
+    if (st) {
+        const char *w = NULL;
+        json_t *imgs = NULL;
+        json_int_t p = j->priority, done = 0, failed = 0, td = 0, tt = 0;
+        if (json_unpack(st, "{ss,sI,sI,sI,sI,sI,so}", "state", &w, "priority", &p, "images_done",
+                        &done, "images_failed", &failed, "tiles_done", &td, "tiles_total", &tt,
+                        "images", &imgs) == 0 &&
+            json_is_array(imgs)) {
+            j->state = s_state_of_word(w);
+            if (p >= PROTO_PRIORITY_MIN && p <= PROTO_PRIORITY_MAX)
+                j->priority = (int)p;
+            j->images_done = (uint32_t)done, j->images_failed = (uint32_t)failed;
+            j->tiles_done = (uint64_t)td, j->tiles_total = (uint64_t)tt;
+            s_set_images(j, (uint32_t)json_array_size(imgs));
+            for (uint32_t i = 0; i < j->nimages; i++) {
+                const char *in = "?";
+                json_int_t is = PROTO_IMAGE_PENDING;
+                json_unpack(json_array_get(imgs, i), "[sI]", &in, &is);
+                /* an image name is a file name of the job's images folder, nothing else */
+                int ok = *in && !strchr(in, '/') && strcmp(in, ".") && strcmp(in, "..");
+                j->images[i] = xstrdup(ok ? in : "?");
+                j->image_state[i] = ok && is >= PROTO_IMAGE_PENDING && is <= PROTO_IMAGE_FAILED
+                                        ? (uint8_t)is
+                                        : PROTO_IMAGE_FAILED;
+            }
+        }
+        json_decref(st);
+    }
+}
+
 /* A job back from DIR/jobs/ID (job and state files); NULL if it is not one. */
 static struct s_job *s_load_job(const char *dir)
 {
@@ -234,7 +271,9 @@ static struct s_job *s_load_job(const char *dir)
     if (json_unpack(o, "{sI,ss,ss,ss,ss,sI,sI,sI,sI,so}", "id", &id, "token", &tok, "name", &name,
                     "owner", &owner, "owner_key", &okey, "tile", &tile, "flags", &flags,
                     "submitted_us", &sub, "priority", &prio, "scenes", &scenes) != 0 ||
-        s_unhex(tok, j->token) != 0 || !json_is_array(scenes) || id < 1) {
+        s_unhex(tok, j->token) != 0 || !json_is_array(scenes) || id < 1 || tile < 1 ||
+        tile > SERVICE_MAX_TILE || (flags & ~(json_int_t)PROTO_TILE_FLAGS_ALL) ||
+        prio < PROTO_PRIORITY_MIN || prio > PROTO_PRIORITY_MAX) {
         json_decref(o);
         s_job_free(j);
         return NULL;
@@ -277,31 +316,7 @@ static struct s_job *s_load_job(const char *dir)
         return NULL;
     }
     j->state = PROTO_JOB_QUEUED;
-    s_fmt(path, sizeof path, "%s/state", dir);
-    json_t *st = json_load_file(path, 0, &err);
-    if (st) {
-        const char *w = NULL;
-        json_t *imgs = NULL;
-        json_int_t p = j->priority, done = 0, failed = 0, td = 0, tt = 0;
-        if (json_unpack(st, "{ss,sI,sI,sI,sI,sI,so}", "state", &w, "priority", &p, "images_done",
-                        &done, "images_failed", &failed, "tiles_done", &td, "tiles_total", &tt,
-                        "images", &imgs) == 0 &&
-            json_is_array(imgs)) {
-            j->state = s_state_of_word(w);
-            j->priority = (int)p;
-            j->images_done = (uint32_t)done, j->images_failed = (uint32_t)failed;
-            j->tiles_done = (uint64_t)td, j->tiles_total = (uint64_t)tt;
-            s_set_images(j, (uint32_t)json_array_size(imgs));
-            for (uint32_t i = 0; i < j->nimages; i++) {
-                const char *in = "?";
-                json_int_t is = PROTO_IMAGE_PENDING;
-                json_unpack(json_array_get(imgs, i), "[sI]", &in, &is);
-                j->images[i] = xstrdup(in);
-                j->image_state[i] = (uint8_t)is;
-            }
-        }
-        json_decref(st);
-    }
+    s_read_state(j);
     if (j->state == PROTO_JOB_RUNNING)
         j->state = PROTO_JOB_QUEUED; /* a restart: it starts again from its journal */
     return j;
