@@ -57,7 +57,7 @@ static int s_usage(const char *fmt, const char *arg)
 {
     fprintf(stderr, "tessera serve: ");
     fprintf(stderr, fmt, arg);
-    fprintf(stderr, "\ntry 'tessera serve --help'\n");
+    fprintf(stderr, " (see tessera serve --help)\n");
     return 2;
 }
 
