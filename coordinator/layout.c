@@ -32,7 +32,7 @@ static int s_output_complete(const char *path, uint32_t w, uint32_t h)
  * (".NAME.tmp.PID.N", base/fileio.h), which --resume removes. An image under
  * such a name would be renamed onto the journal, or removed as a stale
  * temporary. */
-static int s_name_reserved(const char *name)
+int layout_name_reserved(const char *name)
 {
     if (!strncmp(name, COORD_OWN_PREFIX, strlen(COORD_OWN_PREFIX)))
         return 1;
@@ -50,7 +50,7 @@ static int s_scene_ok(struct farm_job *J, const char *file, const struct assets_
     for (int c = 0; c < sc->ncameras; c++) {
         const struct assets_camera *cam = &sc->cameras[c];
         const char *name = cam->image_name;
-        if (s_name_reserved(name))
+        if (layout_name_reserved(name))
             diag_set_at(&d, DIAG_EINPUT, file, cam->line, cam->col,
                         "ImageName '%s' of Camera %d is a name Tessera keeps for its own files in "
                         "the output folder (the journal, temporaries)",

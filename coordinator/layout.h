@@ -14,6 +14,9 @@
 #include "coordinator/farm.h"
 #include "coordinator/journal.h"
 
+/* Whether an image name is one Tessera keeps for its own files in an output
+ * folder (its journal, temporaries): no image may be called so. */
+int layout_name_reserved(const char *name);
 /* Returns how many images --resume found complete on disk. */
 int layout_job(struct farm *F, struct farm_job *J, char *const *scenes, int nscenes,
                farm_load_fn load, void *ctx);

@@ -21,6 +21,7 @@
 #include "base/log.h"
 #include "base/xmalloc.h"
 #include "coordinator/farm.h"
+#include "coordinator/layout.h"
 #include "coordinator/status.h"
 #include "coordinator/store.h"
 #include "core/film.h"
@@ -746,10 +747,31 @@ static uint32_t s_missing(struct service *S, const struct s_job *j, uint8_t *nee
 static int s_validate(struct service *S, struct s_job *j, struct diag *d)
 {
     struct assets *a = assets_new();
+    struct hashmap *names = hashmap_new();
     struct s_load_ctx L = {S, j, 0};
     int rc = 0;
-    for (uint32_t i = 0; i < j->nscenes && rc >= 0; i++)
+    for (uint32_t i = 0; i < j->nscenes && rc >= 0; i++) {
         rc = s_load_scene(&L, (int)i, a, d);
+        if (rc < 0)
+            break;
+        /* the images the job would write: none under a name Tessera keeps, none twice */
+        const struct assets_scene *sc = assets_scene(a, rc);
+        for (int c = 0; c < sc->ncameras && rc >= 0; c++) {
+            const struct assets_camera *cam = &sc->cameras[c];
+            if (layout_name_reserved(cam->image_name))
+                rc = diag_set_at(d, DIAG_EINPUT, j->scene_names[i], cam->line, cam->col,
+                                 "ImageName '%s' of Camera %d is a name Tessera keeps for its own "
+                                 "files in the output folder (the journal, temporaries)",
+                                 cam->image_name, cam->id);
+            else if (hashmap_get(names, cam->image_name, strlen(cam->image_name) + 1, NULL))
+                rc = diag_set_at(d, DIAG_EINPUT, j->scene_names[i], cam->line, cam->col,
+                                 "ImageName '%s' of Camera %d is also written by an earlier scene",
+                                 cam->image_name, cam->id);
+            else
+                hashmap_put(names, cam->image_name, strlen(cam->image_name) + 1, 1);
+        }
+    }
+    hashmap_destroy(&names);
     assets_destroy(&a);
     return rc < 0 ? rc : 0;
 }

@@ -20,7 +20,9 @@
 #      --wait: all done, none lost or duplicated; the service's RSS before and after.
 #   6. Bounds: unfinished jobs per submitter, files per job, the store's disk use:
 #      past each, one line and a non-zero exit, and the jobs accepted before go on; a
-#      second service on the same --data is refused in one line.
+#      second service on the same --data is refused in one line; a job whose scenes
+#      would write one image twice, or under a name Tessera keeps, is refused at
+#      submission with the file and line.
 #   7. kill -9 in the middle of an upload (the client stopped half-way through a
 #      30 MB PLY file): after the restart there is no job and no partial file; the
 #      client, resumed, completes the submission and the job renders identically.
@@ -404,6 +406,18 @@ case_bounds() {
     grep -q 'at most 3 files a job' "$CD/s3.err" || WHY+="--max-files: $(oneline "$CD/s3.err"); "
     start_worker w1 -j 2 --cache "$CD/c1"
     wait_job "$first" done "$T_JOB"
+    # scenes the job could not write: refused at submission, naming the file and line
+    mkdir -p "$CD/dup"
+    cp scenes/quick.xml "$CD/dup/a.xml"
+    cp scenes/quick.xml "$CD/dup/b.xml"
+    client sdup submit "$CD/dup/a.xml" "$CD/dup/b.xml"
+    [ "$RC" = 2 ] || WHY+="two scenes writing one image: exit $RC; "
+    grep -q "b.xml:21: ImageName 'quick.png' of Camera 1 is also written by an earlier scene" "$CD/sdup.err" ||
+        WHY+="two scenes writing one image: $(oneline "$CD/sdup.err"); "
+    client sres submit tests/data/imagename_journal.xml
+    [ "$RC" = 2 ] || WHY+="an image named .tessera-journal: exit $RC; "
+    grep -q "imagename_journal.xml:14: ImageName '.tessera-journal'" "$CD/sres.err" ||
+        WHY+="an image named .tessera-journal: $(oneline "$CD/sres.err"); "
     client s4 submit --name big scenes/cornell_knot.xml
     [ "$RC" != 0 ] || WHY+="a job past --max-disk was taken; "
     grep -q 'max-disk' "$CD/s4.err" || WHY+="--max-disk: $(oneline "$CD/s4.err"); "
