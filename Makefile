@@ -12,6 +12,9 @@
 #                        its JSON form, FUZZ_SECONDS each (clang + libFuzzer)
 #   make format-check    fails if clang-format (.clang-format) would change a C file
 #   make format          reformats them
+#   make install         bin/tessera, its tools, man page, bash completion and systemd
+#                        units under $(DESTDIR)$(PREFIX) (PREFIX=/usr/local by default;
+#                        V=asan installs that build); make uninstall removes them
 #   make clean
 #
 # Dependencies by pkg-config: libxml-2.0, jansson, libpng, libzmq, libsodium.
@@ -212,10 +215,40 @@ format-check:
 format:
 	$(CLANG_FORMAT) -i $(FORMAT_SRC)
 
+# Installation, as a Debian package or an administrator lays it out: programs 0755, the
+# rest 0644, under $(DESTDIR)$(PREFIX). The units name the program by its installed path,
+# so their /usr/local/bin/tessera becomes $(PREFIX)/bin/tessera; systemd looks for units
+# in both /usr/local/lib/systemd/system and /usr/lib/systemd/system. Installing builds
+# nothing but the programs it installs (never scenes/, whose rules run bin/tessera).
+PREFIX ?= /usr/local
+INSTALL ?= install
+INST_BIN = $(DESTDIR)$(PREFIX)/bin
+INST_MAN1 = $(DESTDIR)$(PREFIX)/share/man/man1
+INST_BASHCOMP = $(DESTDIR)$(PREFIX)/share/bash-completion/completions
+INST_UNITS = $(DESTDIR)$(PREFIX)/lib/systemd/system
+UNITS := contrib/systemd/tessera-worker@.service contrib/systemd/tessera-serve.service
+
+install: $(BINDIR)/tessera $(TOOL_BIN)
+	$(INSTALL) -d -m 0755 "$(INST_BIN)" "$(INST_MAN1)" "$(INST_BASHCOMP)" "$(INST_UNITS)"
+	$(INSTALL) -m 0755 $(BINDIR)/tessera $(TOOL_BIN) "$(INST_BIN)/"
+	$(INSTALL) -m 0644 man/tessera.1 "$(INST_MAN1)/tessera.1"
+	$(INSTALL) -m 0644 contrib/bash-completion/tessera "$(INST_BASHCOMP)/tessera"
+	for u in $(UNITS); do \
+	    t="$(INST_UNITS)/$${u##*/}"; \
+	    sed 's|/usr/local/bin/tessera|$(PREFIX)/bin/tessera|g' "$$u" >"$$t.tmp" && \
+	    chmod 0644 "$$t.tmp" && mv -f "$$t.tmp" "$$t" || { rm -f "$$t.tmp"; exit 1; }; \
+	done
+
+uninstall:
+	rm -f "$(INST_BIN)/tessera" $(TOOL_SRC:tools/%.c="$(INST_BIN)/tessera-%") \
+	      "$(INST_MAN1)/tessera.1" "$(INST_BASHCOMP)/tessera" \
+	      $(UNITS:contrib/systemd/%="$(INST_UNITS)/%")
+
 clean:
 	rm -rf build bin scenes/meshes $(SCENE_JSON)
 
-.PHONY: all clean test test-fast tests bench scenes fuzz fuzz-run format format-check
+.PHONY: all clean test test-fast tests bench scenes fuzz fuzz-run format format-check install \
+        uninstall
 
 -include $(LIB_OBJ:.o=.d) $(CMD_OBJ:.o=.d) $(TEST_BIN:=.d) $(BENCH_BIN:=.d) \
          $(TOOL_SRC:%.c=$(OUT)/%.d)

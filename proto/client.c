@@ -88,7 +88,7 @@ struct client *client_new(void *zctx, const struct client_opts *o, struct diag *
     return c;
 }
 
-void client_destroy(struct client **cp)
+void client_destroy_flush(struct client **cp, int linger_ms)
 {
     struct client *c = *cp;
     if (!c)
@@ -99,10 +99,12 @@ void client_destroy(struct client **cp)
         zmq_socket_monitor(c->sock, NULL, 0);
         zmq_close(c->monitor);
     }
-    link_close(&c->sock);
+    link_close_flush(&c->sock, linger_ms);
     free(c);
     *cp = NULL;
 }
+
+void client_destroy(struct client **cp) { client_destroy_flush(cp, 0); }
 
 /* A failed handshake: counted once per connection attempt; the last one, or a
  * refusal (the coordinator's final answer: ZeroMQ does not even retry those),

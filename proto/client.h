@@ -55,6 +55,8 @@ struct client;
 /* Connects (ZeroMQ keeps trying in the background); NULL and *d when it cannot. */
 struct client *client_new(void *zctx, const struct client_opts *o, struct diag *d);
 void client_destroy(struct client **c);
+/* The same, but what was sent last (a GOODBYE) gets up to linger_ms to leave. */
+void client_destroy_flush(struct client **c, int linger_ms);
 
 /* Waits up to timeout_ms for a message, for the outbox to drain, or for one of
  * `fds` to be readable, supervising the connection meanwhile (and then sending

@@ -41,6 +41,7 @@ struct s_worker {
     uint32_t heartbeat_ms, timeout_ms;
     double last_send, last_recv, last_hello;
     double hello_after;      /* no HELLO before this time (after a GOODBYE) */
+    int said_goodbye;        /* "shutting down" was sent */
     double hello_fast_until; /* retry HELLO every WORKER_HELLO_FAST_MS until then */
     int bad_in_row;
     int done;
@@ -436,6 +437,7 @@ static int s_loop(struct s_worker *W, struct diag *d)
         gb.u.goodbye.reason.p = "shutting down";
         gb.u.goodbye.reason.len = 13;
         s_send(W, &gb);
+        W->said_goodbye = 1;
     }
     return 0;
 }
@@ -467,7 +469,9 @@ int worker_run(void *zctx, const struct worker_opts *o, struct diag *d)
     }
     rc = s_loop(&W, d);
 out:
-    client_destroy(&W.link);
+    /* a GOODBYE gets its moment to leave: its tiles go back to the queue at once,
+     * not after the coordinator's timeout */
+    client_destroy_flush(&W.link, W.said_goodbye ? WORKER_GOODBYE_LINGER_MS : 0);
     /* the jobs still in the pool finish (a tile each) and are freed */
     while (W.in_flight > 0) {
         struct s_job *j = pool_pop(W.pool, -1)->user;

@@ -48,6 +48,9 @@
 #define WORKER_MAX_BAD 16
 /* After a GOODBYE, wait this long before saying HELLO again (ms). */
 #define WORKER_RETRY_MS 1000
+/* How long a stopping worker's GOODBYE gets to leave before its socket closes
+ * (ms): a coordinator that is not reading for longer hears of it by silence. */
+#define WORKER_GOODBYE_LINGER_MS 200
 /* A turn of the worker's loop takes at most ~100 ms; a gap longer than this
  * means the process was not running (SIGSTOP, a suspended machine), and the
  * coordinator's deadline is moved on by the gap (ms). */
