@@ -247,6 +247,11 @@ uninstall:
 clean:
 	rm -rf build bin scenes/meshes $(SCENE_JSON)
 
+# Objects are kept (make would remove those it made only on the way to a program): a
+# build is then up to date by `make -q` (tests/e2e_install.sh asks before installing), and
+# the next build recompiles only what changed.
+.SECONDARY:
+
 .PHONY: all clean test test-fast tests bench scenes fuzz fuzz-run format format-check install \
         uninstall
 
