@@ -9,6 +9,8 @@
 #ifndef TESSERA_CMD_CMD_H
 #define TESSERA_CMD_CMD_H
 
+#include <stdatomic.h>
+
 int cmd_render(int argc, char **argv);
 int cmd_coordinator(int argc, char **argv);
 int cmd_worker(int argc, char **argv);
@@ -30,6 +32,11 @@ int cmd_workers(int argc, char **argv);
  * a small part of a tile's render time, which smaller tiles would not, and
  * still gives an 800x800 image 169 tiles to balance. */
 #define CMD_DEFAULT_TILE 64
+
+/* Set (lock-free) by SIGINT or SIGTERM once cmd_catch_signals has run: a
+ * command stops, keeping what is finished. SIGPIPE is ignored from then on. */
+extern atomic_int cmd_stop;
+void cmd_catch_signals(void);
 
 /* Number of CPUs this process may run on (at least 1). */
 int cmd_cpu_count(void);

@@ -34,25 +34,6 @@
 #define RENDER_MAX_BINDS 16
 #define COORD_DEFAULT_BIND "tcp://127.0.0.1:5555"
 
-static atomic_int s_stop; /* lock-free: a signal handler may set it */
-
-static void s_on_signal(int sig)
-{
-    (void)sig;
-    s_stop = 1;
-}
-
-static void s_catch_signals(void)
-{
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = s_on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-    signal(SIGPIPE, SIG_IGN);
-}
-
 /* Options shared by render and coordinator. */
 struct s_job_opts {
     const char *outdir, *stats_path, *status_path, *video_path;
@@ -443,7 +424,7 @@ static void s_coord_opts(const struct s_job_opts *jo, const char *const *binds, 
     co->timeout_ms = (uint32_t)jo->timeout_ms;
     co->min_workers = (uint32_t)jo->min_workers;
     co->resume = jo->resume;
-    co->stop = &s_stop;
+    co->stop = &cmd_stop;
     co->server_key = key;
     co->allow = allow;
 }
@@ -453,7 +434,7 @@ static int s_after_job(const char *cmd, const struct s_job_opts *jo, const char 
                        const struct coord_report *rep, int status)
 {
     struct diag d;
-    if (jo->video_path && status == 0 && !s_stop) {
+    if (jo->video_path && status == 0 && !cmd_stop) {
         diag_clear(&d);
         if (video_make(ffmpeg, rep->images, rep->nimages, jo->video_path, jo->fps, &d) != 0) {
             s_print_diag(cmd, &d);
@@ -489,7 +470,7 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
     int rc = s_job_security(cmd, jo, local, &key, &allow);
     if (rc >= 0)
         return rc;
-    s_catch_signals();
+    cmd_catch_signals();
     progress_install(!jo->quiet);
     log_set_level(jo->verbose ? LOG_INFO : LOG_WARN);
     void *zctx = zmq_ctx_new();
@@ -574,7 +555,7 @@ static int s_run_job(const char *cmd, struct s_job_opts *jo, int argc, char **ar
     zmq_ctx_term(zctx);
     security_allow_free(&allow);
     sodium_memzero(&key, sizeof key);
-    if (s_stop && !status)
+    if (cmd_stop && !status)
         status = 1;
     return status;
 }
@@ -764,9 +745,9 @@ int cmd_worker(int argc, char **argv)
         wo.server_key = spub;
     }
     wo.threads = (int)threads;
-    wo.stop = &s_stop;
+    wo.stop = &cmd_stop;
     wo.warm = 1; /* a standalone worker: its first job as fast as the rest */
-    s_catch_signals();
+    cmd_catch_signals();
     progress_install(0);
     log_set_level(verbose ? LOG_INFO : LOG_WARN);
     void *zctx = zmq_ctx_new();

@@ -16,14 +16,6 @@
 #define SERVE_MAX_BINDS 16
 #define SERVE_DEFAULT_BIND "tcp://127.0.0.1:5555"
 
-static atomic_int s_stop;
-
-static void s_on_signal(int sig)
-{
-    (void)sig;
-    s_stop = 1;
-}
-
 static void s_help(FILE *f)
 {
     fprintf(f,
@@ -234,9 +226,7 @@ int cmd_serve(int argc, char **argv)
         for (int i = 0; i < nsubs; i++)
             snprintf(all.keys[workers.n + i], sizeof *all.keys, "%.40s", subs[i].key);
     }
-    signal(SIGINT, s_on_signal);
-    signal(SIGTERM, s_on_signal);
-    signal(SIGPIPE, SIG_IGN);
+    cmd_catch_signals();
     log_set_level(so.verbose ? LOG_INFO : LOG_WARN);
     struct coord_opts co;
     memset(&co, 0, sizeof co);
@@ -244,7 +234,7 @@ int cmd_serve(int argc, char **argv)
     co.nbinds = so.nbinds;
     co.heartbeat_ms = (uint32_t)so.heartbeat_ms;
     co.timeout_ms = (uint32_t)so.timeout_ms;
-    co.stop = &s_stop;
+    co.stop = &cmd_stop;
     co.server_key = so.key ? &key : NULL;
     co.allow = so.key ? &all : NULL;
     struct service_opts o;
@@ -258,7 +248,7 @@ int cmd_serve(int argc, char **argv)
     o.max_disk = (uint64_t)so.max_disk;
     o.max_files = (uint32_t)so.max_files;
     o.max_queued = (uint32_t)so.max_queued;
-    o.stop = &s_stop;
+    o.stop = &cmd_stop;
     void *zctx = zmq_ctx_new();
     rc = 0;
     if (service_run(zctx, &o, &d) != 0) {

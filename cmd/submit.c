@@ -38,25 +38,6 @@
 #define SUBMIT_MAX_ASKS 4
 #define SUBMIT_MAX_FPS 240
 
-static atomic_int s_stop; /* lock-free: a signal handler sets it */
-
-static void s_on_signal(int sig)
-{
-    (void)sig;
-    s_stop = 1;
-}
-
-static void s_catch_signals(void)
-{
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = s_on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-    signal(SIGPIPE, SIG_IGN);
-}
-
 struct s_opts {
     const char *name, *outdir, *video;
     long priority, tile, fps;
@@ -530,7 +511,7 @@ static int s_run_submit(const struct remote_args *a, const struct s_opts *o, str
     struct msg m;
     struct remote *r = NULL;
     if (s_make_submit(o, b, owner, name, &m, &d) != 0 ||
-        !(r = remote_args_connect(a, o->wait, &s_stop, &d)))
+        !(r = remote_args_connect(a, o->wait, &cmd_stop, &d)))
         return remote_args_report(&d);
     struct link_in jobs;
     struct s_sent sent = {0, 0};
@@ -583,7 +564,7 @@ int cmd_submit(int argc, char **argv)
     struct bundle *b = rc < 0 ? s_bundle(&a, &rc) : NULL;
     if (b) {
         if (o.wait) {
-            s_catch_signals();
+            cmd_catch_signals();
             progress_install(!a.json);
         }
         rc = s_run_submit(&a, &o, b, ffmpeg);
@@ -662,10 +643,10 @@ int cmd_fetch(int argc, char **argv)
     diag_clear(&d);
     struct remote *r = NULL;
     if ((rc = remote_args_job_id("fetch", a.pos[0], &job)) < 0 &&
-        (fileio_mkdirs(outdir, &d) != 0 || !(r = remote_args_connect(&a, 0, &s_stop, &d))))
+        (fileio_mkdirs(outdir, &d) != 0 || !(r = remote_args_connect(&a, 0, &cmd_stop, &d))))
         rc = remote_args_report(&d);
     if (rc < 0) {
-        s_catch_signals();
+        cmd_catch_signals();
         struct s_fetch F;
         s_fetch_init(&F, r, job, outdir);
         rc = s_fetch_all(&F, 1, &d) ? remote_args_report(&d) : F.failed ? 1 : 0;
