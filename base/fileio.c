@@ -153,6 +153,21 @@ int fileio_mkdirs(const char *dir, struct diag *d)
 
 static atomic_uint s_tmp_counter;
 
+void fileio_remove_files(const char *dir)
+{
+    DIR *dp = opendir(dir);
+    if (!dp)
+        return;
+    struct dirent *e;
+    while ((e = readdir(dp)) != NULL) {
+        char path[4096];
+        if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..") &&
+            snprintf(path, sizeof path, "%s/%s", dir, e->d_name) < (int)sizeof path)
+            unlink(path);
+    }
+    closedir(dp);
+}
+
 int fileio_remove_stale(const char *dir, const char *prefix)
 {
     DIR *dp = opendir(dir);

@@ -56,6 +56,9 @@ void fileio_tmp_abort(struct fileio_tmp *t);
 int fileio_remove_stale_tmp(const char *final_path);
 /* The same for the files "<dir>/<prefix><pid>[.<anything>]". */
 int fileio_remove_stale(const char *dir, const char *prefix);
+/* Removes every entry of `dir` that unlink removes (files, not folders); a
+ * missing folder has none. */
+void fileio_remove_files(const char *dir);
 
 /* Directory part of `path` ("." when it has none) into out. */
 void fileio_dirname(const char *path, char *out, size_t n);

@@ -326,17 +326,7 @@ static struct s_job *s_load_job(const char *dir)
 /* Removes a folder holding only files (a half-made job). */
 static void s_remove_dir(const char *dir)
 {
-    DIR *d = opendir(dir);
-    if (d) {
-        struct dirent *e;
-        while ((e = readdir(d))) {
-            char p[4400];
-            s_fmt(p, sizeof p, "%s/%s", dir, e->d_name);
-            if (strcmp(e->d_name, ".") && strcmp(e->d_name, ".."))
-                unlink(p);
-        }
-        closedir(d);
-    }
+    fileio_remove_files(dir);
     rmdir(dir);
 }
 

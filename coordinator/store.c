@@ -83,22 +83,6 @@ static uint64_t s_walk(const char *dir)
     return total;
 }
 
-/* Removes every file of a folder. */
-static void s_clear(const char *dir)
-{
-    DIR *d = opendir(dir);
-    if (!d)
-        return;
-    struct dirent *e;
-    while ((e = readdir(d))) {
-        char p[4400];
-        s_fmt(p, sizeof p, "%s/%s", dir, e->d_name);
-        if (e->d_name[0] != '.' || (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")))
-            unlink(p);
-    }
-    closedir(d);
-}
-
 struct store *store_open(const char *dir, struct diag *d)
 {
     struct store *s = xcalloc(1, sizeof *s);
@@ -109,7 +93,7 @@ struct store *store_open(const char *dir, struct diag *d)
         free(s);
         return NULL;
     }
-    s_clear(inc); /* partial uploads of a service that was stopped */
+    fileio_remove_files(inc); /* partial uploads of a service that was stopped */
     s->bytes = s_walk(dir);
     return s;
 }
