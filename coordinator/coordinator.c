@@ -302,15 +302,23 @@ void farm_job_set(struct farm *F, struct farm_job *J, int state, int priority)
     J->priority = priority;
 }
 
+/* An output folder made if missing, and writable: 0, or *d. */
+static int s_outdir_ok(const char *outdir, struct diag *d)
+{
+    if (fileio_mkdirs(outdir, d) != 0)
+        return d->code;
+    if (access(outdir, W_OK | X_OK) != 0)
+        return diag_set(d, DIAG_EIO, NULL, 0, "cannot write in the output folder %s: %s", outdir,
+                        strerror(errno));
+    return 0;
+}
+
 int farm_job_add(struct farm *F, struct farm_job *J, char *const *names, int nscenes,
                  farm_load_fn load, void *ctx, struct diag *d)
 {
     const struct farm_job_opts *jo = &J->jo;
-    if (fileio_mkdirs(jo->outdir, d) != 0)
+    if (s_outdir_ok(jo->outdir, d) != 0)
         return d->code;
-    if (access(jo->outdir, W_OK | X_OK) != 0)
-        return diag_set(d, DIAG_EIO, NULL, 0, "cannot write in the output folder %s: %s",
-                        jo->outdir, strerror(errno));
     if (jo->status_path) { /* an unwritable status file is found now, not silently later */
         struct fileio_tmp t;
         if (fileio_tmp_open(&t, jo->status_path, d) != 0)
@@ -418,10 +426,7 @@ int coord_run(void *zctx, const struct coord_opts *o, char *const *scenes, int n
     J.jo = (struct farm_job_opts){o->outdir, o->tile,        o->rounding,    o->tile_flags,
                                   o->resume, o->status_path, o->on_progress, o->progress_ctx};
     /* the output folder is checked before the socket binds */
-    int rc = fileio_mkdirs(o->outdir, d);
-    if (rc == 0 && access(o->outdir, W_OK | X_OK) != 0)
-        rc = diag_set(d, DIAG_EIO, NULL, 0, "cannot write in the output folder %s: %s", o->outdir,
-                      strerror(errno));
+    int rc = s_outdir_ok(o->outdir, d);
     if (rc == 0)
         rc = farm_open(&F, zctx, o, COORD_MAX_IN_MESSAGE(o->tile), d);
     if (rc == 0)
